@@ -1,0 +1,30 @@
+# lgswfs — Shack-Hartmann vs pyramid with a laser guide star: the paper's study as a pipeline.
+#
+#   snakemake --cores 2                                   # the paper's configuration
+#   snakemake --cores 2 --configfile config/quick.yaml    # the small, fast profile
+#
+# Stages live in workflow/rules/ (one .smk each); physics in src/lgswfs/.
+
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+# A --configfile on the command line replaces the default configuration rather than being
+# merged into it (pass config/config.yaml first to extend it instead).
+if not workflow.overwrite_configfiles:
+
+    configfile: "config/config.yaml"
+
+
+report: "workflow/report/workflow.rst"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/modes.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        all_outputs(),

@@ -1,0 +1,129 @@
+# lgswfs — the configuration of the paper (Oyarzún et al., "Comparison of the performance of the
+# Shack-Hartmann and Pyramid wavefront sensors with a laser guide star for 40 m telescopes").
+# Sources: Table 1 (8 m and 16 m), §2.3 and §3.2 (40 m, HARMONI), Appendix A/C.
+# Every value the paper does not state is marked ASSUMPTION, with the reason.
+# Units are in the key names: _m metres, _km kilometres, _arcsec, _deg, _hz, _electrons.
+# Validated against workflow/schemas/config.schema.yaml at start-up.
+
+seed: 20240601                      # ASSUMPTION: any fixed seed; the same config gives the same datasets
+
+wavelength_sensing_m: 5.89e-7       # Table 1: λ_sens = 589 nm
+wavelength_science_m: 5.89e-7       # Table 1: λ_sci = 589 nm
+
+photometry:
+  zero_point_photons_per_s_per_m2: 8.96e+9   # Table 1 (Na band, OOMAO/OOPAO: 3.3e12/368)
+  throughput: 1.0                           # Table 1: 100 %
+  frame_rate_hz: 1000.0                     # Table 1: 1 kHz
+
+detector:
+  ron_electrons: 2.0                # §2.1: Σ_RON = 2 e⁻/pix/frame for both sensors
+
+atmosphere:
+  r0_m: 0.15                        # Table 1
+  r0_wavelength_m: 5.0e-7           # ASSUMPTION: the paper does not say; 500 nm convention, r0 ∝ λ^(6/5)
+  L0_m: 25.0                        # Table 1
+  layer_altitude_m: 0.0             # Table 1: one layer at 0 m
+  wind_speed_m_per_s: 0.0           # Table 1: static atmosphere
+
+# Telescopes: pupil, DM (Fried geometry, n_subapertures + 1 actuators across) and modal basis.
+telescopes:
+  8m:
+    diameter_m: 8.0                 # Table 1
+    central_obstruction: 0.0        # Table 1: none
+    n_subapertures: 16              # Table 1: 17 × 17 actuators
+    mechanical_coupling: 0.35       # ASSUMPTION: not stated; the OOMAO/OOPAO default
+    valid_actuator_margin: 0.3      # ASSUMPTION (pitch units): gives the paper's ≈5100 valid actuators at 40 m (§3.2)
+    n_modes: 200                    # Table 1: 200 KL modes
+    pixels_per_subaperture: 8       # ASSUMPTION: pupil sampling on which the KL basis is orthonormal
+  16m:
+    diameter_m: 16.0                # Table 1
+    central_obstruction: 0.0
+    n_subapertures: 32              # Table 1: 33 × 33 actuators
+    mechanical_coupling: 0.35       # ASSUMPTION (as 8m)
+    valid_actuator_margin: 0.3      # ASSUMPTION (as 8m)
+    n_modes: 700                    # Table 1: 700 KL modes
+    pixels_per_subaperture: 8       # ASSUMPTION (as 8m)
+  40m:
+    diameter_m: 40.0                # §3.2
+    central_obstruction: 0.0        # ASSUMPTION: as Table 1
+    n_subapertures: 80              # §3.2: 81 × 81 DM, ≈5100 actuators
+    mechanical_coupling: 0.35       # ASSUMPTION (as 8m)
+    valid_actuator_margin: 0.3      # ASSUMPTION (as 8m): 5097 valid actuators
+    n_modes: 4000                   # ASSUMPTION: not stated in the paper
+    pixels_per_subaperture: 4       # ASSUMPTION: coarser pupil sampling to fit the 40 m basis in minutes
+
+# Guide stars
+ngs:
+  zenith_angle_deg: 0.0             # Table 1
+  magnitudes: [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16]   # Table 1: 5-16
+
+lgs:
+  zenith_angle_deg: 0.0             # Table 1
+  magnitudes: [5, 6, 7, 8, 9, 10, 11, 12, 13, 14]           # Table 1: 5-14
+  n_samples: 10000                  # Table 1: number of samples of the LGS model
+  beam_fwhm_arcsec: 1.0             # §1: the beam is about 1″ wide in the sodium layer
+  return_inverse_square: true       # ASSUMPTION: slice return ∝ density / h²
+  launch:                           # Table 1: side launch, at the pupil edge
+    position_angle_deg: -90.0       # ASSUMPTION: launcher on −y, so elongation is along y (App. A, fig_LGS_Centroiding)
+    radius_fraction: 1.0            # at the pupil edge (fraction of the pupil radius)
+  sodium_profile:
+    # The paper's "TopHatPeak" (Fig. 2 of Pfrommer & Hickson 2014) is not public. Stand-in
+    # (DESIGN §3.2): uniform density over 80-100 km plus a narrow Gaussian peak near 90 km.
+    kind: top_hat_peak
+    bottom_km: 80.0                 # ASSUMPTION (stand-in)
+    top_km: 100.0                   # ASSUMPTION (stand-in)
+    peak_altitude_km: 90.0          # ASSUMPTION (stand-in)
+    peak_fwhm_km: 1.0               # ASSUMPTION (stand-in)
+    peak_fraction: 0.3              # ASSUMPTION (stand-in): fraction of the column density in the peak
+    n_altitudes: 41                 # ASSUMPTION: sodium slices sampled by the kernels
+
+# Shack-Hartmann designs (each on a telescope of the list above)
+shack_hartmann:
+  8m:
+    telescope: 8m
+    n_subapertures: 16              # Table 1
+    pixel_scale_arcsec: 0.5         # Table 1
+    fov_arcsec: 5.0                 # Table 1
+    centroiding: wcog               # §2.3
+    weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}   # §2.3: noiseless image ⊗ 1″ Gaussian
+  16m:
+    telescope: 16m
+    n_subapertures: 32              # Table 1
+    pixel_scale_arcsec: 0.5         # Table 1
+    fov_arcsec: 10.0                # Table 1
+    centroiding: wcog
+    weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
+  40m:
+    telescope: 40m
+    n_subapertures: 80              # §3.2
+    pixel_scale_arcsec: 0.5         # §3.2
+    fov_arcsec: 25.0                # §3.2
+    centroiding: wcog
+    weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # §3.2 (fig_CL_40m); §2.3 says 1″ for fig_SH_sRON
+  harmoni:
+    telescope: 40m
+    n_subapertures: 68              # §2.3
+    pixel_scale_arcsec: 1.15        # §2.3
+    fov_arcsec: 11.5                # ASSUMPTION: not stated; 10 pixels of 1.15″ (an 800-pixel detector across 68 subapertures)
+    centroiding: wcog
+    weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
+
+# Pyramid designs
+pyramid:
+  8m:
+    telescope: 8m
+    n_subapertures: 16              # §2.3: same number of subapertures as the SH
+    modulation_lambda_over_d: 4.0   # Table 1 (NGS)
+  16m:
+    telescope: 16m
+    n_subapertures: 32
+    modulation_lambda_over_d: 4.0
+  40m:
+    telescope: 40m
+    n_subapertures: 80
+    modulation_lambda_over_d: 4.0
+
+loop:
+  gain: 0.3                         # Table 1
+  delay_frames: 2                   # Table 1
+  noise_propagation: transfer_function   # δ from the controller's noise transfer function; or a number (paper: 0.33)

@@ -1,0 +1,41 @@
+# lgswfs — the small, fast profile: small telescopes, few modes, few frames.
+# Runs the whole chain to every figure in a few minutes (CI and a first look):
+#   snakemake --cores 2 --configfile config/quick.yaml
+# It replaces config/config.yaml (it is not merged into it); unset keys take the schema defaults,
+# which are the paper's values.
+
+seed: 7
+
+telescopes:
+  4m:
+    diameter_m: 4.0
+    n_subapertures: 8
+    n_modes: 40
+    pixels_per_subaperture: 8
+  8m:
+    diameter_m: 8.0
+    n_subapertures: 16
+    n_modes: 100
+    pixels_per_subaperture: 4
+  12m:
+    diameter_m: 12.0
+    n_subapertures: 24
+    n_modes: 200
+    pixels_per_subaperture: 4
+
+lgs:
+  magnitudes: [6, 8, 10, 12, 14]
+  n_samples: 500
+
+ngs:
+  magnitudes: [6, 8, 10, 12, 14, 16]
+
+shack_hartmann:
+  4m: {telescope: 4m, n_subapertures: 8, pixel_scale_arcsec: 0.5, fov_arcsec: 4.0}
+  8m: {telescope: 8m, n_subapertures: 16, pixel_scale_arcsec: 0.5, fov_arcsec: 5.0}
+  12m: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0}
+
+pyramid:
+  4m: {telescope: 4m, n_subapertures: 8}
+  8m: {telescope: 8m, n_subapertures: 16}
+  12m: {telescope: 12m, n_subapertures: 24}

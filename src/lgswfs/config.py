@@ -1,0 +1,169 @@
+"""Configuration: JSON-Schema validation with defaults, and the cross-key physical checks.
+
+:func:`validate_config` is what the Snakefile runs at start-up, before any job is scheduled, so a
+bad config fails with a message naming the key and nothing is written. The schema lives in
+``workflow/schemas/config.schema.yaml``.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+from jsonschema import Draft202012Validator, validators
+from jsonschema.exceptions import best_match
+
+from .deformable_mirror import DeformableMirror
+
+#: The schema when running from a source checkout.
+DEFAULT_SCHEMA = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; ``key`` is its dotted path."""
+
+    def __init__(self, key: str, message: str) -> None:
+        self.key = key
+        super().__init__(f"config key '{key}': {message}")
+
+
+def _with_defaults(validator_class: type) -> type:
+    """A validator class that fills ``default`` values of properties before validating them."""
+    validate_properties = validator_class.VALIDATORS["properties"]
+
+    def set_defaults(validator, properties, instance, schema):  # noqa: ANN001, ANN202
+        if isinstance(instance, dict):
+            for name, subschema in properties.items():
+                if isinstance(subschema, dict) and "default" in subschema:
+                    instance.setdefault(name, copy.deepcopy(subschema["default"]))
+        yield from validate_properties(validator, properties, instance, schema)
+
+    return validators.extend(validator_class, {"properties": set_defaults})
+
+
+_DefaultingValidator = _with_defaults(Draft202012Validator)
+
+
+def load_schema(path: str | Path | None = None) -> dict:
+    """Read the config schema (YAML)."""
+    with open(path or DEFAULT_SCHEMA) as fh:
+        return yaml.safe_load(fh)
+
+
+def _key(path: Iterable[Any]) -> str:
+    return ".".join(str(p) for p in path) or "<root>"
+
+
+def validate_config(config: Mapping, schema_path: str | Path | None = None) -> dict:
+    """Validate a configuration, fill its defaults and run the physical consistency checks.
+
+    Parameters
+    ----------
+    config : mapping
+        The configuration (as read from YAML).
+    schema_path : path, optional
+        Schema file; defaults to the repository's ``workflow/schemas/config.schema.yaml``.
+
+    Returns
+    -------
+    dict
+        A validated deep copy with defaults filled in.
+
+    Raises
+    ------
+    ConfigError
+        On the first problem found, naming the key (dotted path).
+    """
+    cfg = copy.deepcopy(dict(config))
+    schema = load_schema(schema_path)
+    validator = _DefaultingValidator(schema)
+    err = best_match(validator.iter_errors(cfg))  # filling defaults on the way
+    if err is not None:
+        path = list(err.absolute_path)
+        if err.validator == "additionalProperties":
+            extra = sorted(set(err.instance) - set(err.schema.get("properties", {})))
+            path = path + [extra[0]] if extra else path
+            raise ConfigError(_key(path), "unknown key (not in the schema)")
+        if err.validator == "required":
+            missing = err.message.split("'")[1] if "'" in err.message else "?"
+            raise ConfigError(_key(path + [missing]), "required key is missing")
+        raise ConfigError(_key(path), err.message)
+    check_consistency(cfg)
+    return cfg
+
+
+def check_consistency(cfg: Mapping) -> None:
+    """Cross-key physical checks that JSON Schema cannot express.
+
+    Raises
+    ------
+    ConfigError
+        Naming the offending key.
+    """
+    telescopes = cfg["telescopes"]
+    for name, tel in telescopes.items():
+        key = f"telescopes.{name}"
+        dm = DeformableMirror(
+            tel["diameter_m"],
+            tel["n_subapertures"],
+            tel["mechanical_coupling"],
+            tel["valid_actuator_margin"],
+        )
+        if tel["n_modes"] > dm.n_valid - 1:
+            raise ConfigError(
+                f"{key}.n_modes",
+                f"{tel['n_modes']} modes but the DM has only {dm.n_valid} valid actuators "
+                f"(at most {dm.n_valid - 1} modes, piston excluded)",
+            )
+    for family in ("shack_hartmann", "pyramid"):
+        for name, sensor in cfg.get(family, {}).items():
+            key = f"{family}.{name}"
+            if sensor["telescope"] not in telescopes:
+                raise ConfigError(
+                    f"{key}.telescope",
+                    f"unknown telescope '{sensor['telescope']}' (configured: {sorted(telescopes)})",
+                )
+    for name, sh in cfg.get("shack_hartmann", {}).items():
+        key = f"shack_hartmann.{name}"
+        if sh["fov_arcsec"] < sh["pixel_scale_arcsec"]:
+            raise ConfigError(
+                f"{key}.fov_arcsec",
+                f"field of view {sh['fov_arcsec']}″ is smaller than one pixel "
+                f"({sh['pixel_scale_arcsec']}″)",
+            )
+        w = sh["weighting"]
+        if w["kind"] == "image_gaussian" and "fwhm_arcsec" not in w:
+            raise ConfigError(f"{key}.weighting.fwhm_arcsec", "required for kind 'image_gaussian'")
+        if sh["centroiding"] == "cog" and w["kind"] != "none":
+            raise ConfigError(
+                f"{key}.weighting.kind", "CoG centroiding takes weighting kind 'none'"
+            )
+    lgs = cfg.get("lgs")
+    if lgs:
+        prof = lgs["sodium_profile"]
+        key = "lgs.sodium_profile"
+        if "bottom_km" in prof and prof["top_km"] <= prof["bottom_km"]:
+            raise ConfigError(f"{key}.top_km", "must be above bottom_km")
+        if prof["kind"] == "top_hat_peak" and not (
+            prof["bottom_km"] <= prof["peak_altitude_km"] <= prof["top_km"]
+        ):
+            raise ConfigError(f"{key}.peak_altitude_km", "must lie between bottom_km and top_km")
+        if prof["kind"] == "multi_peak" and not (
+            len(prof["altitudes_km"]) == len(prof["fwhms_km"]) == len(prof["weights"])
+        ):
+            raise ConfigError(
+                f"{key}.weights", "altitudes_km, fwhms_km and weights differ in length"
+            )
+
+
+def telescope_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice the ``modes`` stage of telescope ``name`` reads."""
+    return {
+        "telescope": name,
+        **cfg["telescopes"][name],
+        "atmosphere": {k: cfg["atmosphere"][k] for k in ("r0_m", "r0_wavelength_m", "L0_m")},
+        "wavelength_sensing_m": cfg["wavelength_sensing_m"],
+    }

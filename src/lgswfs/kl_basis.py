@@ -1,0 +1,230 @@
+"""Modal basis on the DM: tip, tilt, focus, then Karhunen-Loève modes of von Kármán turbulence.
+
+Method ("double diagonalisation", e.g. Gendron 1995; Ferreira et al. 2018):
+
+1. Influence matrix F on the pupil pixels (n_p × n_a, sparse) and the geometric covariance
+   G = Fᵀ F / n_p; the pupil inner product of two command vectors is ⟨c₁, c₂⟩ = c₁ᵀ G c₂.
+2. An orthonormal basis of the DM space, M = U S^(−1/2) from G = U S Uᵀ (Mᵀ G M = I).
+3. The turbulence covariance of the influence-function projections, C = Cov(Fᵀ φ / n_p), computed
+   in Fourier space: C[:, i] = Fᵀ (B ⊛ W_i) / n_p² with W_i the i-th influence function on the
+   pupil and B the von Kármán covariance function; the convolution is a zero-padded FFT, batched
+   over actuators, so the cost is n_a FFTs and memory stays O(n_a²) (no pixels × pixels matrix).
+4. The constant (piston) and Zernike tip, tilt and focus projected onto the DM space, orthonormalised
+   (Gram-Schmidt in that order): tip, tilt and focus are modes 1-3.
+5. KL modes: eigenvectors of the turbulence covariance Mᵀ C M in the complement of those four
+   directions, by decreasing variance.
+
+Every mode is orthonormal on the pupil (1 rad RMS, zero mean) to rounding, whatever the accuracy of
+C, because orthonormality comes from G. Phase in rad at the wavelength of r0 passed in.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+import scipy.sparse as sp
+from tqdm.auto import tqdm
+
+from .deformable_mirror import DeformableMirror
+from .pupil import PupilGrid
+from .turbulence import phase_covariance, phase_variance
+from .zernike import zernike
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ModalBasis:
+    """A modal basis expressed as DM commands.
+
+    Attributes
+    ----------
+    m2c : numpy.ndarray
+        Modal-to-command matrix, shape (n_actuators, n_modes): commands (rad of peak influence)
+        producing each mode at 1 rad RMS on the pupil.
+    variance : numpy.ndarray
+        Turbulence variance of each mode's coefficient, rad², shape (n_modes,).
+    kind : list of str
+        "tip", "tilt", "focus" then "KL" for every other mode.
+    """
+
+    m2c: np.ndarray
+    variance: np.ndarray
+    kind: list[str]
+
+
+def influence_covariance(
+    F: sp.spmatrix,
+    mask: np.ndarray,
+    pixel_size: float,
+    r0: float,
+    L0: float,
+    chunk: int = 32,
+    workers: int | None = None,
+    progress: bool = True,
+) -> np.ndarray:
+    """Turbulence covariance of the influence-function projections, C = Cov(Fᵀ φ / n_p).
+
+    The covariance kernel used is B(r) − B(0) = −D(r)/2: it differs from B by a constant, which
+    changes C only along the piston direction (removed from every mode) and keeps the FFT
+    convolution well conditioned.
+
+    Parameters
+    ----------
+    F : scipy.sparse matrix
+        Influence functions on the pupil pixels, shape (n_p, n_a), rows in C order of ``mask``.
+    mask : numpy.ndarray of bool
+        Pupil, shape (n, n).
+    pixel_size : float
+        Pupil pixel, m.
+    r0, L0 : float
+        Fried parameter and outer scale, m.
+    chunk : int
+        Actuators per FFT batch.
+    workers : int, optional
+        FFT threads.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    numpy.ndarray
+        C, rad², shape (n_a, n_a), symmetric.
+    """
+    n = mask.shape[0]
+    n_p = int(mask.sum())
+    n_a = F.shape[1]
+    N2 = 2 * n
+    lag = np.minimum(np.arange(N2), N2 - np.arange(N2)) * pixel_size
+    kernel = phase_covariance(np.hypot(lag[:, None], lag[None, :]), r0, L0) - phase_variance(r0, L0)
+    kernel_ft = scipy.fft.rfft2(kernel, workers=workers)
+    rows = np.flatnonzero(mask.ravel())
+    F = sp.csc_matrix(F)
+    FT = F.T.tocsr()
+    C = np.empty((n_a, n_a))
+    starts = range(0, n_a, chunk)
+    for start in tqdm(starts, desc="influence covariance", disable=not progress, mininterval=2):
+        stop = min(start + chunk, n_a)
+        block = np.zeros((stop - start, n * n))
+        block[:, rows] = F[:, start:stop].toarray().T
+        spec = scipy.fft.rfft2(block.reshape(-1, n, n), s=(N2, N2), workers=workers)
+        spec *= kernel_ft
+        conv = scipy.fft.irfft2(spec, s=(N2, N2), workers=workers)[:, :n, :n]
+        C[:, start:stop] = FT @ conv.reshape(stop - start, -1)[:, rows].T
+    C /= n_p**2
+    return 0.5 * (C + C.T)
+
+
+def kl_basis(
+    dm: DeformableMirror,
+    grid: PupilGrid,
+    r0: float,
+    L0: float,
+    n_modes: int,
+    rcond: float = 1e-9,
+    workers: int | None = None,
+    progress: bool = True,
+) -> ModalBasis:
+    """Tip, tilt, focus and von Kármán KL modes on ``dm``, orthonormal on ``grid``'s pupil.
+
+    Parameters
+    ----------
+    dm : DeformableMirror
+        The mirror.
+    grid : PupilGrid
+        Pupil sampling on which the modes are orthonormal.
+    r0, L0 : float
+        Fried parameter and outer scale, m, at the wavelength of the phase.
+    n_modes : int
+        Number of modes including tip, tilt and focus (≤ valid actuators − 1).
+    rcond : float
+        DM-space directions with G eigenvalue below rcond · max are discarded (invisible in
+        the pupil).
+    workers : int, optional
+        FFT threads.
+    progress : bool
+        Show progress bars.
+
+    Returns
+    -------
+    ModalBasis
+        Commands, variances (rad²) and kinds of the modes.
+    """
+    mask = grid.mask()
+    n_p = int(mask.sum())
+    x, y = grid.meshgrid()
+    F = dm.influence_matrix(grid.coordinates, mask)
+    n_a = F.shape[1]
+    if not 4 <= n_modes <= n_a - 1:
+        raise ValueError(
+            f"n_modes = {n_modes} must be between 4 and valid actuators − 1 = {n_a - 1}"
+        )
+    log.info("KL basis: %d valid actuators, %d pupil pixels, %d modes", n_a, n_p, n_modes)
+
+    G = (F.T @ F).toarray() / n_p
+    s, U = scipy.linalg.eigh(G, driver="evd")
+    keep = s > rcond * s.max()
+    M = U[:, keep] / np.sqrt(s[keep])  # Mᵀ G M = I
+    rank = int(keep.sum())
+    if n_modes > rank - 1:
+        raise ValueError(f"n_modes = {n_modes} exceeds the DM rank seen by the pupil ({rank}) − 1")
+
+    radius = grid.diameter / 2
+    Z = np.stack([zernike(j, x[mask], y[mask], radius) for j in (1, 2, 3, 4)], axis=1)
+    Q = M.T @ (F.T @ Z) / n_p  # projections of piston/tip/tilt/focus on the orthonormal basis
+    Qo, R = np.linalg.qr(Q)
+    Qo *= np.sign(np.diag(R))  # positive correlation with the Zernike polynomial
+
+    log.info("turbulence covariance of the influence functions (Fourier space)")
+    C = influence_covariance(F, mask, grid.pixel_size, r0, L0, workers=workers, progress=progress)
+    Cb = M.T @ (C @ M)
+    del C
+    # (I − QQᵀ) Cb (I − QQᵀ) by rank-4 updates, O(n²) instead of two O(n³) products
+    CQ = Cb @ Qo
+    Cp = Cb - CQ @ Qo.T - Qo @ CQ.T + Qo @ (Qo.T @ CQ) @ Qo.T
+    n_kl = n_modes - 3
+    log.info("KL diagonalisation (%d × %d)", rank, rank)
+    lam, V = scipy.linalg.eigh(Cp, driver="evd", overwrite_a=True)  # evd: much faster than a subset
+    lam, V = lam[::-1][:n_kl], V[:, ::-1][:, :n_kl]
+
+    ttf = Qo[:, 1:4]
+    m2c = M @ np.concatenate([ttf, V], axis=1)
+    # deterministic signs for KL modes: the largest command is positive
+    big = np.argmax(np.abs(m2c[:, 3:]), axis=0)
+    m2c[:, 3:] *= np.sign(m2c[big, np.arange(3, n_modes)])
+    variance = np.concatenate([np.einsum("ik,ij,jk->k", ttf, Cb, ttf), lam])
+    kind = ["tip", "tilt", "focus"] + ["KL"] * n_kl
+    return ModalBasis(m2c=m2c, variance=variance, kind=kind)
+
+
+def evaluate_modes(
+    m2c: np.ndarray, dm: DeformableMirror, grid: PupilGrid, modes: slice | np.ndarray = slice(None)
+) -> np.ndarray:
+    """Phase of selected modes on a pupil grid.
+
+    Parameters
+    ----------
+    m2c : numpy.ndarray
+        Modal-to-command matrix, shape (n_actuators, n_modes).
+    dm : DeformableMirror
+        The mirror the commands drive.
+    grid : PupilGrid
+        Where to evaluate (any sampling).
+    modes : slice or index array
+        Which modes.
+
+    Returns
+    -------
+    numpy.ndarray
+        Phase, rad, shape (n_selected, n, n), zero outside the pupil.
+    """
+    mask = grid.mask()
+    F = dm.influence_matrix(grid.coordinates, mask)
+    phase_pupil = F @ m2c[:, modes]
+    out = np.zeros((phase_pupil.shape[1], grid.n_pixels, grid.n_pixels))
+    out[:, mask] = phase_pupil.T
+    return out

@@ -1,0 +1,82 @@
+"""Photometry: photons per frame from a guide-star magnitude.
+
+N_ph = ZP · 10^(−0.4 m) · A · T_frame · throughput, with the Na-band zero point of OOMAO/OOPAO,
+ZP = 3.3e12 / 368 ≈ 8.96e9 photons/s/m² (paper Table 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: Zero point of the sodium band (photons/s/m² for magnitude 0), paper Table 1.
+ZERO_POINT_PHOTONS_PER_S_PER_M2 = 8.96e9
+
+
+def collecting_area(diameter: float, central_obstruction: float = 0.0) -> float:
+    """Collecting area of a circular telescope.
+
+    Parameters
+    ----------
+    diameter : float
+        Pupil diameter, m.
+    central_obstruction : float
+        Obstruction diameter as a fraction of ``diameter`` (0 ≤ ε < 1).
+
+    Returns
+    -------
+    float
+        Area, m².
+    """
+    if diameter <= 0:
+        raise ValueError(f"diameter must be positive, got {diameter}")
+    if not 0.0 <= central_obstruction < 1.0:
+        raise ValueError(f"central_obstruction must be in [0, 1), got {central_obstruction}")
+    return float(np.pi * diameter**2 / 4.0 * (1.0 - central_obstruction**2))
+
+
+def photons_per_frame(
+    magnitude: ArrayLike,
+    area_m2: float,
+    frame_rate_hz: float,
+    zero_point: float = ZERO_POINT_PHOTONS_PER_S_PER_M2,
+    throughput: float = 1.0,
+) -> np.ndarray:
+    """Photons collected per frame on the full pupil.
+
+    Parameters
+    ----------
+    magnitude : array_like
+        Guide-star magnitude(s) in the sensing band.
+    area_m2 : float
+        Collecting area, m².
+    frame_rate_hz : float
+        Frame rate, Hz (exposure = 1 / frame_rate_hz).
+    zero_point : float
+        Photons/s/m² of a magnitude-0 star.
+    throughput : float
+        End-to-end transmission (0, 1].
+
+    Returns
+    -------
+    numpy.ndarray
+        Photons per frame, same shape as ``magnitude``.
+    """
+    if frame_rate_hz <= 0:
+        raise ValueError(f"frame_rate_hz must be positive, got {frame_rate_hz}")
+    if not 0.0 < throughput <= 1.0:
+        raise ValueError(f"throughput must be in (0, 1], got {throughput}")
+    m = np.asarray(magnitude, dtype=float)
+    return zero_point * 10.0 ** (-0.4 * m) * area_m2 * throughput / frame_rate_hz
+
+
+def magnitude_from_photons(
+    n_photons: ArrayLike,
+    area_m2: float,
+    frame_rate_hz: float,
+    zero_point: float = ZERO_POINT_PHOTONS_PER_S_PER_M2,
+    throughput: float = 1.0,
+) -> np.ndarray:
+    """Inverse of :func:`photons_per_frame`: magnitude giving ``n_photons`` per frame."""
+    n = np.asarray(n_photons, dtype=float)
+    return -2.5 * np.log10(n * frame_rate_hz / (zero_point * area_m2 * throughput))

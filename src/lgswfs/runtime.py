@@ -1,0 +1,50 @@
+"""What a pipeline script needs around a stage: logging to the rule's log file, thread counts."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+import time
+from collections.abc import Iterator
+
+
+@contextlib.contextmanager
+def logged(log_path: str | os.PathLike | None, name: str) -> Iterator[logging.Logger]:
+    """Send logging and stderr (tqdm progress bars) to ``log_path`` for the duration of a stage.
+
+    Parameters
+    ----------
+    log_path : path-like or None
+        The rule's log file; None logs to stderr.
+    name : str
+        Name of the stage, for the log lines.
+
+    Yields
+    ------
+    logging.Logger
+        Logger of the stage.
+    """
+    stream = open(log_path, "w", buffering=1) if log_path else sys.stderr  # noqa: SIM115
+    old_stderr = sys.stderr
+    sys.stderr = stream
+    handler = logging.StreamHandler(stream)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    root.addHandler(handler)
+    root.setLevel(logging.INFO)
+    logger = logging.getLogger(f"lgswfs.{name}")
+    t0 = time.perf_counter()
+    logger.info("start")
+    try:
+        yield logger
+        logger.info("done in %.1f s", time.perf_counter() - t0)
+    except BaseException:
+        logger.exception("failed after %.1f s", time.perf_counter() - t0)
+        raise
+    finally:
+        root.removeHandler(handler)
+        sys.stderr = old_stderr
+        if log_path:
+            stream.close()

@@ -1,0 +1,233 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: lgswfs configuration
+description: >
+  Configuration of the lgswfs pipeline. Units are in the key names. Defaults are filled in at
+  start-up; unknown keys are refused. Cross-key checks (a sensor's telescope exists, more modes
+  than actuators, a field of view smaller than a pixel, ...) are in lgswfs.config.check_consistency.
+type: object
+additionalProperties: false
+required: [telescopes]
+properties:
+  seed:
+    type: integer
+    minimum: 0
+    default: 20240601
+    description: seed of every random generator of the pipeline
+  wavelength_sensing_m:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1.0e-4
+    default: 5.89e-7
+  wavelength_science_m:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1.0e-4
+    default: 5.89e-7
+  photometry:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      zero_point_photons_per_s_per_m2: {type: number, exclusiveMinimum: 0, default: 8.96e+9}
+      throughput: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0}
+      frame_rate_hz: {type: number, exclusiveMinimum: 0, default: 1000.0}
+  detector:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      ron_electrons:
+        type: number
+        minimum: 0
+        default: 2.0
+        description: read-out noise, e-/pixel/frame (Gaussian)
+  atmosphere:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      r0_m: {type: number, exclusiveMinimum: 0, default: 0.15}
+      r0_wavelength_m: {type: number, exclusiveMinimum: 0, default: 5.0e-7}
+      L0_m: {type: number, exclusiveMinimum: 0, default: 25.0}
+      layer_altitude_m: {type: number, minimum: 0, default: 0.0}
+      wind_speed_m_per_s: {type: number, minimum: 0, default: 0.0}
+  telescopes:
+    type: object
+    minProperties: 1
+    propertyNames: {$ref: "#/$defs/name"}
+    additionalProperties: {$ref: "#/$defs/telescope"}
+  ngs:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      zenith_angle_deg: {type: number, minimum: 0, maximum: 60, default: 0.0}
+      magnitudes:
+        $ref: "#/$defs/magnitudes"
+        default: [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16]
+  lgs:
+    $ref: "#/$defs/lgs"
+    default: {}
+  shack_hartmann:
+    type: object
+    default: {}
+    propertyNames: {$ref: "#/$defs/name"}
+    additionalProperties: {$ref: "#/$defs/shack_hartmann"}
+  pyramid:
+    type: object
+    default: {}
+    propertyNames: {$ref: "#/$defs/name"}
+    additionalProperties: {$ref: "#/$defs/pyramid"}
+  loop:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      gain: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.3}
+      delay_frames: {type: integer, minimum: 0, maximum: 10, default: 2}
+      noise_propagation:
+        description: "'transfer_function' (computed from gain and delay) or a fixed factor δ"
+        default: transfer_function
+        oneOf:
+          - {const: transfer_function}
+          - {type: number, exclusiveMinimum: 0}
+
+$defs:
+  name:
+    type: string
+    pattern: "^[A-Za-z0-9][A-Za-z0-9_]*$"
+  magnitudes:
+    type: array
+    minItems: 1
+    items: {type: number, minimum: -5, maximum: 30}
+  telescope:
+    type: object
+    additionalProperties: false
+    required: [diameter_m, n_subapertures, n_modes]
+    properties:
+      diameter_m: {type: number, exclusiveMinimum: 0, maximum: 100}
+      central_obstruction: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0}
+      n_subapertures:
+        type: integer
+        minimum: 2
+        description: DM in Fried geometry, n_subapertures + 1 actuators across
+      mechanical_coupling: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.35}
+      valid_actuator_margin:
+        type: number
+        minimum: 0
+        maximum: 3
+        default: 0.3
+        description: valid actuators lie within D/2 + margin * pitch
+      n_modes:
+        type: integer
+        minimum: 4
+        description: tip, tilt, focus and KL modes
+      pixels_per_subaperture:
+        type: integer
+        minimum: 2
+        maximum: 32
+        default: 8
+        description: pupil sampling of the modal basis
+  sodium_profile:
+    type: object
+    required: [kind]
+    properties:
+      kind: {enum: [top_hat_peak, top_hat, gaussian, multi_peak]}
+      n_altitudes: {type: integer, minimum: 3, default: 41}
+    allOf:
+      - if: {properties: {kind: {const: top_hat_peak}}}
+        then:
+          additionalProperties: false
+          required: [bottom_km, top_km, peak_altitude_km, peak_fwhm_km, peak_fraction]
+          properties:
+            kind: true
+            n_altitudes: true
+            bottom_km: {type: number, exclusiveMinimum: 0}
+            top_km: {type: number, exclusiveMinimum: 0}
+            peak_altitude_km: {type: number, exclusiveMinimum: 0}
+            peak_fwhm_km: {type: number, exclusiveMinimum: 0}
+            peak_fraction: {type: number, minimum: 0, maximum: 1}
+      - if: {properties: {kind: {const: top_hat}}}
+        then:
+          additionalProperties: false
+          required: [bottom_km, top_km]
+          properties:
+            kind: true
+            n_altitudes: true
+            bottom_km: {type: number, exclusiveMinimum: 0}
+            top_km: {type: number, exclusiveMinimum: 0}
+      - if: {properties: {kind: {const: gaussian}}}
+        then:
+          additionalProperties: false
+          required: [altitude_km, fwhm_km]
+          properties:
+            kind: true
+            n_altitudes: true
+            altitude_km: {type: number, exclusiveMinimum: 0}
+            fwhm_km: {type: number, exclusiveMinimum: 0}
+      - if: {properties: {kind: {const: multi_peak}}}
+        then:
+          additionalProperties: false
+          required: [altitudes_km, fwhms_km, weights]
+          properties:
+            kind: true
+            n_altitudes: true
+            altitudes_km: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+            fwhms_km: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+            weights: {type: array, minItems: 1, items: {type: number, minimum: 0}}
+  lgs:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      zenith_angle_deg: {type: number, minimum: 0, maximum: 60, default: 0.0}
+      magnitudes:
+        $ref: "#/$defs/magnitudes"
+        default: [5, 6, 7, 8, 9, 10, 11, 12, 13, 14]
+      n_samples: {type: integer, minimum: 1, default: 10000}
+      beam_fwhm_arcsec: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0}
+      return_inverse_square: {type: boolean, default: true}
+      launch:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          position_angle_deg: {type: number, minimum: -360, maximum: 360, default: -90.0}
+          radius_fraction:
+            type: number
+            minimum: 0
+            maximum: 2
+            default: 1.0
+            description: launcher distance from the pupil centre in pupil radii (1 = side launch)
+      sodium_profile:
+        $ref: "#/$defs/sodium_profile"
+        default: {kind: top_hat_peak, bottom_km: 80.0, top_km: 100.0, peak_altitude_km: 90.0,
+                  peak_fwhm_km: 1.0, peak_fraction: 0.3, n_altitudes: 41}
+  shack_hartmann:
+    type: object
+    additionalProperties: false
+    required: [telescope, n_subapertures, pixel_scale_arcsec, fov_arcsec]
+    properties:
+      telescope: {$ref: "#/$defs/name"}
+      n_subapertures: {type: integer, minimum: 1}
+      pixel_scale_arcsec: {type: number, exclusiveMinimum: 0}
+      fov_arcsec: {type: number, exclusiveMinimum: 0}
+      centroiding: {enum: [cog, wcog], default: wcog}
+      weighting:
+        type: object
+        additionalProperties: false
+        default: {kind: image_gaussian, fwhm_arcsec: 1.0}
+        required: [kind]
+        properties:
+          kind:
+            enum: [image_gaussian, image, none]
+            description: noiseless image ⊗ Gaussian, the noiseless image itself, or uniform (CoG)
+          fwhm_arcsec: {type: number, exclusiveMinimum: 0}
+  pyramid:
+    type: object
+    additionalProperties: false
+    required: [telescope, n_subapertures]
+    properties:
+      telescope: {$ref: "#/$defs/name"}
+      n_subapertures: {type: integer, minimum: 2}
+      modulation_lambda_over_d: {type: number, minimum: 0, default: 4.0}

@@ -1,0 +1,12 @@
+"""Rule `plot_modes`: figure of a modal basis."""
+
+from lgswfs.datasets import open_dataset
+from lgswfs.runtime import logged
+from lgswfs.stages import modes
+
+with logged(snakemake.log[0], "plot_modes"):  # noqa: F821
+    modes.plot(
+        open_dataset(snakemake.input[0]),  # noqa: F821
+        snakemake.output[0],  # noqa: F821
+        telescope=snakemake.wildcards.telescope,  # noqa: F821
+    )
