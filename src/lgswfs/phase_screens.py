@@ -3,8 +3,11 @@
 The FFT method (McGlamery 1976) draws complex Gaussian Fourier coefficients with variance
 Φ(f) Δf² on the screen's frequency grid; it misses the power below Δf = 1/(N dx). The
 subharmonic method (Lane, Glindemann & Dainty 1992) adds, for levels p = 1…P, the 8 frequencies
-(m, n) Δf / 3^p, (m, n) ∈ {−1, 0, 1}² \\ (0, 0), with variance Φ Δf_p². The real and imaginary parts
-of one complex draw are two independent screens.
+(m, n) Δf / 3^p, (m, n) ∈ {−1, 0, 1}² \\ (0, 0), with variance Φ Δf_p². The power above Nyquist is
+folded back (the pixels are point samples), so the structure function is right at one pixel.
+A screen is periodic: its structure function falls short of the theory at lags approaching half
+its size, so draw screens a few times larger than the largest separation of interest and crop.
+The real and imaginary parts of one complex draw are two independent screens.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ def phase_screens(
     n_screens: int,
     rng: np.random.Generator,
     subharmonic_levels: int = 3,
+    aliases: int = 4,
     workers: int | None = None,
 ) -> np.ndarray:
     """Independent von Kármán phase screens.
@@ -41,6 +45,8 @@ def phase_screens(
         Source of randomness (seed it from the config).
     subharmonic_levels : int
         Number of subharmonic levels P (0 disables the low-order correction).
+    aliases : int
+        Aliased spectral copies folded in along each axis (0: the PSD truncated at Nyquist).
     workers : int, optional
         Threads for the FFT.
 
@@ -56,7 +62,15 @@ def phase_screens(
     df = 1.0 / (n * pixel_size)
     f1 = scipy.fft.fftfreq(n, pixel_size)
     fx, fy = np.meshgrid(f1, f1, indexing="xy")
-    amplitude = np.sqrt(phase_psd(np.hypot(fx, fy), r0, L0)) * df
+    # The pixels are point samples of a continuous field: their spectrum is the PSD folded over
+    # the sampling frequency (aliased power beyond Nyquist), which makes lag statistics exact on
+    # the lattice instead of short of the high-frequency power.
+    fs = 1.0 / pixel_size
+    psd = np.zeros_like(fx)
+    for kx in range(-aliases, aliases + 1):
+        for ky in range(-aliases, aliases + 1):
+            psd += phase_psd(np.hypot(fx + kx * fs, fy + ky * fs), r0, L0)
+    amplitude = np.sqrt(psd) * df
     amplitude[0, 0] = 0.0  # no piston
     n_complex = (n_screens + 1) // 2
     coeffs = rng.standard_normal((n_complex, n, n)) + 1j * rng.standard_normal((n_complex, n, n))

@@ -1,0 +1,30 @@
+"""Shared fixtures: small telescopes whose modal bases take a second to compute."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from lgswfs.deformable_mirror import DeformableMirror
+from lgswfs.kl_basis import kl_basis
+from lgswfs.pupil import PupilGrid
+from lgswfs.turbulence import r0_at_wavelength
+
+REPO = Path(__file__).resolve().parents[1]
+R0_SENSING = r0_at_wavelength(0.15, 500e-9, 589e-9)
+L0 = 25.0
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def basis_8m():
+    """The paper's 8 m case (17×17 DM, 200 modes) at 4 pixels per subaperture."""
+    dm = DeformableMirror(8.0, 16, 0.35, 0.3)
+    grid = PupilGrid(8.0, 16 * 4)
+    basis = kl_basis(dm, grid, R0_SENSING, L0, 200, progress=False)
+    return dm, grid, basis

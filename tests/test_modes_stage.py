@@ -1,0 +1,55 @@
+"""Stage `modes`: dataset contents and rebuilding modes on other grids from it."""
+
+import numpy as np
+import pytest
+
+from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.stages import modes
+
+CFG = {
+    "telescope": "4m",
+    "diameter_m": 4.0,
+    "central_obstruction": 0.0,
+    "n_subapertures": 8,
+    "mechanical_coupling": 0.35,
+    "valid_actuator_margin": 0.3,
+    "n_modes": 30,
+    "pixels_per_subaperture": 6,
+    "atmosphere": {"r0_m": 0.15, "r0_wavelength_m": 5e-7, "L0_m": 25.0},
+    "wavelength_sensing_m": 5.89e-7,
+}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    ds = modes.compute(CFG, progress=False)
+    path = tmp_path_factory.mktemp("modes") / "4m.nc"
+    write_dataset(ds, path, stage="modes", config_slice=CFG, model=modes.MODEL)
+    return open_dataset(path)
+
+
+def test_contract(dataset):
+    assert missing_attributes(dataset) == []
+    assert dataset.sizes["mode"] == 30 and dataset.sizes["x"] == 48
+    assert dataset.sizes["actuator"] == modes.mirror(dataset).n_valid
+    assert list(dataset["mode_kind"].values[:4]) == ["tip", "tilt", "focus", "KL"]
+
+
+def test_modes_from_file_are_orthonormal(dataset):
+    maps = modes.mode_maps(dataset)
+    mask = dataset["pupil"].values.astype(bool)
+    A = maps[:, mask]
+    assert np.abs(A @ A.T / mask.sum() - np.eye(30)).max() < 1e-6
+
+
+def test_modes_on_a_finer_grid_stay_nearly_orthonormal(dataset):
+    """On another sampling the pupil edge is discretised differently: orthonormal to ~1 %."""
+    maps = modes.mode_maps(dataset, pixels_per_subaperture=16)
+    mask = modes.pupil_grid(dataset, 16).mask()
+    A = maps[:, mask]
+    assert np.abs(A @ A.T / mask.sum() - np.eye(30)).max() < 0.02
+
+
+def test_variance_is_rad2_at_sensing_wavelength(dataset):
+    assert dataset["turbulence_variance"].attrs["units"] == "rad2"
+    assert dataset.attrs["r0_sensing_m"] == pytest.approx(0.15 * (589 / 500) ** 1.2)
