@@ -211,7 +211,11 @@ def plot(ds: xr.Dataset, path: str, telescope: str = "") -> None:
     ax = fig.add_subplot(gs[:, :2])
     ax.loglog(j, var, ".", ms=3, label="modes of this basis")
     kl = j >= 4
-    ref = var[kl][min(20, kl.sum() - 1)] * (j[kl] / j[kl][min(20, kl.sum() - 1)]) ** (-11 / 6)
+    # amplitude of the j^(-11/6) trend fitted (in log) over the upper half of the KL range, where
+    # the outer scale no longer matters
+    fit = kl & (j >= n // 2)
+    amp = np.exp(np.mean(np.log(var[fit]) + 11 / 6 * np.log(j[fit])))
+    ref = amp * j[kl] ** (-11 / 6)
     ax.loglog(j[kl], ref, "k--", lw=1, label=r"$\propto j^{-11/6}$ (Kolmogorov)")
     ax.set_xlabel("mode number j")
     ax.set_ylabel(
