@@ -1,0 +1,184 @@
+"""Centroiding as a matrix: CoG and weighted CoG of Shack-Hartmann images (paper Eq. 6-8).
+
+For subaperture k with pixel positions (x_p, y_p) (arcsec), weights W_kp and the noiseless
+reference image I0 (normalised by the flux of the whole pupil, I/N_ph),
+
+    s_x,k = g_x,k Σ_p W_kp (x_p − c_x,k) I_p / S_k,   S_k = Σ_p W_kp I0_kp,
+    c_x,k = Σ_p W_kp x_p I0_kp / S_k                   (the reference centroid),
+
+and likewise along y. The denominator is frozen at its noiseless value (the paper's assumption
+that the share of light of each subaperture is constant), so the centroids are linear in I:
+s = M (I/N_ph), with M sparse, shape (2 n_sub, n_sub n_pix²), rows x-slopes then y-slopes,
+columns in the C order of the image stack [subaperture, y, x]. M I0 = 0 by construction. The
+optical gains g make the response to a known tilt unitary (Thomas et al. 2006); slopes are in
+arcsec.
+
+Noise (paper App. A): with ⟨n nᵀ⟩ = Σ_RON²/N_ph² 𝟙 for read-out noise and diag(I0)/N_ph for
+photon noise, the centroid covariances are Σ_RON²/N_ph² M Mᵀ and M diag(I0) Mᵀ / N_ph. Both are
+block diagonal (one 2 × 2 block per subaperture); :func:`covariance_blocks` returns the blocks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.ndimage import convolve
+
+from .lgs import FWHM_TO_SIGMA
+
+
+def weighting(
+    reference: np.ndarray, kind: str, pixel_scale_arcsec: float, fwhm_arcsec: float | None = None
+) -> np.ndarray:
+    """Weighting masks of the WCoG.
+
+    Parameters
+    ----------
+    reference : numpy.ndarray
+        Noiseless images, shape (n_sub, n_pix, n_pix).
+    kind : {"image_gaussian", "image", "none"}
+        Noiseless image convolved with a Gaussian of ``fwhm_arcsec``; the noiseless image; or
+        uniform weights (plain CoG).
+    pixel_scale_arcsec : float
+        Detector pixel, arcsec.
+    fwhm_arcsec : float, optional
+        FWHM of the Gaussian for ``image_gaussian``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Weights, shape of ``reference``, each subaperture's maximum scaled to 1.
+    """
+    ref = np.asarray(reference, dtype=float)
+    if kind == "none":
+        return np.ones_like(ref)
+    if kind == "image":
+        w = ref.copy()
+    elif kind == "image_gaussian":
+        if fwhm_arcsec is None:
+            raise ValueError("image_gaussian weighting needs fwhm_arcsec")
+        s = fwhm_arcsec * FWHM_TO_SIGMA / pixel_scale_arcsec  # pixels
+        half = int(np.ceil(4 * s))
+        u = np.arange(-half, half + 1)
+        g = np.exp(-0.5 * (u / s) ** 2)
+        g2 = np.outer(g, g)[None] / g.sum() ** 2
+        w = convolve(ref, g2, mode="constant", cval=0.0)
+    else:
+        raise ValueError(f"unknown weighting kind '{kind}'")
+    w = np.clip(w, 0.0, None)
+    peak = w.max(axis=(1, 2), keepdims=True)
+    return w / np.where(peak > 0, peak, 1.0)
+
+
+@dataclass(frozen=True)
+class Centroider:
+    """A linear (W)CoG: the sparse matrix M and what it was built from.
+
+    Attributes
+    ----------
+    matrix : scipy.sparse.csr_matrix
+        M, shape (2 n_sub, n_sub n_pix²): slopes (arcsec) from images normalised by N_ph.
+    reference_centroid : numpy.ndarray
+        c_k, arcsec, shape (n_sub, 2) (x, y) of the weighted reference image.
+    gains : numpy.ndarray
+        Optical gains g_k, shape (n_sub, 2), applied in ``matrix``.
+    """
+
+    matrix: sp.csr_matrix
+    reference_centroid: np.ndarray
+    gains: np.ndarray
+
+    @property
+    def n_subapertures(self) -> int:
+        return int(self.gains.shape[0])
+
+    def slopes(self, images: np.ndarray) -> np.ndarray:
+        """Slopes (arcsec), shape (…, 2 n_sub), of images (…, n_sub, n_pix, n_pix) in I/N_ph."""
+        flat = np.asarray(images).reshape(images.shape[:-3] + (-1,))
+        return (self.matrix @ flat.reshape(-1, flat.shape[-1]).T).T.reshape(
+            images.shape[:-3] + (-1,)
+        )
+
+    def with_gains(self, gains: np.ndarray) -> Centroider:
+        """The same centroider with optical gains ``gains`` (n_sub, 2) replacing the current ones."""
+        n = self.n_subapertures
+        scale = np.concatenate([gains[:, 0] / self.gains[:, 0], gains[:, 1] / self.gains[:, 1]])
+        assert scale.size == 2 * n
+        return Centroider(sp.diags(scale) @ self.matrix, self.reference_centroid, np.array(gains))
+
+
+def centroider(
+    reference: np.ndarray,
+    weights: np.ndarray,
+    pixel_scale_arcsec: float,
+    gains: np.ndarray | None = None,
+) -> Centroider:
+    """Build the centroiding matrix M.
+
+    Parameters
+    ----------
+    reference : numpy.ndarray
+        Noiseless images I0 / N_ph, shape (n_sub, n_pix, n_pix).
+    weights : numpy.ndarray
+        Weighting masks, same shape (ones for CoG).
+    pixel_scale_arcsec : float
+        Detector pixel, arcsec; pixel centres at (j − (n_pix − 1)/2) × pixel.
+    gains : numpy.ndarray, optional
+        Optical gains (n_sub, 2); default 1.
+
+    Returns
+    -------
+    Centroider
+    """
+    ref = np.asarray(reference, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    n_sub, npx, _ = ref.shape
+    c = (np.arange(npx) - (npx - 1) / 2) * pixel_scale_arcsec
+    X = np.broadcast_to(c[None, None, :], ref.shape)
+    Y = np.broadcast_to(c[None, :, None], ref.shape)
+    S = (w * ref).sum(axis=(1, 2))
+    if np.any(S <= 0):
+        raise ValueError(f"{int((S <= 0).sum())} subapertures have no weighted reference flux")
+    cx = (w * ref * X).sum(axis=(1, 2)) / S
+    cy = (w * ref * Y).sum(axis=(1, 2)) / S
+    g = np.ones((n_sub, 2)) if gains is None else np.asarray(gains, dtype=float)
+    mx = g[:, 0, None, None] * w * (X - cx[:, None, None]) / S[:, None, None]
+    my = g[:, 1, None, None] * w * (Y - cy[:, None, None]) / S[:, None, None]
+    npix2 = npx * npx
+    cols = np.arange(n_sub * npix2)
+    rows_x = np.repeat(np.arange(n_sub), npix2)
+    data = np.concatenate([mx.ravel(), my.ravel()])
+    rows = np.concatenate([rows_x, rows_x + n_sub])
+    M = sp.csr_matrix(
+        (data, (rows, np.concatenate([cols, cols]))), shape=(2 * n_sub, n_sub * npix2)
+    )
+    M.eliminate_zeros()
+    return Centroider(M, np.stack([cx, cy], axis=1), g)
+
+
+def covariance_blocks(cent: Centroider, reference: np.ndarray | None = None) -> np.ndarray:
+    """Per-subaperture 2 × 2 blocks of M Mᵀ (reference None) or M diag(I0) Mᵀ.
+
+    Multiply by Σ_RON²/N_ph² (read-out noise) or 1/N_ph (photon noise) to get centroid
+    covariances in arcsec².
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n_sub, 2, 2), arcsec² (per unit of the factor above); [k, 0, 0] is x, [k, 1, 1] y.
+    """
+    n = cent.n_subapertures
+    M = cent.matrix
+    if reference is not None:
+        M2 = M.multiply(np.asarray(reference, dtype=float).ravel()[None, :]).tocsr()
+    else:
+        M2 = M
+    prod = (M2 @ M.T).tocsr()
+    idx = np.arange(n)
+    out = np.empty((n, 2, 2))
+    out[:, 0, 0] = prod[idx, idx].A1
+    out[:, 1, 1] = prod[idx + n, idx + n].A1
+    out[:, 0, 1] = out[:, 1, 0] = prod[idx, idx + n].A1
+    return out

@@ -1,0 +1,73 @@
+"""Noise sensitivities of a linear wavefront sensor (paper Eq. 3, 9, 10; Chambouleyron et al. 2023).
+
+With the reconstructor G⁺ from the normalised detector signal to modes, G⁺ = D⁺ M for the SH
+(D⁺ for the pyramid, whose signal is the reduced intensity itself):
+
+    s_RON(φ_i) = sqrt(N_sap / (G⁺ G⁺ᵀ)_ii),     s_γ(φ_i) = 1 / sqrt((G⁺ diag(I0) G⁺ᵀ)_ii),
+
+and the phase variance per frame σ²_RON = Σ_i N_sap Σ_RON² / (N_ph² s_RON²),
+σ²_γ = Σ_i 1 / (N_ph s_γ²). For the SH, G⁺ never needs to be formed: G⁺ G⁺ᵀ = D⁺ (M Mᵀ) D⁺ᵀ and
+M Mᵀ, M diag(I0) Mᵀ are block diagonal (2 × 2 per subaperture), so the cost is that of D⁺.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+
+def block_diagonal(blocks: np.ndarray) -> sp.csr_matrix:
+    """Sparse (2n × 2n) matrix in slope order (x of all, then y of all) from (n, 2, 2) blocks."""
+    n = blocks.shape[0]
+    k = np.arange(n)
+    rows = np.concatenate([k, k, k + n, k + n])
+    cols = np.concatenate([k, k + n, k, k + n])
+    data = np.concatenate([blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 0], blocks[:, 1, 1]])
+    return sp.csr_matrix((data, (rows, cols)), shape=(2 * n, 2 * n))
+
+
+def propagated_variance(reconstructor: np.ndarray, covariance: sp.spmatrix) -> np.ndarray:
+    """diag(R C Rᵀ) for a dense reconstructor R (n_modes × n_meas) and a sparse covariance C."""
+    RC = (covariance @ reconstructor.T).T  # C symmetric
+    return np.einsum("ij,ij->i", RC, reconstructor)
+
+
+def sensitivities(
+    reconstructor: np.ndarray, ron_cov: sp.spmatrix, photon_cov: sp.spmatrix, n_sap: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """s_RON and s_γ per mode.
+
+    Parameters
+    ----------
+    reconstructor : numpy.ndarray
+        D⁺ (n_modes × n_measurements), modes (rad RMS) per measurement unit.
+    ron_cov : scipy.sparse matrix
+        Covariance of the measurements for Σ_RON = 1 e⁻ and N_ph = 1 (M Mᵀ for the SH, 𝟙 for a
+        signal made of pixels).
+    photon_cov : scipy.sparse matrix
+        Covariance for N_ph = 1 under photon noise (M diag(I0) Mᵀ; diag(I0)).
+    n_sap : int
+        Number of subapertures N_sap of Eq. 9.
+
+    Returns
+    -------
+    s_ron, s_gamma : numpy.ndarray
+        Shape (n_modes,), dimensionless.
+    """
+    return (
+        np.sqrt(n_sap / propagated_variance(reconstructor, ron_cov)),
+        1.0 / np.sqrt(propagated_variance(reconstructor, photon_cov)),
+    )
+
+
+def noise_variance(
+    s_ron: np.ndarray, s_gamma: np.ndarray, n_sap: int, n_photons: np.ndarray, ron_electrons: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """σ²_RON and σ²_γ (rad², summed over the given modes) per frame for photon counts N_ph.
+
+    Returns arrays of the shape of ``n_photons`` (paper Eq. 3).
+    """
+    n_ph = np.asarray(n_photons, dtype=float)[..., None]
+    ron = np.sum(n_sap * ron_electrons**2 / (n_ph**2 * s_ron**2), axis=-1)
+    gam = np.sum(1.0 / (n_ph * s_gamma**2), axis=-1)
+    return ron, gam
