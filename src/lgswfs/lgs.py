@@ -131,6 +131,12 @@ class LaserGuideStar:
         """ℓ(h) = (1/h − 1/h_ref) in arcsec per metre of baseline, shape (n_h,)."""
         return (1.0 / self.altitudes - 1.0 / self.h_ref) * RAD_TO_ARCSEC
 
+    @classmethod
+    def gaussian_spot(cls, fwhm_arcsec: float) -> LaserGuideStar:
+        """A non-elongated Gaussian spot of ``fwhm_arcsec`` (one slice, launched on axis of the
+        subaperture at the origin): the kernel of a Gaussian object."""
+        return cls(np.array([90e3]), np.array([1.0]), (0.0, 0.0), float(fwhm_arcsec))
+
     def baselines(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance ρ (m) and direction angle ψ (rad, from +x) of r_L − r for pupil points (x, y)."""
         dx = self.launch_position[0] - np.asarray(x, dtype=float)

@@ -12,7 +12,8 @@ N × N subapertures (pitch d = D/N). For each valid subaperture:
    from the kernel's reach, so the circular convolution never wraps light into the field of
    view) and convolved with the subaperture's kernel (:mod:`lgswfs.lgs`, analytic transform);
 3. the field of view (``n_pixels`` × ``n_pixels`` detector pixels) is cropped and integrated over
-   pixels; the flux that falls outside it is reported per subaperture.
+   pixels exactly (the pixel's transfer function is applied in Fourier space); the flux that falls
+   outside it is reported per subaperture.
 
 Images are normalised by the flux of the whole pupil (I / N_ph; they sum to one minus the cropped
 flux). Detector positions in arcsec, origin at the subaperture's optical axis, x along the second
@@ -55,6 +56,8 @@ class ShackHartmann:
         A subaperture is valid when at least this fraction of it is illuminated.
     central_obstruction : float
         Obstruction diameter / D.
+    square_pupil : bool
+        A square pupil of side D that fills every subaperture (for single-subaperture studies).
     """
 
     diameter: float
@@ -65,6 +68,7 @@ class ShackHartmann:
     pupil_samples: int = 8
     valid_threshold: float = 0.5
     central_obstruction: float = 0.0
+    square_pupil: bool = False
 
     def __post_init__(self) -> None:
         if self.fov_arcsec < self.pixel_scale_arcsec:
@@ -106,6 +110,13 @@ class ShackHartmann:
         """Centres of the detector pixels of a subaperture, arcsec, shape (n_pixels,)."""
         return (np.arange(self.n_pixels) - (self.n_pixels - 1) / 2) * self.pixel_scale_arcsec
 
+    def pupil_mask(self) -> np.ndarray:
+        """Telescope pupil on the sensor's pupil grid, boolean (N p, N p)."""
+        grid = self.pupil_grid
+        if self.square_pupil:
+            return np.ones((grid.n_pixels, grid.n_pixels), dtype=bool)
+        return grid.mask()
+
     def _split(self, pupil_array: np.ndarray) -> np.ndarray:
         """(…, N p, N p) pupil array → (…, N², p, p) subaperture blocks (row-major, y outer)."""
         n, p = self.n_subapertures, self.pupil_samples
@@ -114,7 +125,7 @@ class ShackHartmann:
 
     def illumination(self) -> np.ndarray:
         """Illuminated fraction of every subaperture, shape (N²,)."""
-        return self._split(self.pupil_grid.mask().astype(float)).mean(axis=(-1, -2))
+        return self._split(self.pupil_mask().astype(float)).mean(axis=(-1, -2))
 
     def valid(self) -> np.ndarray:
         """Boolean, shape (N²,): subapertures with illumination ≥ ``valid_threshold``."""
@@ -165,7 +176,7 @@ class SpotModel:
         self._mft = np.exp(
             -2j * np.pi * np.outer(theta_psf / RAD_TO_ARCSEC, x_pup) / sh.wavelength
         ).astype(np.complex64)
-        amp = sh._split(sh.pupil_grid.mask().astype(np.float32))[sh.valid()]
+        amp = sh._split(sh.pupil_mask().astype(np.float32))[sh.valid()]
         self._amplitude = amp
         # spectral band: the OTF of a subaperture vanishes beyond d/λ; with an LGS the beam's
         # Gaussian transfer exp(−2π²σ²f²) falls below band_tolerance sooner
@@ -182,16 +193,16 @@ class SpotModel:
         self._fwd_y = np.exp(-2j * np.pi * np.outer(fy, theta_psf)).astype(np.complex64)
         self._fwd_x = np.exp(-2j * np.pi * np.outer(fx, theta_psf)).astype(np.complex64)
         # inverse of the periodic DFT (1/nf² and Hermitian weights of the half spectrum in x),
-        # summed over the m × m samples of each detector pixel of the field of view
+        # times the transfer function of a Δθ × Δθ box (each sample becomes the integral over its
+        # cell), summed over the m × m cells of each detector pixel of the field of view: the
+        # exact pixel integral of the band-limited image
         theta_fov = (np.arange(npx * m) - (npx * m - 1) / 2) * dth
         bin_ = np.kron(np.eye(npx), np.ones((1, m)))  # (npx, npx m)
-        self._inv_y = (bin_ @ np.exp(2j * np.pi * np.outer(theta_fov, fy)) / nf).astype(
-            np.complex64
-        )
+        box_y, box_x = np.sinc(fy * dth), np.sinc(fx * dth)
+        inv_y = bin_ @ (np.exp(2j * np.pi * np.outer(theta_fov, fy)) * box_y) / nf
         wx = np.where(kx == 0, 1.0, 2.0)
-        self._inv_x = (bin_ @ (np.exp(2j * np.pi * np.outer(theta_fov, fx)) * wx) / nf).astype(
-            np.complex64
-        )
+        inv_x = bin_ @ (np.exp(2j * np.pi * np.outer(theta_fov, fx)) * wx * box_x) / nf
+        self._inv_y, self._inv_x = inv_y.astype(np.complex64), inv_x.astype(np.complex64)
         self._fy, self._fx = np.meshgrid(fy, fx, indexing="ij")
         # normalise: a flat wavefront gives PSFs summing to 1 over the pupil
         self._psf_norm = np.float32(1.0)

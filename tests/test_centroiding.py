@@ -1,0 +1,149 @@
+"""Centroiding matrix: CoG position, WCoG optical gain and noise against closed forms (Gaussian
+spot, Gaussian weight), the model against a Monte Carlo of noisy frames, sensitivities against a
+brute-force G⁺ = D⁺ M."""
+
+import numpy as np
+import pytest
+from scipy.special import erf
+
+from lgswfs.centroiding import centroider, covariance_blocks, weighting
+from lgswfs.lgs import FWHM_TO_SIGMA, LaserGuideStar
+from lgswfs.sensitivity import block_diagonal, sensitivities
+from lgswfs.sh_calibration import optical_gains, tilt_phases
+from lgswfs.shack_hartmann import ShackHartmann, detector_frame, spot_model
+
+WL = 589e-9
+PIX = 0.1  # arcsec
+
+
+FWHM_SPOT = 1.0
+N_PIX = 60  # 6″ field of 0.1″ pixels
+
+
+def gaussian_image(dx: float = 0.0, dy: float = 0.0) -> np.ndarray:
+    """A 1″-FWHM Gaussian spot shifted by (dx, dy) arcsec, integrated over 0.1″ pixels, unit
+    flux; shape (1, N_PIX, N_PIX)."""
+    c = (np.arange(N_PIX) - (N_PIX - 1) / 2) * PIX
+    s = FWHM_SPOT * FWHM_TO_SIGMA * np.sqrt(2)
+
+    def prof(shift):
+        return 0.5 * (erf((c + PIX / 2 - shift) / s) - erf((c - PIX / 2 - shift) / s))
+
+    return np.outer(prof(dy), prof(dx))[None]
+
+
+def test_cog_of_a_shifted_spot_is_the_shift():
+    ref = gaussian_image()
+    cent = centroider(ref, np.ones_like(ref), PIX)
+    assert np.abs(cent.slopes(ref)).max() < 1e-12  # M I0 = 0
+    np.testing.assert_allclose(cent.slopes(gaussian_image(0.13, -0.07)), [0.13, -0.07], atol=1e-6)
+
+
+def test_cog_sees_a_phase_tilt_with_the_right_sign():
+    """Through the diffractive model: +α of tilt phase gives +α of CoG (0.5 m subaperture)."""
+    sh = ShackHartmann(0.5, 1, 0.06, 6.0, WL, pupil_samples=32, square_pupil=True)
+    model = spot_model(sh, LaserGuideStar.gaussian_spot(FWHM_SPOT))
+    ref = model.images()
+    cent = centroider(ref, np.ones_like(ref), 0.06)
+    np.testing.assert_allclose(
+        cent.slopes(model.images(tilt_phases(model, 0.2, -0.1))), [0.2, -0.1], rtol=0.02
+    )
+
+
+def analytic_wcog(sigma_s: float, sigma_w: float, pixel: float) -> dict[str, float]:
+    """Gaussian spot (σ_s) and Gaussian weight (σ_w, peak 1), linear WCoG with frozen denominator
+    and unit-response gain g = (σ_s² + σ_w²)/σ_w²; per-axis variances for N_ph = 1 (photon) and
+    for Σ_RON = 1, N_ph = 1 (read-out noise, pixels of ``pixel``). Derivation: products of
+    Gaussians; Thomas et al. (2006) give the same without the gain."""
+    s2, w2 = sigma_s**2, sigma_w**2
+    gain = (s2 + w2) / w2
+    photon = s2 * (s2 + w2) ** 4 / (w2**2 * (2 * s2 + w2) ** 2)
+    ron = np.pi * (s2 + w2) ** 4 / (2 * pixel**2 * w2**2)
+    return {"gain": gain, "photon": photon, "ron": ron}
+
+
+@pytest.mark.parametrize("fwhm_weight", [0.5, 1.0, 2.0])
+def test_wcog_gain_and_noise_match_closed_form(fwhm_weight):
+    """A single Gaussian subaperture: the gain making the response to a known shift unitary, and
+    G⁺ = D⁺ M (D = unit tilt response after the gain calibration) reproduce the analytic WCoG
+    gain, photon and RON variances."""
+    ref = gaussian_image()
+    cent = centroider(ref, weighting(ref, "image_gaussian", PIX, fwhm_weight), PIX)
+    delta = 0.01
+    response = (
+        cent.slopes(gaussian_image(delta, delta)) - cent.slopes(gaussian_image(-delta, -delta))
+    ) / (2 * delta)
+    cent = cent.with_gains(np.array([1.0 / response]))
+    sigma_s = np.sqrt((FWHM_SPOT * FWHM_TO_SIGMA) ** 2 + PIX**2 / 12)  # pixels add Δ²/12
+    sigma_w = np.sqrt(sigma_s**2 + (fwhm_weight * FWHM_TO_SIGMA) ** 2)
+    expect = analytic_wcog(sigma_s, sigma_w, PIX)
+    np.testing.assert_allclose(cent.gains[0], expect["gain"], rtol=2e-3)
+    D = np.eye(2)  # unit response to x and y shifts after calibration
+    G = np.linalg.pinv(D) @ cent.matrix.toarray()
+    photon = np.diag(G @ np.diag(ref.ravel()) @ G.T)
+    ron = np.diag(G @ G.T)
+    np.testing.assert_allclose(photon, expect["photon"], rtol=5e-3)
+    np.testing.assert_allclose(ron, expect["ron"], rtol=5e-3)
+    blocks = covariance_blocks(cent, ref)
+    np.testing.assert_allclose(np.diag(blocks[0]), photon, rtol=1e-10)
+    np.testing.assert_allclose(np.diag(covariance_blocks(cent)[0]), ron, rtol=1e-10)
+
+
+def test_model_covariance_matches_monte_carlo():
+    """8 m, 16×16 SH, LGS-like elongated spots, WCoG, RON 2 e⁻, 100 photons per subaperture:
+    the per-subaperture centroid variances of 4000 noisy frames agree with Σ_RON²/N_ph² M Mᵀ +
+    M diag(I0) Mᵀ / N_ph; the sample variance has relative standard error ≈ √(2/n)."""
+    from lgswfs.lgs import from_config
+
+    cfg = {
+        "sodium_profile": {
+            "kind": "top_hat",
+            "bottom_km": 80.0,
+            "top_km": 100.0,
+            "n_altitudes": 41,
+        },
+        "beam_fwhm_arcsec": 1.0,
+        "launch": {"position_angle_deg": -90.0, "radius_fraction": 1.0},
+    }
+    sh = ShackHartmann(8.0, 16, 0.5, 5.0, WL, pupil_samples=8)
+    model = spot_model(sh, from_config(cfg, 8.0))
+    ref = model.images().astype(float)
+    cent = centroider(ref, weighting(ref, "image_gaussian", 0.5, 1.0), 0.5)
+    cent = cent.with_gains(optical_gains(model, cent))
+    n_ph, ron, n_draws = 100.0 * model.n_valid, 2.0, 4000
+    rng = np.random.default_rng(2)
+    frames = np.stack([detector_frame(ref * n_ph, ron, rng) for _ in range(n_draws)]) / n_ph
+    var_mc = cent.slopes(frames).var(axis=0, ddof=1)
+    b_ron, b_ph = covariance_blocks(cent), covariance_blocks(cent, ref)
+    model_var = (ron**2 / n_ph**2) * np.concatenate([b_ron[:, 0, 0], b_ron[:, 1, 1]])
+    model_var += np.concatenate([b_ph[:, 0, 0], b_ph[:, 1, 1]]) / n_ph
+    ratio = var_mc / model_var
+    err = np.sqrt(2 / n_draws)
+    assert abs(ratio.mean() - 1) < 4 * err / np.sqrt(ratio.size)
+    assert ratio.std() < 1.3 * err  # scatter consistent with the sampling error alone
+    # x and y differ: the elongation is along y
+    assert b_ph[:, 1, 1].mean() > 1.5 * b_ph[:, 0, 0].mean()
+
+
+def test_block_sensitivities_equal_brute_force():
+    """s_RON and s_γ from the 2 × 2 blocks equal those of the dense G⁺ = D⁺ M."""
+    sh = ShackHartmann(4.0, 4, 0.5, 3.0, WL, pupil_samples=8)
+    model = spot_model(
+        sh, LaserGuideStar((np.array([85e3, 95e3])), np.array([0.6, 0.4]), (0.0, -2.0), 1.0)
+    )
+    ref = model.images().astype(float)
+    cent = centroider(ref, weighting(ref, "image", 0.5), 0.5)
+    rng = np.random.default_rng(0)
+    D = rng.normal(size=(2 * model.n_valid, 5))
+    Dp = np.linalg.pinv(D)
+    G = Dp @ cent.matrix.toarray()
+    s_ron, s_g = sensitivities(
+        Dp,
+        block_diagonal(covariance_blocks(cent)),
+        block_diagonal(covariance_blocks(cent, ref)),
+        model.n_valid,
+    )
+    np.testing.assert_allclose(s_ron, np.sqrt(model.n_valid / np.diag(G @ G.T)), rtol=1e-10)
+    np.testing.assert_allclose(
+        s_g, 1 / np.sqrt(np.diag(G @ np.diag(ref.ravel()) @ G.T)), rtol=1e-10
+    )

@@ -1,0 +1,135 @@
+"""Diffractive Shack-Hartmann images: sinc² PSF, Gaussian spots, sign of tilts, flux, no wrapping."""
+
+import numpy as np
+import pytest
+from scipy.special import erf, sici
+
+from lgswfs.centroiding import centroider
+from lgswfs.lgs import FWHM_TO_SIGMA, LaserGuideStar, from_config
+from lgswfs.sh_calibration import tilt_phases
+from lgswfs.shack_hartmann import ShackHartmann, detector_frame, spot_model
+
+WL = 589e-9
+
+
+def pixel_integrated_gaussian(centres: np.ndarray, pixel: float, sigma: float, shift: float = 0.0):
+    """1-D integral of a unit Gaussian over each pixel."""
+    a = (centres - pixel / 2 - shift) / (np.sqrt(2) * sigma)
+    b = (centres + pixel / 2 - shift) / (np.sqrt(2) * sigma)
+    return 0.5 * (erf(b) - erf(a))
+
+
+def sinc2_pixel_integral(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """∫_a^b sinc²(x) dx (x in λ/d), closed form with the sine integral Si."""
+
+    def primitive(x):
+        x = np.asarray(x, dtype=float)
+        safe = np.where(x == 0, 1.0, x)
+        return np.where(
+            x == 0,
+            0.0,
+            -(np.sin(np.pi * x) ** 2) / (np.pi**2 * safe) + sici(2 * np.pi * x)[0] / np.pi,
+        )
+
+    return primitive(b) - primitive(a)
+
+
+def test_flat_wavefront_psf_is_sinc_squared():
+    """A square subaperture: the pixel-integrated PSF is ∫∫ sinc²(x d/λ) sinc²(y d/λ) over each
+    pixel. The residual is the pupil's sampling (p points across): it falls as 1/p²."""
+    d = 0.5
+    lod = WL / d * 206264.80624709636
+    errors = []
+    for p in (32, 64):
+        sh = ShackHartmann(d, 1, lod / 2, 8 * lod, WL, pupil_samples=p, square_pupil=True)
+        img = spot_model(sh).images()[0]
+        c = sh.pixel_coordinates() / lod
+        prof = sinc2_pixel_integral(c - 0.25, c + 0.25)
+        ref = np.outer(prof, prof)
+        errors.append(np.abs(img - ref).max() / ref.max())
+    assert errors[0] < 1e-3
+    assert errors[1] < errors[0] / 3
+
+
+def test_gaussian_object_through_a_large_subaperture_is_the_pixelised_gaussian():
+    """With λ/d ≪ FWHM the image is the object: checks the kernel convolution, the crop and the
+    pixel integration against erf integrals."""
+    sh = ShackHartmann(8.0, 1, 0.1, 4.0, WL, pupil_samples=8, square_pupil=True)  # λ/d = 0.015″
+    fwhm = 0.8
+    img = spot_model(sh, LaserGuideStar.gaussian_spot(fwhm)).images()[0]
+    p = pixel_integrated_gaussian(sh.pixel_coordinates(), 0.1, fwhm * FWHM_TO_SIGMA)
+    assert np.abs(img - np.outer(p, p)).max() < 2e-3 * img.max()
+
+
+@pytest.mark.parametrize(("ax", "ay"), [(0.2, 0.0), (0.0, 0.2), (-0.15, 0.1)])
+def test_positive_tilt_moves_the_spot_positively(ax, ay):
+    """Sign convention: the phase 2π(α_x x + α_y y)/λ moves the spot by (+α_x, +α_y)."""
+    sh = ShackHartmann(8.0, 16, 0.1, 3.0, WL, pupil_samples=16)
+    model = spot_model(sh)
+    ref = model.images()
+    cent = centroider(ref, np.ones_like(ref), 0.1)
+    s = cent.slopes(model.images(tilt_phases(model, ax, ay)))
+    n = model.n_valid
+    assert s[:n].mean() == pytest.approx(ax, abs=0.1 * abs(ax) + 2e-3)
+    assert s[n:].mean() == pytest.approx(ay, abs=0.1 * abs(ay) + 2e-3)
+
+
+def test_flux_is_conserved_and_cropping_reported():
+    """Images sum to the illuminated share minus what falls outside the field of view."""
+    cfg = {
+        "sodium_profile": {
+            "kind": "top_hat",
+            "bottom_km": 80.0,
+            "top_km": 100.0,
+            "n_altitudes": 41,
+        },
+        "beam_fwhm_arcsec": 1.0,
+        "launch": {"position_angle_deg": -90.0, "radius_fraction": 1.0},
+    }
+    lgs = from_config(cfg, 16.0)
+    wide = spot_model(ShackHartmann(16.0, 8, 0.5, 20.0, WL), lgs)
+    img, cropped = wide.images(return_cropped=True)
+    assert cropped.max() < 1e-4
+    assert img.sum() == pytest.approx(1.0, abs=1e-4)
+    narrow = spot_model(ShackHartmann(16.0, 8, 0.5, 3.0, WL), lgs)
+    img_n, cropped_n = narrow.images(return_cropped=True)
+    np.testing.assert_allclose(
+        img_n.sum(axis=(1, 2)), img.sum(axis=(1, 2)) * (1 - cropped_n), rtol=1e-4
+    )
+    # far from the launcher (at −y) the 16 m streak is ≈8″ long: most of it is cropped by 3″
+    far = np.argmax(narrow.centres[1])
+    assert cropped_n[far] > 0.3
+
+
+def test_focal_grid_never_wraps_light_into_the_field():
+    """Doubling the focal grid changes nothing inside the field of view (to float32 rounding)."""
+    cfg = {
+        "sodium_profile": {
+            "kind": "top_hat",
+            "bottom_km": 80.0,
+            "top_km": 100.0,
+            "n_altitudes": 41,
+        },
+        "beam_fwhm_arcsec": 1.0,
+        "launch": {"position_angle_deg": 0.0, "radius_fraction": 1.0},
+    }
+    sh = ShackHartmann(16.0, 8, 0.5, 4.0, WL)
+    lgs = from_config(cfg, 16.0)
+    a = spot_model(sh, lgs)
+    b = type(a)(
+        sh,
+        lgs,
+        n_focal=2 * a.n_focal + (a.n_focal % 2),
+        psf_samples=a.psf_samples,
+        reach_arcsec=a.reach_arcsec,
+    )
+    np.testing.assert_allclose(a.images(), b.images(), atol=1e-5 * a.images().max())
+
+
+def test_detector_noise_statistics():
+    rng = np.random.default_rng(0)
+    expected = np.full(200_000, 3.0)
+    frame = detector_frame(expected, 2.0, rng)
+    n = frame.size
+    assert abs(frame.mean() - 3.0) < 4 * np.sqrt(7.0 / n)
+    assert frame.var() == pytest.approx(3.0 + 4.0, rel=4 * np.sqrt(2 / n) * 1.2)
