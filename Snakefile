@@ -22,6 +22,8 @@ report: "workflow/report/workflow.rst"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/modes.smk"
+include: "workflow/rules/shack_hartmann.smk"
+include: "workflow/rules/sh_studies.smk"
 
 
 rule all:

@@ -93,13 +93,27 @@ shack_hartmann:
     fov_arcsec: 10.0                # Table 1
     centroiding: wcog
     weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
-  40m:
+  40m:                              # fig_SH_sRON (§2.3): weighting = noiseless image ⊗ 1″
     telescope: 40m
     n_subapertures: 80              # §3.2
     pixel_scale_arcsec: 0.5         # §3.2
     fov_arcsec: 25.0                # §3.2
     centroiding: wcog
-    weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # §3.2 (fig_CL_40m); §2.3 says 1″ for fig_SH_sRON
+    weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}   # §2.3
+  40m_cl:                           # fig_CL_40m (§3.2): the same sensor, weighting ⊗ 0.5″
+    telescope: 40m
+    n_subapertures: 80
+    pixel_scale_arcsec: 0.5
+    fov_arcsec: 25.0
+    centroiding: wcog
+    weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # §3.2 ("for robustness and linearity")
+  16m_image:                        # §2.2, fig_SH_OL_16m: the noiseless image itself as weighting
+    telescope: 16m
+    n_subapertures: 32
+    pixel_scale_arcsec: 0.5
+    fov_arcsec: 10.0
+    centroiding: wcog
+    weighting: {kind: image}
   harmoni:
     telescope: 40m
     n_subapertures: 68              # §2.3
@@ -122,6 +136,16 @@ pyramid:
     telescope: 40m
     n_subapertures: 80
     modulation_lambda_over_d: 4.0
+
+# Validation studies (Appendix A, §2.2)
+studies:
+  lgs_centroiding:                  # fig_LGS_Centroiding: 8 m, 16 × 16, WCoG, RON 2 e⁻
+    shack_hartmann: 8m
+    photons_per_subaperture: 100    # App. A
+    n_draws: 10000                  # App. A
+  open_loop:                        # fig_SH_OL_16m: flat wavefront, open loop
+    shack_hartmann: 16m_image
+    n_realisations: 200             # §2.2
 
 loop:
   gain: 0.3                         # Table 1

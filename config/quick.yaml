@@ -34,6 +34,12 @@ shack_hartmann:
   4m: {telescope: 4m, n_subapertures: 8, pixel_scale_arcsec: 0.5, fov_arcsec: 4.0}
   8m: {telescope: 8m, n_subapertures: 16, pixel_scale_arcsec: 0.5, fov_arcsec: 5.0}
   12m: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0}
+  12m_image: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0,
+              weighting: {kind: image}}
+
+studies:
+  lgs_centroiding: {shack_hartmann: 8m, n_draws: 2000}
+  open_loop: {shack_hartmann: 12m_image, n_realisations: 50}
 
 pyramid:
   4m: {telescope: 4m, n_subapertures: 8}

@@ -147,3 +147,14 @@ def test_block_sensitivities_equal_brute_force():
     np.testing.assert_allclose(
         s_g, 1 / np.sqrt(np.diag(G @ np.diag(ref.ravel()) @ G.T)), rtol=1e-10
     )
+
+
+def test_least_squares_variances_equal_pseudo_inverse():
+    from lgswfs.sensitivity import least_squares_variances, propagated_variance
+
+    rng = np.random.default_rng(4)
+    D = rng.normal(size=(60, 12))
+    blocks = rng.normal(size=(30, 2, 2))
+    C = block_diagonal(np.einsum("kij,klj->kil", blocks, blocks))  # SPD 2 × 2 blocks
+    (fast,) = least_squares_variances(D, [C])
+    np.testing.assert_allclose(fast, propagated_variance(np.linalg.pinv(D), C), rtol=1e-9)

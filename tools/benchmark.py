@@ -3,6 +3,8 @@
 Usage (from the repository root, with the lgswfs environment)::
 
     python tools/benchmark.py kl [--case 16m|40m|all] [--oopao-python PYTHON] [--json out.json]
+    python tools/benchmark.py sh [--repeats 20] [--oopao-python PYTHON] [--oopao-precision 32|64]
+                                 [--json out.json]
 
 ``kl`` times :func:`lgswfs.kl_basis.kl_basis` (2 FFT workers) for each case, each in a fresh
 subprocess so that its peak resident memory is its own:
@@ -19,15 +21,28 @@ With ``--oopao-python`` (an interpreter whose environment has ``oopao`` installe
 from lgswfs's), the 16m case is also run through OOPAO's ``compute_KL_basis`` at the same
 sampling by ``tools/oopao_kl_basis.py``, and the speed and memory ratios are printed. Times are
 of the KL computation only; peak RSS is in GB (10⁹ bytes) and includes the set-up.
+
+``sh`` times one noiseless diffractive Shack-Hartmann detector frame,
+:meth:`lgswfs.shack_hartmann.SpotModel.images` with a flat wavefront, for the 16 m design of
+``config/config.yaml`` (D = 16 m, 32 × 32 subapertures, 8 pupil samples per subaperture, 0.5″
+pixels, 10″ field of view, 589 nm), once with a natural guide star and once with the configured
+sodium LGS, each in a fresh subprocess: the median over ``--repeats`` frames after one warm-up
+frame, and the set-up time (sensor, LGS and spot model). With ``--oopao-python``,
+``tools/oopao_sh_frame.py`` builds the same sensor with OOPAO (its pixel scale is rounded to a
+multiple of λ/(2d): 0.486″, field of view 9.72″) and the same sodium slices, and the ratios
+OOPAO / lgswfs are printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
+import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,6 +54,13 @@ CASES: dict[str, tuple[float, int, int, int]] = {
 """Case name → (diameter m, subapertures across, pupil pixels per subaperture, modes)."""
 
 OOPAO_SCRIPT = Path(__file__).with_name("oopao_kl_basis.py")
+OOPAO_SH_SCRIPT = Path(__file__).with_name("oopao_sh_frame.py")
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
+"""The lgswfs configuration (the ``lgs`` section gives the LGS of the ``sh`` benchmark)."""
+
+SH_DESIGN: tuple[float, int, float, float, float, int] = (16.0, 32, 0.5, 10.0, 589e-9, 8)
+"""``sh`` sensor: D m, subapertures across, pixel arcsec, FoV arcsec, wavelength m, pupil samples
+per subaperture."""
 
 
 def peak_rss_gb() -> float:
@@ -85,6 +107,91 @@ def kl_worker(diameter: float, n_subapertures: int, pixels: int, n_modes: int) -
         "seconds": round(seconds, 2),
         "peak_rss_gb": round(peak_rss_gb(), 3),
     }
+
+
+def load_config() -> dict:
+    """The validated lgswfs configuration :data:`CONFIG`."""
+    import yaml
+
+    from lgswfs.config import validate_config
+
+    with CONFIG.open() as f:
+        return validate_config(yaml.safe_load(f))
+
+
+def sh_worker(source: str, repeats: int, warmup: int = 1) -> dict:
+    """Build the lgswfs Shack-Hartmann spot model once, in this process, and time one frame.
+
+    Parameters
+    ----------
+    source : {"ngs", "lgs"}
+        Guide star: a point source at infinity, or the LGS of the configuration.
+    repeats : int
+        Timed frames (the median is reported).
+    warmup : int
+        Untimed frames first.
+
+    Returns
+    -------
+    dict
+        ``tool``, ``source``, ``ms_per_frame`` (median), ``ms_min``, ``setup_s`` (sensor, LGS and
+        spot model), ``n_valid_subapertures``, ``pixel_scale_arcsec``, ``n_pixels``,
+        ``fov_arcsec``, ``peak_rss_gb`` and the spot model's sampling.
+    """
+    import numpy as np
+
+    from lgswfs.lgs import from_config
+    from lgswfs.shack_hartmann import ShackHartmann, spot_model
+
+    cfg = load_config()
+    t0 = time.perf_counter()
+    sh = ShackHartmann(*SH_DESIGN)
+    guide_star = from_config(cfg["lgs"], SH_DESIGN[0]) if source == "lgs" else None
+    model = spot_model(sh, guide_star)
+    setup = time.perf_counter() - t0
+    phases = np.zeros((model.n_valid, sh.pupil_samples, sh.pupil_samples), np.float32)
+    for _ in range(warmup):
+        img = model.images(phases)
+    frame_ms = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        img = model.images(phases)
+        frame_ms.append(1e3 * (time.perf_counter() - t0))
+    return {
+        "tool": "lgswfs",
+        "source": source,
+        "ms_per_frame": round(statistics.median(frame_ms), 2),
+        "ms_min": round(min(frame_ms), 2),
+        "repeats": repeats,
+        "setup_s": round(setup, 3),
+        "n_valid_subapertures": model.n_valid,
+        "pixel_scale_arcsec": sh.pixel_scale_arcsec,
+        "n_pixels": sh.n_pixels,
+        "fov_arcsec": sh.n_pixels * sh.pixel_scale_arcsec,
+        "image_shape": list(img.shape),
+        "image_dtype": str(img.dtype),
+        "focal_step_arcsec": round(sh.focal_step_arcsec, 5),
+        "n_focal": model.n_focal,
+        "psf_samples": model.psf_samples,
+        "n_sodium_slices": 0 if guide_star is None else int(guide_star.altitudes.size),
+        "peak_rss_gb": round(peak_rss_gb(), 3),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
+    }
+
+
+def write_sodium_profile(path: Path) -> None:
+    """Write the sodium slices of the configured LGS as JSON for ``tools/oopao_sh_frame.py``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Output file: ``{"altitudes_m": [...], "weights": [...]}``.
+    """
+    from lgswfs.lgs import from_config
+
+    guide_star = from_config(load_config()["lgs"], SH_DESIGN[0])
+    data = {"altitudes_m": guide_star.altitudes.tolist(), "weights": guide_star.weights.tolist()}
+    path.write_text(json.dumps(data) + "\n")
 
 
 def run_json(command: list[str]) -> dict:
@@ -146,6 +253,64 @@ def kl(cases: list[str], oopao_python: str | None) -> list[dict]:
     return results
 
 
+def sh(repeats: int, oopao_python: str | None, oopao_precision: str | None = None) -> list[dict]:
+    """Run the Shack-Hartmann frame benchmark (NGS, then LGS) and print a table.
+
+    Parameters
+    ----------
+    repeats : int
+        Timed frames per case.
+    oopao_python : str, optional
+        Interpreter with OOPAO, for the comparison.
+    oopao_precision : {"32", "64"}, optional
+        ``OOPAO_PRECISION`` for the OOPAO run (default: OOPAO's, 64 bits).
+
+    Returns
+    -------
+    list of dict
+        One result per source kind (with an ``oopao`` entry and the ratios when compared).
+    """
+    results = []
+    print(
+        f"{'tool':<8}{'source':<8}{'n_valid':>8}{'pixel″':>8}{'n_px':>6}{'FoV″':>7}"
+        f"{'setup s':>9}{'ms/frame':>10}{'ms min':>8}"
+    )
+
+    def row(res: dict) -> str:
+        return (
+            f"{res['tool']:<8}{res['source']:<8}{res['n_valid_subapertures']:>8}"
+            f"{res['pixel_scale_arcsec']:>8.3f}{res['n_pixels']:>6}{res['fov_arcsec']:>7.2f}"
+            f"{res['setup_s']:>9.2f}{res['ms_per_frame']:>10.1f}{res['ms_min']:>8.1f}"
+        )
+
+    with tempfile.TemporaryDirectory() as tmp:
+        profile = Path(tmp) / "sodium_profile.json"
+        if oopao_python:
+            write_sodium_profile(profile)
+        for source in ("ngs", "lgs"):
+            worker = [sys.executable, __file__, "_sh-worker", source, str(repeats)]
+            res = run_json(worker)
+            print(row(res), flush=True)
+            if oopao_python:
+                cmd = [oopao_python, str(OOPAO_SH_SCRIPT), "--source", source]
+                cmd += ["--repeats", str(repeats), "--na-profile", str(profile)]
+                if oopao_precision:
+                    cmd += ["--precision", oopao_precision]
+                oo = res["oopao"] = run_json(cmd)
+                res["time_ratio"] = round(oo["ms_per_frame"] / res["ms_per_frame"], 2)
+                res["spots_only_time_ratio"] = round(oo["ms_spots_only"] / res["ms_per_frame"], 2)
+                res["setup_ratio"] = round(oo["setup_s"] / res["setup_s"], 1)
+                print(
+                    f"{row(oo)}   (spots only {oo['ms_spots_only']:.1f} ms, "
+                    f"{oo['precision_bits']}-bit)\n"
+                    f"OOPAO / lgswfs ({source}): frame x{res['time_ratio']}, "
+                    f"spots only x{res['spots_only_time_ratio']}, set-up x{res['setup_ratio']}",
+                    flush=True,
+                )
+            results.append(res)
+    return results
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point.
 
@@ -160,15 +325,28 @@ def main(argv: list[str] | None = None) -> None:
         D, N, px, n_modes = float(argv[1]), int(argv[2]), int(argv[3]), int(argv[4])
         print(json.dumps(kl_worker(D, N, px, n_modes)), flush=True)
         return
+    if argv[:1] == ["_sh-worker"]:  # internal: one source kind in this (fresh) process
+        print(json.dumps(sh_worker(argv[1], int(argv[2]))), flush=True)
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p_kl = sub.add_parser("kl", help="KL modal basis (lgswfs, optionally OOPAO)")
     p_kl.add_argument("--case", choices=["16m", "40m", "all"], default="16m")
     p_kl.add_argument("--oopao-python", help="python of an environment with oopao installed")
     p_kl.add_argument("--json", type=Path, help="also save the results to this JSON file")
+    p_sh = sub.add_parser("sh", help="one Shack-Hartmann frame, NGS and LGS (optionally OOPAO)")
+    p_sh.add_argument("--repeats", type=int, default=20, help="timed frames per case")
+    p_sh.add_argument("--oopao-python", help="python of an environment with oopao installed")
+    p_sh.add_argument(
+        "--oopao-precision", choices=["32", "64"], help="OOPAO_PRECISION (default: OOPAO's, 64)"
+    )
+    p_sh.add_argument("--json", type=Path, help="also save the results to this JSON file")
     args = parser.parse_args(argv)
-    cases = list(CASES) if args.case == "all" else [args.case]
-    results = kl(cases, args.oopao_python)
+    if args.command == "sh":
+        results = sh(args.repeats, args.oopao_python, args.oopao_precision)
+    else:
+        cases = list(CASES) if args.case == "all" else [args.case]
+        results = kl(cases, args.oopao_python)
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
 

@@ -101,6 +101,21 @@ class Centroider:
             images.shape[:-3] + (-1,)
         )
 
+    def slopes_nonlinear(
+        self, images: np.ndarray, weights: np.ndarray, reference: np.ndarray
+    ) -> np.ndarray:
+        """The true (W)CoG: each frame normalised by its own weighted flux Σ W I instead of the
+        reference's S = Σ W I0 (the linear M freezes it). Shape (…, 2 n_sub), arcsec.
+
+        Subapertures whose measured weighted flux is ≤ 0 (possible with read-out noise) give NaN.
+        """
+        lin = self.slopes(images)
+        S = (weights * reference).sum(axis=(-1, -2))
+        measured = (weights * images).sum(axis=(-1, -2))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            factor = np.where(measured > 0, S / measured, np.nan)
+        return lin * np.concatenate([factor, factor], axis=-1)
+
     def with_gains(self, gains: np.ndarray) -> Centroider:
         """The same centroider with optical gains ``gains`` (n_sub, 2) replacing the current ones."""
         n = self.n_subapertures

@@ -141,6 +141,13 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.weighting.kind", "CoG centroiding takes weighting kind 'none'"
             )
+    for study, sub in cfg.get("studies", {}).items():
+        name = sub.get("shack_hartmann")
+        if name is not None and name not in cfg.get("shack_hartmann", {}):
+            raise ConfigError(
+                f"studies.{study}.shack_hartmann",
+                f"unknown Shack-Hartmann design '{name}' (configured: {sorted(cfg.get('shack_hartmann', {}))})",
+            )
     lgs = cfg.get("lgs")
     if lgs:
         prof = lgs["sodium_profile"]
@@ -157,6 +164,32 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.weights", "altitudes_km, fwhms_km and weights differ in length"
             )
+
+
+def shack_hartmann_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice of the Shack-Hartmann stages of design ``name``: the design, its
+    telescope, the LGS and the sensing wavelength."""
+    sh = cfg["shack_hartmann"][name]
+    return {
+        "design": name,
+        **sh,
+        "telescope_config": {"name": sh["telescope"], **cfg["telescopes"][sh["telescope"]]},
+        "lgs": cfg["lgs"],
+        "wavelength_sensing_m": cfg["wavelength_sensing_m"],
+    }
+
+
+def study_slice(cfg: Mapping, study: str) -> dict:
+    """The config slice of a validation study: its section, the detector, photometry, LGS
+    magnitudes and the seed."""
+    return {
+        "study": study,
+        **cfg["studies"][study],
+        "ron_electrons": cfg["detector"]["ron_electrons"],
+        "photometry": cfg["photometry"],
+        "magnitudes": cfg["lgs"]["magnitudes"],
+        "seed": cfg["seed"],
+    }
 
 
 def telescope_slice(cfg: Mapping, name: str) -> dict:

@@ -32,6 +32,30 @@ def propagated_variance(reconstructor: np.ndarray, covariance: sp.spmatrix) -> n
     return np.einsum("ij,ij->i", RC, reconstructor)
 
 
+def least_squares_variances(D: np.ndarray, covariances: list[sp.spmatrix]) -> list[np.ndarray]:
+    """diag(D⁺ C D⁺ᵀ) for the least-squares reconstructor D⁺ = (DᵀD)⁻¹Dᵀ (paper §2.1), for
+    several sparse covariances C, without forming D⁺: with A = DᵀD (Cholesky),
+    D⁺ C D⁺ᵀ = A⁻¹ (Dᵀ C D) A⁻¹. Cost: two n_meas × n_modes² products per C instead of an SVD.
+
+    Falls back to the pseudo-inverse when DᵀD is not positive definite.
+    """
+    import scipy.linalg
+
+    A = D.T @ D
+    try:
+        factor = scipy.linalg.cho_factor(A)
+    except np.linalg.LinAlgError:
+        R = np.linalg.pinv(D)
+        return [propagated_variance(R, C) for C in covariances]
+    out = []
+    for C in covariances:
+        X = D.T @ (C @ D)
+        Y = scipy.linalg.cho_solve(factor, X)  # A⁻¹ X
+        Z = scipy.linalg.cho_solve(factor, Y.T)  # A⁻¹ (A⁻¹ X)ᵀ = A⁻¹ Xᵀ A⁻¹ (X symmetric)
+        out.append(np.diag(Z).copy())
+    return out
+
+
 def sensitivities(
     reconstructor: np.ndarray, ron_cov: sp.spmatrix, photon_cov: sp.spmatrix, n_sap: int
 ) -> tuple[np.ndarray, np.ndarray]:

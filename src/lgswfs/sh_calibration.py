@@ -13,7 +13,7 @@ from tqdm.auto import tqdm
 
 from .centroiding import Centroider
 from .lgs import RAD_TO_ARCSEC
-from .shack_hartmann import SpotModel
+from .shack_hartmann import ShackHartmann, SpotModel
 
 log = logging.getLogger(__name__)
 
@@ -144,4 +144,53 @@ def shift_shortcut(
     return sp.csc_matrix(
         (np.concatenate(v_all), (np.concatenate(r_all), np.concatenate(c_all))),
         shape=(2 * n_valid, len(actuator_i)),
+    )
+
+
+def gradient_operator(sensor: ShackHartmann) -> sp.csr_matrix:
+    """Average phase gradient over each valid subaperture, as spot displacements (G-tilt).
+
+    A (W)CoG with unit optical gains measures, to first order, the mean gradient of the phase
+    over the illuminated part of its subaperture: s = λ/(2π) ⟨∇φ⟩ (converted to arcsec). Finite
+    differences between neighbouring illuminated pupil samples, averaged per subaperture.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        Shape (2 n_valid, n²) acting on a phase (rad) on the sensor's pupil grid (C order):
+        x-slopes then y-slopes, arcsec.
+    """
+    grid = sensor.pupil_grid
+    n, p, N = grid.n_pixels, sensor.pupil_samples, sensor.n_subapertures
+    mask = sensor.pupil_mask()
+    idx = np.arange(n * n).reshape(n, n)
+    sub = (np.arange(n) // p)[:, None] * N + (np.arange(n) // p)[None, :]  # subaperture of a pixel
+    valid_index = np.full(N * N, -1)
+    valid_index[sensor.valid()] = np.arange(int(sensor.valid().sum()))
+    n_valid = int(sensor.valid().sum())
+    scale = sensor.wavelength / (2 * np.pi * grid.pixel_size) * RAD_TO_ARCSEC
+    rows, cols, vals = [], [], []
+    for axis in (0, 1):  # x: neighbours along columns; y: along rows
+        if axis == 0:
+            a, b = idx[:, :-1], idx[:, 1:]
+            same = sub[:, :-1] == sub[:, 1:]
+            ok = mask[:, :-1] & mask[:, 1:] & same
+            k = sub[:, :-1]
+        else:
+            a, b = idx[:-1, :], idx[1:, :]
+            same = sub[:-1, :] == sub[1:, :]
+            ok = mask[:-1, :] & mask[1:, :] & same
+            k = sub[:-1, :]
+        kv = valid_index[k[ok]]
+        keep = kv >= 0
+        kv, aa, bb = kv[keep], a[ok][keep], b[ok][keep]
+        count = np.bincount(kv, minlength=n_valid).astype(float)
+        w = scale / count[kv]
+        r = kv + axis * n_valid
+        rows += [r, r]
+        cols += [bb, aa]
+        vals += [w, -w]
+    return sp.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(2 * n_valid, n * n),
     )

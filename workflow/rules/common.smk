@@ -4,7 +4,13 @@ import re
 
 from snakemake.exceptions import WorkflowError
 
-from lgswfs.config import ConfigError, telescope_slice, validate_config
+from lgswfs.config import (
+    ConfigError,
+    shack_hartmann_slice,
+    study_slice,
+    telescope_slice,
+    validate_config,
+)
 
 try:
     _validated = validate_config(
@@ -16,6 +22,12 @@ config.clear()
 config.update(_validated)
 
 TELESCOPES = list(config["telescopes"])
+SH_DESIGNS = list(config["shack_hartmann"])
+# designs shown in the sensitivity figure: those without a study-specific weighting
+SH_SENSITIVITY_DESIGNS = [
+    d for d in SH_DESIGNS if d not in {s.get("shack_hartmann") for s in config["studies"].values()}
+    or d == config["studies"]["lgs_centroiding"]["shack_hartmann"]
+]
 
 
 def _alternatives(names):
@@ -24,6 +36,28 @@ def _alternatives(names):
 
 wildcard_constraints:
     telescope=_alternatives(TELESCOPES),
+    sh=_alternatives(SH_DESIGNS),
+    source="lgs|ngs",
+
+
+def modes_of_sh(design):
+    """The modes dataset of the telescope a Shack-Hartmann design sits on."""
+    return f"results/modes/{config['shack_hartmann'][design]['telescope']}.nc"
+
+
+def sh_output(kind, study):
+    """A study's Shack-Hartmann dataset (spots or calibration), with the LGS."""
+    return f"results/{kind}/sh_{study['shack_hartmann']}_lgs.nc"
+
+
+def sh_mem_mb(wildcards):
+    """Memory of the SH stages: images, kernels, M and the interaction matrix (and its SVD)."""
+    sh = config["shack_hartmann"][wildcards.sh]
+    tel = config["telescopes"][sh["telescope"]]
+    n_sub = 0.8 * sh["n_subapertures"] ** 2
+    n_pix = (sh["fov_arcsec"] / sh["pixel_scale_arcsec"]) ** 2
+    d = 2 * n_sub * tel["n_modes"] * 8
+    return int(2000 + (6 * d + 40 * n_sub * n_pix * 8 + n_sub * 20000 * 8) / 1e6)
 
 
 def modes_mem_mb(wildcards):
@@ -44,4 +78,9 @@ def modes_runtime_min(wildcards):
 
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
-    return expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
+    out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
+    out += expand("results/figures/sh_spots_{sh}.png", sh=SH_DESIGNS)
+    out += expand("results/sensitivity/sh_{sh}_lgs.nc", sh=SH_DESIGNS)
+    out += ["results/figures/sh_sensitivity.png", "results/figures/fig_LGS_Centroiding.png",
+            "results/figures/fig_SH_OL_16m.png"]
+    return out

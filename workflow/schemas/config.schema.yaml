@@ -78,6 +78,29 @@ properties:
     default: {}
     propertyNames: {$ref: "#/$defs/name"}
     additionalProperties: {$ref: "#/$defs/pyramid"}
+  studies:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: the validation studies of the paper's appendices
+    properties:
+      lgs_centroiding:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: fig_LGS_Centroiding (App. A)
+        properties:
+          shack_hartmann: {$ref: "#/$defs/name", default: 8m}
+          photons_per_subaperture: {type: number, exclusiveMinimum: 0, default: 100}
+          n_draws: {type: integer, minimum: 10, default: 10000}
+      open_loop:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: fig_SH_OL_16m (§2.2)
+        properties:
+          shack_hartmann: {$ref: "#/$defs/name", default: 16m_image}
+          n_realisations: {type: integer, minimum: 2, default: 200}
   loop:
     type: object
     additionalProperties: false
@@ -213,6 +236,27 @@ $defs:
       pixel_scale_arcsec: {type: number, exclusiveMinimum: 0}
       fov_arcsec: {type: number, exclusiveMinimum: 0}
       centroiding: {enum: [cog, wcog], default: wcog}
+      pupil_samples:
+        type: integer
+        minimum: 2
+        maximum: 256
+        default: 8
+        description: pupil samples across a subaperture of the diffractive model (PSF period = pupil_samples λ/d)
+      valid_subaperture_threshold: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+      interaction_matrix:
+        enum: [auto, push_pull, shift, geometric]
+        default: auto
+        description: >
+          diffractive push-pull of every mode; the paper's shift shortcut (one actuator, shifted);
+          geometric (mean gradient per subaperture, for a SH lattice that differs from the DM's);
+          auto = push_pull up to 40 × 40, then shift, or geometric when the lattices differ
+      push_amplitude_rad: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05}
+      crop_warning_fraction:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.05
+        description: warn when a subaperture loses more than this fraction of its light outside the field of view
       weighting:
         type: object
         additionalProperties: false

@@ -4,12 +4,12 @@ from lgswfs.datasets import write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import modes
 
-with logged(snakemake.log[0], "modes"):  # noqa: F821
-    cfg = snakemake.params.cfg  # noqa: F821
-    ds = modes.compute(cfg, workers=snakemake.threads)  # noqa: F821
+with logged(snakemake.log[0], "modes"):
+    cfg = snakemake.params.cfg
+    ds = modes.compute(cfg, workers=snakemake.threads)
     write_dataset(
         ds,
-        snakemake.output[0],  # noqa: F821
+        snakemake.output[0],
         stage="modes",
         config_slice=cfg,
         model=modes.MODEL,

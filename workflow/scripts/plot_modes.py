@@ -4,9 +4,9 @@ from lgswfs.datasets import open_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import modes
 
-with logged(snakemake.log[0], "plot_modes"):  # noqa: F821
+with logged(snakemake.log[0], "plot_modes"):
     modes.plot(
-        open_dataset(snakemake.input[0]),  # noqa: F821
-        snakemake.output[0],  # noqa: F821
-        telescope=snakemake.wildcards.telescope,  # noqa: F821
+        open_dataset(snakemake.input[0]),
+        snakemake.output[0],
+        telescope=snakemake.wildcards.telescope,
     )

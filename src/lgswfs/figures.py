@@ -1,0 +1,167 @@
+"""Figures of the Shack-Hartmann stages and studies (file names follow the paper's labels)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+
+def plot_spots(ds: xr.Dataset, path: str) -> None:
+    """Elongation map, cropped flux and a mosaic of reference images of an SH design."""
+    x, y = ds["subaperture_x"].values, ds["subaperture_y"].values
+    L = ds["elongation_length"].values
+    ang = np.radians(ds["elongation_angle"].values)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), layout="constrained")
+    ax = axes[0]
+    pitch = ds.attrs["diameter_m"] / ds.attrs["n_subapertures"]
+    size = max(4.0, 4000 / x.size)
+    sc = ax.scatter(x, y, c=L, s=size, marker="s", cmap="viridis")
+    seg = 0.45 * pitch * L / max(L.max(), 1e-12)  # half-length of a segment along the streak
+    ax.plot(
+        np.stack([x - seg * np.cos(ang), x + seg * np.cos(ang)]),
+        np.stack([y - seg * np.sin(ang), y + seg * np.sin(ang)]),
+        "k-",
+        lw=0.6,
+    )
+    ax.plot(ds.attrs["launch_x_m"], ds.attrs["launch_y_m"], "r*", ms=14, label="launch telescope")
+    ax.set_aspect("equal")
+    ax.set_xlabel("pupil x [m]")
+    ax.set_ylabel("pupil y [m]")
+    ax.set_title("LGS elongation (segments along the streak)")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.colorbar(sc, ax=ax, label="elongation [arcsec]")
+    ax = axes[1]
+    sc = ax.scatter(x, y, c=100 * ds["cropped_fraction"].values, s=size, marker="s", cmap="magma")
+    ax.set_aspect("equal")
+    ax.set_xlabel("pupil x [m]")
+    ax.set_title("light outside the field of view")
+    fig.colorbar(sc, ax=ax, label="cropped flux [%]")
+    ax = axes[2]
+    img = ds["reference_image"].values
+    npx = img.shape[1]
+    order = np.argsort(L)
+    picks = order[np.linspace(0, L.size - 1, 9).astype(int)]
+    mosaic = np.zeros((3 * npx, 3 * npx))
+    for k, i in enumerate(picks):
+        r, c = divmod(k, 3)
+        mosaic[r * npx : (r + 1) * npx, c * npx : (c + 1) * npx] = img[i] / img[i].max()
+    fov = npx * ds.attrs["pixel_scale_arcsec"]
+    ax.imshow(mosaic, origin="lower", cmap="gray", extent=[0, 3 * fov, 0, 3 * fov])
+    for k in range(1, 3):
+        ax.axhline(k * fov, color="w", lw=0.5)
+        ax.axvline(k * fov, color="w", lw=0.5)
+    ax.set_xlabel("arcsec")
+    ax.set_title(f"I0 of 9 subapertures by elongation\n({ds.attrs['pixel_scale_arcsec']}″ pixels)")
+    fig.suptitle(
+        f"Shack-Hartmann design {ds.attrs['design']}: D = {ds.attrs['diameter_m']:g} m, "
+        f"{ds.attrs['n_subapertures']}×{ds.attrs['n_subapertures']}, FoV {fov:g}″",
+        fontsize=10,
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_sensitivity(datasets: list[xr.Dataset], labels: list[str], path: str) -> None:
+    """s_RON (top) and s_γ (bottom) against mode number for several SH designs."""
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True, layout="constrained")
+    for ds, lab in zip(datasets, labels, strict=True):
+        j = ds["mode"].values
+        axes[0].loglog(j, ds["s_ron"].values, label=lab)
+        axes[1].loglog(j, ds["s_gamma"].values, label=lab)
+    axes[0].set_ylabel(r"$s_{RON}$")
+    axes[1].set_ylabel(r"$s_\gamma$")
+    axes[1].set_xlabel("mode number (1-3: tip, tilt, focus; then KL)")
+    axes[0].set_title("Shack-Hartmann with the LGS: sensitivities (WCoG)")
+    for a in axes:
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_lgs_centroiding(ds: xr.Dataset, path: str) -> None:
+    """fig_LGS_Centroiding: per-subaperture centroid variance, X then Y: Monte Carlo vs model."""
+    n = ds.sizes["subaperture"]
+    k = np.arange(2 * n)
+    flat = {v: ds[v].values.reshape(-1) for v in ds.data_vars}
+    fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
+    ax.plot(
+        k, flat["variance_mc"], "k-", lw=1.2, label=f"Monte Carlo ({ds.attrs['n_draws']} draws)"
+    )
+    ax.plot(k, flat["variance_model_ron"], "r-", lw=0.9, label="model: RON")
+    ax.plot(k, flat["variance_model_photon"], "b-", lw=0.9, label="model: photon noise")
+    ax.plot(k, flat["variance_model_total"], "g--", lw=1.2, label="model: total")
+    ax.axvline(n - 0.5, color="gray", lw=0.8)
+    for label, pos in (("X", 0.5), ("Y", 1.5)):
+        ax.text(
+            n * pos,
+            0.03,
+            label,
+            transform=ax.get_xaxis_transform(),
+            ha="center",
+            va="bottom",
+            fontsize=14,
+            fontweight="bold",
+            color="gray",
+        )
+    ax.set_xlabel("subaperture (X slopes, then Y slopes)")
+    ax.set_ylabel(r"centroid variance [arcsec$^2$]")
+    ratio = flat["variance_mc"] / flat["variance_model_total"]
+    ax.set_title(
+        f"WCoG, {ds.attrs['design']} ({ds.attrs['n_subapertures']}×{ds.attrs['n_subapertures']}, "
+        f"D = {ds.attrs['diameter_m']:g} m), LGS, RON {ds.attrs['ron_electrons']:g} e⁻, "
+        f"{ds.attrs['photons_per_subaperture']:g} photons/subaperture — "
+        f"MC/model = {ratio.mean():.3f} ± {ratio.std():.3f}",
+        fontsize=9,
+    )
+    ax.legend(fontsize=8, loc="upper center", ncols=4)
+    ax.set_ylim(0, 1.15 * np.nanmax(flat["variance_model_total"]))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_open_loop(ds: xr.Dataset, path: str) -> None:
+    """fig_SH_OL_16m: open-loop residual phase variance from noise against magnitude."""
+    m = ds["magnitude"].values
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    ax.semilogy(m, ds["model_ron"], "r-", label=r"model: RON ($\sigma^2_{RON}$)")
+    ax.semilogy(m, ds["model_photon"], "g-", label=r"model: photon noise ($\sigma^2_\gamma$)")
+    ax.semilogy(m, ds["model_total"], "b-", label="model: total")
+    ax.errorbar(
+        m,
+        ds["residual_mean"],
+        yerr=ds["residual_std"],
+        fmt="o",
+        color="C0",
+        mfc="none",
+        capsize=3,
+        label=f"end-to-end, linear WCoG ({ds.attrs['n_realisations']} frames, mean ± std)",
+    )
+    nl = ds["residual_wcog_mean"].values
+    ok = np.isfinite(nl) & (nl < 10 * ds["model_total"].values)
+    ax.plot(m[ok], nl[ok], "x", color="k", label="end-to-end, WCoG normalised per frame")
+    ax.set_xlabel("LGS magnitude")
+    ax.set_ylabel(r"residual phase variance [rad$^2$ at 589 nm]")
+    ax.set_title(
+        f"Open loop, flat wavefront: {ds.attrs['design']} SH with LGS, D = {ds.attrs['diameter_m']:g} m, "
+        f"RON {ds.attrs['ron_electrons']:g} e⁻\n(modes {ds.attrs['first_mode']}–"
+        f"{ds.attrs['first_mode'] + ds.attrs['n_modes_reconstructed'] - 1}; "
+        f"{_photons_at(ds, 10.0)})",
+        fontsize=9,
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _photons_at(ds: xr.Dataset, magnitude: float) -> str:
+    """'N_ph = … at magnitude m' from a dataset with n_photons(magnitude)."""
+    m, n = ds["magnitude"].values, ds["n_photons"].values
+    val = np.exp(np.interp(magnitude, m, np.log(n)))
+    e = int(np.floor(np.log10(val)))
+    return rf"$N_{{ph}}$ = {val / 10**e:.1f}×10$^{e}$ at magnitude {magnitude:g}"

@@ -1,0 +1,255 @@
+"""Validation studies of the SH noise model: fig_LGS_Centroiding (App. A) and fig_SH_OL_16m (§2.2).
+
+Both draw noisy detector frames of a flat wavefront (Poisson photon noise on I0 · N_ph plus
+Gaussian RON on every pixel) and compare the measured variances with the matrix model:
+
+- :func:`lgs_centroiding`: per-subaperture centroid variances (x and y) against
+  Σ_RON²/N_ph² M Mᵀ + M diag(I0) Mᵀ / N_ph;
+- :func:`open_loop`: residual phase variance of the open-loop reconstruction D⁺ s (over the modes
+  the LGS loop controls: tip, tilt and focus excluded) against σ²_RON + σ²_γ of Eq. 3.
+
+The Monte Carlo uses both the linear centroider M (frozen denominator: what the model describes)
+and the true (W)CoG normalised by each frame's own flux (what a real-time computer does).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from tqdm.auto import tqdm
+
+from ..centroiding import covariance_blocks
+from ..photometry import collecting_area, photons_per_frame
+from ..sensitivity import block_diagonal, noise_variance, sensitivities
+from ..shack_hartmann import detector_frame
+from .shack_hartmann import centroider_from_calibration
+
+log = logging.getLogger(__name__)
+
+
+def lgs_centroiding(
+    spots_ds: xr.Dataset,
+    calib: xr.Dataset,
+    photons_per_subaperture: float,
+    ron_electrons: float,
+    n_draws: int,
+    seed: int,
+    chunk: int = 500,
+    progress: bool = True,
+) -> xr.Dataset:
+    """Per-subaperture centroid variance: Monte Carlo against the model (App. A, Eq. A.5, A.7).
+
+    The flux per subaperture is ``photons_per_subaperture`` on average: N_ph (the pupil's
+    photons) = photons_per_subaperture × n_valid.
+    """
+    cent = centroider_from_calibration(calib)
+    ref = spots_ds["reference_image"].values.astype(float)
+    w = spots_ds["weight"].values.astype(float)
+    n = cent.n_subapertures
+    n_ph = photons_per_subaperture * n
+    rng = np.random.default_rng(seed)
+    acc = np.zeros((2, 2 * n))  # sum, sum of squares — linear centroider
+    acc_nl = np.zeros((2, 2 * n))
+    n_nl = np.zeros(2 * n)
+    for s in tqdm(
+        range(0, n_draws, chunk), desc="centroiding draws", disable=not progress, mininterval=2
+    ):
+        k = min(chunk, n_draws - s)
+        frames = (
+            detector_frame(np.broadcast_to(ref * n_ph, (k,) + ref.shape), ron_electrons, rng) / n_ph
+        )
+        sl = cent.slopes(frames)
+        acc += [sl.sum(0), (sl**2).sum(0)]
+        nl = cent.slopes_nonlinear(frames, w, ref)
+        ok = np.isfinite(nl)
+        acc_nl += [np.where(ok, nl, 0).sum(0), np.where(ok, nl**2, 0).sum(0)]
+        n_nl += ok.sum(0)
+    var = acc[1] / n_draws - (acc[0] / n_draws) ** 2
+    var_nl = acc_nl[1] / n_nl - (acc_nl[0] / n_nl) ** 2
+    b_ron, b_ph = covariance_blocks(cent), covariance_blocks(cent, ref)
+    m_ron = ron_electrons**2 / n_ph**2 * np.stack([b_ron[:, 0, 0], b_ron[:, 1, 1]])
+    m_ph = np.stack([b_ph[:, 0, 0], b_ph[:, 1, 1]]) / n_ph
+    dims = ("axis", "subaperture")
+    ds = xr.Dataset(
+        {
+            "variance_mc": (
+                dims,
+                var.reshape(2, n),
+                {
+                    "units": "arcsec2",
+                    "long_name": "Monte Carlo centroid variance (linear WCoG, frozen denominator)",
+                },
+            ),
+            "variance_mc_wcog": (
+                dims,
+                var_nl.reshape(2, n),
+                {
+                    "units": "arcsec2",
+                    "long_name": "Monte Carlo centroid variance (WCoG normalised per frame)",
+                },
+            ),
+            "variance_mc_stderr": (
+                dims,
+                var.reshape(2, n) * np.sqrt(2.0 / (n_draws - 1)),
+                {
+                    "units": "arcsec2",
+                    "long_name": "standard error of the Monte Carlo variance (Gaussian approximation)",
+                },
+            ),
+            "variance_model_ron": (
+                dims,
+                m_ron,
+                {"units": "arcsec2", "long_name": "model: read-out noise RON^2/N_ph^2 diag(M M^T)"},
+            ),
+            "variance_model_photon": (
+                dims,
+                m_ph,
+                {"units": "arcsec2", "long_name": "model: photon noise diag(M diag(I0) M^T)/N_ph"},
+            ),
+            "variance_model_total": (
+                dims,
+                m_ron + m_ph,
+                {"units": "arcsec2", "long_name": "model: read-out + photon noise"},
+            ),
+        },
+        coords={
+            "axis": calib["axis"],
+            "subaperture": calib["subaperture"],
+            "subaperture_x": calib["subaperture_x"],
+            "subaperture_y": calib["subaperture_y"],
+        },
+        attrs={
+            **calib.attrs,
+            "photons_per_subaperture": photons_per_subaperture,
+            "ron_electrons": ron_electrons,
+            "n_draws": n_draws,
+            "n_photons_pupil": n_ph,
+        },
+    )
+    return ds
+
+
+def open_loop(
+    spots_ds: xr.Dataset,
+    calib: xr.Dataset,
+    photometry: Mapping[str, Any],
+    magnitudes: list[float],
+    ron_electrons: float,
+    n_realisations: int,
+    seed: int,
+    first_mode: int = 4,
+    progress: bool = True,
+) -> xr.Dataset:
+    """Open-loop residual phase variance from noise against the sensitivity model (fig_SH_OL_16m).
+
+    Parameters
+    ----------
+    first_mode : int
+        First reconstructed mode (4: tip, tilt and focus are left to the separate loop).
+    """
+    cent = centroider_from_calibration(calib)
+    ref = spots_ds["reference_image"].values.astype(float)
+    w = spots_ds["weight"].values.astype(float)
+    n = cent.n_subapertures
+    D = calib["interaction_matrix"].values[:, first_mode - 1 :]
+    R = np.linalg.pinv(D)
+    s_ron, s_g = sensitivities(
+        R, block_diagonal(covariance_blocks(cent)), block_diagonal(covariance_blocks(cent, ref)), n
+    )
+    area = collecting_area(float(spots_ds.attrs["diameter_m"]))
+    n_ph = photons_per_frame(
+        np.asarray(magnitudes, dtype=float),
+        area,
+        photometry["frame_rate_hz"],
+        photometry["zero_point_photons_per_s_per_m2"],
+        photometry["throughput"],
+    )
+    model_ron, model_ph = noise_variance(s_ron, s_g, n, n_ph, ron_electrons)
+    rng = np.random.default_rng(seed)
+    res = np.empty((len(magnitudes), n_realisations))
+    res_nl = np.empty((len(magnitudes), n_realisations))
+    for i in tqdm(range(len(magnitudes)), desc="open-loop magnitudes", disable=not progress):
+        frames = (
+            detector_frame(
+                np.broadcast_to(ref * n_ph[i], (n_realisations,) + ref.shape), ron_electrons, rng
+            )
+            / n_ph[i]
+        )
+        a = cent.slopes(frames) @ R.T
+        res[i] = (a**2).sum(axis=1)
+        nl = cent.slopes_nonlinear(frames, w, ref)
+        a_nl = np.nan_to_num(nl, nan=0.0) @ R.T
+        res_nl[i] = (a_nl**2).sum(axis=1)
+    mag = ("magnitude",)
+    ds = xr.Dataset(
+        {
+            "n_photons": (
+                mag,
+                n_ph,
+                {"units": "photon", "long_name": "photons per frame on the pupil"},
+            ),
+            "residual_mean": (
+                mag,
+                res.mean(1),
+                {"units": "rad2", "long_name": "mean residual phase variance (linear WCoG)"},
+            ),
+            "residual_std": (
+                mag,
+                res.std(1, ddof=1),
+                {
+                    "units": "rad2",
+                    "long_name": "standard deviation of the residual phase variance over realisations (linear WCoG)",
+                },
+            ),
+            "residual_wcog_mean": (
+                mag,
+                res_nl.mean(1),
+                {
+                    "units": "rad2",
+                    "long_name": "mean residual phase variance (WCoG normalised per frame)",
+                },
+            ),
+            "residual_wcog_std": (
+                mag,
+                res_nl.std(1, ddof=1),
+                {
+                    "units": "rad2",
+                    "long_name": "standard deviation over realisations (WCoG normalised per frame)",
+                },
+            ),
+            "model_ron": (
+                mag,
+                model_ron,
+                {"units": "rad2", "long_name": "model sigma^2_RON (Eq. 3)"},
+            ),
+            "model_photon": (
+                mag,
+                model_ph,
+                {"units": "rad2", "long_name": "model sigma^2_gamma (Eq. 3)"},
+            ),
+            "model_total": (
+                mag,
+                model_ron + model_ph,
+                {"units": "rad2", "long_name": "model sigma^2_RON + sigma^2_gamma"},
+            ),
+        },
+        coords={
+            "magnitude": (
+                "magnitude",
+                np.asarray(magnitudes, dtype=float),
+                {"units": "mag", "long_name": "guide-star magnitude"},
+            )
+        },
+        attrs={
+            **calib.attrs,
+            "ron_electrons": ron_electrons,
+            "n_realisations": n_realisations,
+            "first_mode": first_mode,
+            "n_modes_reconstructed": int(R.shape[0]),
+        },
+    )
+    return ds

@@ -1,0 +1,421 @@
+"""Stages of the Shack-Hartmann with the LGS: spots → calibration → sensitivity.
+
+- :func:`spots`: the sensor's noiseless LGS images I0 (normalised by the pupil's flux), the
+  weighting masks, the elongation map and the flux cropped by the field of view;
+- :func:`calibration`: the centroiding matrix M (as its per-pixel coefficients), the optical gains
+  and the modal interaction matrix D (diffractive push-pull of every mode, or the paper's shift
+  shortcut: one actuator's response, shifted, then D = D_zonal · M2C);
+- :func:`sensitivity`: s_RON and s_γ per mode (paper Eq. 9-10) and the per-subaperture centroid
+  covariances for read-out and photon noise (App. A).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import xarray as xr
+
+from ..centroiding import Centroider, centroider, covariance_blocks, weighting
+from ..lgs import from_config as lgs_from_config
+from ..sensitivity import block_diagonal, least_squares_variances
+from ..sh_calibration import gradient_operator, optical_gains, push_pull, shift_shortcut
+from ..shack_hartmann import ShackHartmann, SpotModel, spot_model
+from . import modes as modes_stage
+
+log = logging.getLogger(__name__)
+
+MODEL = "diffractive_sh_band_limited_mft"
+
+
+def sensor(cfg: Mapping[str, Any]) -> ShackHartmann:
+    """The :class:`ShackHartmann` of a design's config slice
+    (:func:`lgswfs.config.shack_hartmann_slice`)."""
+    tel = cfg["telescope_config"]
+    return ShackHartmann(
+        diameter=tel["diameter_m"],
+        n_subapertures=cfg["n_subapertures"],
+        pixel_scale_arcsec=cfg["pixel_scale_arcsec"],
+        fov_arcsec=cfg["fov_arcsec"],
+        wavelength=cfg["wavelength_sensing_m"],
+        pupil_samples=cfg["pupil_samples"],
+        valid_threshold=cfg["valid_subaperture_threshold"],
+        central_obstruction=tel["central_obstruction"],
+    )
+
+
+def model_of(cfg: Mapping[str, Any], source: str = "lgs") -> SpotModel:
+    """The image model of a design with its guide star (``"lgs"`` or ``"ngs"``)."""
+    sh = sensor(cfg)
+    lgs = lgs_from_config(cfg["lgs"], sh.diameter) if source == "lgs" else None
+    return spot_model(sh, lgs)
+
+
+def _subaperture_coords(model: SpotModel) -> dict[str, Any]:
+    xs, ys = model.centres
+    n = model.n_valid
+    px = model.sensor.pixel_coordinates()
+    return {
+        "subaperture": (
+            "subaperture",
+            np.arange(n, dtype=np.int32),
+            {"units": "1", "long_name": "valid subaperture index"},
+        ),
+        "subaperture_x": ("subaperture", xs, {"units": "m", "long_name": "subaperture centre x"}),
+        "subaperture_y": ("subaperture", ys, {"units": "m", "long_name": "subaperture centre y"}),
+        "pixel_y": ("pixel_y", px, {"units": "arcsec", "long_name": "detector pixel centre y"}),
+        "pixel_x": ("pixel_x", px, {"units": "arcsec", "long_name": "detector pixel centre x"}),
+    }
+
+
+def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
+    """Noiseless images, weights, elongation and cropping of a Shack-Hartmann design.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``reference_image`` (subaperture, pixel_y, pixel_x) = I0/N_ph, ``weight``,
+        ``cropped_fraction``, ``elongation_length``, ``elongation_rms``, ``elongation_angle``.
+    """
+    model = model_of(cfg, source)
+    sh = model.sensor
+    ref, cropped = model.images(return_cropped=True)
+    w = weighting(
+        ref, cfg["weighting"]["kind"], sh.pixel_scale_arcsec, cfg["weighting"].get("fwhm_arcsec")
+    )
+    n_over = int((cropped > cfg["crop_warning_fraction"]).sum())
+    if n_over:
+        log.warning(
+            "%d of %d subapertures lose more than %.0f %% of their light outside the %.3g″ field "
+            "of view (worst %.1f %%): raise fov_arcsec to keep it",
+            n_over,
+            model.n_valid,
+            100 * cfg["crop_warning_fraction"],
+            sh.n_pixels * sh.pixel_scale_arcsec,
+            100 * cropped.max(),
+        )
+    xs, ys = model.centres
+    if model.lgs is not None:
+        el = model.lgs.elongation(xs, ys)
+    else:
+        el = {k: np.zeros(model.n_valid) for k in ("length_arcsec", "rms_arcsec", "angle_deg")}
+    sub = ("subaperture",)
+    ds = xr.Dataset(
+        {
+            "reference_image": (
+                ("subaperture", "pixel_y", "pixel_x"),
+                ref,
+                {
+                    "units": "1",
+                    "long_name": "noiseless image I0 / N_ph (photons per pixel per photon in the pupil)",
+                },
+            ),
+            "weight": (
+                ("subaperture", "pixel_y", "pixel_x"),
+                w.astype(np.float32),
+                {
+                    "units": "1",
+                    "long_name": f"WCoG weighting mask ({cfg['weighting']['kind']}), peak 1",
+                },
+            ),
+            "cropped_fraction": (
+                sub,
+                cropped,
+                {
+                    "units": "1",
+                    "long_name": "fraction of the subaperture's light outside its field of view",
+                },
+            ),
+            "elongation_length": (
+                sub,
+                el["length_arcsec"],
+                {"units": "arcsec", "long_name": "full length of the LGS streak"},
+            ),
+            "elongation_rms": (
+                sub,
+                el["rms_arcsec"],
+                {"units": "arcsec", "long_name": "RMS extent of the LGS return along the streak"},
+            ),
+            "elongation_angle": (
+                sub,
+                el["angle_deg"],
+                {
+                    "units": "degree",
+                    "long_name": "direction of the streak (towards the launcher) from +x",
+                },
+            ),
+        },
+        coords=_subaperture_coords(model),
+        attrs={
+            "design": cfg["design"],
+            "source": source,
+            "diameter_m": sh.diameter,
+            "n_subapertures": sh.n_subapertures,
+            "n_valid_subapertures": model.n_valid,
+            "pixel_scale_arcsec": sh.pixel_scale_arcsec,
+            "n_pixels": sh.n_pixels,
+            "pupil_samples": sh.pupil_samples,
+            "lambda_over_d_arcsec": sh.lambda_over_d_arcsec,
+            "focal_step_arcsec": sh.focal_step_arcsec,
+            "focal_grid_samples": model.n_focal,
+            "psf_samples": model.psf_samples,
+            "h_ref_m": model.lgs.h_ref if model.lgs is not None else np.inf,
+            "launch_x_m": model.lgs.launch_position[0] if model.lgs is not None else np.nan,
+            "launch_y_m": model.lgs.launch_position[1] if model.lgs is not None else np.nan,
+        },
+    )
+    return ds
+
+
+def centroider_from(spots_ds: xr.Dataset, gains: np.ndarray | None = None) -> Centroider:
+    """The (W)CoG of a spots dataset (unit gains unless ``gains``)."""
+    return centroider(
+        spots_ds["reference_image"].values.astype(float),
+        spots_ds["weight"].values.astype(float),
+        float(spots_ds.attrs["pixel_scale_arcsec"]),
+        gains,
+    )
+
+
+def _interaction_method(cfg: Mapping[str, Any]) -> str:
+    method = cfg["interaction_matrix"]
+    if method == "auto":
+        if cfg["n_subapertures"] <= 40:
+            method = "push_pull"
+        elif cfg["n_subapertures"] == cfg["telescope_config"]["n_subapertures"]:
+            method = "shift"
+        else:  # the SH and DM lattices differ (HARMONI's 68 × 68 on the 81 × 81 DM)
+            method = "geometric"
+    return method
+
+
+def interaction_matrix(
+    cfg: Mapping[str, Any],
+    model: SpotModel,
+    cent: Centroider,
+    modes_ds: xr.Dataset,
+    method: str,
+    progress: bool = True,
+) -> np.ndarray:
+    """Modal interaction matrix D, arcsec per rad RMS, shape (2 n_valid, n_modes)."""
+    sh = model.sensor
+    a = cfg["push_amplitude_rad"]
+    dm = modes_stage.mirror(modes_ds)
+    grid = sh.pupil_grid
+    m2c = modes_ds["m2c"].values
+    if method == "push_pull":
+        F = dm.influence_matrix(grid.coordinates)  # full sensor grid (n², n_act), sparse
+        n_modes = m2c.shape[1]
+        log.info("push-pull of %d modes through the diffractive model", n_modes)
+
+        def phases():
+            for i in range(n_modes):
+                phase = (F @ m2c[:, i]).reshape(grid.n_pixels, grid.n_pixels)
+                yield sh.subaperture_phases(phase)
+
+        return push_pull(model, cent, phases(), a, progress=progress, desc="push-pull modes")
+    if method == "shift":
+        ia, ja = modes_ds["actuator_i"].values, modes_ds["actuator_j"].values
+        centre = (dm.n_subapertures // 2, dm.n_subapertures // 2)
+        k = int(np.flatnonzero((ia == centre[0]) & (ja == centre[1]))[0])
+        F = dm.influence_matrix(grid.coordinates)
+        phase = F[:, k].toarray().reshape(grid.n_pixels, grid.n_pixels)
+        log.info("shift shortcut: push-pull of actuator %d at lattice %s", k, centre)
+        col = push_pull(model, cent, [sh.subaperture_phases(phase)], a, progress=False)[:, 0]
+        n = model.n_valid
+        N = sh.n_subapertures
+        valid = sh.valid()
+        resp = np.zeros((2, N * N))
+        resp[0, valid], resp[1, valid] = col[:n], col[n:]
+        if sh.n_subapertures != dm.n_subapertures:
+            raise ValueError("the shift shortcut needs the SH and DM lattices to coincide")
+        Dz = shift_shortcut(resp.reshape(2, N, N), centre, ia, ja, valid, N)
+        return np.asarray(Dz @ m2c)
+    if method == "geometric":
+        log.info("geometric interaction matrix: mean phase gradient over each subaperture")
+        F = dm.influence_matrix(grid.coordinates)
+        return np.asarray((gradient_operator(sh) @ F) @ m2c)
+    raise ValueError(f"unknown interaction-matrix method '{method}'")
+
+
+def calibration(
+    cfg: Mapping[str, Any], spots_ds: xr.Dataset, modes_ds: xr.Dataset, progress: bool = True
+) -> xr.Dataset:
+    """Optical gains, the centroiding matrix (as coefficients) and the modal interaction matrix."""
+    model = model_of(cfg, spots_ds.attrs["source"])
+    cent = centroider_from(spots_ds)
+    gains = optical_gains(model, cent)
+    cent = cent.with_gains(gains)
+    method = _interaction_method(cfg)
+    D = interaction_matrix(cfg, model, cent, modes_ds, method, progress=progress)
+    n = model.n_valid
+    npx = model.sensor.n_pixels
+    coef = cent.matrix.toarray() if n * npx * npx * 2 * n < 2e7 else None
+    mx, my = (
+        _coefficients(cent, n, npx)
+        if coef is None
+        else (
+            coef[:n].reshape(n, n, npx, npx)[np.arange(n), np.arange(n)],
+            coef[n:].reshape(n, n, npx, npx)[np.arange(n), np.arange(n)],
+        )
+    )
+    slope = np.arange(2 * n, dtype=np.int32)
+    ds = xr.Dataset(
+        {
+            "optical_gain": (
+                ("subaperture", "axis"),
+                gains,
+                {
+                    "units": "1",
+                    "long_name": "optical gain making the response to a known tilt unitary",
+                },
+            ),
+            "reference_centroid": (
+                ("subaperture", "axis"),
+                cent.reference_centroid,
+                {"units": "arcsec", "long_name": "weighted centroid of the reference image"},
+            ),
+            "centroiding_x": (
+                ("subaperture", "pixel_y", "pixel_x"),
+                mx,
+                {
+                    "units": "arcsec",
+                    "long_name": "row of M giving the x slope of the subaperture from I/N_ph",
+                },
+            ),
+            "centroiding_y": (
+                ("subaperture", "pixel_y", "pixel_x"),
+                my,
+                {
+                    "units": "arcsec",
+                    "long_name": "row of M giving the y slope of the subaperture from I/N_ph",
+                },
+            ),
+            "interaction_matrix": (
+                ("slope", "mode"),
+                D.astype(np.float64),
+                {
+                    "units": "arcsec rad-1",
+                    "long_name": "modal interaction matrix: slopes per rad RMS of each mode",
+                },
+            ),
+        },
+        coords={
+            **{k: v for k, v in _subaperture_coords(model).items()},
+            "axis": (
+                "axis",
+                np.array(["x", "y"], dtype=object),
+                {"units": "1", "long_name": "slope axis"},
+            ),
+            "slope": (
+                "slope",
+                slope,
+                {"units": "1", "long_name": "slope index: x of every subaperture, then y"},
+            ),
+            "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
+        },
+        attrs={
+            **spots_ds.attrs,
+            "interaction_method": method,
+            "push_amplitude_rad": cfg["push_amplitude_rad"],
+        },
+    )
+    return ds
+
+
+def _coefficients(cent: Centroider, n: int, npx: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-subaperture rows of M as images (the non-zero block of each row)."""
+    M = cent.matrix.tocsr()
+    npix2 = npx * npx
+    mx = np.zeros((n, npix2))
+    my = np.zeros((n, npix2))
+    for k in range(n):
+        for out, row in ((mx, k), (my, k + n)):
+            lo, hi = M.indptr[row], M.indptr[row + 1]
+            out[k, M.indices[lo:hi] - k * npix2] = M.data[lo:hi]
+    return mx.reshape(n, npx, npx), my.reshape(n, npx, npx)
+
+
+def centroider_from_calibration(calib: xr.Dataset) -> Centroider:
+    """Rebuild the centroider (sparse M with its gains) stored in a calibration dataset."""
+    mx = calib["centroiding_x"].values
+    my = calib["centroiding_y"].values
+    n, npx, _ = mx.shape
+    npix2 = npx * npx
+    cols = np.arange(n * npix2)
+    rows = np.repeat(np.arange(n), npix2)
+    M = sp.csr_matrix(
+        (
+            np.concatenate([mx.ravel(), my.ravel()]),
+            (np.concatenate([rows, rows + n]), np.concatenate([cols, cols])),
+        ),
+        shape=(2 * n, n * npix2),
+    )
+    M.eliminate_zeros()
+    return Centroider(M, calib["reference_centroid"].values, calib["optical_gain"].values)
+
+
+def sensitivity(spots_ds: xr.Dataset, calib: xr.Dataset, modes: slice = slice(None)) -> xr.Dataset:
+    """s_RON, s_γ per mode and per-subaperture centroid covariances of a calibrated SH.
+
+    Parameters
+    ----------
+    modes : slice
+        Modes of the reconstructor (default: all modes of the interaction matrix).
+    """
+    cent = centroider_from_calibration(calib)
+    ref = spots_ds["reference_image"].values.astype(float)
+    b_ron = covariance_blocks(cent)
+    b_ph = covariance_blocks(cent, ref)
+    D = calib["interaction_matrix"].values[:, modes]
+    n = cent.n_subapertures
+    v_ron, v_ph = least_squares_variances(D, [block_diagonal(b_ron), block_diagonal(b_ph)])
+    s_ron, s_g = np.sqrt(n / v_ron), 1.0 / np.sqrt(v_ph)
+    mode = calib["mode"].values[modes]
+    ds = xr.Dataset(
+        {
+            "s_ron": (
+                "mode",
+                s_ron,
+                {"units": "1", "long_name": "sensitivity to read-out noise (Eq. 9)"},
+            ),
+            "s_gamma": (
+                "mode",
+                s_g,
+                {"units": "1", "long_name": "sensitivity to photon noise (Eq. 10)"},
+            ),
+            "centroid_cov_ron": (
+                ("subaperture", "axis", "axis2"),
+                b_ron,
+                {
+                    "units": "arcsec2",
+                    "long_name": "centroid covariance for RON = 1 e- and N_ph = 1 (multiply by RON^2/N_ph^2)",
+                },
+            ),
+            "centroid_cov_photon": (
+                ("subaperture", "axis", "axis2"),
+                b_ph,
+                {
+                    "units": "arcsec2",
+                    "long_name": "centroid covariance from photon noise for N_ph = 1 (divide by N_ph)",
+                },
+            ),
+        },
+        coords={
+            "mode": ("mode", mode, calib["mode"].attrs),
+            "subaperture": calib["subaperture"],
+            "subaperture_x": calib["subaperture_x"],
+            "subaperture_y": calib["subaperture_y"],
+            "axis": calib["axis"],
+            "axis2": (
+                "axis2",
+                np.array(["x", "y"], dtype=object),
+                {"units": "1", "long_name": "slope axis (second)"},
+            ),
+        },
+        attrs={**calib.attrs, "n_sap": n},
+    )
+    return ds

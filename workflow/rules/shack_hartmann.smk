@@ -1,0 +1,112 @@
+# Shack-Hartmann with the guide star: spots -> calibration -> sensitivity (one design per wildcard).
+
+
+rule sh_spots:
+    output:
+        "results/spots/sh_{sh}_{source}.nc",
+    params:
+        cfg=lambda wildcards: shack_hartmann_slice(config, wildcards.sh),
+    log:
+        "logs/sh_spots/{sh}_{source}.log",
+    benchmark:
+        "benchmarks/sh_spots/{sh}_{source}.tsv"
+    threads: 2
+    resources:
+        mem_mb=sh_mem_mb,
+        runtime=20,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/sh_spots.py"
+
+
+rule sh_calibration:
+    input:
+        spots="results/spots/sh_{sh}_{source}.nc",
+        modes=lambda wildcards: modes_of_sh(wildcards.sh),
+    output:
+        "results/calibration/sh_{sh}_{source}.nc",
+    params:
+        cfg=lambda wildcards: shack_hartmann_slice(config, wildcards.sh),
+    log:
+        "logs/sh_calibration/{sh}_{source}.log",
+    benchmark:
+        "benchmarks/sh_calibration/{sh}_{source}.tsv"
+    threads: 2
+    resources:
+        mem_mb=sh_mem_mb,
+        runtime=60,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/sh_calibration.py"
+
+
+rule sh_sensitivity:
+    input:
+        spots="results/spots/sh_{sh}_{source}.nc",
+        calibration="results/calibration/sh_{sh}_{source}.nc",
+    output:
+        "results/sensitivity/sh_{sh}_{source}.nc",
+    log:
+        "logs/sh_sensitivity/{sh}_{source}.log",
+    benchmark:
+        "benchmarks/sh_sensitivity/{sh}_{source}.tsv"
+    threads: 2
+    resources:
+        mem_mb=sh_mem_mb,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/sh_sensitivity.py"
+
+
+rule plot_sh_spots:
+    input:
+        "results/spots/sh_{sh}_lgs.nc",
+    output:
+        report(
+            "results/figures/sh_spots_{sh}.png",
+            caption="../report/sh_spots.rst",
+            category="Shack-Hartmann",
+            labels={"design": "{sh}", "figure": "spots"},
+        ),
+    log:
+        "logs/plot_sh_spots/{sh}.log",
+    benchmark:
+        "benchmarks/plot_sh_spots/{sh}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/plot_sh_spots.py"
+
+
+rule plot_sh_sensitivity:
+    input:
+        expand("results/sensitivity/sh_{sh}_lgs.nc", sh=SH_SENSITIVITY_DESIGNS),
+    output:
+        report(
+            "results/figures/sh_sensitivity.png",
+            caption="../report/sh_sensitivity.rst",
+            category="Shack-Hartmann",
+            labels={"design": "all", "figure": "sensitivity"},
+        ),
+    params:
+        labels=SH_SENSITIVITY_DESIGNS,
+    log:
+        "logs/plot_sh_sensitivity.log",
+    benchmark:
+        "benchmarks/plot_sh_sensitivity.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/plot_sh_sensitivity.py"

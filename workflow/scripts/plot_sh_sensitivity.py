@@ -1,0 +1,12 @@
+"""Rule `plot_sh_sensitivity`: s_RON and s_gamma of the SH designs."""
+
+from lgswfs.datasets import open_dataset
+from lgswfs.figures import plot_sensitivity
+from lgswfs.runtime import logged
+
+with logged(snakemake.log[0], "plot_sh_sensitivity"):
+    plot_sensitivity(
+        [open_dataset(f) for f in snakemake.input],
+        list(snakemake.params.labels),
+        snakemake.output[0],
+    )

@@ -1,0 +1,8 @@
+"""Rule `plot_sh_spots`: elongation map, cropped flux and reference images of a design."""
+
+from lgswfs.datasets import open_dataset
+from lgswfs.figures import plot_spots
+from lgswfs.runtime import logged
+
+with logged(snakemake.log[0], "plot_sh_spots"):
+    plot_spots(open_dataset(snakemake.input[0]), snakemake.output[0])
