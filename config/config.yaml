@@ -143,6 +143,14 @@ studies:
     shack_hartmann: 8m
     photons_per_subaperture: 100    # App. A
     n_draws: 10000                  # App. A
+  single_spot:                      # fig_SH_DL_test, fig_SH_gauss_test, fig_SH_DL_conv_gauss_test
+    n_photons: 100                  # App. A
+    n_draws: 100000                 # App. A: 1e5 draws
+    fov_lambda_over_d: [2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30]   # ASSUMPTION: range not stated
+    fwhm_arcsec: [0.2, 0.255, 0.325, 0.415, 0.53, 0.675, 0.86, 1.1, 1.4, 1.8, 2.3, 3.0]   # ASSUMPTION
+    gaussian_fov_arcsec: 3.0        # App. A: 3″ field for the Gaussian spots
+    pixel_scale_arcsec: 0.12        # App. A (Fig. A.3); ASSUMPTION for Fig. A.2
+    convolved_fov_lambda_over_d: 15 # App. A (Fig. A.3)
   open_loop:                        # fig_SH_OL_16m: flat wavefront, open loop
     shack_hartmann: 16m_image
     n_realisations: 200             # §2.2

@@ -40,6 +40,10 @@ shack_hartmann:
 studies:
   lgs_centroiding: {shack_hartmann: 8m, n_draws: 2000}
   open_loop: {shack_hartmann: 12m_image, n_realisations: 50}
+  single_spot:
+    n_draws: 5000
+    fov_lambda_over_d: [3, 6, 12, 20]
+    fwhm_arcsec: [0.3, 0.8, 1.6, 3.0]
 
 pyramid:
   4m: {telescope: 4m, n_subapertures: 8}

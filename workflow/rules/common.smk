@@ -22,6 +22,7 @@ config.clear()
 config.update(_validated)
 
 TELESCOPES = list(config["telescopes"])
+SINGLE_SPOT_FIGURES = ["fig_SH_DL_test", "fig_SH_gauss_test", "fig_SH_DL_conv_gauss_test"]
 SH_DESIGNS = list(config["shack_hartmann"])
 # designs shown in the sensitivity figure: those without a study-specific weighting
 SH_SENSITIVITY_DESIGNS = [
@@ -38,6 +39,7 @@ wildcard_constraints:
     telescope=_alternatives(TELESCOPES),
     sh=_alternatives(SH_DESIGNS),
     source="lgs|ngs",
+    single_spot="fig_SH_DL_test|fig_SH_gauss_test|fig_SH_DL_conv_gauss_test",
 
 
 def modes_of_sh(design):
@@ -83,4 +85,5 @@ def all_outputs():
     out += expand("results/sensitivity/sh_{sh}_lgs.nc", sh=SH_DESIGNS)
     out += ["results/figures/sh_sensitivity.png", "results/figures/fig_LGS_Centroiding.png",
             "results/figures/fig_SH_OL_16m.png"]
+    out += expand("results/figures/{f}.png", f=SINGLE_SPOT_FIGURES)
     return out

@@ -91,3 +91,46 @@ rule fig_SH_OL_16m:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/plot_study.py"
+
+
+rule single_spot:
+    output:
+        "results/studies/{single_spot}.nc",
+    params:
+        cfg=lambda wildcards: study_slice(config, "single_spot"),
+    log:
+        "logs/studies/{single_spot}.log",
+    benchmark:
+        "benchmarks/studies/{single_spot}.tsv"
+    threads: 2
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/single_spot.py"
+
+
+rule plot_single_spot:
+    input:
+        "results/studies/{single_spot}.nc",
+    output:
+        report(
+            "results/figures/{single_spot}.png",
+            caption="../report/single_spot.rst",
+            category="Appendix A",
+            labels={"figure": "{single_spot}"},
+        ),
+    log:
+        "logs/figures/{single_spot}.log",
+    benchmark:
+        "benchmarks/figures/{single_spot}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/plot_single_spot.py"

@@ -93,6 +93,27 @@ properties:
           shack_hartmann: {$ref: "#/$defs/name", default: 8m}
           photons_per_subaperture: {type: number, exclusiveMinimum: 0, default: 100}
           n_draws: {type: integer, minimum: 10, default: 10000}
+      single_spot:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: fig_SH_DL_test, fig_SH_gauss_test, fig_SH_DL_conv_gauss_test (App. A), one 0.5 m square subaperture, CoG, photon noise
+        properties:
+          n_photons: {type: number, exclusiveMinimum: 0, default: 100}
+          n_draws: {type: integer, minimum: 100, default: 100000}
+          fov_lambda_over_d:
+            type: array
+            minItems: 2
+            items: {type: number, minimum: 1}
+            default: [2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30]
+          fwhm_arcsec:
+            type: array
+            minItems: 2
+            items: {type: number, exclusiveMinimum: 0}
+            default: [0.2, 0.255, 0.325, 0.415, 0.53, 0.675, 0.86, 1.1, 1.4, 1.8, 2.3, 3.0]
+          gaussian_fov_arcsec: {type: number, exclusiveMinimum: 0, default: 3.0}
+          pixel_scale_arcsec: {type: number, exclusiveMinimum: 0, default: 0.12}
+          convolved_fov_lambda_over_d: {type: number, minimum: 1, default: 15}
       open_loop:
         type: object
         additionalProperties: false
@@ -240,8 +261,11 @@ $defs:
         type: integer
         minimum: 2
         maximum: 256
-        default: 8
-        description: pupil samples across a subaperture of the diffractive model (PSF period = pupil_samples λ/d)
+        default: 16
+        description: >
+          pupil samples across a subaperture of the diffractive model; the PSF is computed over
+          one period, pupil_samples λ/d, and its wings beyond are folded in (WCoG variances of a
+          1″ spot in a 10″ field: 3 % low at 8, 0.6 % at 16)
       valid_subaperture_threshold: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
       interaction_matrix:
         enum: [auto, push_pull, shift, geometric]

@@ -1,0 +1,90 @@
+"""SH stages end to end on a reduced 8 m case: interaction-matrix methods agree, the open-loop
+Monte Carlo matches the sensitivity model, datasets follow the contract."""
+
+import copy
+
+import numpy as np
+import pytest
+import yaml
+
+from lgswfs.config import shack_hartmann_slice, telescope_slice, validate_config
+from lgswfs.datasets import missing_attributes
+from lgswfs.stages import modes as modes_stage
+from lgswfs.stages import sh_studies
+from lgswfs.stages import shack_hartmann as sh_stage
+
+
+@pytest.fixture(scope="module")
+def case(repo):
+    with open(repo / "config" / "config.yaml") as fh:
+        cfg = yaml.safe_load(fh)
+    cfg["telescopes"]["8m"].update(n_modes=60, pixels_per_subaperture=4)
+    cfg = validate_config(cfg)
+    modes = modes_stage.compute(telescope_slice(cfg, "8m"), progress=False)
+    sh_cfg = shack_hartmann_slice(cfg, "8m")
+    spots = sh_stage.spots(sh_cfg)
+    calib = {}
+    for method in ("push_pull", "shift", "geometric"):
+        c = copy.deepcopy(sh_cfg)
+        c["interaction_matrix"] = method
+        calib[method] = sh_stage.calibration(c, spots, modes, progress=False)
+    return cfg, spots, calib
+
+
+def test_datasets_follow_the_contract(case):
+    _, spots, calib = case
+    assert missing_attributes(spots) == []
+    assert missing_attributes(calib["push_pull"]) == []
+    sens = sh_stage.sensitivity(spots, calib["push_pull"])
+    assert missing_attributes(sens) == []
+    assert sens.sizes["mode"] == 60 and np.all(sens["s_ron"] > 0)
+
+
+def test_stored_centroider_reproduces_the_reference_gains(case):
+    _, spots, calib = case
+    cent = sh_stage.centroider_from_calibration(calib["push_pull"])
+    assert np.abs(cent.slopes(spots["reference_image"].values.astype(float))).max() < 1e-9
+    np.testing.assert_allclose(cent.gains, calib["push_pull"]["optical_gain"].values)
+
+
+@pytest.mark.parametrize("method", ["shift", "geometric"])
+def test_interaction_matrix_methods_agree_with_push_pull(case, method):
+    """The paper's shift shortcut and the mean-gradient model against the diffractive push-pull
+    at 8 m: columns agree to a few per cent away from the partially illuminated edge (where the
+    shortcut is known to be approximate, §2.3), and the sensitivities to a few per cent."""
+    _, spots, calib = case
+    D0 = calib["push_pull"]["interaction_matrix"].values
+    D1 = calib[method]["interaction_matrix"].values
+    r = np.hypot(spots["subaperture_x"], spots["subaperture_y"]).values
+    inner = np.tile(r < 3.5, 2)
+    diff = np.linalg.norm((D1 - D0)[inner], axis=0) / np.linalg.norm(D0[inner], axis=0)
+    assert np.median(diff) < 0.06
+    s0 = sh_stage.sensitivity(spots, calib["push_pull"])
+    s1 = sh_stage.sensitivity(spots, calib[method])
+    for name in ("s_ron", "s_gamma"):
+        ratio = (s1[name] / s0[name]).values
+        assert abs(np.median(ratio) - 1) < 0.03
+        assert np.percentile(np.abs(ratio - 1), 90) < 0.06
+
+
+def test_open_loop_monte_carlo_matches_the_model(case):
+    """Residual phase variance of D⁺ s over noisy frames against σ²_RON + σ²_γ (Eq. 3): the mean
+    over n frames has standard error std/√n."""
+    cfg, spots, calib = case
+    n = 400
+    ds = sh_studies.open_loop(spots, calib["push_pull"], cfg["photometry"], [7.0, 11.0], 2.0, n, 5,
+                              progress=False)
+    err = ds["residual_std"].values / np.sqrt(n)
+    assert np.all(np.abs(ds["residual_mean"].values - ds["model_total"].values) < 4 * err)
+    # RON dominates at low flux, photons at high flux
+    assert ds["model_photon"][0] > ds["model_ron"][0] and ds["model_ron"][1] > ds["model_photon"][1]
+
+
+def test_crop_warning(case, caplog):
+    cfg, _, _ = case
+    c = shack_hartmann_slice(cfg, "8m")
+    c["fov_arcsec"] = 2.0
+    with caplog.at_level("WARNING"):
+        ds = sh_stage.spots(c)
+    assert ds["cropped_fraction"].max() > 0.05
+    assert "outside the" in caplog.text

@@ -1,0 +1,15 @@
+"""Rule `plot_single_spot`: figure of an App. A single-spot study."""
+
+from lgswfs.datasets import open_dataset
+from lgswfs.runtime import logged
+from lgswfs.stages import appendix_a
+
+TITLES = {
+    "fig_SH_DL_test": "CoG, diffraction-limited spot: photon noise vs field of view",
+    "fig_SH_gauss_test": "CoG, Gaussian spot: photon noise vs FWHM",
+    "fig_SH_DL_conv_gauss_test": "CoG, diffraction-limited spot ⊗ Gaussian: photon noise vs FWHM",
+}
+
+with logged(snakemake.log[0], "plot_single_spot"):
+    name = snakemake.wildcards.single_spot
+    appendix_a.plot_single_spot(open_dataset(snakemake.input[0]), snakemake.output[0], TITLES[name])
