@@ -24,10 +24,9 @@ config.update(_validated)
 TELESCOPES = list(config["telescopes"])
 SINGLE_SPOT_FIGURES = ["fig_SH_DL_test", "fig_SH_gauss_test", "fig_SH_DL_conv_gauss_test"]
 SH_DESIGNS = list(config["shack_hartmann"])
-# designs shown in the sensitivity figure: those without a study-specific weighting
+# designs shown in the sensitivity figure: all but those made for the open-loop study
 SH_SENSITIVITY_DESIGNS = [
-    d for d in SH_DESIGNS if d not in {s.get("shack_hartmann") for s in config["studies"].values()}
-    or d == config["studies"]["lgs_centroiding"]["shack_hartmann"]
+    d for d in SH_DESIGNS if d != config["studies"]["open_loop"].get("shack_hartmann")
 ]
 
 
@@ -83,7 +82,11 @@ def all_outputs():
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
     out += expand("results/figures/sh_spots_{sh}.png", sh=SH_DESIGNS)
     out += expand("results/sensitivity/sh_{sh}_lgs.nc", sh=SH_DESIGNS)
-    out += ["results/figures/sh_sensitivity.png", "results/figures/fig_LGS_Centroiding.png",
-            "results/figures/fig_SH_OL_16m.png"]
+    if SH_SENSITIVITY_DESIGNS:
+        out.append("results/figures/sh_sensitivity.png")
+    if "shack_hartmann" in config["studies"]["lgs_centroiding"]:
+        out.append("results/figures/fig_LGS_Centroiding.png")
+    if "shack_hartmann" in config["studies"]["open_loop"]:
+        out.append("results/figures/fig_SH_OL_16m.png")
     out += expand("results/figures/{f}.png", f=SINGLE_SPOT_FIGURES)
     return out

@@ -90,7 +90,7 @@ properties:
         default: {}
         description: fig_LGS_Centroiding (App. A)
         properties:
-          shack_hartmann: {$ref: "#/$defs/name", default: 8m}
+          shack_hartmann: {$ref: "#/$defs/name", description: "SH design studied (the study is skipped when unset)"}
           photons_per_subaperture: {type: number, exclusiveMinimum: 0, default: 100}
           n_draws: {type: integer, minimum: 10, default: 10000}
       single_spot:
@@ -120,7 +120,7 @@ properties:
         default: {}
         description: fig_SH_OL_16m (§2.2)
         properties:
-          shack_hartmann: {$ref: "#/$defs/name", default: 16m_image}
+          shack_hartmann: {$ref: "#/$defs/name", description: "SH design studied (the study is skipped when unset)"}
           n_realisations: {type: integer, minimum: 2, default: 200}
   loop:
     type: object
