@@ -70,6 +70,14 @@ def _set(cfg, dotted, value):
         ("loop.noise_propagation", "magic"),
         ("photometry.throughput", 1.5),
         ("telescopes.8m.colour", "blue"),  # unknown key
+        ("lgs.launch.radius_fraction", 5.0),  # launcher far outside the pupil
+        ("lgs.launch.position_angle_deg", 1000.0),
+        ("shack_hartmann.8m.pixel_scale_arcsec", 0.0),
+        ("shack_hartmann.8m.pixel_scale_arcsec", 8.0),  # 33 λ/d: the spot fits in one pixel
+        ("shack_hartmann.8m.pupil_samples", 1),
+        ("lgs.sodium_profile.kind", "flat"),
+        ("lgs.zenith_angle_deg", 95.0),
+        ("studies.open_loop.shack_hartmann", "nope"),
     ],
 )
 def test_bad_value_names_the_key(paper, key, value):
@@ -122,3 +130,15 @@ def test_snakemake_refuses_bad_config_and_writes_nothing(repo, tmp_path, paper):
     assert proc.returncode != 0
     assert "detector.ron_electrons" in proc.stdout + proc.stderr
     assert not (work / "results").exists()
+
+
+def test_multi_peak_lengths_must_match(paper):
+    cfg = copy.deepcopy(paper)
+    cfg["lgs"]["sodium_profile"] = {
+        "kind": "multi_peak",
+        "altitudes_km": [85.0, 95.0],
+        "fwhms_km": [1.0],
+        "weights": [1.0, 1.0],
+    }
+    with pytest.raises(ConfigError, match="lgs.sodium_profile.weights"):
+        validate_config(cfg)

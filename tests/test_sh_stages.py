@@ -72,8 +72,9 @@ def test_open_loop_monte_carlo_matches_the_model(case):
     over n frames has standard error std/√n."""
     cfg, spots, calib = case
     n = 400
-    ds = sh_studies.open_loop(spots, calib["push_pull"], cfg["photometry"], [7.0, 11.0], 2.0, n, 5,
-                              progress=False)
+    ds = sh_studies.open_loop(
+        spots, calib["push_pull"], cfg["photometry"], [7.0, 11.0], 2.0, n, 5, progress=False
+    )
     err = ds["residual_std"].values / np.sqrt(n)
     assert np.all(np.abs(ds["residual_mean"].values - ds["model_total"].values) < 4 * err)
     # RON dominates at low flux, photons at high flux

@@ -128,6 +128,19 @@ def check_consistency(cfg: Mapping) -> None:
                 )
     for name, sh in cfg.get("shack_hartmann", {}).items():
         key = f"shack_hartmann.{name}"
+        tel = telescopes.get(sh["telescope"], {})
+        if tel:
+            lod = (
+                cfg["wavelength_sensing_m"]
+                / (tel["diameter_m"] / sh["n_subapertures"])
+                * 206264.806
+            )
+            if sh["pixel_scale_arcsec"] > 20 * lod:
+                raise ConfigError(
+                    f"{key}.pixel_scale_arcsec",
+                    f"{sh['pixel_scale_arcsec']}″ is over 20 λ/d ({lod:.3g}″) of the subaperture: "
+                    "the spot would fall in one pixel",
+                )
         if sh["fov_arcsec"] < sh["pixel_scale_arcsec"]:
             raise ConfigError(
                 f"{key}.fov_arcsec",

@@ -254,8 +254,8 @@ $defs:
     properties:
       telescope: {$ref: "#/$defs/name"}
       n_subapertures: {type: integer, minimum: 1}
-      pixel_scale_arcsec: {type: number, exclusiveMinimum: 0}
-      fov_arcsec: {type: number, exclusiveMinimum: 0}
+      pixel_scale_arcsec: {type: number, exclusiveMinimum: 0, maximum: 10}
+      fov_arcsec: {type: number, exclusiveMinimum: 0, maximum: 120}
       centroiding: {enum: [cog, wcog], default: wcog}
       pupil_samples:
         type: integer
