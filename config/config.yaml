@@ -119,6 +119,7 @@ shack_hartmann:
     n_subapertures: 68              # §2.3
     pixel_scale_arcsec: 1.15        # §2.3
     fov_arcsec: 11.5                # ASSUMPTION: not stated; 10 pixels of 1.15″ (an 800-pixel detector across 68 subapertures)
+    n_modes: 2900                   # ASSUMPTION: a 68 × 68 SH cannot see the 81 × 81 DM's highest modes; the 40 m ratio (4000 modes / 5027 subapertures) applied to its 3640
     centroiding: wcog
     weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
 

@@ -57,3 +57,10 @@ def test_inspect_prints_units_shapes_and_provenance(tmp_path, capsys):
     out = capsys.readouterr().out
     for text in ["stage:    test", "signal", "[rad]", "a signal", "mode", '"k": 3', "(mode) 5"]:
         assert text in out
+
+
+def test_reserved_attributes_are_refused(tmp_path):
+    ds = _dataset()
+    ds.attrs["source"] = "lgs"
+    with pytest.raises(ValueError, match="reserved"):
+        write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")

@@ -8,21 +8,24 @@ import pytest
 import yaml
 
 from lgswfs.config import shack_hartmann_slice, telescope_slice, validate_config
-from lgswfs.datasets import missing_attributes
+from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
 from lgswfs.stages import modes as modes_stage
 from lgswfs.stages import sh_studies
 from lgswfs.stages import shack_hartmann as sh_stage
 
 
 @pytest.fixture(scope="module")
-def case(repo):
+def case(repo, tmp_path_factory):
     with open(repo / "config" / "config.yaml") as fh:
         cfg = yaml.safe_load(fh)
     cfg["telescopes"]["8m"].update(n_modes=60, pixels_per_subaperture=4)
     cfg = validate_config(cfg)
     modes = modes_stage.compute(telescope_slice(cfg, "8m"), progress=False)
     sh_cfg = shack_hartmann_slice(cfg, "8m")
-    spots = sh_stage.spots(sh_cfg)
+    # through the file, as in the pipeline
+    path = tmp_path_factory.mktemp("sh") / "spots.nc"
+    write_dataset(sh_stage.spots(sh_cfg), path, stage="spots", config_slice=sh_cfg, model="m")
+    spots = open_dataset(path)
     calib = {}
     for method in ("push_pull", "shift", "geometric"):
         c = copy.deepcopy(sh_cfg)
@@ -31,13 +34,18 @@ def case(repo):
     return cfg, spots, calib
 
 
-def test_datasets_follow_the_contract(case):
+def test_datasets_follow_the_contract_through_files(case, tmp_path):
     _, spots, calib = case
     assert missing_attributes(spots) == []
-    assert missing_attributes(calib["push_pull"]) == []
-    sens = sh_stage.sensitivity(spots, calib["push_pull"])
+    path = tmp_path / "calib.nc"
+    write_dataset(calib["push_pull"], path, stage="calibration", config_slice={}, model="m")
+    stored = open_dataset(path)
+    sens = sh_stage.sensitivity(spots, stored)
+    write_dataset(sens, tmp_path / "sens.nc", stage="sensitivity", config_slice={}, model="m")
     assert missing_attributes(sens) == []
     assert sens.sizes["mode"] == 60 and np.all(sens["s_ron"] > 0)
+    direct = sh_stage.sensitivity(spots, calib["push_pull"])
+    np.testing.assert_allclose(sens["s_ron"], direct["s_ron"], rtol=1e-10)
 
 
 def test_stored_centroider_reproduces_the_reference_gains(case):
@@ -89,3 +97,11 @@ def test_crop_warning(case, caplog):
         ds = sh_stage.spots(c)
     assert ds["cropped_fraction"].max() > 0.05
     assert "outside the" in caplog.text
+
+
+def test_calibration_uses_the_lgs_of_the_spots(case):
+    """The gains of the stored calibration are those of the LGS spots (a WCoG with a 1″ weight on
+    a ≥1″ spot has a gain well above 1; a sharp NGS spot would give less)."""
+    _, spots, calib = case
+    assert spots.attrs["guide_star"] == "lgs"
+    assert calib["push_pull"]["optical_gain"].values.min() > 1.2

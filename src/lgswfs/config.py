@@ -129,6 +129,11 @@ def check_consistency(cfg: Mapping) -> None:
     for name, sh in cfg.get("shack_hartmann", {}).items():
         key = f"shack_hartmann.{name}"
         tel = telescopes.get(sh["telescope"], {})
+        if tel and sh.get("n_modes", 0) > tel["n_modes"]:
+            raise ConfigError(
+                f"{key}.n_modes",
+                f"{sh['n_modes']} modes but telescope '{sh['telescope']}' has {tel['n_modes']}",
+            )
         if tel:
             lod = (
                 cfg["wavelength_sensing_m"]

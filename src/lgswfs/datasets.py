@@ -45,6 +45,19 @@ def config_hash(config_slice: Any) -> str:
     return hashlib.sha256(canonical_json(config_slice).encode()).hexdigest()
 
 
+PROVENANCE_ATTRS = ("Conventions", "title", "source")
+
+
+def inherited_attrs(ds: xr.Dataset) -> dict[str, Any]:
+    """The physical attributes of an upstream dataset, without its provenance (which the writer
+    of the downstream dataset sets anew)."""
+    return {
+        k: v
+        for k, v in ds.attrs.items()
+        if k not in PROVENANCE_ATTRS and not k.startswith("lgswfs_")
+    }
+
+
 def missing_attributes(ds: xr.Dataset) -> list[str]:
     """Names of variables or coordinates lacking ``units`` or ``long_name``."""
     missing = []
@@ -98,6 +111,10 @@ def write_dataset(
     missing = missing_attributes(ds)
     if missing:
         raise ValueError(f"dataset for stage '{stage}' is missing: {', '.join(missing)}")
+    reserved = set(PROVENANCE_ATTRS) | {k for k in ds.attrs if k.startswith("lgswfs_")}
+    clash = sorted(reserved & set(ds.attrs) - {"title"})
+    if clash:
+        raise ValueError(f"dataset attributes {clash} are reserved for provenance")
     ds = ds.copy()
     ds.attrs.update(
         {

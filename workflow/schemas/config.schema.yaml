@@ -275,6 +275,10 @@ $defs:
           geometric (mean gradient per subaperture, for a SH lattice that differs from the DM's);
           auto = push_pull up to 40 × 40, then shift, or geometric when the lattices differ
       push_amplitude_rad: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05}
+      n_modes:
+        type: integer
+        minimum: 4
+        description: modes of the telescope's basis that this sensor reconstructs (default all)
       crop_warning_fraction:
         type: number
         minimum: 0

@@ -23,6 +23,7 @@ import xarray as xr
 from tqdm.auto import tqdm
 
 from ..centroiding import covariance_blocks
+from ..datasets import inherited_attrs
 from ..photometry import collecting_area, photons_per_frame
 from ..sensitivity import block_diagonal, noise_variance, sensitivities
 from ..shack_hartmann import detector_frame
@@ -123,7 +124,7 @@ def lgs_centroiding(
             "subaperture_y": calib["subaperture_y"],
         },
         attrs={
-            **calib.attrs,
+            **inherited_attrs(calib),
             "photons_per_subaperture": photons_per_subaperture,
             "ron_electrons": ron_electrons,
             "n_draws": n_draws,
@@ -245,7 +246,7 @@ def open_loop(
             )
         },
         attrs={
-            **calib.attrs,
+            **inherited_attrs(calib),
             "ron_electrons": ron_electrons,
             "n_realisations": n_realisations,
             "first_mode": first_mode,

@@ -20,6 +20,7 @@ import scipy.sparse as sp
 import xarray as xr
 
 from ..centroiding import Centroider, centroider, covariance_blocks, weighting
+from ..datasets import inherited_attrs
 from ..lgs import from_config as lgs_from_config
 from ..sensitivity import block_diagonal, least_squares_variances
 from ..sh_calibration import gradient_operator, optical_gains, push_pull, shift_shortcut
@@ -151,7 +152,7 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
         coords=_subaperture_coords(model),
         attrs={
             "design": cfg["design"],
-            "source": source,
+            "guide_star": source,
             "diameter_m": sh.diameter,
             "n_subapertures": sh.n_subapertures,
             "n_valid_subapertures": model.n_valid,
@@ -205,7 +206,7 @@ def interaction_matrix(
     a = cfg["push_amplitude_rad"]
     dm = modes_stage.mirror(modes_ds)
     grid = sh.pupil_grid
-    m2c = modes_ds["m2c"].values
+    m2c = modes_ds["m2c"].values[:, : cfg.get("n_modes")]
     if method == "push_pull":
         F = dm.influence_matrix(grid.coordinates)  # full sensor grid (n², n_act), sparse
         n_modes = m2c.shape[1]
@@ -245,7 +246,7 @@ def calibration(
     cfg: Mapping[str, Any], spots_ds: xr.Dataset, modes_ds: xr.Dataset, progress: bool = True
 ) -> xr.Dataset:
     """Optical gains, the centroiding matrix (as coefficients) and the modal interaction matrix."""
-    model = model_of(cfg, spots_ds.attrs["source"])
+    model = model_of(cfg, spots_ds.attrs["guide_star"])
     cent = centroider_from(spots_ds)
     gains = optical_gains(model, cent)
     cent = cent.with_gains(gains)
@@ -315,10 +316,10 @@ def calibration(
                 slope,
                 {"units": "1", "long_name": "slope index: x of every subaperture, then y"},
             ),
-            "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
+            "mode": ("mode", modes_ds["mode"].values[: D.shape[1]], modes_ds["mode"].attrs),
         },
         attrs={
-            **spots_ds.attrs,
+            **inherited_attrs(spots_ds),
             "interaction_method": method,
             "push_amplitude_rad": cfg["push_amplitude_rad"],
         },
@@ -416,6 +417,6 @@ def sensitivity(spots_ds: xr.Dataset, calib: xr.Dataset, modes: slice = slice(No
                 {"units": "1", "long_name": "slope axis (second)"},
             ),
         },
-        attrs={**calib.attrs, "n_sap": n},
+        attrs={**inherited_attrs(calib), "n_sap": n},
     )
     return ds
