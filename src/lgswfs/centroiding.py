@@ -90,6 +90,35 @@ class Centroider:
     reference_centroid: np.ndarray
     gains: np.ndarray
 
+    @classmethod
+    def from_coefficients(
+        cls, mx: np.ndarray, my: np.ndarray, reference_centroid: np.ndarray, gains: np.ndarray
+    ) -> Centroider:
+        """Assemble M from its rows as images: mx, my of shape (n_sub, n_pix, n_pix) (arcsec per
+        unit of I/N_ph; row k of M is non-zero on subaperture k's pixels only)."""
+        n_sub, npx, _ = mx.shape
+        npix2 = npx * npx
+        cols = np.arange(n_sub * npix2)
+        rows = np.repeat(np.arange(n_sub), npix2)
+        M = sp.csr_matrix(
+            (
+                np.concatenate([mx.ravel(), my.ravel()]),
+                (np.concatenate([rows, rows + n_sub]), np.concatenate([cols, cols])),
+            ),
+            shape=(2 * n_sub, n_sub * npix2),
+        )
+        M.eliminate_zeros()
+        return cls(M, np.asarray(reference_centroid), np.asarray(gains, dtype=float))
+
+    def coefficients(self, n_pixels: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of M as images, (mx, my), each (n_sub, n_pixels, n_pixels): the inverse of
+        :meth:`from_coefficients`."""
+        n, npix2 = self.n_subapertures, n_pixels * n_pixels
+        dense = np.zeros((2 * n, npix2))
+        M = self.matrix.tocoo()
+        dense[M.row, M.col - (M.row % n) * npix2] = M.data
+        return dense[:n].reshape(n, n_pixels, n_pixels), dense[n:].reshape(n, n_pixels, n_pixels)
+
     @property
     def n_subapertures(self) -> int:
         return int(self.gains.shape[0])
@@ -161,16 +190,7 @@ def centroider(
     g = np.ones((n_sub, 2)) if gains is None else np.asarray(gains, dtype=float)
     mx = g[:, 0, None, None] * w * (X - cx[:, None, None]) / S[:, None, None]
     my = g[:, 1, None, None] * w * (Y - cy[:, None, None]) / S[:, None, None]
-    npix2 = npx * npx
-    cols = np.arange(n_sub * npix2)
-    rows_x = np.repeat(np.arange(n_sub), npix2)
-    data = np.concatenate([mx.ravel(), my.ravel()])
-    rows = np.concatenate([rows_x, rows_x + n_sub])
-    M = sp.csr_matrix(
-        (data, (rows, np.concatenate([cols, cols]))), shape=(2 * n_sub, n_sub * npix2)
-    )
-    M.eliminate_zeros()
-    return Centroider(M, np.stack([cx, cy], axis=1), g)
+    return Centroider.from_coefficients(mx, my, np.stack([cx, cy], axis=1), g)
 
 
 def covariance_blocks(cent: Centroider, reference: np.ndarray | None = None) -> np.ndarray:

@@ -16,7 +16,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 import xarray as xr
 
 from ..centroiding import Centroider, centroider, covariance_blocks, weighting
@@ -254,15 +253,7 @@ def calibration(
     D = interaction_matrix(cfg, model, cent, modes_ds, method, progress=progress)
     n = model.n_valid
     npx = model.sensor.n_pixels
-    coef = cent.matrix.toarray() if n * npx * npx * 2 * n < 2e7 else None
-    mx, my = (
-        _coefficients(cent, n, npx)
-        if coef is None
-        else (
-            coef[:n].reshape(n, n, npx, npx)[np.arange(n), np.arange(n)],
-            coef[n:].reshape(n, n, npx, npx)[np.arange(n), np.arange(n)],
-        )
-    )
+    mx, my = cent.coefficients(npx)
     slope = np.arange(2 * n, dtype=np.int32)
     ds = xr.Dataset(
         {
@@ -327,36 +318,14 @@ def calibration(
     return ds
 
 
-def _coefficients(cent: Centroider, n: int, npx: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-subaperture rows of M as images (the non-zero block of each row)."""
-    M = cent.matrix.tocsr()
-    npix2 = npx * npx
-    mx = np.zeros((n, npix2))
-    my = np.zeros((n, npix2))
-    for k in range(n):
-        for out, row in ((mx, k), (my, k + n)):
-            lo, hi = M.indptr[row], M.indptr[row + 1]
-            out[k, M.indices[lo:hi] - k * npix2] = M.data[lo:hi]
-    return mx.reshape(n, npx, npx), my.reshape(n, npx, npx)
-
-
 def centroider_from_calibration(calib: xr.Dataset) -> Centroider:
     """Rebuild the centroider (sparse M with its gains) stored in a calibration dataset."""
-    mx = calib["centroiding_x"].values
-    my = calib["centroiding_y"].values
-    n, npx, _ = mx.shape
-    npix2 = npx * npx
-    cols = np.arange(n * npix2)
-    rows = np.repeat(np.arange(n), npix2)
-    M = sp.csr_matrix(
-        (
-            np.concatenate([mx.ravel(), my.ravel()]),
-            (np.concatenate([rows, rows + n]), np.concatenate([cols, cols])),
-        ),
-        shape=(2 * n, n * npix2),
+    return Centroider.from_coefficients(
+        calib["centroiding_x"].values,
+        calib["centroiding_y"].values,
+        calib["reference_centroid"].values,
+        calib["optical_gain"].values,
     )
-    M.eliminate_zeros()
-    return Centroider(M, calib["reference_centroid"].values, calib["optical_gain"].values)
 
 
 def sensitivity(spots_ds: xr.Dataset, calib: xr.Dataset, modes: slice = slice(None)) -> xr.Dataset:
