@@ -99,7 +99,7 @@ def plot_lgs_centroiding(ds: xr.Dataset, path: str) -> None:
     for label, pos in (("X", 0.5), ("Y", 1.5)):
         ax.text(
             n * pos,
-            0.03,
+            0.86,
             label,
             transform=ax.get_xaxis_transform(),
             ha="center",
