@@ -206,8 +206,8 @@ def interaction_matrix(
     dm = modes_stage.mirror(modes_ds)
     grid = sh.pupil_grid
     m2c = modes_ds["m2c"].values[:, : cfg.get("n_modes")]
+    F = dm.influence_matrix(grid.coordinates)  # on the full sensor grid: (n², n_act), sparse
     if method == "push_pull":
-        F = dm.influence_matrix(grid.coordinates)  # full sensor grid (n², n_act), sparse
         n_modes = m2c.shape[1]
         log.info("push-pull of %d modes through the diffractive model", n_modes)
 
@@ -220,8 +220,9 @@ def interaction_matrix(
     if method == "shift":
         ia, ja = modes_ds["actuator_i"].values, modes_ds["actuator_j"].values
         centre = (dm.n_subapertures // 2, dm.n_subapertures // 2)
+        if sh.n_subapertures != dm.n_subapertures:
+            raise ValueError("the shift shortcut needs the SH and DM lattices to coincide")
         k = int(np.flatnonzero((ia == centre[0]) & (ja == centre[1]))[0])
-        F = dm.influence_matrix(grid.coordinates)
         phase = F[:, k].toarray().reshape(grid.n_pixels, grid.n_pixels)
         log.info("shift shortcut: push-pull of actuator %d at lattice %s", k, centre)
         col = push_pull(model, cent, [sh.subaperture_phases(phase)], a, progress=False)[:, 0]
@@ -230,13 +231,10 @@ def interaction_matrix(
         valid = sh.valid()
         resp = np.zeros((2, N * N))
         resp[0, valid], resp[1, valid] = col[:n], col[n:]
-        if sh.n_subapertures != dm.n_subapertures:
-            raise ValueError("the shift shortcut needs the SH and DM lattices to coincide")
         Dz = shift_shortcut(resp.reshape(2, N, N), centre, ia, ja, valid, N)
         return np.asarray(Dz @ m2c)
     if method == "geometric":
         log.info("geometric interaction matrix: mean phase gradient over each subaperture")
-        F = dm.influence_matrix(grid.coordinates)
         return np.asarray((gradient_operator(sh) @ F) @ m2c)
     raise ValueError(f"unknown interaction-matrix method '{method}'")
 
