@@ -1,0 +1,186 @@
+"""Local (geometric) model of a pyramid WFS with an extended or modulated source (DESIGN §3.4).
+
+Each pupil pixel k (at r_k) sees its own image of the source, S_k(α), shifted by its local tilt
+t_k = λ/(2π) ⟨∇φ⟩_k; the light it sends to pupil image q is the fraction of S_k(α − t_k) that falls
+on face q of the pyramid (the quadrant (s_x α_x > 0, s_y α_y > 0), s = ±1). Light from different
+pupil pixels is assumed not to interfere — true when the source's coherence length λ/θ is well below
+the pupil pixel (for a 1″ LGS at 589 nm, 12 cm against 50 cm), which the convergence study against
+the diffractive reference must check.
+
+Sources are sums of isotropic Gaussians (centre c_j, width σ, weight w_j), so the face fractions
+are analytic: P_q = Σ_j w_j Φ(s_x (c_xj + t_x)/σ) Φ(s_y (c_yj + t_y)/σ), with Φ the normal CDF.
+
+- LGS: the slices of :mod:`lgswfs.lgs` seen from r_k (the perspective offset (r_L − r_k)(1/h −
+  1/h_ref) contains the slices' defocus across the pupil), σ = the beam's;
+- modulated point source: K points on a circle of R λ/D, σ ≈ 0.45 λ/D (the PSF core); for
+  R ≫ σ the tilt gain is the geometric 1/(πR) of a modulated pyramid.
+
+The measurement is the reduced intensity (paper Eq. 1): the four intensities of every valid pupil
+pixel, normalised by the flux of the pupil, minus their flat-wavefront values I0; order
+[face, pixel] with faces (+,+), (−,+), (−,−), (+,−) in (x, y). Its response is linear in the tilts
+by construction here (the Jacobian is analytic), so D = J · G · F · M2C with G the mean-gradient
+operator of :func:`lgswfs.sh_calibration.gradient_operator`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.special import ndtr
+
+from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
+from .sh_calibration import gradient_operator
+from .shack_hartmann import ShackHartmann
+
+FACES = np.array([(1, 1), (-1, 1), (-1, -1), (1, -1)])  # (s_x, s_y) of the four pupil images
+
+
+@dataclass(frozen=True)
+class GaussianSource:
+    """A source made of isotropic Gaussians as seen from each pupil pixel.
+
+    Attributes
+    ----------
+    centres : numpy.ndarray
+        Centres, arcsec, shape (n_pixels, n_components, 2) (x, y).
+    weights : numpy.ndarray
+        Weights summing to 1, shape (n_components,).
+    sigma_arcsec : float
+        Width σ of every component, arcsec.
+    """
+
+    centres: np.ndarray
+    weights: np.ndarray
+    sigma_arcsec: float
+
+
+def lgs_source(lgs: LaserGuideStar, x: np.ndarray, y: np.ndarray) -> GaussianSource:
+    """The LGS seen from pupil points (x, y) (m): its slices with the beam's width."""
+    rho, psi = lgs.baselines(x, y)
+    off = rho[:, None] * lgs.offsets_arcsec_per_m[None, :]
+    centres = np.stack([off * np.cos(psi)[:, None], off * np.sin(psi)[:, None]], axis=-1)
+    return GaussianSource(centres, lgs.weights, lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA)
+
+
+def modulated_source(
+    n_pixels: int,
+    radius_lambda_over_d: float,
+    n_points: int,
+    lambda_over_d_arcsec: float,
+    psf_sigma_lambda_over_d: float = 0.45,
+) -> GaussianSource:
+    """A point source modulated on a circle, the same for every pupil pixel."""
+    theta = 2 * np.pi * (np.arange(n_points) + 0.5) / n_points
+    r = radius_lambda_over_d * lambda_over_d_arcsec
+    ring = np.stack([r * np.cos(theta), r * np.sin(theta)], axis=-1)
+    return GaussianSource(
+        np.broadcast_to(ring, (n_pixels, n_points, 2)),
+        np.full(n_points, 1.0 / n_points),
+        psf_sigma_lambda_over_d * lambda_over_d_arcsec,
+    )
+
+
+@dataclass
+class LocalPyramid:
+    """Local model of a pyramid with ``n_subapertures`` × ``n_subapertures`` pixels per pupil
+    image, sensing a phase given on the pupil grid of ``geometry`` (its subapertures are the
+    pupil pixels).
+
+    Build with :func:`local_pyramid`.
+    """
+
+    geometry: ShackHartmann
+    source: GaussianSource
+    flux: np.ndarray  # share of the pupil's light in each valid pupil pixel, (n_valid,)
+
+    @property
+    def n_valid(self) -> int:
+        """Valid pupil pixels per pupil image."""
+        return int(self.flux.size)
+
+    def intensities(self, tilts_arcsec: np.ndarray | None = None) -> np.ndarray:
+        """Face intensities I/N_ph, shape (4, n_valid), for local tilts (n_valid, 2) arcsec."""
+        c = self.source.centres
+        if tilts_arcsec is not None:
+            c = c + np.asarray(tilts_arcsec)[:, None, :]
+        u = c / self.source.sigma_arcsec
+        out = np.empty((4, self.n_valid))
+        for q, (sx, sy) in enumerate(FACES):
+            out[q] = (ndtr(sx * u[..., 0]) * ndtr(sy * u[..., 1])) @ self.source.weights
+        return out * self.flux
+
+    def reference(self) -> np.ndarray:
+        """I0 (flat wavefront), shape (4, n_valid); sums to 1."""
+        return self.intensities()
+
+    def tilt_jacobian(self) -> sp.csr_matrix:
+        """∂(I/N_ph)/∂t at t = 0: shape (4 n_valid, 2 n_valid) (per arcsec), slopes ordered x of
+        every pixel then y (as :func:`lgswfs.sh_calibration.gradient_operator`)."""
+        u = self.source.centres / self.source.sigma_arcsec
+        pdf = np.exp(-0.5 * u**2) / np.sqrt(2 * np.pi) / self.source.sigma_arcsec
+        n = self.n_valid
+        k = np.arange(n)
+        rows, cols, vals = [], [], []
+        for q, (sx, sy) in enumerate(FACES):
+            dx = (sx * pdf[..., 0] * ndtr(sy * u[..., 1])) @ self.source.weights * self.flux
+            dy = (ndtr(sx * u[..., 0]) * sy * pdf[..., 1]) @ self.source.weights * self.flux
+            rows += [q * n + k, q * n + k]
+            cols += [k, k + n]
+            vals += [dx, dy]
+        return sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(4 * n, 2 * n),
+        )
+
+    def phase_operator(self) -> sp.csr_matrix:
+        """Linear map from a pupil phase (rad, on the geometry's grid, C order) to the reduced
+        intensity (4 n_valid): J · G."""
+        return (self.tilt_jacobian() @ gradient_operator(self.geometry)).tocsr()
+
+
+def local_pyramid(
+    diameter: float,
+    n_subapertures: int,
+    wavelength: float,
+    source: str | LaserGuideStar,
+    modulation_lambda_over_d: float = 4.0,
+    n_modulation_points: int = 64,
+    pupil_samples: int = 4,
+    valid_threshold: float = 0.5,
+) -> LocalPyramid:
+    """Build the local pyramid model.
+
+    Parameters
+    ----------
+    diameter : float
+        Telescope diameter, m.
+    n_subapertures : int
+        Pupil pixels across each pupil image.
+    wavelength : float
+        Sensing wavelength, m.
+    source : "ngs" or LaserGuideStar
+        A modulated point source, or the LGS.
+    modulation_lambda_over_d, n_modulation_points : float, int
+        Modulation of the point source (ignored for the LGS).
+    pupil_samples : int
+        Phase samples across a pupil pixel (for the mean gradient).
+    valid_threshold : float
+        Illuminated fraction for a valid pupil pixel.
+    """
+    geometry = ShackHartmann(
+        diameter, n_subapertures, 1.0, 1.0, wavelength, pupil_samples, valid_threshold
+    )
+    ill = geometry.illumination()[geometry.valid()]
+    flux = ill / ill.sum()
+    x, y = geometry.subaperture_centres()
+    v = geometry.valid()
+    if isinstance(source, LaserGuideStar):
+        src = lgs_source(source, x[v], y[v])
+    elif source == "ngs":
+        lod = wavelength / diameter * RAD_TO_ARCSEC
+        src = modulated_source(int(v.sum()), modulation_lambda_over_d, n_modulation_points, lod)
+    else:
+        raise ValueError(f"unknown source {source!r}")
+    return LocalPyramid(geometry, src, flux)

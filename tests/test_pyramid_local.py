@@ -1,0 +1,63 @@
+"""Local (geometric) pyramid model: flux, the modulated gain 1/(πR), linearity of its Jacobian,
+and the LGS geometry."""
+
+import numpy as np
+import pytest
+
+from lgswfs.lgs import RAD_TO_ARCSEC, LaserGuideStar
+from lgswfs.pyramid_local import local_pyramid, modulated_source
+
+WL = 589e-9
+
+
+def x_signal(intens: np.ndarray) -> np.ndarray:
+    """Normalised x slope signal of each pupil pixel from the four faces."""
+    return (intens[0] + intens[3] - intens[1] - intens[2]) / intens.sum(axis=0)
+
+
+def test_flat_wavefront_flux():
+    lp = local_pyramid(8.0, 16, WL, "ngs")
+    I0 = lp.reference()
+    assert I0.sum() == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(I0.sum(axis=1), 0.25, atol=1e-12)  # symmetric source: equal faces
+
+
+@pytest.mark.parametrize("radius", [3.0, 6.0])
+def test_modulated_gain_is_geometric(radius):
+    """For a ring of radius R λ/D, the fraction of the ring beyond a face edge shifted by t is
+    arccos(−t/R)/π, so the normalised slope gain is 2/(πR) (λ/D units); with the PSF core width
+    σ = 0.45 λ/D the correction is O((σ/R)²) — here we take σ = 0.05 λ/D."""
+    lod = WL / 8.0 * RAD_TO_ARCSEC
+    lp = local_pyramid(8.0, 8, WL, "ngs", modulation_lambda_over_d=radius, n_modulation_points=720)
+    src = modulated_source(lp.n_valid, radius, 720, lod, psf_sigma_lambda_over_d=0.05)
+    lp.source = src
+    t = 0.01 * lod
+    gain = x_signal(lp.intensities(np.tile([t, 0.0], (lp.n_valid, 1)))).mean() / (t / lod)
+    assert gain == pytest.approx(2 / (np.pi * radius), rel=3e-3)
+
+
+def test_jacobian_matches_finite_differences_and_sign():
+    lgs = LaserGuideStar(np.array([85e3, 90e3, 95e3]), np.array([0.3, 0.4, 0.3]), (0.0, -8.0), 1.0)
+    lp = local_pyramid(16.0, 8, WL, lgs)
+    rng = np.random.default_rng(1)
+    t = rng.normal(scale=1e-3, size=(lp.n_valid, 2))
+    fd = (lp.intensities(t) - lp.intensities(-t)).ravel() / 2
+    lin = lp.tilt_jacobian() @ np.concatenate([t[:, 0], t[:, 1]])
+    np.testing.assert_allclose(
+        lin, fd, atol=1e-5 * np.abs(fd).max()
+    )  # central difference: O((t/σ)²)
+    # a positive x tilt sends light to the +x faces (0 and 3)
+    d = lp.intensities(np.tile([0.1, 0.0], (lp.n_valid, 1))) - lp.reference()
+    assert (d[0] + d[3]).sum() > 0 > (d[1] + d[2]).sum()
+
+
+def test_elongated_lgs_lowers_the_gain_away_from_the_launcher():
+    """Pupil pixels far from the launcher see a longer streak: a smaller tilt gain along it."""
+    lgs = LaserGuideStar(np.linspace(80e3, 100e3, 41), np.full(41, 1 / 41), (0.0, -20.0), 1.0)
+    lp = local_pyramid(40.0, 20, WL, lgs)
+    J = lp.tilt_jacobian().toarray()
+    n = lp.n_valid
+    gy = np.abs(J[:n, n:].diagonal())  # face 0 response to y tilt
+    y = lp.geometry.subaperture_centres()[1][lp.geometry.valid()]
+    near, far = y < -15, y > 15
+    assert gy[far].mean() < 0.5 * gy[near].mean()
