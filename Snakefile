@@ -24,6 +24,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/modes.smk"
 include: "workflow/rules/shack_hartmann.smk"
 include: "workflow/rules/sh_studies.smk"
+include: "workflow/rules/pyramid.smk"
 
 
 rule all:

@@ -197,6 +197,18 @@ def shack_hartmann_slice(cfg: Mapping, name: str) -> dict:
     }
 
 
+def pyramid_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice of the pyramid stages of design ``name``."""
+    pw = cfg["pyramid"][name]
+    return {
+        "design": name,
+        **pw,
+        "telescope_config": {"name": pw["telescope"], **cfg["telescopes"][pw["telescope"]]},
+        "lgs": cfg["lgs"],
+        "wavelength_sensing_m": cfg["wavelength_sensing_m"],
+    }
+
+
 def study_slice(cfg: Mapping, study: str) -> dict:
     """The config slice of a validation study: its section, the detector, photometry, LGS
     magnitudes and the seed."""

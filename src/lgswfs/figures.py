@@ -165,3 +165,79 @@ def _photons_at(ds: xr.Dataset, magnitude: float) -> str:
     val = np.exp(np.interp(magnitude, m, np.log(n)))
     e = int(np.floor(np.log10(val)))
     return rf"$N_{{ph}}$ = {val / 10**e:.1f}×10$^{e}$ at magnitude {magnitude:g}"
+
+
+COLOURS = ["tab:red", "tab:green", "tab:blue", "tab:purple", "tab:orange"]
+
+
+def plot_sron(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[str], path: str) -> None:
+    """fig_SH_sRON: s_RON (top) and s_γ (bottom) per mode; SH solid, PWFS dashed; one colour per
+    telescope."""
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 7.5), sharex=True, layout="constrained")
+    for i, (a, b, lab) in enumerate(zip(sh, pw, labels, strict=True)):
+        c = COLOURS[i % len(COLOURS)]
+        for ax, var in zip(axes, ("s_ron", "s_gamma"), strict=True):
+            ax.loglog(a["mode"], a[var], "-", color=c, lw=1, label=f"SH {lab}")
+            ax.loglog(b["mode"], b[var], "--", color=c, lw=1, label=f"PWFS {lab}")
+    axes[0].set_ylabel(r"$s_{RON}$")
+    axes[1].set_ylabel(r"$s_\gamma$")
+    axes[1].set_xlabel("mode number (1-3: tip, tilt, focus; then KL)")
+    model = pw[0].attrs.get("lgswfs_model", "")
+    axes[0].set_title(
+        f"Sensitivities with the LGS: SH (solid, WCoG) and PWFS (dashed, {model})", fontsize=9
+    )
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, ncols=2)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_harmoni(datasets: list[xr.Dataset], labels: list[str], path: str) -> None:
+    """fig_SH_HARMONI: sensitivities of the 80×80 PWFS, the 80×80 SH and HARMONI's 68×68 SH."""
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 7.5), sharex=True, layout="constrained")
+    for ds, lab, c in zip(datasets, labels, ["tab:red", "tab:blue", "tab:green"], strict=True):
+        axes[0].loglog(ds["mode"], ds["s_ron"], color=c, lw=1, label=lab)
+        axes[1].loglog(ds["mode"], ds["s_gamma"], color=c, lw=1, label=lab)
+    axes[0].set_ylabel(r"$s_{RON}$")
+    axes[1].set_ylabel(r"$s_\gamma$")
+    axes[1].set_xlabel("mode number")
+    axes[0].set_title("40 m with the LGS: PWFS, SH and the HARMONI SH", fontsize=10)
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[str]) -> xr.Dataset:
+    """Mean PWFS / SH sensitivity ratios per telescope over the modes the LGS loop controls
+    (tip, tilt and focus excluded), for the claims table."""
+    r_ron, r_g = [], []
+    for a, b in zip(sh, pw, strict=True):
+        n = min(a.sizes["mode"], b.sizes["mode"])
+        r_ron.append(float(np.mean(b["s_ron"].values[3:n] / a["s_ron"].values[3:n])))
+        r_g.append(float(np.mean(b["s_gamma"].values[3:n] / a["s_gamma"].values[3:n])))
+    dim = ("telescope",)
+    return xr.Dataset(
+        {
+            "ratio_s_ron": (
+                dim,
+                r_ron,
+                {"units": "1", "long_name": "mean over modes 4-N of s_RON(PWFS) / s_RON(SH)"},
+            ),
+            "ratio_s_gamma": (
+                dim,
+                r_g,
+                {"units": "1", "long_name": "mean over modes 4-N of s_gamma(PWFS) / s_gamma(SH)"},
+            ),
+        },
+        coords={
+            "telescope": (
+                "telescope",
+                np.array(labels, dtype=object),
+                {"units": "1", "long_name": "telescope"},
+            )
+        },
+        attrs={"pwfs_model": pw[0].attrs.get("lgswfs_model", "")},
+    )

@@ -6,6 +6,7 @@ from snakemake.exceptions import WorkflowError
 
 from lgswfs.config import (
     ConfigError,
+    pyramid_slice,
     shack_hartmann_slice,
     study_slice,
     telescope_slice,
@@ -24,6 +25,12 @@ config.update(_validated)
 TELESCOPES = list(config["telescopes"])
 SINGLE_SPOT_FIGURES = ["fig_SH_DL_test", "fig_SH_gauss_test", "fig_SH_DL_conv_gauss_test"]
 SH_DESIGNS = list(config["shack_hartmann"])
+PWFS_DESIGNS = list(config["pyramid"])
+# fig_SH_sRON: the designs configured for both sensors under the same name, by diameter
+SRON_DESIGNS = sorted(
+    (d for d in PWFS_DESIGNS if d in config["shack_hartmann"]),
+    key=lambda d: config["telescopes"][config["pyramid"][d]["telescope"]]["diameter_m"],
+)
 # designs shown in the sensitivity figure: all but those made for the open-loop study
 SH_SENSITIVITY_DESIGNS = [
     d for d in SH_DESIGNS if d != config["studies"]["open_loop"].get("shack_hartmann")
@@ -37,6 +44,7 @@ def _alternatives(names):
 wildcard_constraints:
     telescope=_alternatives(TELESCOPES),
     sh=_alternatives(SH_DESIGNS),
+    pwfs=_alternatives(PWFS_DESIGNS),
     source="lgs|ngs",
     single_spot="fig_SH_DL_test|fig_SH_gauss_test|fig_SH_DL_conv_gauss_test",
 
@@ -89,4 +97,9 @@ def all_outputs():
     if "shack_hartmann" in config["studies"]["open_loop"]:
         out.append("results/figures/fig_SH_OL_16m.png")
     out += expand("results/figures/{f}.png", f=SINGLE_SPOT_FIGURES)
+    out += expand("results/sensitivity/pwfs_{d}_{s}.nc", d=PWFS_DESIGNS, s=["lgs", "ngs"])
+    if SRON_DESIGNS:
+        out.append("results/figures/fig_SH_sRON.png")
+    if {"40m", "harmoni"} <= set(SH_DESIGNS) and "40m" in PWFS_DESIGNS:
+        out.append("results/figures/fig_SH_HARMONI.png")
     return out

@@ -303,3 +303,15 @@ $defs:
       telescope: {$ref: "#/$defs/name"}
       n_subapertures: {type: integer, minimum: 2}
       modulation_lambda_over_d: {type: number, minimum: 0, default: 4.0}
+      n_modulation_points: {type: integer, minimum: 4, default: 64}
+      pupil_samples:
+        type: integer
+        minimum: 1
+        maximum: 32
+        default: 4
+        description: "phase samples across a pupil pixel (local model: for the mean gradient)"
+      valid_pixel_threshold: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+      lgs_model:
+        enum: [local]
+        default: local
+        description: model of the pyramid with the LGS (the diffractive reference and its convergence study are in progress)

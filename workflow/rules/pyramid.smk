@@ -1,0 +1,76 @@
+# Pyramid with the guide star: interaction matrix and sensitivities; the sensitivity figures.
+
+
+rule pwfs_sensitivity:
+    input:
+        modes=lambda wildcards: f"results/modes/{config['pyramid'][wildcards.pwfs]['telescope']}.nc",
+    output:
+        "results/sensitivity/pwfs_{pwfs}_{source}.nc",
+    params:
+        cfg=lambda wildcards: pyramid_slice(config, wildcards.pwfs),
+    log:
+        "logs/pwfs_sensitivity/{pwfs}_{source}.log",
+    benchmark:
+        "benchmarks/pwfs_sensitivity/{pwfs}_{source}.tsv"
+    threads: 2
+    resources:
+        mem_mb=8000,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/pwfs_sensitivity.py"
+
+
+rule fig_SH_sRON:
+    input:
+        sh=expand("results/sensitivity/sh_{d}_lgs.nc", d=SRON_DESIGNS),
+        pw=expand("results/sensitivity/pwfs_{d}_lgs.nc", d=SRON_DESIGNS),
+    output:
+        figure=report(
+            "results/figures/fig_SH_sRON.png",
+            caption="../report/fig_SH_sRON.rst",
+            category="Sensitivity",
+            labels={"figure": "fig_SH_sRON"},
+        ),
+        ratios="results/sensitivity/ratios.nc",
+    params:
+        labels=SRON_DESIGNS,
+    log:
+        "logs/figures/fig_SH_sRON.log",
+    benchmark:
+        "benchmarks/figures/fig_SH_sRON.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_SH_sRON.py"
+
+
+rule fig_SH_HARMONI:
+    input:
+        pw="results/sensitivity/pwfs_40m_lgs.nc",
+        sh="results/sensitivity/sh_40m_lgs.nc",
+        harmoni="results/sensitivity/sh_harmoni_lgs.nc",
+    output:
+        report(
+            "results/figures/fig_SH_HARMONI.png",
+            caption="../report/fig_SH_HARMONI.rst",
+            category="Sensitivity",
+            labels={"figure": "fig_SH_HARMONI"},
+        ),
+    log:
+        "logs/figures/fig_SH_HARMONI.log",
+    benchmark:
+        "benchmarks/figures/fig_SH_HARMONI.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_SH_HARMONI.py"
