@@ -61,3 +61,61 @@ def test_elongated_lgs_lowers_the_gain_away_from_the_launcher():
     y = lp.geometry.subaperture_centres()[1][lp.geometry.valid()]
     near, far = y < -15, y > 15
     assert gy[far].mean() < 0.5 * gy[near].mean()
+
+
+def test_pyramid_stage_dataset_and_source_size(tmp_path):
+    """The stage's dataset follows the contract; the modulated NGS (4 λ/D ≈ 0.06″ at 8 m) is far
+    more sensitive than the ≥1″ LGS (the extension acts as a larger modulation)."""
+    from lgswfs.datasets import missing_attributes, write_dataset
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import pyramid as pyramid_stage
+
+    tel = {
+        "diameter_m": 8.0,
+        "central_obstruction": 0.0,
+        "n_subapertures": 8,
+        "mechanical_coupling": 0.35,
+        "valid_actuator_margin": 0.3,
+        "n_modes": 30,
+        "pixels_per_subaperture": 4,
+    }
+    modes = modes_stage.compute(
+        {
+            **tel,
+            "telescope": "8m",
+            "atmosphere": {"r0_m": 0.15, "r0_wavelength_m": 5e-7, "L0_m": 25.0},
+            "wavelength_sensing_m": WL,
+        },
+        progress=False,
+    )
+    lgs = {
+        "sodium_profile": {
+            "kind": "top_hat",
+            "bottom_km": 80.0,
+            "top_km": 100.0,
+            "n_altitudes": 21,
+        },
+        "beam_fwhm_arcsec": 1.0,
+        "return_inverse_square": True,
+        "zenith_angle_deg": 0.0,
+        "launch": {"position_angle_deg": -90.0, "radius_fraction": 1.0},
+    }
+    cfg = {
+        "design": "8m",
+        "n_subapertures": 8,
+        "modulation_lambda_over_d": 4.0,
+        "n_modulation_points": 64,
+        "pupil_samples": 4,
+        "valid_pixel_threshold": 0.5,
+        "telescope_config": tel,
+        "lgs": lgs,
+        "wavelength_sensing_m": WL,
+    }
+    s_lgs = pyramid_stage.sensitivity(cfg, modes, "lgs")
+    s_ngs = pyramid_stage.sensitivity(cfg, modes, "ngs")
+    assert missing_attributes(s_lgs) == []
+    write_dataset(
+        s_lgs, tmp_path / "p.nc", stage="sensitivity", config_slice=cfg, model=pyramid_stage.MODEL
+    )
+    assert np.all(s_ngs["s_ron"] > 3 * s_lgs["s_ron"])
+    assert np.all(s_ngs["s_gamma"] > 3 * s_lgs["s_gamma"])
