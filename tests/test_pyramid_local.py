@@ -12,7 +12,7 @@ WL = 589e-9
 
 def x_signal(intens: np.ndarray) -> np.ndarray:
     """Normalised x slope signal of each pupil pixel from the four faces."""
-    return (intens[0] + intens[3] - intens[1] - intens[2]) / intens.sum(axis=0)
+    return (intens[1] + intens[3] - intens[0] - intens[2]) / intens.sum(axis=0)
 
 
 def test_flat_wavefront_flux():
@@ -46,9 +46,9 @@ def test_jacobian_matches_finite_differences_and_sign():
     np.testing.assert_allclose(
         lin, fd, atol=1e-5 * np.abs(fd).max()
     )  # central difference: O((t/σ)²)
-    # a positive x tilt sends light to the +x faces (0 and 3)
+    # a positive x tilt sends light to the +x faces (1 and 3)
     d = lp.intensities(np.tile([0.1, 0.0], (lp.n_valid, 1))) - lp.reference()
-    assert (d[0] + d[3]).sum() > 0 > (d[1] + d[2]).sum()
+    assert (d[1] + d[3]).sum() > 0 > (d[0] + d[2]).sum()
 
 
 def test_elongated_lgs_lowers_the_gain_away_from_the_launcher():
@@ -57,7 +57,7 @@ def test_elongated_lgs_lowers_the_gain_away_from_the_launcher():
     lp = local_pyramid(40.0, 20, WL, lgs)
     J = lp.tilt_jacobian().toarray()
     n = lp.n_valid
-    gy = np.abs(J[:n, n:].diagonal())  # face 0 response to y tilt
+    gy = np.abs(J[:n, n:].diagonal())  # face 0 response to a y tilt
     y = lp.geometry.subaperture_centres()[1][lp.geometry.valid()]
     near, far = y < -15, y > 15
     assert gy[far].mean() < 0.5 * gy[near].mean()

@@ -5,6 +5,7 @@ Usage (from the repository root, with the lgswfs environment)::
     python tools/benchmark.py kl [--case 16m|40m|all] [--oopao-python PYTHON] [--json out.json]
     python tools/benchmark.py sh [--repeats 20] [--oopao-python PYTHON] [--oopao-precision 32|64]
                                  [--json out.json]
+    python tools/benchmark.py pwfs [--repeats 20] [--reference-ms 318] [--json out.json]
 
 ``kl`` times :func:`lgswfs.kl_basis.kl_basis` (2 FFT workers) for each case, each in a fresh
 subprocess so that its peak resident memory is its own:
@@ -31,6 +32,16 @@ frame, and the set-up time (sensor, LGS and spot model). With ``--oopao-python``
 ``tools/oopao_sh_frame.py`` builds the same sensor with OOPAO (its pixel scale is rounded to a
 multiple of λ/(2d): 0.486″, field of view 9.72″) and the same sodium slices, and the ratios
 OOPAO / lgswfs are printed.
+
+``pwfs`` times one noiseless modulated pyramid frame, :meth:`lgswfs.pyramid.PyramidModel.frame`
+(2 FFT workers), in a fresh subprocess: the median over ``--repeats`` frames after one warm-up
+frame, and the set-up time (the model, its flat frame and valid pixels). The setting is that of
+OOPAO's reference time on this machine: D = 16 m, 32 × 32 pixels per pupil image, 8 pupil samples
+per pixel (256 × 256 pupil, 512 × 512 FFTs), modulation 3 λ/D with 20 points, 589 nm; the
+wavefront is a fixed random phase (1 rad RMS per pupil pixel; the cost does not depend on it).
+OOPAO is not run: ``--reference-ms`` (default :data:`PWFS_OOPAO_REFERENCE_MS`) is its time per
+frame at this setting, and the ratio reference / lgswfs is printed. Note that 20 points are too
+few at 3 λ/D for a converged tip (3.3 % off, ``tests/test_pyramid.py``); lgswfs's default is 40.
 """
 
 from __future__ import annotations
@@ -61,6 +72,13 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 SH_DESIGN: tuple[float, int, float, float, float, int] = (16.0, 32, 0.5, 10.0, 589e-9, 8)
 """``sh`` sensor: D m, subapertures across, pixel arcsec, FoV arcsec, wavelength m, pupil samples
 per subaperture."""
+
+PWFS_DESIGN: tuple[float, int, float, float, int, int] = (16.0, 32, 589e-9, 3.0, 20, 8)
+"""``pwfs`` sensor: D m, pixels across a pupil image, wavelength m, modulation radius λ/D,
+modulation points, pupil samples per pixel."""
+
+PWFS_OOPAO_REFERENCE_MS = 318.0
+"""OOPAO's time per frame for :data:`PWFS_DESIGN` on this machine (2 cores), ms."""
 
 
 def peak_rss_gb() -> float:
@@ -174,6 +192,69 @@ def sh_worker(source: str, repeats: int, warmup: int = 1) -> dict:
         "n_focal": model.n_focal,
         "psf_samples": model.psf_samples,
         "n_sodium_slices": 0 if guide_star is None else int(guide_star.altitudes.size),
+        "peak_rss_gb": round(peak_rss_gb(), 3),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
+    }
+
+
+def pwfs_worker(repeats: int, warmup: int = 1) -> dict:
+    """Build the lgswfs pyramid model once, in this process, and time one modulated frame.
+
+    Parameters
+    ----------
+    repeats : int
+        Timed frames (the median is reported).
+    warmup : int
+        Untimed frames first.
+
+    Returns
+    -------
+    dict
+        ``tool``, ``ms_per_frame`` (median), ``ms_min``, ``setup_s`` (model, flat frame and valid
+        pixels), the sampling (``n_fft``, ``samples_per_lambda_over_d``, ``n_modulation_points``,
+        ``n_valid_pixels``), ``peak_rss_gb`` and the 1-min load average.
+    """
+    import numpy as np
+
+    from lgswfs.pyramid import Pyramid, pyramid_model
+
+    D, N, wl, radius, n_points, samples = PWFS_DESIGN
+    t0 = time.perf_counter()
+    pyr = Pyramid(
+        D,
+        N,
+        wl,
+        modulation_lambda_over_d=radius,
+        n_modulation_points=n_points,
+        pupil_samples=samples,
+    )
+    model = pyramid_model(pyr, workers=2)
+    setup = time.perf_counter() - t0
+    rng = np.random.default_rng(0)
+    phase = rng.standard_normal((pyr.n_pupil, pyr.n_pupil)).astype(np.float32)
+    for _ in range(warmup):
+        frame = model.frame(phase)
+    frame_ms = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        frame = model.frame(phase)
+        frame_ms.append(1e3 * (time.perf_counter() - t0))
+    return {
+        "tool": "lgswfs",
+        "ms_per_frame": round(statistics.median(frame_ms), 2),
+        "ms_min": round(min(frame_ms), 2),
+        "repeats": repeats,
+        "setup_s": round(setup, 3),
+        "diameter_m": D,
+        "n_subapertures": N,
+        "pupil_samples": samples,
+        "n_fft": pyr.n_fft,
+        "samples_per_lambda_over_d": pyr.samples_per_lambda_over_d,
+        "modulation_lambda_over_d": radius,
+        "n_modulation_points": pyr.n_points,
+        "n_valid_pixels": model.n_valid,
+        "frame_shape": list(frame.shape),
+        "frame_dtype": str(frame.dtype),
         "peak_rss_gb": round(peak_rss_gb(), 3),
         "load_avg_1min": round(os.getloadavg()[0], 2),
     }
@@ -311,6 +392,41 @@ def sh(repeats: int, oopao_python: str | None, oopao_precision: str | None = Non
     return results
 
 
+def pwfs(repeats: int, reference_ms: float = PWFS_OOPAO_REFERENCE_MS) -> list[dict]:
+    """Run the pyramid frame benchmark and print a line with the ratio to the OOPAO reference.
+
+    Parameters
+    ----------
+    repeats : int
+        Timed frames.
+    reference_ms : float
+        OOPAO's time per frame at the same setting, ms (not measured here).
+
+    Returns
+    -------
+    list of dict
+        One result (with ``reference_ms`` and ``time_ratio`` = reference / lgswfs).
+    """
+    print(
+        f"{'tool':<8}{'N':>4}{'n_pup':>7}{'n_fft':>7}{'R λ/D':>7}{'K':>5}{'n_valid':>9}"
+        f"{'setup s':>9}{'ms/frame':>10}{'ms min':>8}"
+    )
+    res = run_json([sys.executable, __file__, "_pwfs-worker", str(repeats)])
+    res["reference_ms"] = reference_ms
+    res["time_ratio"] = round(reference_ms / res["ms_per_frame"], 2)
+    print(
+        f"{res['tool']:<8}{res['n_subapertures']:>4}"
+        f"{res['n_subapertures'] * res['pupil_samples']:>7}{res['n_fft']:>7}"
+        f"{res['modulation_lambda_over_d']:>7.1f}{res['n_modulation_points']:>5}"
+        f"{res['n_valid_pixels']:>9}{res['setup_s']:>9.2f}{res['ms_per_frame']:>10.1f}"
+        f"{res['ms_min']:>8.1f}\n"
+        f"OOPAO reference {reference_ms:.0f} ms / lgswfs: x{res['time_ratio']} "
+        f"(load average {res['load_avg_1min']})",
+        flush=True,
+    )
+    return [res]
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point.
 
@@ -328,6 +444,9 @@ def main(argv: list[str] | None = None) -> None:
     if argv[:1] == ["_sh-worker"]:  # internal: one source kind in this (fresh) process
         print(json.dumps(sh_worker(argv[1], int(argv[2]))), flush=True)
         return
+    if argv[:1] == ["_pwfs-worker"]:  # internal: the pyramid frame in this (fresh) process
+        print(json.dumps(pwfs_worker(int(argv[1]))), flush=True)
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p_kl = sub.add_parser("kl", help="KL modal basis (lgswfs, optionally OOPAO)")
@@ -341,9 +460,20 @@ def main(argv: list[str] | None = None) -> None:
         "--oopao-precision", choices=["32", "64"], help="OOPAO_PRECISION (default: OOPAO's, 64)"
     )
     p_sh.add_argument("--json", type=Path, help="also save the results to this JSON file")
+    p_pwfs = sub.add_parser("pwfs", help="one modulated pyramid frame (16 m, 32×32, 3 λ/D)")
+    p_pwfs.add_argument("--repeats", type=int, default=20, help="timed frames")
+    p_pwfs.add_argument(
+        "--reference-ms",
+        type=float,
+        default=PWFS_OOPAO_REFERENCE_MS,
+        help="OOPAO's time per frame at this setting, ms",
+    )
+    p_pwfs.add_argument("--json", type=Path, help="also save the results to this JSON file")
     args = parser.parse_args(argv)
     if args.command == "sh":
         results = sh(args.repeats, args.oopao_python, args.oopao_precision)
+    elif args.command == "pwfs":
+        results = pwfs(args.repeats, args.reference_ms)
     else:
         cases = list(CASES) if args.case == "all" else [args.case]
         results = kl(cases, args.oopao_python)

@@ -17,7 +17,8 @@ are analytic: P_q = Σ_j w_j Φ(s_x (c_xj + t_x)/σ) Φ(s_y (c_yj + t_y)/σ), wi
 
 The measurement is the reduced intensity (paper Eq. 1): the four intensities of every valid pupil
 pixel, normalised by the flux of the pupil, minus their flat-wavefront values I0; order
-[face, pixel] with faces (+,+), (−,+), (−,−), (+,−) in (x, y). Its response is linear in the tilts
+[face, pixel] with faces (−,−), (+,−), (−,+), (+,+) in (x, y) (the order of
+:func:`lgswfs.pyramid.pupil_images`). Its response is linear in the tilts
 by construction here (the Jacobian is analytic), so D = J · G · F · M2C with G the mean-gradient
 operator of :func:`lgswfs.sh_calibration.gradient_operator`.
 """
@@ -34,7 +35,7 @@ from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
 from .sh_calibration import gradient_operator
 from .shack_hartmann import ShackHartmann
 
-FACES = np.array([(1, 1), (-1, 1), (-1, -1), (1, -1)])  # (s_x, s_y) of the four pupil images
+FACES = np.array([(-1, -1), (1, -1), (-1, 1), (1, 1)])  # (s_x, s_y), as lgswfs.pyramid.pupil_images
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,7 @@ def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs
             "face": (
                 "face",
                 np.arange(4, dtype=np.int32),
-                {"units": "1", "long_name": "pyramid face: (+x,+y), (-x,+y), (-x,-y), (+x,-y)"},
+                {"units": "1", "long_name": "pyramid face: (-x,-y), (+x,-y), (-x,+y), (+x,+y)"},
             ),
             "pixel": (
                 "pixel",
