@@ -28,3 +28,20 @@ def basis_8m():
     grid = PupilGrid(8.0, 16 * 4)
     basis = kl_basis(dm, grid, R0_SENSING, L0, 200, progress=False)
     return dm, grid, basis
+
+
+def top_hat_lgs(diameter: float, position_angle_deg: float = -90.0):
+    """A side-launched LGS with a uniform 80-100 km sodium layer and a 1″ beam (41 slices)."""
+    from lgswfs.lgs import from_config
+
+    cfg = {
+        "sodium_profile": {
+            "kind": "top_hat",
+            "bottom_km": 80.0,
+            "top_km": 100.0,
+            "n_altitudes": 41,
+        },
+        "beam_fwhm_arcsec": 1.0,
+        "launch": {"position_angle_deg": position_angle_deg, "radius_fraction": 1.0},
+    }
+    return from_config(cfg, diameter)

@@ -4,6 +4,7 @@ brute-force G⁺ = D⁺ M."""
 
 import numpy as np
 import pytest
+from conftest import top_hat_lgs
 from scipy.special import erf
 
 from lgswfs.centroiding import centroider, covariance_blocks, weighting
@@ -93,20 +94,8 @@ def test_model_covariance_matches_monte_carlo():
     """8 m, 16×16 SH, LGS-like elongated spots, WCoG, RON 2 e⁻, 100 photons per subaperture:
     the per-subaperture centroid variances of 4000 noisy frames agree with Σ_RON²/N_ph² M Mᵀ +
     M diag(I0) Mᵀ / N_ph; the sample variance has relative standard error ≈ √(2/n)."""
-    from lgswfs.lgs import from_config
-
-    cfg = {
-        "sodium_profile": {
-            "kind": "top_hat",
-            "bottom_km": 80.0,
-            "top_km": 100.0,
-            "n_altitudes": 41,
-        },
-        "beam_fwhm_arcsec": 1.0,
-        "launch": {"position_angle_deg": -90.0, "radius_fraction": 1.0},
-    }
     sh = ShackHartmann(8.0, 16, 0.5, 5.0, WL, pupil_samples=8)
-    model = spot_model(sh, from_config(cfg, 8.0))
+    model = spot_model(sh, top_hat_lgs(8.0))
     ref = model.images().astype(float)
     cent = centroider(ref, weighting(ref, "image_gaussian", 0.5, 1.0), 0.5)
     cent = cent.with_gains(optical_gains(model, cent))

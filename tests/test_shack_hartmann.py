@@ -2,10 +2,11 @@
 
 import numpy as np
 import pytest
+from conftest import top_hat_lgs
 from scipy.special import erf, sici
 
 from lgswfs.centroiding import centroider
-from lgswfs.lgs import FWHM_TO_SIGMA, LaserGuideStar, from_config
+from lgswfs.lgs import FWHM_TO_SIGMA, LaserGuideStar
 from lgswfs.sh_calibration import tilt_phases
 from lgswfs.shack_hartmann import ShackHartmann, detector_frame, spot_model
 
@@ -76,17 +77,7 @@ def test_positive_tilt_moves_the_spot_positively(ax, ay):
 
 def test_flux_is_conserved_and_cropping_reported():
     """Images sum to the illuminated share minus what falls outside the field of view."""
-    cfg = {
-        "sodium_profile": {
-            "kind": "top_hat",
-            "bottom_km": 80.0,
-            "top_km": 100.0,
-            "n_altitudes": 41,
-        },
-        "beam_fwhm_arcsec": 1.0,
-        "launch": {"position_angle_deg": -90.0, "radius_fraction": 1.0},
-    }
-    lgs = from_config(cfg, 16.0)
+    lgs = top_hat_lgs(16.0)
     wide = spot_model(ShackHartmann(16.0, 8, 0.5, 20.0, WL), lgs)
     img, cropped = wide.images(return_cropped=True)
     assert cropped.max() < 1e-4
@@ -103,18 +94,8 @@ def test_flux_is_conserved_and_cropping_reported():
 
 def test_focal_grid_never_wraps_light_into_the_field():
     """Doubling the focal grid changes nothing inside the field of view (to float32 rounding)."""
-    cfg = {
-        "sodium_profile": {
-            "kind": "top_hat",
-            "bottom_km": 80.0,
-            "top_km": 100.0,
-            "n_altitudes": 41,
-        },
-        "beam_fwhm_arcsec": 1.0,
-        "launch": {"position_angle_deg": 0.0, "radius_fraction": 1.0},
-    }
     sh = ShackHartmann(16.0, 8, 0.5, 4.0, WL)
-    lgs = from_config(cfg, 16.0)
+    lgs = top_hat_lgs(16.0, position_angle_deg=0.0)
     a = spot_model(sh, lgs)
     b = type(a)(
         sh,
