@@ -119,3 +119,26 @@ def test_pyramid_stage_dataset_and_source_size(tmp_path):
     )
     assert np.all(s_ngs["s_ron"] > 3 * s_lgs["s_ron"])
     assert np.all(s_ngs["s_gamma"] > 3 * s_lgs["s_gamma"])
+
+
+def test_slopes_are_unit_tilt_response_and_their_noise_matches_monte_carlo():
+    """Slopes respond 1:1 to a pixel's tilt; their covariances equal the Monte Carlo of Poisson
+    + RON noise on the face intensities within the sampling error √(2/n)."""
+    lgs = LaserGuideStar(np.linspace(80e3, 100e3, 21), np.full(21, 1 / 21), (0.0, -4.0), 1.0)
+    lp = local_pyramid(8.0, 8, WL, lgs)
+    S = lp.slopes_operator()
+    resp = (S @ lp.tilt_jacobian()).toarray()
+    np.testing.assert_allclose(np.diag(resp), 1.0, rtol=1e-12)
+    ron, photon = lp.slope_covariances()
+    n_ph, sigma, draws = 2e4, 2.0, 20000
+    rng = np.random.default_rng(3)
+    I0 = lp.reference().ravel()
+    frames = (
+        rng.poisson(I0 * n_ph, size=(draws, I0.size)) + rng.normal(0, sigma, size=(draws, I0.size))
+    ) / n_ph
+    var_mc = (S @ frames.T).T.var(axis=0)
+    model = np.concatenate([ron[:, 0, 0], ron[:, 1, 1]]) * sigma**2 / n_ph**2
+    model += np.concatenate([photon[:, 0, 0], photon[:, 1, 1]]) / n_ph
+    ratio = var_mc / model
+    assert abs(ratio.mean() - 1) < 4 * np.sqrt(2 / draws) / np.sqrt(ratio.size)
+    assert ratio.std() < 1.3 * np.sqrt(2 / draws)

@@ -135,6 +135,49 @@ class LocalPyramid:
             shape=(4 * n, 2 * n),
         )
 
+    def slopes_operator(self) -> sp.csr_matrix:
+        """Linear slopes of every pupil pixel from the face intensities, in arcsec.
+
+        s_x = g_x (I_+x − I_−x) / T, s_y = g_y (I_+y − I_−y) / T, with T the pixel's flat-wavefront
+        total (frozen, as the SH's WCoG denominator) and g the gains making the response to the
+        pixel's own tilt unitary. Shape (2 n_valid, 4 n_valid), x-slopes then y-slopes.
+        """
+        n = self.n_valid
+        k = np.arange(n)
+        total = self.reference().sum(axis=0)
+        sx = FACES[:, 0][:, None] / total  # (4, n)
+        sy = FACES[:, 1][:, None] / total
+        rows = np.concatenate([np.tile(k, 4), np.tile(k, 4) + n])
+        cols = np.concatenate([(np.arange(4)[:, None] * n + k).ravel()] * 2)
+        S = sp.csr_matrix(
+            (np.concatenate([sx.ravel(), sy.ravel()]), (rows, cols)), shape=(2 * n, 4 * n)
+        )
+        response = (S @ self.tilt_jacobian()).diagonal()
+        return (sp.diags(1.0 / response) @ S).tocsr()
+
+    def slope_covariances(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-pixel 2 × 2 covariances of the slopes (arcsec²) for read-out noise (Σ_RON = 1 e⁻,
+        N_ph = 1: multiply by Σ_RON²/N_ph²) and photon noise (N_ph = 1: divide by N_ph), the
+        pyramid's counterpart of :func:`lgswfs.centroiding.covariance_blocks`.
+
+        Returns
+        -------
+        ron, photon : numpy.ndarray
+            Shape (n_valid, 2, 2) each.
+        """
+        S = self.slopes_operator()
+        n = self.n_valid
+        out = []
+        for C in (S @ S.T, S @ sp.diags(self.reference().ravel()) @ S.T):
+            C = C.tocsr()
+            k = np.arange(n)
+            b = np.empty((n, 2, 2))
+            b[:, 0, 0] = C[k, k].A1
+            b[:, 1, 1] = C[k + n, k + n].A1
+            b[:, 0, 1] = b[:, 1, 0] = C[k, k + n].A1
+            out.append(b)
+        return out[0], out[1]
+
     def phase_operator(self) -> sp.csr_matrix:
         """Linear map from a pupil phase (rad, on the geometry's grid, C order) to the reduced
         intensity (4 n_valid): J · G."""

@@ -49,6 +49,7 @@ def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs
     v_ron, v_ph = least_squares_variances(
         D, [sp.identity(4 * n, format="csr"), sp.diags(I0.ravel())]
     )
+    cov_ron, cov_ph = lp.slope_covariances()
     xs, ys = lp.geometry.subaperture_centres()
     v = lp.geometry.valid()
     return xr.Dataset(
@@ -73,6 +74,22 @@ def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs
                 D,
                 {"units": "rad-1", "long_name": "reduced intensity per rad RMS of each mode"},
             ),
+            "slope_cov_ron": (
+                ("pixel", "axis", "axis2"),
+                cov_ron,
+                {
+                    "units": "arcsec2",
+                    "long_name": "slopes covariance for RON = 1 e- and N_ph = 1 (multiply by RON^2/N_ph^2)",
+                },
+            ),
+            "slope_cov_photon": (
+                ("pixel", "axis", "axis2"),
+                cov_ph,
+                {
+                    "units": "arcsec2",
+                    "long_name": "slopes covariance from photon noise for N_ph = 1 (divide by N_ph)",
+                },
+            ),
         },
         coords={
             "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
@@ -88,6 +105,16 @@ def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs
             ),
             "pixel_x": ("pixel", xs[v], {"units": "m", "long_name": "pupil pixel centre x"}),
             "pixel_y": ("pixel", ys[v], {"units": "m", "long_name": "pupil pixel centre y"}),
+            "axis": (
+                "axis",
+                np.array(["x", "y"], dtype=object),
+                {"units": "1", "long_name": "slope axis"},
+            ),
+            "axis2": (
+                "axis2",
+                np.array(["x", "y"], dtype=object),
+                {"units": "1", "long_name": "slope axis (second)"},
+            ),
             "measurement": (
                 "measurement",
                 np.arange(4 * n, dtype=np.int32),
