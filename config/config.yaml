@@ -152,6 +152,12 @@ studies:
     gaussian_fov_arcsec: 3.0        # App. A: 3″ field for the Gaussian spots
     pixel_scale_arcsec: 0.12        # App. A (Fig. A.3); ASSUMPTION for Fig. A.2
     convolved_fov_lambda_over_d: 15 # App. A (Fig. A.3)
+  pwfs_lgs_convergence:             # fig_pwfs_lgs_model_convergence (DESIGN §3.4; not in the paper)
+    sizes_lambda_over_d: [2, 3, 4, 5, 6, 8, 10]   # LGS beam FWHM = elongation, in λ/D
+    diameter_m: 2.0                 # a small telescope, so that the reference fits
+    n_subapertures: 8
+    n_kl: 5
+    padding: 2.0                    # focal samples per λ/D: the four pupil images touch
   open_loop:                        # fig_SH_OL_16m: flat wavefront, open loop
     shack_hartmann: 16m_image
     n_realisations: 200             # §2.2

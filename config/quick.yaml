@@ -40,6 +40,7 @@ shack_hartmann:
 studies:
   lgs_centroiding: {shack_hartmann: 8m, n_draws: 2000}
   open_loop: {shack_hartmann: 12m_image, n_realisations: 50}
+  pwfs_lgs_convergence: {sizes_lambda_over_d: [2, 3], n_kl: 2}
   single_spot:
     n_draws: 5000
     fov_lambda_over_d: [3, 6, 12, 20]

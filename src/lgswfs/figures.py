@@ -241,3 +241,40 @@ def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[
         },
         attrs={"pwfs_model": pw[0].attrs.get("lgswfs_model", "")},
     )
+
+
+def plot_pwfs_convergence(ds: xr.Dataset, path: str) -> None:
+    """fig_pwfs_lgs_model_convergence: local − reference pyramid model against the source size."""
+    s = ds["source_size"].values
+    kinds = ds["mode_kind"].values
+    labels = [
+        f"{k} {j}" if k == "KL" else str(k) for j, k in zip(ds["mode"].values, kinds, strict=True)
+    ]
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.2), layout="constrained")
+    ax = axes[0]
+    ax.plot(s, 100 * ds["i0_rel_diff"], "ko-", label="‖ΔI0‖/‖I0‖")
+    ax.plot(s, 100 * ds["i0_max_rel_diff"], "ks--", label="max|ΔI0| / max I0")
+    ax.set_title("I0")
+    ax.legend()
+    for name, ax, title in (
+        ("im_rel_diff", axes[1], "IM columns ‖D_loc − D_ref‖/‖D_ref‖"),
+        ("s_ron_rel_diff", axes[2], "s_RON local / reference − 1"),
+        ("s_gamma_rel_diff", axes[3], "s_γ local / reference − 1"),
+    ):
+        for j, lab in enumerate(labels):
+            ax.plot(s, 100 * ds[name].values[:, j], "o-", ms=3, label=lab)
+        ax.set_title(title)
+        ax.axhline(0, color="k", lw=0.5)
+    axes[1].legend(fontsize=7)
+    for ax in axes:
+        ax.set_xlabel("source size s [λ/D]")
+        ax.set_ylabel("relative difference [%]")
+        ax.grid(alpha=0.3)
+    a = ds.attrs
+    fig.suptitle(
+        f"Pyramid + 3D LGS: local geometric model vs diffractive reference "
+        f"(D = {a['diameter_m']:g} m, {a['n_subapertures']}×{a['n_subapertures']} px, "
+        f"unmodulated, padding {a['padding']:g}; s = beam FWHM = elongation seen from ρ = D)"
+    )
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -100,6 +100,7 @@ def all_outputs():
     out += expand("results/sensitivity/pwfs_{d}_{s}.nc", d=PWFS_DESIGNS, s=["lgs", "ngs"])
     if SRON_DESIGNS:
         out.append("results/figures/fig_SH_sRON.png")
+    out.append("results/figures/fig_pwfs_lgs_model_convergence.png")
     if {"40m", "harmoni"} <= set(SH_DESIGNS) and "40m" in PWFS_DESIGNS:
         out.append("results/figures/fig_SH_HARMONI.png")
     return out

@@ -74,3 +74,31 @@ rule fig_SH_HARMONI:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/fig_SH_HARMONI.py"
+
+
+rule pwfs_lgs_convergence:
+    output:
+        data="results/studies/pwfs_lgs_model_convergence.nc",
+        figure=report(
+            "results/figures/fig_pwfs_lgs_model_convergence.png",
+            caption="../report/fig_pwfs_lgs_model_convergence.rst",
+            category="Pyramid",
+            labels={"figure": "fig_pwfs_lgs_model_convergence"},
+        ),
+    params:
+        cfg=lambda wildcards: {
+            **config["studies"]["pwfs_lgs_convergence"],
+            "wavelength_sensing_m": config["wavelength_sensing_m"],
+        },
+    log:
+        "logs/studies/pwfs_lgs_convergence.log",
+    benchmark:
+        "benchmarks/studies/pwfs_lgs_convergence.tsv"
+    threads: 2
+    resources:
+        mem_mb=6000,
+        runtime=60,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/pwfs_lgs_convergence.py"

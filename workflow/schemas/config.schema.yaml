@@ -114,6 +114,21 @@ properties:
           gaussian_fov_arcsec: {type: number, exclusiveMinimum: 0, default: 3.0}
           pixel_scale_arcsec: {type: number, exclusiveMinimum: 0, default: 0.12}
           convolved_fov_lambda_over_d: {type: number, minimum: 1, default: 15}
+      pwfs_lgs_convergence:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: fig_pwfs_lgs_model_convergence, local vs diffractive reference pyramid with a scaled LGS on a small telescope
+        properties:
+          sizes_lambda_over_d:
+            type: array
+            minItems: 2
+            items: {type: number, exclusiveMinimum: 0, maximum: 20}
+            default: [2, 3, 4, 5, 6, 8, 10]
+          diameter_m: {type: number, exclusiveMinimum: 0, default: 2.0}
+          n_subapertures: {type: integer, minimum: 2, default: 8}
+          n_kl: {type: integer, minimum: 1, default: 5}
+          padding: {type: number, minimum: 2, default: 2.0}
       open_loop:
         type: object
         additionalProperties: false

@@ -1,0 +1,26 @@
+"""Rule `pwfs_lgs_convergence`: local vs diffractive reference pyramid model with the LGS."""
+
+from lgswfs.datasets import write_dataset
+from lgswfs.figures import plot_pwfs_convergence
+from lgswfs.pyramid_lgs import convergence_study
+from lgswfs.runtime import logged
+
+with logged(snakemake.log[0], "pwfs_lgs_convergence"):
+    cfg = snakemake.params.cfg
+    ds = convergence_study(
+        tuple(cfg["sizes_lambda_over_d"]),
+        diameter=cfg["diameter_m"],
+        n_subapertures=cfg["n_subapertures"],
+        wavelength=cfg["wavelength_sensing_m"],
+        n_kl=cfg["n_kl"],
+        padding=cfg["padding"],
+    )
+    write_dataset(
+        ds,
+        snakemake.output.data,
+        stage="study",
+        config_slice=cfg,
+        model="pyramid_local_geometric_vs_diffractive_reference",
+        title="fig_pwfs_lgs_model_convergence",
+    )
+    plot_pwfs_convergence(ds, snakemake.output.figure)
