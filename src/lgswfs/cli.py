@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .datasets import describe
@@ -16,10 +17,13 @@ def main(argv: list[str] | None = None) -> int:
     p_inspect.add_argument("files", nargs="+", help="NetCDF files")
     args = parser.parse_args(argv)
     if args.command == "inspect":
-        for i, f in enumerate(args.files):
-            if i:
-                print()
-            print(describe(f))
+        try:
+            for i, f in enumerate(args.files):
+                if i:
+                    print()
+                print(describe(f), flush=True)
+        except BrokenPipeError:  # `lgswfs inspect FILE | head`: the reader has what it wanted
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115
     return 0
 
 
