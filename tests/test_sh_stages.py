@@ -48,11 +48,14 @@ def test_datasets_follow_the_contract_through_files(case, tmp_path):
     np.testing.assert_allclose(sens["s_ron"], direct["s_ron"], rtol=1e-10)
 
 
-def test_stored_centroider_reproduces_the_reference_gains(case):
+def test_stored_centroider_is_the_calibrated_one(case):
+    """M rebuilt from the stored rows equals M built afresh from the spots with the stored gains,
+    and it still gives zero slopes on the reference."""
     _, spots, calib = case
-    cent = sh_stage.centroider_from_calibration(calib["push_pull"])
-    assert np.abs(cent.slopes(spots["reference_image"].values.astype(float))).max() < 1e-9
-    np.testing.assert_allclose(cent.gains, calib["push_pull"]["optical_gain"].values)
+    stored = sh_stage.centroider_from_calibration(calib["push_pull"])
+    fresh = sh_stage.centroider_from(spots, calib["push_pull"]["optical_gain"].values)
+    assert abs(stored.matrix - fresh.matrix).max() < 1e-12 * abs(fresh.matrix).max()
+    assert np.abs(stored.slopes(spots["reference_image"].values.astype(float))).max() < 1e-9
 
 
 @pytest.mark.parametrize("method", ["shift", "geometric"])

@@ -27,6 +27,7 @@ import scipy.sparse as sp
 from scipy.ndimage import convolve
 
 from .lgs import FWHM_TO_SIGMA
+from .sensitivity import diagonal_blocks
 
 
 def weighting(
@@ -204,16 +205,9 @@ def covariance_blocks(cent: Centroider, reference: np.ndarray | None = None) -> 
     numpy.ndarray
         Shape (n_sub, 2, 2), arcsec² (per unit of the factor above); [k, 0, 0] is x, [k, 1, 1] y.
     """
-    n = cent.n_subapertures
     M = cent.matrix
     if reference is not None:
         M2 = M.multiply(np.asarray(reference, dtype=float).ravel()[None, :]).tocsr()
     else:
         M2 = M
-    prod = (M2 @ M.T).tocsr()
-    idx = np.arange(n)
-    out = np.empty((n, 2, 2))
-    out[:, 0, 0] = prod[idx, idx].A1
-    out[:, 1, 1] = prod[idx + n, idx + n].A1
-    out[:, 0, 1] = out[:, 1, 0] = prod[idx, idx + n].A1
-    return out
+    return diagonal_blocks(M2 @ M.T)

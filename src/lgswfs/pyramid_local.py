@@ -32,6 +32,7 @@ import scipy.sparse as sp
 from scipy.special import ndtr
 
 from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
+from .sensitivity import diagonal_blocks
 from .sh_calibration import gradient_operator
 from .shack_hartmann import ShackHartmann
 
@@ -166,17 +167,9 @@ class LocalPyramid:
             Shape (n_valid, 2, 2) each.
         """
         S = self.slopes_operator()
-        n = self.n_valid
-        out = []
-        for C in (S @ S.T, S @ sp.diags(self.reference().ravel()) @ S.T):
-            C = C.tocsr()
-            k = np.arange(n)
-            b = np.empty((n, 2, 2))
-            b[:, 0, 0] = C[k, k].A1
-            b[:, 1, 1] = C[k + n, k + n].A1
-            b[:, 0, 1] = b[:, 1, 0] = C[k, k + n].A1
-            out.append(b)
-        return out[0], out[1]
+        ron = diagonal_blocks(S @ S.T)
+        photon = diagonal_blocks(S @ sp.diags(self.reference().ravel()) @ S.T)
+        return ron, photon
 
     def phase_operator(self) -> sp.csr_matrix:
         """Linear map from a pupil phase (rad, on the geometry's grid, C order) to the reduced

@@ -26,6 +26,19 @@ def block_diagonal(blocks: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix((data, (rows, cols)), shape=(2 * n, 2 * n))
 
 
+def diagonal_blocks(C: sp.spmatrix) -> np.ndarray:
+    """The (n, 2, 2) blocks of a (2n × 2n) matrix in slope order: the inverse of
+    :func:`block_diagonal` (entries outside the blocks are ignored)."""
+    C = sp.csr_matrix(C)
+    n = C.shape[0] // 2
+    k = np.arange(n)
+    out = np.empty((n, 2, 2))
+    out[:, 0, 0] = C[k, k].A1
+    out[:, 1, 1] = C[k + n, k + n].A1
+    out[:, 0, 1] = out[:, 1, 0] = C[k, k + n].A1
+    return out
+
+
 def propagated_variance(reconstructor: np.ndarray, covariance: sp.spmatrix) -> np.ndarray:
     """diag(R C Rᵀ) for a dense reconstructor R (n_modes × n_meas) and a sparse covariance C."""
     RC = (covariance @ reconstructor.T).T  # C symmetric
