@@ -25,6 +25,7 @@ include: "workflow/rules/modes.smk"
 include: "workflow/rules/shack_hartmann.smk"
 include: "workflow/rules/sh_studies.smk"
 include: "workflow/rules/pyramid.smk"
+include: "workflow/rules/closed_loop.smk"
 
 
 rule all:

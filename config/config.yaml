@@ -162,6 +162,13 @@ studies:
     shack_hartmann: 16m_image
     n_realisations: 200             # §2.2
 
+closed_loop:                        # fig_CL: end-to-end loops on a static screen (§3.1, Table 1)
+  systems:
+    8m: {shack_hartmann: 8m, pyramid: 8m}      # 16 × 16, 17 × 17 DM, 200 KL
+    16m: {shack_hartmann: 16m, pyramid: 16m}   # 32 × 32, 33 × 33 DM, 700 KL
+  science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
+  fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs
+
 loop:
   gain: 0.3                         # Table 1
   delay_frames: 2                   # Table 1

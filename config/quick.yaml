@@ -46,6 +46,12 @@ studies:
     fov_lambda_over_d: [3, 6, 12, 20]
     fwhm_arcsec: [0.3, 0.8, 1.6, 3.0]
 
+closed_loop:
+  systems:
+    4m: {shack_hartmann: 4m, pyramid: 4m}
+  fit_alias_runs: 4
+  convergence: {max_frames: 400}
+
 pyramid:
   4m: {telescope: 4m, n_subapertures: 8}
   8m: {telescope: 8m, n_subapertures: 16}

@@ -89,6 +89,15 @@ def test_bad_value_names_the_key(paper, key, value):
     assert f"'{key}'" in str(exc.value)
 
 
+def test_modulation_beyond_the_focal_field_says_what_to_raise(paper):
+    """16 × 4 pupil samples give a ±32 λ/D focal field: a 40 λ/D modulation cannot fit."""
+    cfg = copy.deepcopy(paper)
+    cfg["pyramid"]["8m"]["modulation_lambda_over_d"] = 40.0
+    with pytest.raises(ConfigError, match="raise pupil_samples to ≥ 6") as exc:
+        validate_config(cfg)
+    assert exc.value.key == "pyramid.8m.pupil_samples"
+
+
 def test_missing_required_key_is_named(paper):
     cfg = copy.deepcopy(paper)
     del cfg["telescopes"]["16m"]["diameter_m"]

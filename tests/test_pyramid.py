@@ -280,3 +280,25 @@ def test_invalid_geometry_is_refused(modes_ds):
         mode_phases(modes_ds, Pyramid(D_TEL, 8, WL))
     with pytest.raises(ValueError):
         pyramid_model(sensor()).frame(np.zeros((3, 3)))
+
+
+def test_jacobian_is_the_limit_of_push_pull():
+    """Push-pull differs from the exact linear response by O(a²): halving a divides the gap by 4;
+    at a = 0.01 rad only the float32 round-off (~1e-5) is left."""
+    m = pyramid_model(sensor(modulation_lambda_over_d=4.0, pupil_samples=4))
+    x, y = m.sensor.pupil_grid.meshgrid()
+    rng = np.random.default_rng(1)
+    freqs = [(1, 0), (0, 1), (2, 1), (3, 3), (5, 2)]
+    ph = np.stack(
+        [np.cos(2 * np.pi * (k * x + q * y) / D_TEL + rng.uniform(0, 6)) for k, q in freqs]
+    )
+    J = m.interaction_matrix(ph)  # jacobian is the default
+
+    def gap(a):
+        P = m.interaction_matrix(ph, amplitude=a, method="push_pull")
+        return np.linalg.norm(P - J) / np.linalg.norm(J)
+
+    assert 3.6 < gap(0.08) / gap(0.04) < 4.4
+    assert gap(0.01) < 1e-4
+    with pytest.raises(ValueError, match="unknown method"):
+        m.interaction_matrix(ph, method="finite")

@@ -104,7 +104,8 @@ def test_pyramid_stage_dataset_and_source_size(tmp_path):
         "design": "8m",
         "n_subapertures": 8,
         "modulation_lambda_over_d": 4.0,
-        "n_modulation_points": 64,
+        "n_modulation_points": "auto",
+        "padding": 2.0,
         "pupil_samples": 4,
         "valid_pixel_threshold": 0.5,
         "telescope_config": tel,
@@ -113,10 +114,12 @@ def test_pyramid_stage_dataset_and_source_size(tmp_path):
     }
     s_lgs = pyramid_stage.sensitivity(cfg, modes, "lgs")
     s_ngs = pyramid_stage.sensitivity(cfg, modes, "ngs")
-    assert missing_attributes(s_lgs) == []
-    write_dataset(
-        s_lgs, tmp_path / "p.nc", stage="sensitivity", config_slice=cfg, model=pyramid_stage.MODEL
-    )
+    for source, ds in (("lgs", s_lgs), ("ngs", s_ngs)):
+        assert missing_attributes(ds) == []
+        model = pyramid_stage.MODELS[source]
+        write_dataset(
+            ds, tmp_path / f"{source}.nc", stage="sensitivity", config_slice=cfg, model=model
+        )
     assert np.all(s_ngs["s_ron"] > 3 * s_lgs["s_ron"])
     assert np.all(s_ngs["s_gamma"] > 3 * s_lgs["s_gamma"])
 

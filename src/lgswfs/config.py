@@ -17,6 +17,7 @@ from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
 
 from .deformable_mirror import DeformableMirror
+from .pyramid import Pyramid
 
 #: The schema when running from a source checkout.
 DEFAULT_SCHEMA = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
@@ -126,6 +127,19 @@ def check_consistency(cfg: Mapping) -> None:
                     f"{key}.telescope",
                     f"unknown telescope '{sensor['telescope']}' (configured: {sorted(telescopes)})",
                 )
+    for name, pw in cfg.get("pyramid", {}).items():
+        tel = telescopes[pw["telescope"]]
+        try:
+            Pyramid(
+                tel["diameter_m"],
+                pw["n_subapertures"],
+                cfg["wavelength_sensing_m"],
+                pw["modulation_lambda_over_d"],
+                pupil_samples=pw["pupil_samples"],
+                padding=pw["padding"],
+            )
+        except ValueError as err:
+            raise ConfigError(f"pyramid.{name}.pupil_samples", str(err)) from None
     for name, sh in cfg.get("shack_hartmann", {}).items():
         key = f"shack_hartmann.{name}"
         tel = telescopes.get(sh["telescope"], {})
@@ -166,6 +180,29 @@ def check_consistency(cfg: Mapping) -> None:
                 f"studies.{study}.shack_hartmann",
                 f"unknown Shack-Hartmann design '{name}' (configured: {sorted(cfg.get('shack_hartmann', {}))})",
             )
+    cl = cfg.get("closed_loop", {})
+    for name, system in cl.get("systems", {}).items():
+        key = f"closed_loop.systems.{name}"
+        sensors = {}
+        for family in ("shack_hartmann", "pyramid"):
+            design = system[family]
+            if design not in cfg.get(family, {}):
+                raise ConfigError(
+                    f"{key}.{family}",
+                    f"unknown {family} design '{design}' (configured: {sorted(cfg.get(family, {}))})",
+                )
+            sensors[family] = cfg[family][design]
+        if sensors["shack_hartmann"]["telescope"] != sensors["pyramid"]["telescope"]:
+            raise ConfigError(
+                f"{key}.pyramid", "the SH and pyramid designs are on different telescopes"
+            )
+        for family, sensor in sensors.items():
+            p = sensor["pupil_samples"]
+            if cl["science_samples"] % p:
+                raise ConfigError(
+                    "closed_loop.science_samples",
+                    f"{cl['science_samples']} is not a multiple of {family}.{system[family]}.pupil_samples ({p})",
+                )
     lgs = cfg.get("lgs")
     if lgs:
         prof = lgs["sodium_profile"]
@@ -184,6 +221,11 @@ def check_consistency(cfg: Mapping) -> None:
             )
 
 
+def lgs_model_slice(cfg: Mapping) -> dict:
+    """The LGS section without its magnitudes (which change noise levels, not the sensor models)."""
+    return {k: v for k, v in cfg["lgs"].items() if k != "magnitudes"}
+
+
 def shack_hartmann_slice(cfg: Mapping, name: str) -> dict:
     """The config slice of the Shack-Hartmann stages of design ``name``: the design, its
     telescope, the LGS and the sensing wavelength."""
@@ -192,7 +234,7 @@ def shack_hartmann_slice(cfg: Mapping, name: str) -> dict:
         "design": name,
         **sh,
         "telescope_config": {"name": sh["telescope"], **cfg["telescopes"][sh["telescope"]]},
-        "lgs": cfg["lgs"],
+        "lgs": lgs_model_slice(cfg),
         "wavelength_sensing_m": cfg["wavelength_sensing_m"],
     }
 
@@ -204,7 +246,7 @@ def pyramid_slice(cfg: Mapping, name: str) -> dict:
         "design": name,
         **pw,
         "telescope_config": {"name": pw["telescope"], **cfg["telescopes"][pw["telescope"]]},
-        "lgs": cfg["lgs"],
+        "lgs": lgs_model_slice(cfg),
         "wavelength_sensing_m": cfg["wavelength_sensing_m"],
     }
 
@@ -218,6 +260,25 @@ def study_slice(cfg: Mapping, study: str) -> dict:
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "photometry": cfg["photometry"],
         "magnitudes": cfg["lgs"]["magnitudes"],
+        "seed": cfg["seed"],
+    }
+
+
+def closed_loop_slice(cfg: Mapping, system: str) -> dict:
+    """The config slice of the end-to-end loops of one system (telescope + SH + pyramid)."""
+    cl = cfg["closed_loop"]
+    names = cl["systems"][system]
+    return {
+        "system": system,
+        "science_samples": cl["science_samples"],
+        "fit_alias_runs": cl["fit_alias_runs"],
+        "convergence": cl["convergence"],
+        "shack_hartmann": shack_hartmann_slice(cfg, names["shack_hartmann"]),
+        "pyramid": pyramid_slice(cfg, names["pyramid"]),
+        "atmosphere": cfg["atmosphere"],
+        "photometry": cfg["photometry"],
+        "ron_electrons": cfg["detector"]["ron_electrons"],
+        "loop": cfg["loop"],
         "seed": cfg["seed"],
     }
 

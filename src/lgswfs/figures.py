@@ -278,3 +278,70 @@ def plot_pwfs_convergence(ds: xr.Dataset, path: str) -> None:
     )
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+CL_STYLE = {
+    "sh_lgs": ("tab:green", "SH LGS"),
+    "pwfs_lgs": ("tab:red", "PWFS LGS"),
+    "pwfs_ngs": ("tab:blue", "PWFS NGS"),
+}
+
+
+def plot_closed_loop(
+    summaries: dict[tuple[str, str], xr.Dataset], systems: list[str], path: str
+) -> None:
+    """fig_CL: SR against magnitude per system (one panel each); model curves (solid: photon +
+    RON, dashed: photon only), E2E markers with their frame-to-frame spread; diverged loops as ×."""
+    fig, axes = plt.subplots(
+        len(systems), 1, figsize=(7.5, 3.6 * len(systems)), layout="constrained", squeeze=False
+    )
+    for ax, system in zip(axes[:, 0], systems, strict=True):
+        fa = None
+        for case, (colour, label) in CL_STYLE.items():
+            ds = summaries.get((system, case))
+            if ds is None:
+                continue
+            m = ds["magnitude"].values
+            fine = np.linspace(m.min(), m.max(), 200)
+            for var, style in (("model_strehl", "-"), ("model_strehl_photon", "--")):
+                y = np.exp(np.interp(fine, m, np.log(np.clip(ds[var].values, 1e-300, None))))
+                ax.plot(fine, y, style, color=colour, lw=1.4)
+            sr = ds["e2e_strehl"].values
+            ok = np.isfinite(sr)
+            ax.errorbar(
+                m[ok],
+                sr[ok],
+                yerr=ds["e2e_strehl_spread"].values[ok],
+                fmt="o",
+                color=colour,
+                ms=5,
+                capsize=2,
+                label=f"{label} (E2E)",
+            )
+            bad = ds["e2e_status"].values == "diverged"
+            if bad.any():
+                ax.plot(
+                    m[bad], np.zeros(bad.sum()), "x", color=colour, ms=8, label=f"{label}: diverged"
+                )
+            fa = ds.attrs["fit_alias"]
+            delta = ds.attrs["delta_model"]
+        if fa is not None:
+            ax.axhline(np.exp(-fa), color="0.5", lw=0.8, ls=":")
+            ax.text(
+                ax.get_xlim()[0] + 0.1,
+                np.exp(-fa) * 1.03,
+                r"fit + alias, $e^{-\sigma^2_{fa}}$",
+                fontsize=8,
+                color="0.4",
+            )
+        ax.plot([], [], "k-", label="model: photon + RON")
+        ax.plot([], [], "k--", label="model: photon only")
+        ax.set_ylim(0, None)
+        ax.set_xlabel("guide-star magnitude")
+        ax.set_ylabel("Strehl ratio at 589 nm")
+        d_m = summaries[next(k for k in summaries if k[0] == system)].attrs["diameter_m"]
+        ax.set_title(f"{system}: {d_m:g} m telescope, closed loop (model δ = {delta:.3f})")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2, loc="upper right")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

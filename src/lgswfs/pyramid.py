@@ -91,6 +91,10 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
+MODULATION_MARGIN_LAMBDA_OVER_D = 3.0
+"""Room kept between the modulation circle and the edge of the focal field, λ/D."""
+
+
 def default_modulation_points(modulation_lambda_over_d: float) -> int:
     """Default number K of modulation points on a ring of radius R λ/D.
 
@@ -159,6 +163,18 @@ class Pyramid:
             raise ValueError("n_modulation_points must be ≥ 1")
         if self.padding <= 0:
             raise ValueError("padding must be positive")
+        # the focal field spans n_pup λ/D (one period of the pupil sampling): the modulated PSF
+        # and its first rings must stay inside it, or its light wraps onto the other faces
+        half_field = self.n_pupil / 2
+        reach = self.modulation_lambda_over_d + MODULATION_MARGIN_LAMBDA_OVER_D
+        if reach > half_field:
+            need = int(np.ceil(2 * reach / self.n_subapertures))
+            need += (self.n_subapertures * need) % 2
+            raise ValueError(
+                f"modulation radius {self.modulation_lambda_over_d:g} λ/D (+ {MODULATION_MARGIN_LAMBDA_OVER_D:g} "
+                f"λ/D margin) does not fit in the focal field of ±{half_field:g} λ/D: raise "
+                f"pupil_samples to ≥ {need}"
+            )
 
     @property
     def pitch(self) -> float:
@@ -259,6 +275,33 @@ def pupil_images(frame: np.ndarray) -> np.ndarray:
     return np.swapaxes(a, -3, -2).reshape(f.shape[:-2] + (4, n, n))
 
 
+@dataclass(frozen=True)
+class SourcePoints:
+    """Incoherent point sources for :meth:`PyramidModel.incoherent_frame`: precomputed tilts.
+
+    Attributes
+    ----------
+    tilt_x : numpy.ndarray
+        Tilt phasor along x of each point, complex64 (K, n_pup).
+    tilt_y : numpy.ndarray
+        Tilt phasors along y of the distinct t_y values, complex64 (n_ty, n_pup).
+    group : numpy.ndarray
+        Index into ``tilt_y`` of each point, (K,).
+    weights : numpy.ndarray
+        Relative intensity of each point, float32 (K,).
+    """
+
+    tilt_x: np.ndarray
+    tilt_y: np.ndarray
+    group: np.ndarray
+    weights: np.ndarray
+
+    @property
+    def n_points(self) -> int:
+        """Number of points K."""
+        return int(self.tilt_x.shape[0])
+
+
 @dataclass
 class PyramidModel:
     """A pyramid sensor with a point source: noiseless frames, reduced intensity, calibration.
@@ -347,16 +390,9 @@ class PyramidModel:
         centring = about_pupil_centre * np.exp(1j * np.pi * k * (1 - n) / n)
         # one face of the separable pyramid: a tilt of ∓s pixels on either side of the apex
         self._face = (np.exp(-2j * np.pi * s * np.abs(u) / n) * centring).astype(np.complex64)
-        # modulation: the tilt e^{2iπ t (j − j_c) / n} moves the PSF by t samples (t in samples)
-        t = pyr.modulation_points() * pyr.samples_per_lambda_over_d  # (K, 2)
-        jc = j - (npup - 1) / 2
-        ty_values, self._group = np.unique(np.round(t[:, 1], 9), return_inverse=True)
-        self._tilt_x = np.exp(2j * np.pi * np.outer(t[:, 0], jc) / n).astype(np.complex64)
-        self._tilt_y = np.exp(2j * np.pi * np.outer(ty_values, jc) / n).astype(np.complex64)
-        self._n_points = t.shape[0]
-        # work buffers, reused by every frame (a model is not thread-safe)
-        self._ybuf = np.empty((ty_values.size, n, npup), dtype=np.complex64)
-        self._xbuf = np.empty((min(self.batch, self._n_points), n, n), dtype=np.complex64)
+        # modulation: K points of equal weight on the circle (tilt phasors, cached)
+        self._modulation = self.source_points(pyr.modulation_points())
+        self._buffers: dict[tuple, np.ndarray] = {}
         # detector binning: rows/columns of the output grid that belong to pupil images
         lo, hi = pyr.image_origins()
         idx = np.concatenate([lo + np.arange(npup), hi + np.arange(npup)])
@@ -394,7 +430,7 @@ class PyramidModel:
             n,
             pyr.samples_per_lambda_over_d,
             pyr.modulation_lambda_over_d,
-            self._n_points,
+            self._modulation.n_points,
             self.n_sap,
             100 * self.outside_valid_fraction,
         )
@@ -413,42 +449,133 @@ class PyramidModel:
         """Valid detector pixels of the four images, the length of the signal, 4 N_sap."""
         return 4 * self.n_sap
 
-    def _raw_frame(self, phase: np.ndarray) -> np.ndarray:
-        """Intensity averaged over the modulation, binned to the detector, float32 (2N, 2N), in
-        units of the flux of one pupil pixel of amplitude 1."""
+    def source_points(
+        self, positions: np.ndarray, weights: np.ndarray | None = None
+    ) -> SourcePoints:
+        """Precompute the tilts that put incoherent point sources at given focal positions.
+
+        Parameters
+        ----------
+        positions : numpy.ndarray
+            Positions (x, y) of the points on the pyramid, λ/D, shape (K, 2).
+        weights : numpy.ndarray, optional
+            Relative intensity of each point, shape (K,); None: equal weights 1/K.
+
+        Returns
+        -------
+        SourcePoints
+        """
         pyr = self.sensor
-        n, npup, p, nn = pyr.n_fft, pyr.n_pupil, pyr.pupil_samples, pyr.n_subapertures
-        w, face = self.workers, self._face
+        n, npup = pyr.n_fft, pyr.n_pupil
+        t = np.atleast_2d(np.asarray(positions, dtype=float)) * pyr.samples_per_lambda_over_d
+        if t.shape[1] != 2:
+            raise ValueError("positions must have shape (K, 2)")
+        k = t.shape[0]
+        w = np.full(k, 1.0 / k) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != (k,):
+            raise ValueError("weights must have one value per position")
+        # the tilt e^{2iπ t (j − j_c) / n} moves the PSF by t focal samples
+        jc = np.arange(npup) - (npup - 1) / 2
+        ty_values, group = np.unique(np.round(t[:, 1], 9), return_inverse=True)
+        return SourcePoints(
+            tilt_x=np.exp(2j * np.pi * np.outer(t[:, 0], jc) / n).astype(np.complex64),
+            tilt_y=np.exp(2j * np.pi * np.outer(ty_values, jc) / n).astype(np.complex64),
+            group=group.ravel(),
+            weights=w.astype(np.float32),
+        )
+
+    def pupil_field(self, phase: np.ndarray) -> np.ndarray:
+        """Complex pupil field A e^{iφ} with the half-sample phasor, complex64 (n_pup, n_pup)."""
         ph = np.asarray(phase, dtype=np.float32)
         e = np.empty(ph.shape, dtype=np.complex64)
         e.real, e.imag = np.cos(ph), np.sin(ph)
         e *= self._field0
+        return e
+
+    def _buffer(self, shape: tuple[int, ...]) -> np.ndarray:
+        buf = self._buffers.get(shape)
+        if buf is None:
+            buf = self._buffers[shape] = np.empty(shape, dtype=np.complex64)
+        return buf
+
+    def _output_fields(self, e: np.ndarray, points: SourcePoints):
+        """Yield (slice of points, output-plane fields) in batches, for a pupil field ``e``.
+
+        The fields, complex64 (b, n_fft, n_fft), live in a reused buffer: consume (or copy) each
+        batch before asking for the next.
+        """
+        pyr = self.sensor
+        n, npup = pyr.n_fft, pyr.n_pupil
+        w, face = self.workers, self._face
         # y part, once per distinct t_y, on the n_pup pupil columns: (n_ty, n, n_pup)
-        cy = self._ybuf
-        np.multiply(e[None], self._tilt_y[:, :, None], out=cy[:, :npup])
+        cy = self._buffer((points.tilt_y.shape[0], n, npup))
+        np.multiply(e[None], points.tilt_y[:, :, None], out=cy[:, :npup])
         cy[:, npup:] = 0
         cy = scipy.fft.fft(cy, axis=1, workers=w, overwrite_x=True)
         cy *= face[None, :, None]
         cy = scipy.fft.ifft(cy, axis=1, workers=w, overwrite_x=True)
-        # x part, for every modulation point, batched along the contiguous axis; the padded
-        # buffer is reused (transforms in place) and |E|² is accumulated on the float32 view
-        acc = np.zeros((n, 2 * n), dtype=np.float32)
-        for s0 in range(0, self._n_points, self._xbuf.shape[0]):
-            points = range(s0, min(s0 + self._xbuf.shape[0], self._n_points))
-            g = self._xbuf[: len(points)]
+        # x part, for every point, batched along the contiguous axis (padded buffer reused)
+        k_all = points.n_points
+        xbuf = self._buffer((min(self.batch, k_all), n, n))
+        for s0 in range(0, k_all, xbuf.shape[0]):
+            idx = slice(s0, min(s0 + xbuf.shape[0], k_all))
+            g = xbuf[: idx.stop - s0]
             g[:, :, npup:] = 0
-            for i, k in enumerate(points):
-                np.multiply(cy[self._group[k]], self._tilt_x[k], out=g[i, :, :npup])
+            for i, k in enumerate(range(idx.start, idx.stop)):
+                np.multiply(cy[points.group[k]], points.tilt_x[k], out=g[i, :, :npup])
             g = scipy.fft.fft(g, axis=2, workers=w, overwrite_x=True)
             g *= face
             g = scipy.fft.ifft(g, axis=2, workers=w, overwrite_x=True)
-            v = g.view(np.float32)
-            acc += np.einsum("kij,kij->ij", v, v)
-        inten = acc[:, 0::2] + acc[:, 1::2]
+            yield idx, g
+
+    def _to_detector(self, intensity: np.ndarray) -> np.ndarray:
+        """Crop the output grid to the pupil images and bin to detector pixels, (2N, 2N)."""
+        nn, p = self.sensor.n_subapertures, self.sensor.pupil_samples
         if not self._full:
-            inten = inten[np.ix_(self._rows, self._rows)]
-        inten *= np.float32(1.0 / self._n_points)
-        return inten.reshape(2 * nn, p, 2 * nn, p).sum(axis=(1, 3))
+            intensity = intensity[np.ix_(self._rows, self._rows)]
+        return intensity.reshape(2 * nn, p, 2 * nn, p).sum(axis=(1, 3))
+
+    def incoherent_frame(self, e: np.ndarray, points: SourcePoints) -> np.ndarray:
+        """Intensity of incoherent point sources seen through one pupil field, on the detector.
+
+        Parameters
+        ----------
+        e : numpy.ndarray
+            Pupil field (:meth:`pupil_field`), complex64 (n_pup, n_pup).
+        points : SourcePoints
+            Source positions and weights (:meth:`source_points`).
+
+        Returns
+        -------
+        numpy.ndarray
+            Σ_k w_k |E_k|² binned to the detector, float32 (2N, 2N), in units of the flux of one
+            pupil pixel of amplitude 1 (multiply by the model's normalisation to get
+            I / N_det, as :meth:`frame` does).
+        """
+        n = self.sensor.n_fft
+        w = points.weights
+        uniform = bool(np.all(w == w[0]))
+        acc = np.zeros((n, 2 * n), dtype=np.float32)
+        for idx, g in self._output_fields(e, points):
+            v = g.view(np.float32)
+            if uniform:
+                acc += np.einsum("kij,kij->ij", v, v)
+            else:
+                acc += np.einsum("k,kij,kij->ij", w[idx], v, v)
+        if uniform:
+            acc *= w[0]
+        return self._to_detector(acc[:, 0::2] + acc[:, 1::2])
+
+    @property
+    def normalisation(self) -> float:
+        """Factor from :meth:`incoherent_frame` units to I / N_det (one over the flux a flat
+        wavefront from a point source puts on the detector)."""
+        return self._norm
+
+    def _raw_frame(self, phase: np.ndarray) -> np.ndarray:
+        """Intensity averaged over the modulation, binned to the detector, float32 (2N, 2N), in
+        units of the flux of one pupil pixel of amplitude 1."""
+        return self.incoherent_frame(self.pupil_field(phase), self._modulation)
 
     def frame(self, phase: np.ndarray | None = None) -> np.ndarray:
         """Noiseless detector frame for a phase on the pupil grid.
@@ -512,18 +639,18 @@ class PyramidModel:
         """
         return self.reduced_intensity(self.frame(phase))
 
-    def interaction_matrix(
-        self, mode_phases: np.ndarray, amplitude: float = 0.01, progress: bool = False
-    ) -> np.ndarray:
-        """Push-pull interaction matrix, D_i = (ΔI(+a φ_i) − ΔI(−a φ_i)) / (2a).
+    def jacobian(self, mode_phases: np.ndarray, progress: bool = False) -> np.ndarray:
+        """Exact linear response of the reduced intensity to each mode, at a flat wavefront.
+
+        With E_k the output field of modulation point k for the flat wavefront and E'_k that of
+        the pupil field i ψ A (the derivative of A e^{iψ a} at a = 0), the frame's derivative is
+        Σ_k w_k 2 Re(E_k* E'_k): one propagation per mode instead of push-pull's two, and no
+        difference of nearly equal float32 frames.
 
         Parameters
         ----------
         mode_phases : numpy.ndarray
-            Mode phase maps at 1 rad RMS on the sensor's pupil grid, rad, shape
-            (n_modes, n_pup, n_pup) (:func:`mode_phases`).
-        amplitude : float
-            Push amplitude a, rad RMS.
+            Mode phase maps at 1 rad RMS, rad, shape (n_modes, n_pup, n_pup).
         progress : bool
             Show a progress bar.
 
@@ -532,6 +659,56 @@ class PyramidModel:
         numpy.ndarray
             D, ΔI per rad RMS, float64, shape (4 N_sap, n_modes).
         """
+        pts = self._modulation
+        n = self.sensor.n_fft
+        # w_k E_k of the flat wavefront: K n_fft² × 8 bytes (170 MB at 40 m)
+        reference = np.empty((pts.n_points, n, n), dtype=np.complex64)
+        for idx, g in self._output_fields(self._field0, pts):
+            reference[idx] = g * pts.weights[idx, None, None]
+        ref = reference.view(np.float32)
+        phases = np.asarray(mode_phases)
+        D = np.empty((self.n_valid, phases.shape[0]))
+        scale = np.float32(2 * self._norm * self._valid_norm)
+        for i in tqdm(range(phases.shape[0]), disable=not progress, desc="PWFS Jacobian"):
+            e1 = (1j * phases[i].astype(np.float32) * self._field0).astype(np.complex64)
+            acc = np.zeros((n, 2 * n), dtype=np.float32)
+            for idx, g in self._output_fields(e1, pts):
+                acc += np.einsum("kij,kij->ij", ref[idx], g.view(np.float32))
+            d = self._to_detector(acc[:, 0::2] + acc[:, 1::2])
+            D[:, i] = pupil_images(d)[:, self.valid_pixels].ravel() * scale
+        return D
+
+    def interaction_matrix(
+        self,
+        mode_phases: np.ndarray,
+        amplitude: float = 0.01,
+        progress: bool = False,
+        method: str = "jacobian",
+    ) -> np.ndarray:
+        """Interaction matrix: exact linear response, or push-pull.
+
+        Parameters
+        ----------
+        mode_phases : numpy.ndarray
+            Mode phase maps at 1 rad RMS on the sensor's pupil grid, rad, shape
+            (n_modes, n_pup, n_pup) (:func:`mode_phases`).
+        amplitude : float
+            Push amplitude a, rad RMS (push-pull only).
+        progress : bool
+            Show a progress bar.
+        method : {"jacobian", "push_pull"}
+            ``jacobian`` (:meth:`jacobian`, half the cost) or push-pull,
+            D_i = (ΔI(+a φ_i) − ΔI(−a φ_i)) / (2a); they agree to O(a²).
+
+        Returns
+        -------
+        numpy.ndarray
+            D, ΔI per rad RMS, float64, shape (4 N_sap, n_modes).
+        """
+        if method == "jacobian":
+            return self.jacobian(mode_phases, progress=progress)
+        if method != "push_pull":
+            raise ValueError(f"unknown method {method!r}: 'jacobian' or 'push_pull'")
         phases = np.asarray(mode_phases)
         D = np.empty((self.n_valid, phases.shape[0]))
         for i in tqdm(range(phases.shape[0]), disable=not progress, desc="PWFS push-pull"):

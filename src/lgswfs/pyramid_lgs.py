@@ -57,7 +57,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft
 import scipy.sparse as sp
 import xarray as xr
 from tqdm.auto import tqdm
@@ -195,7 +194,6 @@ def reference_frame(
     beam_step_lambda_over_d: float = 0.5,
     beam_extent_sigma: float = 4.0,
     margin_lambda_over_d: float = 2.0,
-    batch: int = 64,
     progress: bool = False,
 ) -> np.ndarray:
     """Detector frame of the pyramid with the 3D LGS: incoherent sum over slices and beam samples.
@@ -214,8 +212,6 @@ def reference_frame(
         Radius of the beam grid, in σ of the beam.
     margin_lambda_over_d : float
         Margin kept between the farthest sample and the edge of the focal field, λ/D.
-    batch : int
-        Beam samples per batched x transform (memory: batch × n_fft² × 8 bytes).
     progress : bool
         Progress bar over the slices.
 
@@ -231,7 +227,7 @@ def reference_frame(
         Modulated sensor, source beyond the focal field, or aliased defocus.
     """
     pyr = model.sensor
-    n, npup, nn, p = pyr.n_fft, pyr.n_pupil, pyr.n_subapertures, pyr.pupil_samples
+    npup, nn = pyr.n_pupil, pyr.n_subapertures
     lod_arcsec = pyr.wavelength / pyr.diameter * RAD_TO_ARCSEC
     beam = beam_grid(
         lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA / lod_arcsec,
@@ -242,40 +238,18 @@ def reference_frame(
     if wf.shape != (npup, npup):
         raise ValueError(f"phase must have shape ({npup}, {npup}), got {wf.shape}")
     _check(model, lgs, beam, wf, margin_lambda_over_d)
-    w, face = model.workers, model._face
-    jc = np.arange(npup) - (npup - 1) / 2
-    t = beam.values * pyr.samples_per_lambda_over_d  # focal samples
-    tilt = np.exp(2j * np.pi * np.outer(t, jc) / n).astype(np.complex64)  # (n_b, n_pup)
-    rows_y = np.flatnonzero(beam.weights.sum(axis=1) > 0)
-    acc = np.zeros((n, n))
+    jy, jx = np.nonzero(beam.weights)
+    positions = np.stack([beam.values[jx], beam.values[jy]], axis=1)
+    acc = np.zeros((2 * nn, 2 * nn))
     for h, wh in tqdm(
         list(zip(lgs.altitudes, lgs.weights, strict=True)), disable=not progress, desc="LGS slices"
     ):
         if wh == 0:
             continue
-        ph = wf + slice_phase(model, lgs, float(h))
-        e = (np.exp(1j * ph) * model._field0).astype(np.complex64)
-        cy = np.zeros((rows_y.size, n, npup), dtype=np.complex64)
-        cy[:, :npup] = e[None] * tilt[rows_y, :, None]
-        cy = scipy.fft.fft(cy, axis=1, workers=w, overwrite_x=True)
-        cy *= face[None, :, None]
-        cy = scipy.fft.ifft(cy, axis=1, workers=w, overwrite_x=True)
-        pairs = [(i, jx) for i, jy in enumerate(rows_y) for jx in np.flatnonzero(beam.weights[jy])]
-        for s0 in range(0, len(pairs), batch):
-            chunk = pairs[s0 : s0 + batch]
-            g = np.zeros((len(chunk), n, n), dtype=np.complex64)
-            wts = np.empty(len(chunk), dtype=np.float32)
-            for k, (i, jx) in enumerate(chunk):
-                g[k, :, :npup] = cy[i] * tilt[jx]
-                wts[k] = wh * beam.weights[rows_y[i], jx]
-            g = scipy.fft.fft(g, axis=2, workers=w, overwrite_x=True)
-            g *= face
-            g = scipy.fft.ifft(g, axis=2, workers=w, overwrite_x=True)
-            inten = g.real**2 + g.imag**2
-            acc += np.tensordot(wts, inten, axes=1)
-    if not model._full:
-        acc = acc[np.ix_(model._rows, model._rows)]
-    return acc.reshape(2 * nn, p, 2 * nn, p).sum(axis=(1, 3)) * model._norm
+        e = model.pupil_field(wf + slice_phase(model, lgs, float(h)))
+        points = model.source_points(positions, wh * beam.weights[jy, jx])
+        acc += model.incoherent_frame(e, points)
+    return acc * model.normalisation
 
 
 def n_propagations(model: PyramidModel, lgs: LaserGuideStar, beam_step: float = 0.5) -> int:
@@ -419,7 +393,7 @@ def convergence_study(
             pyr = Pyramid(
                 diameter, n_subapertures, wavelength, 0.0, pupil_samples=ps, padding=padding
             )
-            m = pyramid_model(pyr, valid_pixels=valid)
+            m = pyramid_model(pyr, valid_pixels=valid, batch=16)
             beam = beam_grid(
                 lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA / (wavelength / diameter * RAD_TO_ARCSEC),
                 beam_step_lambda_over_d,

@@ -95,7 +95,8 @@ class LocalPyramid:
 
     geometry: ShackHartmann
     source: GaussianSource
-    flux: np.ndarray  # share of the pupil's light in each valid pupil pixel, (n_valid,)
+    flux: np.ndarray  # share of the valid pixels' light in each of them, (n_valid,), sums to 1
+    photon_fraction: float = 1.0  # share of the pupil's light that falls in the valid pixels
 
     @property
     def n_valid(self) -> int:
@@ -209,7 +210,8 @@ def local_pyramid(
     geometry = ShackHartmann(
         diameter, n_subapertures, 1.0, 1.0, wavelength, pupil_samples, valid_threshold
     )
-    ill = geometry.illumination()[geometry.valid()]
+    ill_all = geometry.illumination()
+    ill = ill_all[geometry.valid()]
     flux = ill / ill.sum()
     x, y = geometry.subaperture_centres()
     v = geometry.valid()
@@ -220,4 +222,4 @@ def local_pyramid(
         src = modulated_source(int(v.sum()), modulation_lambda_over_d, n_modulation_points, lod)
     else:
         raise ValueError(f"unknown source {source!r}")
-    return LocalPyramid(geometry, src, flux)
+    return LocalPyramid(geometry, src, flux, float(ill.sum() / ill_all.sum()))

@@ -5,6 +5,7 @@ import re
 from snakemake.exceptions import WorkflowError
 
 from lgswfs.config import (
+    closed_loop_slice,
     ConfigError,
     pyramid_slice,
     shack_hartmann_slice,
@@ -85,6 +86,48 @@ def modes_runtime_min(wildcards):
     return int(10 + 60 * (n_act / 6561) ** 1.5 * (tel["pixels_per_subaperture"] / 4) ** 2)
 
 
+# End-to-end loops: systems (fig_CL panels), cases, magnitudes
+CL_SYSTEMS = list(config["closed_loop"]["systems"])
+CL_CASES = ["sh_lgs", "pwfs_lgs", "pwfs_ngs"]
+
+
+wildcard_constraints:
+    system=_alternatives(CL_SYSTEMS) if CL_SYSTEMS else "(?!)",
+    case="sh_lgs|pwfs_lgs|pwfs_ngs",
+    magnitude=r"m[0-9]+(\.[0-9]+)?|noiseless",
+
+
+def cl_magnitudes(case):
+    """Magnitude labels of a case's runs: m<magnitude> from lgs.magnitudes or ngs.magnitudes."""
+    source = case.rsplit("_", 1)[1]
+    return [f"m{m:g}" for m in config[source]["magnitudes"]]
+
+
+def cl_inputs(system, case):
+    """Modes and the calibrated sensor datasets a case of a system reads."""
+    names = config["closed_loop"]["systems"][system]
+    sh, pw = names["shack_hartmann"], names["pyramid"]
+    inputs = {"modes": f"results/modes/{config['pyramid'][pw]['telescope']}.nc"}
+    if case == "sh_lgs":
+        inputs["calibration"] = f"results/calibration/sh_{sh}_lgs.nc"
+        inputs["sensitivity"] = f"results/sensitivity/sh_{sh}_lgs.nc"
+    else:
+        inputs["sensitivity"] = f"results/sensitivity/pwfs_{pw}_{case[5:]}.nc"
+    return inputs
+
+
+def cl_sensor_inputs(wildcards):
+    return cl_inputs(wildcards.system, wildcards.case)
+
+
+def cl_mem_mb(wildcards):
+    """Science grid, influence matrix and the sensor model of a system."""
+    system = config["closed_loop"]["systems"][wildcards.system]
+    tel = config["telescopes"][config["pyramid"][system["pyramid"]]["telescope"]]
+    n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
+    return int(1500 + 2e-3 * n**2 * 8 * 4 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6)
+
+
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
@@ -103,4 +146,6 @@ def all_outputs():
     out.append("results/figures/fig_pwfs_lgs_model_convergence.png")
     if {"40m", "harmoni"} <= set(SH_DESIGNS) and "40m" in PWFS_DESIGNS:
         out.append("results/figures/fig_SH_HARMONI.png")
+    if config["closed_loop"]["systems"]:
+        out.append("results/figures/fig_CL.png")
     return out

@@ -137,6 +137,42 @@ properties:
         properties:
           shack_hartmann: {$ref: "#/$defs/name", description: "SH design studied (the study is skipped when unset)"}
           n_realisations: {type: integer, minimum: 2, default: 200}
+  closed_loop:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: fig_CL, the end-to-end loops on a static screen (§3.1); magnitudes from lgs.magnitudes and ngs.magnitudes
+    properties:
+      systems:
+        type: object
+        default: {}
+        description: "one panel of fig_CL per entry: the SH and pyramid designs of one telescope"
+        propertyNames: {$ref: "#/$defs/name"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [shack_hartmann, pyramid]
+          properties:
+            shack_hartmann: {$ref: "#/$defs/name"}
+            pyramid: {$ref: "#/$defs/name"}
+      science_samples:
+        type: integer
+        minimum: 2
+        default: 16
+        description: phase samples per subaperture of the science grid (residual variance, screen); a multiple of every sensor's pupil_samples
+      fit_alias_runs: {type: integer, minimum: 2, default: 20, description: "noiseless NGS pyramid runs on independent screens (§3.1)"}
+      convergence:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: frames per loop, by convergence (lgswfs.closed_loop.Convergence)
+        properties:
+          block: {type: integer, minimum: 2, default: 20, description: frames per block of the batch-means standard error}
+          min_blocks: {type: integer, minimum: 3, default: 5}
+          max_frames: {type: integer, minimum: 10, default: 1500}
+          relative_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: standard error of the mean residual / mean}
+          strehl_tolerance: {type: number, exclusiveMinimum: 0, default: 0.001, description: "… or its error on SR = exp(-mean)"}
+          settle_optical_gain: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3, description: "transient dropped: the settling time (1e-3) of a loop with gain × this optical gain"}
   loop:
     type: object
     additionalProperties: false
@@ -318,7 +354,17 @@ $defs:
       telescope: {$ref: "#/$defs/name"}
       n_subapertures: {type: integer, minimum: 2}
       modulation_lambda_over_d: {type: number, minimum: 0, default: 4.0}
-      n_modulation_points: {type: integer, minimum: 4, default: 64}
+      n_modulation_points:
+        description: "modulation points on the circle (NGS); auto: max(8, 4⌈πR⌉), converged to < 1e-4"
+        default: auto
+        oneOf:
+          - {const: auto}
+          - {type: integer, minimum: 4}
+      padding:
+        type: number
+        minimum: 2
+        default: 2.0
+        description: "focal samples per λ/D of the diffractive model (NGS); 2: the four pupil images touch"
       pupil_samples:
         type: integer
         minimum: 1
@@ -329,4 +375,4 @@ $defs:
       lgs_model:
         enum: [local]
         default: local
-        description: model of the pyramid with the LGS (the diffractive reference and its convergence study are in progress)
+        description: "model of the pyramid with the LGS: the local (geometric) model, validated against the diffractive reference by fig_pwfs_lgs_model_convergence"

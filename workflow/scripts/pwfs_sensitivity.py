@@ -13,6 +13,6 @@ with logged(snakemake.log[0], "pwfs_sensitivity"):
         snakemake.output[0],
         stage="sensitivity",
         config_slice={**cfg, "source": source},
-        model=pyramid.MODEL,
+        model=pyramid.MODELS[source],
         title=f"Pyramid {cfg['design']} sensitivities ({source})",
     )

@@ -1,0 +1,320 @@
+"""End-to-end closed AO loop on a static phase screen (DESIGN §3.6, paper §3.1).
+
+One step per WFS frame: the residual phase e = φ − m on a fine *science grid* is sensed by a
+:class:`LoopSensor` (a noisy detector frame turned into the measurement the sensor was calibrated
+with), reconstructed by the modal least-squares reconstructor R = D⁺ on the controlled modes, and
+integrated by the controller of :mod:`lgswfs.control` (gain g, delay d: the mirror applies the
+command after measurement k at frame k + d). With the LGS, tip, tilt and focus are left out of R
+and corrected by a separate noiseless loop (same gain and delay) from the exact projection of the
+residual phase onto those modes.
+
+The residual variance (piston removed, rad² at the sensing wavelength) is recorded every frame;
+the converged level is the mean after the transient, with the number of frames chosen by
+convergence (:func:`run_loop`). A loop that diverges is flagged, and no Strehl is returned for it.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+from tqdm.auto import tqdm
+
+from .centroiding import Centroider
+from .control import Integrator
+from .pyramid import PyramidModel
+from .pyramid_local import LocalPyramid
+from .sh_calibration import gradient_operator
+from .shack_hartmann import SpotModel, detector_frame
+
+log = logging.getLogger(__name__)
+
+
+class LoopSensor(Protocol):
+    """What the loop needs from a wavefront sensor."""
+
+    samples: int
+    """Phase samples per subaperture (or pupil pixel) the sensor works at."""
+
+    def measure(
+        self, phase: np.ndarray, n_photons: float | None, ron: float, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Measurement vector of the calibrated sensor (the rows of its D) for a phase on its
+        own pupil grid; ``n_photons`` = None: noiseless."""
+        ...
+
+
+def block_mean(phase: np.ndarray, factor: int, mask: np.ndarray | None = None) -> np.ndarray:
+    """Average a (n, n) phase over factor × factor blocks → (n/factor, n/factor); with a mask,
+    over the samples inside it only (0 where a block has none)."""
+    n = phase.shape[0] // factor
+    if mask is None:
+        return phase.reshape(n, factor, n, factor).mean(axis=(1, 3))
+    w = mask.reshape(n, factor, n, factor).sum(axis=(1, 3))
+    s = (phase * mask).reshape(n, factor, n, factor).sum(axis=(1, 3))
+    return np.divide(s, w, out=np.zeros_like(s), where=w > 0)
+
+
+@dataclass
+class ShackHartmannSensor:
+    """Shack-Hartmann with its LGS: band-limited spot model, Poisson + RON frames, the linear
+    (W)CoG centroider M with its optical gains (the one the sensitivity model uses).
+
+    ``n_photons`` are the photons on the pupil; images are I / N_ph (:meth:`SpotModel.images`).
+    """
+
+    model: SpotModel
+    centroider: Centroider
+
+    @property
+    def samples(self) -> int:
+        return self.model.sensor.pupil_samples
+
+    def measure(self, phase, n_photons, ron, rng):
+        sub = self.model.sensor.subaperture_phases(phase)
+        img = self.model.images(sub).astype(np.float64)
+        if n_photons is not None:
+            img = detector_frame(img * n_photons, ron, rng) / n_photons
+        return self.centroider.slopes(img)
+
+
+@dataclass
+class DiffractivePyramidSensor:
+    """Modulated diffractive pyramid with the NGS: reduced intensity ΔI (paper Eq. 1) of a
+    noisy frame. ``n_photons`` are the photons on the pupil; the frame holds
+    n_photons × detector_fraction."""
+
+    model: PyramidModel
+
+    @property
+    def samples(self) -> int:
+        return self.model.sensor.pupil_samples
+
+    def measure(self, phase, n_photons, ron, rng):
+        frame = self.model.frame(phase).astype(np.float64)
+        if n_photons is not None:
+            scale = n_photons * self.model.detector_fraction
+            frame = detector_frame(frame * scale, ron, rng) / scale
+        return (self.model.reduced_intensity(frame.astype(np.float32))).astype(np.float64)
+
+
+@dataclass
+class LocalPyramidSensor:
+    """Unmodulated pyramid with the LGS in the local model: face intensities of every valid
+    pupil pixel from its mean local tilt (non-linear: Gaussian CDFs), Poisson + RON noise, ΔI.
+
+    ``n_photons`` are the photons on the pupil, of which ``photon_fraction`` reach the valid
+    pupil pixels (I/N_ph of :class:`LocalPyramid` sums to 1 over them)."""
+
+    model: LocalPyramid
+    _gradient: sp.csr_matrix = field(init=False, repr=False)
+    _i0: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._gradient = gradient_operator(self.model.geometry)
+        self._i0 = self.model.reference()
+
+    @property
+    def samples(self) -> int:
+        return self.model.geometry.pupil_samples
+
+    @property
+    def photon_fraction(self) -> float:
+        return self.model.photon_fraction
+
+    def measure(self, phase, n_photons, ron, rng):
+        n = self.model.n_valid
+        t = self._gradient @ np.asarray(phase, dtype=float).ravel()
+        inten = self.model.intensities(np.stack([t[:n], t[n:]], axis=1))
+        if n_photons is not None:
+            scale = n_photons * self.model.photon_fraction
+            inten = detector_frame(inten * scale, ron, rng) / scale
+        return (inten - self._i0).ravel()
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """How many frames a loop runs.
+
+    The first ``settle`` frames are dropped (the transient); then frames are added in blocks of
+    ``block`` until the standard error of the mean residual σ̄ (from the block means) is below
+    ``relative_tolerance`` × σ̄ or makes an error below ``strehl_tolerance`` on SR = exp(−σ̄) (a
+    noise-dominated loop with SR ≈ 0 needs no precise variance), and the first and second halves
+    of the blocks agree within 3 standard errors (no drift); at least ``min_blocks``, at most
+    ``max_frames``.
+    """
+
+    settle: int
+    block: int = 20
+    min_blocks: int = 5
+    max_frames: int = 2000
+    relative_tolerance: float = 0.01
+    strehl_tolerance: float = 0.001
+
+
+@dataclass
+class LoopResult:
+    """Outcome of :func:`run_loop`.
+
+    Attributes
+    ----------
+    residual : numpy.ndarray
+        Residual phase variance of every frame, rad², (n_frames,).
+    mean, sem : float
+        Converged mean residual variance over the kept frames and its standard error, rad².
+    converged : bool
+        The stopping rule was met before ``max_frames``.
+    diverged : bool
+        The loop diverged: after the transient, a block's mean residual exceeded the open-loop
+        variance (the loop made the wavefront worse than no correction: an unstable controller,
+        a wrong sign, or noise driving a non-linear sensor out of its range), or a residual was
+        not finite; ``mean`` is then NaN.
+    settle : int
+        Frames dropped as transient.
+    strehl_frames : numpy.ndarray
+        exp(−residual) of the kept frames.
+    """
+
+    residual: np.ndarray
+    mean: float
+    sem: float
+    converged: bool
+    diverged: bool
+    settle: int
+    strehl_frames: np.ndarray
+
+
+@dataclass
+class ClosedLoop:
+    """A loop: static screen, mirror, sensor, reconstructor and controller on one science grid.
+
+    Parameters
+    ----------
+    screen : numpy.ndarray
+        Turbulent phase, rad, (n, n) on the science grid (zero outside the pupil).
+    pupil : numpy.ndarray
+        Boolean (n, n) pupil of the science grid.
+    mode_operator : scipy.sparse matrix or callable
+        Map from modal coefficients (rad RMS, n_modes) to the mirror phase on the pupil pixels
+        (n_pupil_pixels,): F · M2C.
+    sensor : LoopSensor
+        The WFS; it sees the residual block-averaged to its own sampling.
+    science_samples : int
+        Science-grid samples per subaperture (a multiple of the sensor's).
+    reconstructor : numpy.ndarray
+        R, (n_controlled, n_measurements), rad RMS per measurement unit.
+    controlled : numpy.ndarray
+        Indices (into the modes) that R estimates.
+    controller : Integrator
+    noiseless_modes : numpy.ndarray, optional
+        Indices corrected by the separate noiseless loop (LGS: tip, tilt, focus).
+    noiseless_maps : numpy.ndarray, optional
+        Their phase maps on the pupil pixels, (n_pupil_pixels, k), for the exact projection.
+    """
+
+    screen: np.ndarray
+    pupil: np.ndarray
+    mode_operator: Callable[[np.ndarray], np.ndarray]
+    sensor: LoopSensor
+    science_samples: int
+    reconstructor: np.ndarray
+    controlled: np.ndarray
+    controller: Integrator
+    n_modes: int
+    noiseless_modes: np.ndarray | None = None
+    noiseless_maps: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.science_samples % self.sensor.samples:
+            raise ValueError(
+                f"science grid ({self.science_samples} samples per subaperture) must be a multiple "
+                f"of the sensor's ({self.sensor.samples})"
+            )
+        self._factor = self.science_samples // self.sensor.samples
+        if self.noiseless_maps is not None:
+            A = self.noiseless_maps
+            self._projector = np.linalg.solve(A.T @ A, A.T)
+
+    def residual_phase(self, commands: np.ndarray) -> np.ndarray:
+        """φ − mirror(commands) on the science grid (zero outside the pupil)."""
+        e = self.screen.copy()
+        e[self.pupil] -= self.mode_operator(commands)
+        return e
+
+    def open_loop_variance(self) -> float:
+        return float(np.var(self.screen[self.pupil]))
+
+    def run(
+        self,
+        n_photons: float | None,
+        ron: float,
+        rng: np.random.Generator,
+        convergence: Convergence,
+        progress: bool = True,
+        desc: str = "closed loop",
+    ) -> LoopResult:
+        """Run the loop until convergence (see :class:`Convergence`)."""
+        d = self.controller.delay_frames
+        g = self.controller.gain
+        u = np.zeros(self.n_modes)
+        history = [u.copy() for _ in range(d)]  # u after measurements k−d … k−1
+        residual = []
+        open_var = self.open_loop_variance()
+        cv = convergence
+        converged = diverged = False
+        bar = tqdm(total=cv.max_frames, disable=not progress, desc=desc, leave=False)
+        k = 0
+        while k < cv.max_frames:
+            applied = history[-d]
+            e = self.residual_phase(applied)
+            var = float(np.var(e[self.pupil]))
+            residual.append(var)
+            if not np.isfinite(var):
+                diverged = True
+                break
+            phase = e if self._factor == 1 else block_mean(e, self._factor, self.pupil)
+            y = self.reconstructor @ self.sensor.measure(phase, n_photons, ron, rng)
+            u = u.copy()
+            u[self.controlled] += g * y
+            if self.noiseless_modes is not None:
+                u[self.noiseless_modes] += g * (self._projector @ e[self.pupil])
+            history.append(u)
+            history.pop(0)
+            k += 1
+            bar.update()
+            kept = k - cv.settle
+            if kept > 0 and kept % cv.block == 0:
+                blocks = np.asarray(residual[cv.settle :]).reshape(-1, cv.block).mean(axis=1)
+                if blocks[-1] > open_var:  # worse than no correction: the loop lost control
+                    diverged = True
+                    break
+                if blocks.size >= cv.min_blocks and _stopped(
+                    blocks, cv.relative_tolerance, cv.strehl_tolerance
+                ):
+                    converged = True
+                    break
+        bar.close()
+        res = np.asarray(residual)
+        kept = res[cv.settle :]
+        if diverged or kept.size == 0:
+            return LoopResult(res, np.nan, np.nan, False, diverged, cv.settle, np.empty(0))
+        blocks = kept[: kept.size // cv.block * cv.block].reshape(-1, cv.block).mean(axis=1)
+        sem = float(blocks.std(ddof=1) / np.sqrt(blocks.size)) if blocks.size > 1 else np.nan
+        return LoopResult(res, float(kept.mean()), sem, converged, False, cv.settle, np.exp(-kept))
+
+
+def _stopped(blocks: np.ndarray, tolerance: float, strehl_tolerance: float) -> bool:
+    """Standard error small (relative to the mean, or on the Strehl) and no drift."""
+    m = blocks.mean()
+    sem = blocks.std(ddof=1) / np.sqrt(blocks.size)
+    if sem > tolerance * abs(m) and sem * np.exp(-m) > strehl_tolerance:
+        return False
+    h = blocks.size // 2
+    a, b = blocks[:h], blocks[-h:]
+    se = np.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size) if h > 1 else np.inf
+    drift = abs(a.mean() - b.mean())
+    return bool(drift <= 3 * se or drift <= tolerance * abs(m))

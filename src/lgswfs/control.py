@@ -1,0 +1,128 @@
+"""Integrator controller of the AO loop and its noise propagation factor δ (DESIGN §3.5).
+
+Discrete-time loop, one step per WFS frame k. The residual of frame k is e_k = φ − m_k; the WFS
+measures y_k = e_k + w_k (w: noise); the integrator accumulates u_k = u_{k−1} + g y_k, and the
+mirror applies it ``delay_frames`` = d frames later, m_k = u_{k−d}. In z-transform,
+
+    E(z) = Φ(z) / (1 + L(z)) − L(z) / (1 + L(z)) · W(z),   L(z) = g z^{−d} / (1 − z^{−1}),
+
+so white measurement noise of variance σ²_w reaches the residual with variance δ σ²_w,
+
+    δ = (1/2π) ∫ |L / (1 + L)|² dω = Σ_k h_k²,
+
+h the impulse response of the noise transfer function. For g = 0.3, d = 2, δ = 0.2422 (the paper
+uses 0.33). The loop is stable when the roots of z^d − z^{d−1} + g = 0 are inside the unit circle
+(d = 2: g < 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+PAPER_NOISE_PROPAGATION = 0.33
+"""δ the paper uses (§2.1)."""
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """Pure integrator with gain g and a delay of d frames.
+
+    Parameters
+    ----------
+    gain : float
+        Loop gain g (> 0).
+    delay_frames : int
+        Frames between a measurement and the mirror correcting it (≥ 1).
+    """
+
+    gain: float
+    delay_frames: int
+
+    def __post_init__(self) -> None:
+        if self.gain <= 0:
+            raise ValueError("the loop gain must be positive")
+        if self.delay_frames < 1:
+            raise ValueError(
+                "delay_frames must be ≥ 1 (a measurement cannot correct its own frame)"
+            )
+
+    def poles(self, optical_gain: float = 1.0) -> np.ndarray:
+        """Closed-loop poles, roots of z^d − z^{d−1} + g·og = 0.
+
+        Parameters
+        ----------
+        optical_gain : float
+            Sensor gain relative to its calibration (scales g).
+        """
+        d = self.delay_frames
+        coeffs = np.zeros(d + 1)
+        coeffs[0], coeffs[1] = 1.0, -1.0
+        coeffs[d] += self.gain * optical_gain
+        return np.roots(coeffs)
+
+    def is_stable(self, optical_gain: float = 1.0) -> bool:
+        """All closed-loop poles strictly inside the unit circle."""
+        return bool(np.all(np.abs(self.poles(optical_gain)) < 1.0))
+
+    def settling_frames(self, tolerance: float = 1e-3, optical_gain: float = 1.0) -> int:
+        """Frames for a transient to decay to ``tolerance`` of its initial value (slowest pole)."""
+        r = float(np.abs(self.poles(optical_gain)).max())
+        if r >= 1.0:
+            raise ValueError(f"unstable loop (gain {self.gain} × optical gain {optical_gain})")
+        if r < 1e-12:  # dead-beat: the transient is gone once the delay has passed
+            return self.delay_frames + 1
+        return int(np.ceil(np.log(tolerance) / np.log(r))) + self.delay_frames
+
+    def noise_impulse_response(self, n: int | None = None) -> np.ndarray:
+        """Response h_k of the residual to a unit noise impulse at k = 0 (the NTF's h)."""
+        if not self.is_stable():
+            raise ValueError(
+                f"unstable loop: gain {self.gain} with {self.delay_frames} frames of delay"
+            )
+        if n is None:
+            n = max(64, 40 * self.settling_frames(1e-12))
+        g, d = self.gain, self.delay_frames
+        e = np.zeros(n)
+        u = 0.0
+        w0 = 1.0
+        for k in range(n):
+            if k >= d:  # the mirror applies u_{k−d}: measurement k−d = e_{k−d} + w_{k−d}
+                u += g * (e[k - d] + (w0 if k == d else 0.0))
+            e[k] = -u
+        return e
+
+    def noise_propagation(self) -> float:
+        """δ = Σ h_k²: the residual variance per unit variance of white measurement noise."""
+        h = self.noise_impulse_response()
+        return float(np.sum(h**2))
+
+
+def noise_propagation_factor(gain: float, delay_frames: int, setting: str | float) -> float:
+    """δ of the config: ``"transfer_function"`` (from gain and delay) or a fixed number."""
+    if setting == "transfer_function":
+        return Integrator(gain, delay_frames).noise_propagation()
+    return float(setting)
+
+
+def simulate_scalar_loop(
+    integrator: Integrator, n_frames: int, rng: np.random.Generator, noise_rms: float = 1.0
+) -> np.ndarray:
+    """Residual of a scalar loop on a zero disturbance with white Gaussian measurement noise.
+
+    An independent check of :meth:`Integrator.noise_propagation`: var(residual) / noise_rms² → δ.
+
+    Returns
+    -------
+    numpy.ndarray
+        e_k, shape (n_frames,).
+    """
+    g, d = integrator.gain, integrator.delay_frames
+    w = rng.normal(0.0, noise_rms, n_frames)
+    e = np.zeros(n_frames)
+    u = np.zeros(n_frames)  # u_k after measurement k
+    for k in range(n_frames):
+        e[k] = -(u[k - d] if k >= d else 0.0)
+        u[k] = (u[k - 1] if k else 0.0) + g * (e[k] + w[k])
+    return e

@@ -1,0 +1,582 @@
+"""Stages of the end-to-end loops (fig_CL, paper §3.1, DESIGN §3.6).
+
+- :func:`run`: one case (``sh_lgs``, ``pwfs_lgs``, ``pwfs_ngs``) at one magnitude (or noiseless)
+  on the system's static screen → residual variance per frame, converged mean, SR;
+- :func:`fit_alias`: 20 noiseless NGS pyramid loops on independent screens → σ²_fit+alias;
+- :func:`summary`: the runs of one case with the noise model (σ²_RON, σ²_γ from the same D and
+  reconstructor the loop used), the model SR curves and the noise propagation factor δ measured
+  from the runs (noisy − noiseless residual over the model noise).
+
+Every case senses the same screen (index 0 of the system), so the sensors are compared on the
+same turbulence; noise draws are seeded by (seed, system, case, magnitude).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import xarray as xr
+
+from ..closed_loop import (
+    ClosedLoop,
+    Convergence,
+    DiffractivePyramidSensor,
+    LocalPyramidSensor,
+    LoopResult,
+    ShackHartmannSensor,
+)
+from ..control import PAPER_NOISE_PROPAGATION, Integrator, noise_propagation_factor
+from ..datasets import inherited_attrs
+from ..phase_screens import phase_screens
+from ..photometry import collecting_area, photons_per_frame
+from ..pupil import PupilGrid
+from ..sensitivity import block_diagonal, least_squares_variances
+from ..turbulence import r0_at_wavelength
+from . import modes as modes_stage
+from . import pyramid as pyramid_stage
+from . import shack_hartmann as sh_stage
+
+log = logging.getLogger(__name__)
+
+CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
+MODEL = "end_to_end_static_screen_integrator"
+FIRST_LGS_MODE = 3  # zero-based: tip, tilt, focus (modes 1-3) go to the noiseless loop
+
+
+def _stream(*parts: Any) -> list[int]:
+    """Stable integers for a numpy SeedSequence from labels."""
+    h = hashlib.sha256("/".join(map(str, parts)).encode()).digest()
+    return [int.from_bytes(h[i : i + 4], "little") for i in range(0, 16, 4)]
+
+
+def source_of(case: str) -> str:
+    """Guide star of a case: ``lgs`` or ``ngs``."""
+    if case not in CASES:
+        raise ValueError(f"unknown case {case!r}: one of {CASES}")
+    return case.rsplit("_", 1)[1]
+
+
+def science_grid(modes_ds: xr.Dataset, samples: int) -> PupilGrid:
+    """The science grid of a telescope: ``samples`` phase samples per subaperture."""
+    return modes_stage.pupil_grid(modes_ds, samples)
+
+
+def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarray:
+    """Static von Kármán screen ``index`` of the system (0: the E2E screen), rad at the sensing
+    wavelength, (n, n), zero outside the pupil; r0 scaled from its reference wavelength as λ^(6/5)."""
+    atm = cfg["atmosphere"]
+    wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
+    r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
+    rng = np.random.default_rng(_stream(cfg["seed"], "screen", cfg["system"], index))
+    phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], 1, rng)[0]
+    return phi * grid.mask()
+
+
+def photons(cfg: Mapping[str, Any], magnitudes: Sequence[float], diameter: float) -> np.ndarray:
+    """Photons per frame on the pupil."""
+    ph = cfg["photometry"]
+    return photons_per_frame(
+        np.asarray(magnitudes, dtype=float),
+        collecting_area(diameter),
+        ph["frame_rate_hz"],
+        ph["zero_point_photons_per_s_per_m2"],
+        ph["throughput"],
+    )
+
+
+def controlled_modes(case: str, n_modes: int) -> np.ndarray:
+    """Modes the WFS reconstructor controls: all for the NGS, all but tip/tilt/focus for the LGS."""
+    first = FIRST_LGS_MODE if source_of(case) == "lgs" else 0
+    return np.arange(first, n_modes)
+
+
+def sensor_and_matrix(case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset]):
+    """The loop sensor of a case and the interaction matrix it was calibrated with.
+
+    Parameters
+    ----------
+    sensor_ds : mapping
+        ``calibration`` (SH) or ``sensitivity`` (pyramid) dataset of the case.
+
+    Returns
+    -------
+    sensor, D : LoopSensor, numpy.ndarray
+    """
+    if case == "sh_lgs":
+        calib = sensor_ds["calibration"]
+        model = sh_stage.model_of(cfg["shack_hartmann"], "lgs")
+        cent = sh_stage.centroider_from_calibration(calib)
+        return ShackHartmannSensor(model, cent), calib["interaction_matrix"].values
+    ds = sensor_ds["sensitivity"]
+    if case == "pwfs_lgs":
+        sensor = LocalPyramidSensor(pyramid_stage.local_model(cfg["pyramid"]))
+        i0 = sensor.model.reference()
+    else:
+        sensor = DiffractivePyramidSensor(pyramid_stage.diffractive_model(cfg["pyramid"]))
+        i0 = sensor.model.i0.reshape(4, -1)
+    stored = ds["reference_intensity"].values
+    if stored.shape != i0.shape or not np.allclose(stored, i0, rtol=1e-4, atol=1e-7):
+        raise ValueError(
+            f"the {case} sensitivity dataset was made for another sensor (I0 differs): rerun it"
+        )
+    return sensor, ds["interaction_matrix"].values
+
+
+def build_loop(
+    case: str,
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    screen_index: int = 0,
+) -> tuple[ClosedLoop, np.ndarray]:
+    """Assemble the loop of a case on screen ``screen_index``; also returns D."""
+    grid = science_grid(modes_ds, cfg["science_samples"])
+    mask = grid.mask()
+    sensor, D = sensor_and_matrix(case, cfg, sensor_ds)
+    n_modes = D.shape[1]
+    ctrl = controlled_modes(case, n_modes)
+    R = np.linalg.pinv(D[:, ctrl])
+    F = modes_stage.mirror(modes_ds).influence_matrix(grid.coordinates, mask).tocsr()
+    m2c = modes_ds["m2c"].values[:, :n_modes]
+
+    def mirror_phase(u: np.ndarray) -> np.ndarray:
+        return F @ (m2c @ u)
+
+    noiseless = None
+    maps = None
+    if source_of(case) == "lgs":
+        noiseless = np.arange(FIRST_LGS_MODE)
+        maps = np.asarray(F @ m2c[:, noiseless])
+    lp = cfg["loop"]
+    loop = ClosedLoop(
+        screen=screen(cfg, grid, screen_index),
+        pupil=mask,
+        mode_operator=mirror_phase,
+        sensor=sensor,
+        science_samples=cfg["science_samples"],
+        reconstructor=R,
+        controlled=ctrl,
+        controller=Integrator(lp["gain"], lp["delay_frames"]),
+        n_modes=n_modes,
+        noiseless_modes=noiseless,
+        noiseless_maps=maps,
+    )
+    return loop, D
+
+
+def convergence(cfg: Mapping[str, Any]) -> Convergence:
+    """Stopping rule of the config; the transient is the settling time of the loop with its gain
+    × ``settle_optical_gain``."""
+    c = cfg["convergence"]
+    lp = cfg["loop"]
+    settle = Integrator(lp["gain"], lp["delay_frames"]).settling_frames(
+        1e-3, optical_gain=c["settle_optical_gain"]
+    )
+    return Convergence(
+        settle=settle,
+        block=c["block"],
+        min_blocks=c["min_blocks"],
+        max_frames=max(c["max_frames"], settle + c["min_blocks"] * c["block"]),
+        relative_tolerance=c["relative_tolerance"],
+        strehl_tolerance=c["strehl_tolerance"],
+    )
+
+
+def _result_dataset(res: LoopResult, attrs: dict[str, Any]) -> xr.Dataset:
+    n = res.residual.size
+    status = "diverged" if res.diverged else ("converged" if res.converged else "max_frames")
+    sr = np.nan if res.diverged else float(np.exp(-res.mean))
+    return xr.Dataset(
+        {
+            "residual_variance": (
+                "frame",
+                res.residual,
+                {
+                    "units": "rad2",
+                    "long_name": "residual phase variance on the pupil (piston removed)",
+                },
+            ),
+            "mean_residual": (
+                (),
+                res.mean,
+                {
+                    "units": "rad2",
+                    "long_name": "converged mean residual variance (after the transient)",
+                },
+            ),
+            "sem_residual": (
+                (),
+                res.sem,
+                {"units": "rad2", "long_name": "standard error of the mean residual (batch means)"},
+            ),
+            "strehl": ((), sr, {"units": "1", "long_name": "Strehl ratio exp(-mean residual)"}),
+            "strehl_spread": (
+                (),
+                float(np.std(res.strehl_frames, ddof=1)) if res.strehl_frames.size > 1 else np.nan,
+                {
+                    "units": "1",
+                    "long_name": "standard deviation of the per-frame Strehl exp(-variance)",
+                },
+            ),
+        },
+        coords={
+            "frame": (
+                "frame",
+                np.arange(n, dtype=np.int32),
+                {"units": "1", "long_name": "loop frame"},
+            )
+        },
+        attrs={**attrs, "status": status, "settle_frames": res.settle, "n_frames": n},
+    )
+
+
+def run(
+    case: str,
+    magnitude: float | None,
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    progress: bool = True,
+) -> xr.Dataset:
+    """One E2E loop of a case at one magnitude (None: noiseless)."""
+    loop, _ = build_loop(case, cfg, modes_ds, sensor_ds)
+    D_m = float(modes_ds.attrs["diameter_m"])
+    n_ph = None if magnitude is None else float(photons(cfg, [magnitude], D_m)[0])
+    ron = cfg["ron_electrons"]
+    rng = np.random.default_rng(_stream(cfg["seed"], "noise", cfg["system"], case, magnitude))
+    cv = convergence(cfg)
+    label = "noiseless" if magnitude is None else f"m = {magnitude:g}"
+    log.info("%s %s: %s photons per frame, settle %d frames", cfg["system"], case, n_ph, cv.settle)
+    res = loop.run(n_ph, ron, rng, cv, progress=progress, desc=f"{case} {label}")
+    if res.diverged:
+        log.warning(
+            "%s %s %s: the loop DIVERGED after %d frames",
+            cfg["system"],
+            case,
+            label,
+            res.residual.size,
+        )
+    log.info(
+        "%s %s %s: %d frames, mean residual %.4g ± %.2g rad², status %s",
+        cfg["system"],
+        case,
+        label,
+        res.residual.size,
+        res.mean,
+        res.sem,
+        "diverged" if res.diverged else ("converged" if res.converged else "max_frames"),
+    )
+    attrs = {
+        "system": cfg["system"],
+        "case": case,
+        "guide_star": source_of(case),
+        "magnitude": np.nan if magnitude is None else float(magnitude),
+        "noiseless": int(magnitude is None),
+        "n_photons": np.nan if n_ph is None else n_ph,
+        "ron_electrons": ron,
+        "open_loop_variance": loop.open_loop_variance(),
+        "n_modes": loop.n_modes,
+        "n_controlled": int(loop.controlled.size),
+        "diameter_m": D_m,
+    }
+    return _result_dataset(res, attrs)
+
+
+def fit_alias(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    pwfs_ngs_ds: xr.Dataset,
+    progress: bool = True,
+) -> xr.Dataset:
+    """σ²_fit+alias: mean converged residual of noiseless NGS pyramid loops on independent
+    screens 1 … ``fit_alias_runs`` (paper §3.1)."""
+    n = cfg["fit_alias_runs"]
+    cv = convergence(cfg)
+    means, sems, frames = np.empty(n), np.empty(n), np.empty(n, dtype=np.int32)
+    for i in range(n):
+        loop, _ = build_loop(
+            "pwfs_ngs", cfg, modes_ds, {"sensitivity": pwfs_ngs_ds}, screen_index=i + 1
+        )
+        res = loop.run(
+            None,
+            0.0,
+            np.random.default_rng(0),
+            cv,
+            progress=progress,
+            desc=f"fit+alias {i + 1}/{n}",
+        )
+        if res.diverged:
+            raise RuntimeError(f"the noiseless NGS loop diverged on screen {i + 1}")
+        means[i], sems[i], frames[i] = res.mean, res.sem, res.residual.size
+        log.info("fit+alias screen %d: %.4g rad² (%d frames)", i + 1, res.mean, res.residual.size)
+    run_dim = ("run",)
+    return xr.Dataset(
+        {
+            "residual": (
+                run_dim,
+                means,
+                {"units": "rad2", "long_name": "converged noiseless residual variance"},
+            ),
+            "residual_sem": (
+                run_dim,
+                sems,
+                {"units": "rad2", "long_name": "its standard error over frames"},
+            ),
+            "n_frames": (run_dim, frames, {"units": "1", "long_name": "frames run"}),
+            "fit_alias": (
+                (),
+                float(means.mean()),
+                {"units": "rad2", "long_name": "sigma^2_fit+alias: mean over the runs"},
+            ),
+            "fit_alias_sem": (
+                (),
+                float(means.std(ddof=1) / np.sqrt(n)),
+                {
+                    "units": "rad2",
+                    "long_name": "standard error of sigma^2_fit+alias over the screens",
+                },
+            ),
+        },
+        coords={
+            "run": (
+                "run",
+                np.arange(1, n + 1, dtype=np.int32),
+                {"units": "1", "long_name": "screen index"},
+            )
+        },
+        attrs={
+            "system": cfg["system"],
+            "diameter_m": float(modes_ds.attrs["diameter_m"]),
+            "case": "pwfs_ngs",
+        },
+    )
+
+
+def noise_model(
+    case: str,
+    sensor_ds: Mapping[str, xr.Dataset],
+    n_photons: np.ndarray,
+    ron: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """σ²_RON and σ²_γ per frame (rad², summed over the controlled modes) for the same D and
+    reconstructor D⁺ as the loop (paper Eq. 3 with G⁺ = D⁺M for the SH, D⁺ for the pyramid).
+
+    N_ph is the photons the sensor's measurement pixels receive: the pupil's for the SH (its
+    images are I/N_ph of the pupil), × ``photon_fraction`` for the pyramid.
+    """
+    if case == "sh_lgs":
+        D = sensor_ds["calibration"]["interaction_matrix"].values
+        s = sensor_ds["sensitivity"]
+        covs = [
+            block_diagonal(s["centroid_cov_ron"].values),
+            block_diagonal(s["centroid_cov_photon"].values),
+        ]
+        fraction = 1.0
+    else:
+        s = sensor_ds["sensitivity"]
+        D = s["interaction_matrix"].values
+        i0 = s["reference_intensity"].values.ravel()
+        covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
+        fraction = float(s.attrs["photon_fraction"])
+    ctrl = controlled_modes(case, D.shape[1])
+    v_ron, v_ph = least_squares_variances(D[:, ctrl], covs)
+    n = np.asarray(n_photons, dtype=float)[:, None] * fraction
+    return (v_ron * ron**2 / n**2).sum(axis=1), (v_ph / n).sum(axis=1)
+
+
+def summary(
+    case: str,
+    cfg: Mapping[str, Any],
+    runs: Sequence[xr.Dataset],
+    noiseless: xr.Dataset,
+    fit_alias_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+) -> xr.Dataset:
+    """E2E results of a case against the noise model, and δ measured.
+
+    δ measured at a magnitude = (E2E residual − the same loop's noiseless residual) / (σ²_RON +
+    σ²_γ of the model); its standard error from the runs' standard errors. The model SR curves
+    use the configured δ (``loop.noise_propagation``) and σ²_fit+alias of the NGS pyramid runs.
+    """
+    runs = sorted(runs, key=lambda d: d.attrs["magnitude"])
+    mag = np.array([d.attrs["magnitude"] for d in runs])
+    n_ph = np.array([d.attrs["n_photons"] for d in runs])
+    e2e = np.array([float(d["mean_residual"]) for d in runs])
+    e2e_sem = np.array([float(d["sem_residual"]) for d in runs])
+    spread = np.array([float(d["strehl_spread"]) for d in runs])
+    status = np.array([d.attrs["status"] for d in runs], dtype=object)
+    frames = np.array([d.attrs["n_frames"] for d in runs], dtype=np.int32)
+    ron = cfg["ron_electrons"]
+    lp = cfg["loop"]
+    delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
+    delta_tf = Integrator(lp["gain"], lp["delay_frames"]).noise_propagation()
+    s_ron, s_ph = noise_model(case, sensor_ds, n_ph, ron)
+    fa = float(fit_alias_ds["fit_alias"])
+    base = float(noiseless["mean_residual"])
+    excess = e2e - base
+    noise = s_ron + s_ph
+    d_meas = excess / noise
+    d_sem = np.sqrt(e2e_sem**2 + float(noiseless["sem_residual"]) ** 2) / noise
+    diverged = status == "diverged"
+    sr = np.where(diverged, np.nan, np.exp(-e2e))
+    m = ("magnitude",)
+    return xr.Dataset(
+        {
+            "n_photons": (
+                m,
+                n_ph,
+                {"units": "photon", "long_name": "photons per frame on the pupil"},
+            ),
+            "e2e_residual": (
+                m,
+                e2e,
+                {"units": "rad2", "long_name": "E2E converged residual variance"},
+            ),
+            "e2e_residual_sem": (m, e2e_sem, {"units": "rad2", "long_name": "its standard error"}),
+            "e2e_strehl": (
+                m,
+                sr,
+                {"units": "1", "long_name": "E2E Strehl exp(-residual); NaN if the loop diverged"},
+            ),
+            "e2e_strehl_spread": (
+                m,
+                spread,
+                {"units": "1", "long_name": "frame-to-frame standard deviation of the Strehl"},
+            ),
+            "e2e_status": (
+                m,
+                status,
+                {"units": "1", "long_name": "converged, max_frames or diverged"},
+            ),
+            "e2e_frames": (m, frames, {"units": "1", "long_name": "frames run"}),
+            "model_sigma2_ron": (
+                m,
+                s_ron,
+                {"units": "rad2", "long_name": "model sigma^2_RON per frame (Eq. 3)"},
+            ),
+            "model_sigma2_photon": (
+                m,
+                s_ph,
+                {"units": "rad2", "long_name": "model sigma^2_gamma per frame (Eq. 3)"},
+            ),
+            "model_strehl": (
+                m,
+                np.exp(-fa - delta * noise),
+                {
+                    "units": "1",
+                    "long_name": "model SR = exp(-fit_alias - delta (sigma^2_RON + sigma^2_gamma))",
+                },
+            ),
+            "model_strehl_photon": (
+                m,
+                np.exp(-fa - delta * s_ph),
+                {"units": "1", "long_name": "model SR, photon noise only"},
+            ),
+            "model_strehl_own_noiseless": (
+                m,
+                np.exp(-base - delta * noise),
+                {
+                    "units": "1",
+                    "long_name": "model SR with this loop's own noiseless residual instead of fit_alias",
+                },
+            ),
+            "delta_measured": (
+                m,
+                d_meas,
+                {"units": "1", "long_name": "(E2E - noiseless residual) / model noise variance"},
+            ),
+            "delta_measured_sem": (
+                m,
+                d_sem,
+                {"units": "1", "long_name": "standard error of delta_measured"},
+            ),
+        },
+        coords={
+            "magnitude": ("magnitude", mag, {"units": "mag", "long_name": "guide-star magnitude"})
+        },
+        attrs={
+            **inherited_attrs(noiseless),
+            "magnitude": np.nan,
+            "noiseless_residual": base,
+            "fit_alias": fa,
+            "delta_model": delta,
+            "delta_transfer_function": delta_tf,
+            "delta_paper": PAPER_NOISE_PROPAGATION,
+            "n_diverged": int(diverged.sum()),
+        },
+    )
+
+
+def noise_propagation_table(
+    summaries: Mapping[tuple[str, str], xr.Dataset],
+    min_noise: float = 0.05,
+    max_noise: float = 1.0,
+) -> xr.Dataset:
+    """δ measured in the loops, per system and case, beside the transfer-function value and 0.33.
+
+    Per case, the inverse-variance weighted mean of :func:`summary`'s ``delta_measured`` over the
+    magnitudes where the model noise δσ²_noise lies between ``min_noise`` and ``max_noise`` rad²:
+    large enough to stand out of the frame-to-frame scatter, small enough for the loop to stay
+    linear (at SR ≳ 0.05).
+    """
+    systems = sorted({s for s, _ in summaries})
+    cases = [c for c in CASES if any(k[1] == c for k in summaries)]
+    dm = np.full((len(systems), len(cases)), np.nan)
+    ds_ = np.full_like(dm, np.nan)
+    nm = np.zeros(dm.shape, dtype=np.int32)
+    delta_model = delta_tf = np.nan
+    for (s, c), ds in summaries.items():
+        i, j = systems.index(s), cases.index(c)
+        delta_model, delta_tf = ds.attrs["delta_model"], ds.attrs["delta_transfer_function"]
+        noise = delta_model * (ds["model_sigma2_ron"] + ds["model_sigma2_photon"]).values
+        d, e = ds["delta_measured"].values, ds["delta_measured_sem"].values
+        ok = (noise >= min_noise) & (noise <= max_noise) & np.isfinite(d) & (e > 0)
+        nm[i, j] = int(ok.sum())
+        if ok.any():
+            w = 1.0 / e[ok] ** 2
+            dm[i, j] = float(np.sum(w * d[ok]) / w.sum())
+            ds_[i, j] = float(1.0 / np.sqrt(w.sum()))
+    dims = ("system", "case")
+    return xr.Dataset(
+        {
+            "delta_measured": (
+                dims,
+                dm,
+                {"units": "1", "long_name": "noise propagation factor measured in the E2E loops"},
+            ),
+            "delta_measured_sem": (dims, ds_, {"units": "1", "long_name": "its standard error"}),
+            "n_magnitudes": (dims, nm, {"units": "1", "long_name": "magnitudes used"}),
+            "delta_transfer_function": (
+                (),
+                delta_tf,
+                {"units": "1", "long_name": "delta of the controller's noise transfer function"},
+            ),
+            "delta_paper": (
+                (),
+                PAPER_NOISE_PROPAGATION,
+                {"units": "1", "long_name": "delta used in the paper"},
+            ),
+        },
+        coords={
+            "system": (
+                "system",
+                np.array(systems, dtype=object),
+                {"units": "1", "long_name": "telescope system"},
+            ),
+            "case": (
+                "case",
+                np.array(cases, dtype=object),
+                {"units": "1", "long_name": "sensor and guide star"},
+            ),
+        },
+        attrs={
+            "min_noise_rad2": min_noise,
+            "max_noise_rad2": max_noise,
+            "delta_model": delta_model,
+        },
+    )

@@ -1,0 +1,146 @@
+"""End-to-end loop mechanics against exact results: the fitting error of a perfect modal sensor,
+the integrator's transient with its delay, δ of white measurement noise, divergence; and one
+small pyramid-LGS system through the stage functions."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from lgswfs.closed_loop import ClosedLoop, Convergence
+from lgswfs.control import Integrator
+from lgswfs.datasets import missing_attributes
+
+N = 32
+
+
+@dataclass
+class ModalSensor:
+    """Measures the least-squares modal coefficients of the phase exactly, plus white noise of
+    ``noise_rms`` per mode when ``n_photons`` is given."""
+
+    maps: np.ndarray  # (n_pupil_pixels, n_modes)
+    pupil: np.ndarray
+    noise_rms: float = 0.0
+    samples: int = 1
+
+    def measure(self, phase, n_photons, ron, rng):
+        a = np.linalg.lstsq(self.maps, phase[self.pupil], rcond=None)[0]
+        if n_photons is not None:
+            a = a + rng.normal(0.0, self.noise_rms, a.size)
+        return a
+
+
+def toy_loop(gain=0.3, delay=2, noise_rms=0.0, n_modes=6, sign=1.0, seed=0):
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[:N, :N] - (N - 1) / 2
+    pupil = x**2 + y**2 <= (N / 2) ** 2
+    maps = rng.normal(size=(int(pupil.sum()), n_modes))
+    screen = np.zeros((N, N))
+    screen[pupil] = maps @ rng.normal(0, 1.0, n_modes) + rng.normal(0, 0.3, int(pupil.sum()))
+    loop = ClosedLoop(
+        screen=screen,
+        pupil=pupil,
+        mode_operator=lambda u: maps @ u,
+        sensor=ModalSensor(maps, pupil, noise_rms),
+        science_samples=1,
+        reconstructor=sign * np.eye(n_modes),
+        controlled=np.arange(n_modes),
+        controller=Integrator(gain, delay),
+        n_modes=n_modes,
+    )
+    return loop, maps, screen, pupil
+
+
+def test_noiseless_loop_converges_to_the_fitting_error():
+    """A perfect modal sensor leaves exactly the part of the screen the modes cannot fit."""
+    loop, maps, screen, pupil = toy_loop()
+    coef = np.linalg.lstsq(maps, screen[pupil], rcond=None)[0]
+    fit = np.var(screen[pupil] - maps @ coef)
+    res = loop.run(None, 0.0, np.random.default_rng(1), Convergence(settle=60), progress=False)
+    assert res.converged and not res.diverged
+    assert res.mean == pytest.approx(fit, rel=1e-6)
+
+
+def test_transient_follows_the_integrator_with_its_delay():
+    """One mode, exact sensing: e_k = e_{k−1} − g e_{k−d}, with the first d frames uncorrected."""
+    g, d = 0.3, 2
+    loop, maps, screen, pupil = toy_loop(gain=g, delay=d, n_modes=1)
+    coef = np.linalg.lstsq(maps, screen[pupil], rcond=None)[0][0]
+    fit = np.var(screen[pupil] - maps[:, 0] * coef)
+    res = loop.run(None, 0.0, np.random.default_rng(1), Convergence(settle=40), progress=False)
+    e = [coef] * d
+    for _ in range(20):
+        e.append(e[-1] - g * e[-d])
+    # residual variance = fitting + (mode coefficient)² × var of the (non-zero-mean) map
+    m = maps[:, 0]
+    expected = [np.var(screen[pupil] - m * (coef - ek)) for ek in e[:20]]
+    assert np.allclose(res.residual[:20], expected, rtol=1e-9)
+    assert res.residual[-1] == pytest.approx(fit, rel=1e-6)
+
+
+def test_white_measurement_noise_is_propagated_by_delta():
+    """Excess residual = δ Σ σ_w² (δ = 0.2422 for g = 0.3, d = 2) within the loop's own
+    standard error (batch means)."""
+    n_modes, sigma = 6, 0.05
+    loop, maps, screen, pupil = toy_loop(noise_rms=sigma, n_modes=n_modes)
+    clean = loop.run(None, 0.0, np.random.default_rng(1), Convergence(settle=60), progress=False)
+    cv = Convergence(settle=60, block=40, min_blocks=100, max_frames=6000, relative_tolerance=1e-4)
+    noisy = loop.run(1.0, 0.0, np.random.default_rng(2), cv, progress=False)
+    # the maps are not orthonormal: the variance on the pupil of a coefficient error ε is
+    # εᵀ (MᵀM / n − m̄ m̄ᵀ) ε; for white ε of variance δσ² its mean is δσ² tr(C)
+    n = maps.shape[0]
+    C = maps.T @ maps / n - np.outer(maps.mean(0), maps.mean(0))
+    delta = Integrator(0.3, 2).noise_propagation()
+    expected = delta * sigma**2 * np.trace(C)
+    assert abs((noisy.mean - clean.mean) - expected) < 4 * noisy.sem
+
+
+@pytest.mark.parametrize(("gain", "sign"), [(1.5, 1.0), (0.3, -1.0)])
+def test_unstable_or_wrong_sign_loop_is_reported_as_diverged(gain, sign):
+    loop, *_ = toy_loop(gain=gain, sign=sign)
+    res = loop.run(None, 0.0, np.random.default_rng(1), Convergence(settle=20), progress=False)
+    assert res.diverged and not res.converged and np.isnan(res.mean)
+
+
+def test_pyramid_lgs_system_through_the_stages():
+    """A 4 m, 8 × 8 pyramid with the LGS: the noiseless loop corrects most of the screen, a
+    faint star adds noise, the dataset is complete."""
+    from lgswfs.config import closed_loop_slice, telescope_slice, validate_config
+    from lgswfs.stages import closed_loop as cl
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import pyramid as pyramid_stage
+
+    cfg = validate_config(
+        {
+            "telescopes": {
+                "4m": {
+                    "diameter_m": 4.0,
+                    "n_subapertures": 8,
+                    "n_modes": 40,
+                    "pixels_per_subaperture": 4,
+                }
+            },
+            "shack_hartmann": {
+                "4m": {
+                    "telescope": "4m",
+                    "n_subapertures": 8,
+                    "pixel_scale_arcsec": 0.5,
+                    "fov_arcsec": 4.0,
+                }
+            },
+            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
+            "lgs": {"n_samples": 200},
+            "closed_loop": {
+                "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
+            },
+        }
+    )
+    c = closed_loop_slice(cfg, "4m")
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    sens = pyramid_stage.sensitivity(c["pyramid"], modes, "lgs")
+    clean = cl.run("pwfs_lgs", None, c, modes, {"sensitivity": sens}, progress=False)
+    faint = cl.run("pwfs_lgs", 12.0, c, modes, {"sensitivity": sens}, progress=False)
+    assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
+    assert float(clean["mean_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
+    assert float(faint["mean_residual"]) > float(clean["mean_residual"])

@@ -1,0 +1,41 @@
+"""Integrator and noise propagation factor δ: closed forms, the paper's parameters, a scalar
+Monte Carlo loop, stability."""
+
+import numpy as np
+import pytest
+
+from lgswfs.control import Integrator, noise_propagation_factor, simulate_scalar_loop
+
+
+def test_one_frame_delay_matches_the_closed_form():
+    """d = 1: δ = g / (2 − g) (the classic integrator result)."""
+    for g in (0.1, 0.3, 0.5, 1.0):
+        assert Integrator(g, 1).noise_propagation() == pytest.approx(g / (2 - g), rel=1e-10)
+
+
+def test_paper_controller_gives_0242_not_033():
+    assert Integrator(0.3, 2).noise_propagation() == pytest.approx(0.24224, abs=1e-5)
+    assert noise_propagation_factor(0.3, 2, 0.33) == 0.33
+
+
+def test_scalar_monte_carlo_loop_agrees_with_the_transfer_function():
+    """var(e)/σ_w² of a simulated loop → δ; tolerance from the variance of a sample variance of
+    a Gaussian process with autocorrelation ρ_k: SE = δ √(2 Σ_k ρ_k² / N)."""
+    loop = Integrator(0.3, 2)
+    delta = loop.noise_propagation()
+    n = 200_000
+    e = simulate_scalar_loop(loop, n + 100, np.random.default_rng(3))[100:]
+    h = loop.noise_impulse_response()
+    acf = np.correlate(h, h, mode="full")[h.size - 1 :] / np.sum(h**2)
+    se = delta * np.sqrt(2 * (2 * np.sum(acf**2) - 1) / n)
+    assert abs(e.var() - delta) < 4 * se
+
+
+def test_stability_limit_and_refusal():
+    """d = 2: poles of z² − z + g, stable for g < 1; an unstable loop has no δ."""
+    assert Integrator(0.99, 2).is_stable() and not Integrator(1.01, 2).is_stable()
+    assert np.abs(Integrator(0.3, 2).poles()).max() == pytest.approx(np.sqrt(0.3))
+    with pytest.raises(ValueError, match="unstable"):
+        Integrator(1.2, 2).noise_propagation()
+    with pytest.raises(ValueError, match="delay_frames"):
+        Integrator(0.3, 0)

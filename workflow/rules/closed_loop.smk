@@ -1,0 +1,100 @@
+# End-to-end closed loops (8 m, 16 m): one job per system, case and magnitude; fig_CL.
+
+
+rule closed_loop_run:
+    input:
+        unpack(cl_sensor_inputs),
+    output:
+        "results/closed_loop/{system}/{case}/{magnitude}.nc",
+    params:
+        cfg=lambda wildcards: closed_loop_slice(config, wildcards.system),
+    log:
+        "logs/closed_loop/{system}/{case}/{magnitude}.log",
+    benchmark:
+        "benchmarks/closed_loop/{system}/{case}/{magnitude}.tsv"
+    threads: 1
+    resources:
+        mem_mb=cl_mem_mb,
+        runtime=60,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/closed_loop_run.py"
+
+
+rule fit_alias:
+    input:
+        unpack(lambda wildcards: cl_inputs(wildcards.system, "pwfs_ngs")),
+    output:
+        "results/closed_loop/{system}/fit_alias.nc",
+    params:
+        cfg=lambda wildcards: closed_loop_slice(config, wildcards.system),
+    log:
+        "logs/closed_loop/{system}/fit_alias.log",
+    benchmark:
+        "benchmarks/closed_loop/{system}/fit_alias.tsv"
+    threads: 1
+    resources:
+        mem_mb=cl_mem_mb,
+        runtime=120,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fit_alias.py"
+
+
+rule closed_loop_summary:
+    input:
+        unpack(cl_sensor_inputs),
+        runs=lambda wildcards: expand(
+            "results/closed_loop/{system}/{case}/{magnitude}.nc",
+            system=wildcards.system,
+            case=wildcards.case,
+            magnitude=cl_magnitudes(wildcards.case),
+        ),
+        noiseless="results/closed_loop/{system}/{case}/noiseless.nc",
+        fit_alias="results/closed_loop/{system}/fit_alias.nc",
+    output:
+        "results/closed_loop/{system}/{case}.nc",
+    params:
+        cfg=lambda wildcards: closed_loop_slice(config, wildcards.system),
+    log:
+        "logs/closed_loop/{system}/{case}_summary.log",
+    benchmark:
+        "benchmarks/closed_loop/{system}/{case}_summary.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/closed_loop_summary.py"
+
+
+rule fig_CL:
+    input:
+        expand("results/closed_loop/{system}/{case}.nc", system=CL_SYSTEMS, case=CL_CASES),
+    output:
+        figure=report(
+            "results/figures/fig_CL.png",
+            caption="../report/fig_CL.rst",
+            category="Closed loop",
+            labels={"figure": "fig_CL"},
+        ),
+        delta="results/closed_loop/noise_propagation.nc",
+    params:
+        systems=CL_SYSTEMS,
+        cases=CL_CASES,
+    log:
+        "logs/figures/fig_CL.log",
+    benchmark:
+        "benchmarks/figures/fig_CL.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_CL.py"

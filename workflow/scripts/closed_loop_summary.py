@@ -1,0 +1,30 @@
+"""Rule `closed_loop_summary`: E2E runs of a case against the noise model; δ measured."""
+
+from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.runtime import logged
+from lgswfs.stages import closed_loop
+
+with logged(snakemake.log[0], "closed_loop_summary"):
+    cfg = snakemake.params.cfg
+    case = snakemake.wildcards.case
+    sensors = {
+        k: open_dataset(snakemake.input[k])
+        for k in ("calibration", "sensitivity")
+        if k in snakemake.input.keys()
+    }
+    ds = closed_loop.summary(
+        case,
+        cfg,
+        [open_dataset(p) for p in snakemake.input.runs],
+        open_dataset(snakemake.input.noiseless),
+        open_dataset(snakemake.input.fit_alias),
+        sensors,
+    )
+    write_dataset(
+        ds,
+        snakemake.output[0],
+        stage="closed_loop",
+        config_slice={**cfg, "case": case},
+        model=f"{closed_loop.MODEL}; noise model: least squares D+ on the controlled modes",
+        title=f"E2E vs model, {snakemake.wildcards.system} {case}",
+    )
