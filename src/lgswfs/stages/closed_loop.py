@@ -485,6 +485,19 @@ def summary(
                     "long_name": "model SR with this loop's own noiseless residual instead of fit_alias",
                 },
             ),
+            "deviation_strehl": (
+                m,
+                sr - np.exp(-fa - delta * noise),
+                {"units": "1", "long_name": "E2E SR - model SR (photon + RON)"},
+            ),
+            "deviation_residual": (
+                m,
+                excess - delta * noise,
+                {
+                    "units": "rad2",
+                    "long_name": "E2E residual - (this loop's noiseless residual + delta sigma^2_noise)",
+                },
+            ),
             "delta_measured": (
                 m,
                 d_meas,
