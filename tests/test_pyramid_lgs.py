@@ -112,3 +112,24 @@ def test_refusals(model):
     modulated = pyramid_model(Pyramid(D_TEL, N, WL, 3.0, pupil_samples=4))
     with pytest.raises(ValueError, match="unmodulated"):
         reference_frame(modulated, point_lgs())
+
+
+def test_extrapolation_recovers_a_power_law():
+    """Differences that fall exactly as a s^b are extrapolated to a target without error."""
+    import xarray as xr
+
+    from lgswfs.pyramid_lgs import extrapolate_convergence
+
+    s = np.array([2.0, 4.0, 6.0, 10.0])
+    b = np.array([-1.0, -0.5])
+    v = 0.3 * s[:, None] ** b[None, :]
+    dims = ("source_size", "mode")
+    ds = xr.Dataset(
+        {k: (dims, v) for k in ("s_ron_rel_diff", "s_gamma_rel_diff", "im_rel_diff")},
+        coords={"source_size": s, "mode": [1, 2]},
+        attrs={"n_subapertures": 8},
+    )
+    e = extrapolate_convergence(ds, target_lambda_over_pixel=4.0)
+    assert e.attrs["target_source_size"] == 32.0
+    assert np.allclose(e["fit_exponent_s_gamma_rel_diff"], b)
+    assert np.allclose(e["extrapolated_s_gamma_rel_diff"], 0.3 * 32.0**b)

@@ -6,6 +6,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
@@ -244,37 +245,69 @@ def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[
 
 
 def plot_pwfs_convergence(ds: xr.Dataset, path: str) -> None:
-    """fig_pwfs_lgs_model_convergence: local − reference pyramid model against the source size."""
+    """fig_pwfs_lgs_model_convergence: local − reference pyramid model against the source size,
+    log-log, with the power-law fits extended to the pipeline's LGS (when extrapolated)."""
     s = ds["source_size"].values
     kinds = ds["mode_kind"].values
     labels = [
         f"{k} {j}" if k == "KL" else str(k) for j, k in zip(ds["mode"].values, kinds, strict=True)
     ]
-    fig, axes = plt.subplots(1, 4, figsize=(16, 4.2), layout="constrained")
+    target = ds.attrs.get("target_source_size")
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.4), layout="constrained")
     ax = axes[0]
-    ax.plot(s, 100 * ds["i0_rel_diff"], "ko-", label="‖ΔI0‖/‖I0‖")
-    ax.plot(s, 100 * ds["i0_max_rel_diff"], "ks--", label="max|ΔI0| / max I0")
+    ax.loglog(s, 100 * ds["i0_rel_diff"], "ko-", label="‖ΔI0‖/‖I0‖")
+    ax.loglog(s, 100 * ds["i0_max_rel_diff"], "ks--", label="max|ΔI0| / max I0")
     ax.set_title("I0")
-    ax.legend()
+    ax.legend(fontsize=8)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for name, ax, title in (
         ("im_rel_diff", axes[1], "IM columns ‖D_loc − D_ref‖/‖D_ref‖"),
-        ("s_ron_rel_diff", axes[2], "s_RON local / reference − 1"),
-        ("s_gamma_rel_diff", axes[3], "s_γ local / reference − 1"),
+        ("s_ron_rel_diff", axes[2], "|s_RON local / reference − 1|"),
+        ("s_gamma_rel_diff", axes[3], "|s_γ local / reference − 1|"),
     ):
         for j, lab in enumerate(labels):
-            ax.plot(s, 100 * ds[name].values[:, j], "o-", ms=3, label=lab)
+            c = colours[j % len(colours)]
+            ax.loglog(s, 100 * np.abs(ds[name].values[:, j]), "o-", ms=3, color=c, label=lab)
+            if target is not None and f"extrapolated_{name}" in ds:
+                b = ds[f"fit_exponent_{name}"].values[j]
+                x = np.array([ds.attrs["fit_from_lambda_over_d"], target])
+                y = ds[f"extrapolated_{name}"].values[j] * (x / target) ** b
+                ax.loglog(x, 100 * y, ":", color=c, lw=1)
         ax.set_title(title)
-        ax.axhline(0, color="k", lw=0.5)
-    axes[1].legend(fontsize=7)
+    axes[1].legend(fontsize=7, ncol=2)
+    ticks = [2, 3, 5, 10, 20] + ([round(target)] if target is not None else [])
     for ax in axes:
         ax.set_xlabel("source size s [λ/D]")
         ax.set_ylabel("relative difference [%]")
-        ax.grid(alpha=0.3)
+        ax.grid(alpha=0.3, which="both")
+        ax.set_xticks(ticks, [str(t) for t in ticks])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        if target is not None:
+            ax.axvline(target, color="0.3", ls="--", lw=1)
+            ax.text(
+                target,
+                ax.get_ylim()[1],
+                " pipeline LGS",
+                rotation=90,
+                va="top",
+                ha="right",
+                fontsize=8,
+            )
     a = ds.attrs
+    extra = ""
+    if target is not None:
+        med = 100 * np.median(ds["extrapolated_s_gamma_rel_diff"].values)
+        worst = 100 * np.max(ds["extrapolated_s_gamma_rel_diff"].values)
+        extra = (
+            f"\ndotted: power-law fits extended to the pipeline's LGS "
+            f"({a['target_lambda_over_pixel']:.1f} λ/d_pix = {target:.0f} λ/D here): "
+            f"|Δs_γ| median {med:.1f} %, worst {worst:.1f} %"
+        )
     fig.suptitle(
         f"Pyramid + 3D LGS: local geometric model vs diffractive reference "
         f"(D = {a['diameter_m']:g} m, {a['n_subapertures']}×{a['n_subapertures']} px, "
-        f"unmodulated, padding {a['padding']:g}; s = beam FWHM = elongation seen from ρ = D)"
+        f"unmodulated, padding {a['padding']:g}; s = beam FWHM = elongation seen from ρ = D){extra}",
+        fontsize=10,
     )
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -495,3 +495,60 @@ def convergence_study(
             "local_model": "pyramid_local.local_pyramid (geometric)",
         },
     )
+
+
+def extrapolate_convergence(
+    ds: xr.Dataset, target_lambda_over_pixel: float, fit_from: float = 4.0
+) -> xr.Dataset:
+    """Extrapolate the local − reference differences of :func:`convergence_study` to a real LGS.
+
+    The local model's premise is a source coherence length λ/θ below the pupil pixel, i.e. a
+    source of many λ/d_pix; the study's source of s λ/D on N pupil pixels is s / N λ/d_pix. Each
+    |difference| (s_RON, s_γ, IM columns per mode) is fitted by a power law a s^b over
+    s ≥ ``fit_from`` and evaluated at s* = ``target_lambda_over_pixel`` × N.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Output of :func:`convergence_study`.
+    target_lambda_over_pixel : float
+        Size of the pipeline's LGS in λ/d_pix (beam FWHM / (λ / pupil pixel)).
+    fit_from : float
+        Smallest source size of the fit, λ/D.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``ds`` with ``fit_exponent_*`` and ``extrapolated_*`` (per mode) and the attribute
+        ``target_source_size`` (λ/D).
+    """
+    s = ds["source_size"].values
+    use = s >= fit_from
+    if use.sum() < 2:
+        raise ValueError(f"fewer than two source sizes ≥ {fit_from} λ/D to fit")
+    target = target_lambda_over_pixel * int(ds.attrs["n_subapertures"])
+    out = ds.copy()
+    for name, long in (
+        ("s_ron_rel_diff", "s_RON local / reference - 1"),
+        ("s_gamma_rel_diff", "s_gamma local / reference - 1"),
+        ("im_rel_diff", "relative difference of the IM columns"),
+    ):
+        v = np.abs(ds[name].values[use])  # (n_sizes, n_modes)
+        b, loga = np.polyfit(np.log(s[use]), np.log(np.maximum(v, 1e-12)), 1)
+        out[f"fit_exponent_{name}"] = (
+            "mode",
+            b,
+            {
+                "units": "1",
+                "long_name": f"exponent b of |{long}| = a s^b (s >= {fit_from:g} lambda/D)",
+            },
+        )
+        out[f"extrapolated_{name}"] = (
+            "mode",
+            np.exp(loga) * target**b,
+            {"units": "1", "long_name": f"|{long}| extrapolated to the pipeline's LGS"},
+        )
+    out.attrs["target_source_size"] = target
+    out.attrs["target_lambda_over_pixel"] = target_lambda_over_pixel
+    out.attrs["fit_from_lambda_over_d"] = fit_from
+    return out

@@ -128,6 +128,17 @@ def cl_mem_mb(wildcards):
     return int(1500 + 2e-3 * n**2 * 8 * 4 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6)
 
 
+def lgs_size_over_pixel():
+    """Smallest LGS beam FWHM of the pyramid designs in λ / pupil pixel (the local model's
+    coherence parameter), to which the convergence study extrapolates."""
+    sizes = [
+        config["lgs"]["beam_fwhm_arcsec"]
+        / (config["wavelength_sensing_m"] * 206264.806 * pw["n_subapertures"] / config["telescopes"][pw["telescope"]]["diameter_m"])
+        for pw in config["pyramid"].values()
+    ]
+    return min(sizes) if sizes else 4.0
+
+
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)

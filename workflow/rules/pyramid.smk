@@ -89,6 +89,7 @@ rule pwfs_lgs_convergence:
         cfg=lambda wildcards: {
             **config["studies"]["pwfs_lgs_convergence"],
             "wavelength_sensing_m": config["wavelength_sensing_m"],
+            "target_lambda_over_pixel": lgs_size_over_pixel(),
         },
     log:
         "logs/studies/pwfs_lgs_convergence.log",

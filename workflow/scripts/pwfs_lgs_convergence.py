@@ -2,7 +2,7 @@
 
 from lgswfs.datasets import write_dataset
 from lgswfs.figures import plot_pwfs_convergence
-from lgswfs.pyramid_lgs import convergence_study
+from lgswfs.pyramid_lgs import convergence_study, extrapolate_convergence
 from lgswfs.runtime import logged
 
 with logged(snakemake.log[0], "pwfs_lgs_convergence"):
@@ -15,6 +15,7 @@ with logged(snakemake.log[0], "pwfs_lgs_convergence"):
         n_kl=cfg["n_kl"],
         padding=cfg["padding"],
     )
+    ds = extrapolate_convergence(ds, cfg["target_lambda_over_pixel"])
     write_dataset(
         ds,
         snakemake.output.data,
