@@ -6,6 +6,9 @@ Usage (from the repository root, with the lgswfs environment)::
     python tools/benchmark.py sh [--repeats 20] [--oopao-python PYTHON] [--oopao-precision 32|64]
                                  [--json out.json]
     python tools/benchmark.py pwfs [--repeats 20] [--reference-ms 318] [--json out.json]
+    python tools/benchmark.py e2e [--system 8m|16m|all] [--case sh_lgs|pwfs_lgs|pwfs_ngs|all]
+                                  [--frames 20] [--repeats 5] [--magnitude 10]
+                                  [--oopao-python PYTHON] [--json out.json]
 
 ``kl`` times :func:`lgswfs.kl_basis.kl_basis` (2 FFT workers) for each case, each in a fresh
 subprocess so that its peak resident memory is its own:
@@ -42,6 +45,62 @@ wavefront is a fixed random phase (1 rad RMS per pupil pixel; the cost does not 
 OOPAO is not run: ``--reference-ms`` (default :data:`PWFS_OOPAO_REFERENCE_MS`) is its time per
 frame at this setting, and the ratio reference / lgswfs is printed. Note that 20 points are too
 few at 3 λ/D for a converged tip (3.3 % off, ``tests/test_pyramid.py``); lgswfs's default is 40.
+
+``e2e`` times one iteration of the end-to-end closed loop of the pipeline (``fig_CL``), each
+(system, case) in a fresh subprocess, with the real pipeline objects: the loop is built by
+:func:`lgswfs.stages.closed_loop.build_loop` from the config slice
+:func:`lgswfs.config.closed_loop_slice` of ``config/config.yaml`` and the pipeline's datasets
+(those of ``cl_inputs`` in ``workflow/rules/common.smk``: ``results/modes/{8m,16m}.nc``, and
+``results/calibration/sh_*_lgs.nc`` + ``results/sensitivity/sh_*_lgs.nc`` for ``sh_lgs`` or
+``results/sensitivity/pwfs_*_{lgs,ngs}.nc`` for the pyramids; they must exist: run the pipeline
+first). One timed run is
+``loop.run`` of exactly ``--frames`` frames (``Convergence(settle=frames, max_frames=frames)``) at
+``--magnitude`` (photon noise and 2 e⁻ RON), divided by ``--frames``; ``ms_per_frame`` is the
+median over ``--repeats`` runs after one 2-frame warm-up run. A frame is everything the pipeline
+does per frame: residual phase on the science grid (mirror F · M2C · u, sparse), its variance,
+block means to the sensor's sampling, the noisy sensor measurement, R · s, the integrator (gain
+0.3, delay 2) and, with the LGS, the noiseless tip/tilt/focus loop. ``setup_s`` is ``build_loop``
+(sensor model, R = D⁺, influence matrix, screen).
+
+====  ========  ==  =========  =================================================
+D/m   case      N   modes      sensor (lgswfs)
+====  ========  ==  =========  =================================================
+8     sh_lgs    16  200        SH + LGS, 16 px/subap., 0.5″ pixels, 5″ FoV, WCoG
+8     pwfs_lgs  16  200        local (geometric) pyramid model, LGS
+8     pwfs_ngs  16  200        diffractive pyramid, 4 λ/D, 4 px/pixel
+16    sh_lgs    32  700        SH + LGS, 16 px/subap., 0.5″ pixels, 10″ FoV, WCoG
+16    pwfs_lgs  32  700        local (geometric) pyramid model, LGS
+16    pwfs_ngs  32  700        diffractive pyramid, 4 λ/D, 4 px/pixel
+====  ========  ==  =========  =================================================
+
+With ``--oopao-python``, ``tools/oopao_e2e_frame.py`` builds the same loops with OOPAO
+(``sh_lgs_{8m,16m}``, ``pwfs_ngs_{8m,16m}``; Fried DM with the same valid actuators, a static
+ground layer, r0 = 0.15 m at 500 nm, L0 = 25 m, the same sodium slices and as many modulation
+points as lgswfs) and times ``src ** atm * tel * dm * wfs``, ``R @ wfs.signal`` (a random R of
+shape (modes, signals)) and ``dm.coefs = M2C @ u``: the median over ``--frames`` iterations after
+3 warm-up ones, with photon noise and 2 e⁻ RON; the ratio OOPAO / lgswfs is printed.
+``pwfs_lgs`` has no OOPAO counterpart (OOPAO's pyramid takes point sources only): "n/a". What
+differs between the two codes at "equal sampling":
+
+- lgswfs's science grid has 16 samples per subaperture for every case (``closed_loop.
+  science_samples``), and its pyramids see 4 × 4 block means of it (4 samples per pyramid pixel);
+  OOPAO's pyramid runs at its telescope resolution, 4 samples per pixel (64² / 128² pupils), and
+  its SH at 16 per subaperture (256² / 512²): OOPAO's pyramid loop propagates a 16× smaller
+  atmosphere and DM than lgswfs's.
+- Pyramid FFTs: lgswfs's n_fft = 2 n_pup + 4 gap (2 samples per λ/D, ``padding``), separable
+  x/y propagation, complex64; OOPAO's (2N + 4) · 4 = 144 / 272 (2.25 per λ/D), full 2-D FFTs,
+  complex128 by default. lgswfs's signal is the reduced intensity ΔI of its valid pixels in the
+  four pupils, OOPAO's ``fullFrame`` signal the normalised frame minus its reference on its own
+  valid pixels (``n_signals`` of each: 832 / 816 at 8 m).
+- SH: lgswfs uses the band-limited spot model with per-subaperture LGS kernels and the calibrated
+  linear (W)CoG centroider of the pipeline; OOPAO its FFT spots convolved by FFT with its
+  elongation kernels, 0.486″ pixels (its pixel scale is a multiple of λ/(2d)) and CoG.
+- The DM: lgswfs's influence matrix is sparse and applied to the pupil pixels; OOPAO's is a
+  dense (pixels², actuators) matrix. The atmosphere: lgswfs's static screen is a fixed array;
+  OOPAO extracts the source's footprint from its layer at every frame (an interpolation for the
+  LGS: cone effect), then adds pupil and DM.
+- lgswfs's frame also includes the residual variance and, with the LGS, the exact noiseless
+  tip/tilt/focus loop; OOPAO computes the residual variance in ``tel`` too.
 """
 
 from __future__ import annotations
@@ -79,6 +138,16 @@ modulation points, pupil samples per pixel."""
 
 PWFS_OOPAO_REFERENCE_MS = 318.0
 """OOPAO's time per frame for :data:`PWFS_DESIGN` on this machine (2 cores), ms."""
+
+OOPAO_E2E_SCRIPT = Path(__file__).with_name("oopao_e2e_frame.py")
+ROOT = CONFIG.parents[1]
+"""Repository root (the pipeline's ``results/`` are under it)."""
+E2E_SYSTEMS = ("8m", "16m")
+E2E_CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
+E2E_OOPAO_CASES = {"sh_lgs", "pwfs_ngs"}
+"""Cases with an OOPAO counterpart (``tools/oopao_e2e_frame.py --case {case}_{system}``)."""
+E2E_THREADS = 2
+"""Threads of the ``e2e`` subprocesses (BLAS, OpenMP, numexpr; OOPAO's FFTs and pools)."""
 
 
 def peak_rss_gb() -> float:
@@ -260,6 +329,96 @@ def pwfs_worker(repeats: int, warmup: int = 1) -> dict:
     }
 
 
+def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: float) -> dict:
+    """Build the pipeline's closed loop of a case once, in this process, and time its frames.
+
+    Parameters
+    ----------
+    system : str
+        Key of ``closed_loop.systems`` (``8m``, ``16m``).
+    case : {"sh_lgs", "pwfs_lgs", "pwfs_ngs"}
+        Loop case.
+    frames : int
+        Frames per timed run.
+    repeats : int
+        Timed runs (the median per-frame time is reported).
+    magnitude : float
+        Guide-star magnitude (photons per frame of the configuration; 2 e⁻ RON).
+
+    Returns
+    -------
+    dict
+        ``tool``, ``system``, ``case``, ``ms_per_frame`` (median), ``ms_min``, ``setup_s``
+        (``build_loop``), ``n_signals``, ``n_modes``, the sampling, ``peak_rss_gb`` and the
+        1-min load average.
+    """
+    import numpy as np
+
+    from lgswfs.closed_loop import Convergence
+    from lgswfs.config import closed_loop_slice
+    from lgswfs.datasets import open_dataset
+    from lgswfs.stages.closed_loop import build_loop, input_paths, photons
+
+    full = load_config()
+    cfg = closed_loop_slice(full, system)
+    paths = {k: ROOT / v for k, v in input_paths(full, system, case).items()}
+    modes_ds = open_dataset(paths.pop("modes"))
+    sensor_ds = {k: open_dataset(p) for k, p in paths.items()}
+    t0 = time.perf_counter()
+    loop, D = build_loop(case, cfg, modes_ds, sensor_ds)
+    setup = time.perf_counter() - t0
+    diameter = float(modes_ds.attrs["diameter_m"])
+    n_ph = float(photons(cfg, [magnitude], diameter)[0])
+    ron = cfg["ron_electrons"]
+    rng = np.random.default_rng(0)
+    loop.run(n_ph, ron, rng, Convergence(settle=2, max_frames=2), progress=False)  # warm-up
+    frame_ms = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = loop.run(
+            n_ph, ron, rng, Convergence(settle=frames, max_frames=frames), progress=False
+        )
+        frame_ms.append(1e3 * (time.perf_counter() - t0) / frames)
+        if res.residual.size != frames or res.diverged:
+            raise RuntimeError(
+                f"{system} {case}: {res.residual.size} frames, diverged {res.diverged}"
+            )
+    sensor = loop.sensor
+    result = {
+        "tool": "lgswfs",
+        "system": system,
+        "case": case,
+        "ms_per_frame": round(statistics.median(frame_ms), 2),
+        "ms_min": round(min(frame_ms), 2),
+        "frames": frames,
+        "repeats": repeats,
+        "setup_s": round(setup, 3),
+        "diameter_m": diameter,
+        "n_signals": int(D.shape[0]),
+        "n_modes": int(D.shape[1]),
+        "n_controlled": int(loop.controlled.size),
+        "n_actuators": int(modes_ds.sizes["actuator"]),
+        "science_grid": int(loop.screen.shape[0]),
+        "science_samples": int(loop.science_samples),
+        "sensor": type(sensor).__name__,
+        "sensor_samples": int(sensor.samples),
+        "magnitude": magnitude,
+        "n_photons": round(n_ph, 1),
+        "ron_electrons": ron,
+        "last_residual_rad2": round(float(res.residual[-1]), 4),
+        "open_loop_rad2": round(loop.open_loop_variance(), 4),
+        "peak_rss_gb": round(peak_rss_gb(), 3),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
+    }
+    model = getattr(sensor, "model", None)
+    pyr = getattr(model, "sensor", None)
+    if case == "pwfs_ngs" and pyr is not None:
+        result["n_modulation_points"] = int(pyr.n_points)
+        result["n_fft"] = int(pyr.n_fft)
+        result["samples_per_lambda_over_d"] = round(float(pyr.samples_per_lambda_over_d), 3)
+    return result
+
+
 def write_sodium_profile(path: Path) -> None:
     """Write the sodium slices of the configured LGS as JSON for ``tools/oopao_sh_frame.py``.
 
@@ -275,20 +434,22 @@ def write_sodium_profile(path: Path) -> None:
     path.write_text(json.dumps(data) + "\n")
 
 
-def run_json(command: list[str]) -> dict:
+def run_json(command: list[str], env: dict[str, str] | None = None) -> dict:
     """Run a command and parse the last line of its standard output as JSON.
 
     Parameters
     ----------
     command : list of str
         The command; its stderr is passed through.
+    env : dict, optional
+        Environment of the command (default: this process's).
 
     Returns
     -------
     dict
         The parsed line.
     """
-    out = subprocess.run(command, check=True, stdout=subprocess.PIPE, text=True).stdout
+    out = subprocess.run(command, check=True, stdout=subprocess.PIPE, text=True, env=env).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -427,6 +588,89 @@ def pwfs(repeats: int, reference_ms: float = PWFS_OOPAO_REFERENCE_MS) -> list[di
     return [res]
 
 
+def e2e(
+    systems: list[str],
+    cases: list[str],
+    frames: int,
+    repeats: int,
+    magnitude: float,
+    oopao_python: str | None,
+) -> list[dict]:
+    """Run the closed-loop frame benchmark and print a table (with OOPAO if given).
+
+    Parameters
+    ----------
+    systems : list of str
+        Keys of ``closed_loop.systems``.
+    cases : list of str
+        Loop cases (:data:`E2E_CASES`).
+    frames : int
+        Frames per timed lgswfs run; OOPAO's timed iterations.
+    repeats : int
+        Timed lgswfs runs.
+    magnitude : float
+        Guide-star magnitude of both codes.
+    oopao_python : str, optional
+        Interpreter with OOPAO, for the comparison.
+
+    Returns
+    -------
+    list of dict
+        One result per (system, case), with an ``oopao`` entry and ``time_ratio`` = OOPAO /
+        lgswfs where compared.
+    """
+    env = {
+        **os.environ,
+        **{
+            v: str(E2E_THREADS)
+            for v in (
+                "OMP_NUM_THREADS",
+                "OPENBLAS_NUM_THREADS",
+                "MKL_NUM_THREADS",
+                "NUMEXPR_NUM_THREADS",
+            )
+        },
+    }
+    results = []
+    print(
+        f"{'system':<8}{'case':<10}{'signals':>9}{'OOPAO sig':>11}{'setup s':>9}"
+        f"{'lgswfs ms':>11}{'OOPAO ms':>10}{'OOPAO/lgswfs':>14}"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        profile = Path(tmp) / "sodium_profile.json"
+        if oopao_python:
+            write_sodium_profile(profile)
+        for system in systems:
+            for case in cases:
+                worker = [sys.executable, __file__, "_e2e-worker", system, case, str(frames)]
+                worker += [str(repeats), str(magnitude)]
+                res = run_json(worker, env)
+                oo_ms = oo_sig = ratio = "n/a"
+                if oopao_python and case in E2E_OOPAO_CASES:
+                    cmd = [oopao_python, str(OOPAO_E2E_SCRIPT), "--case", f"{case}_{system}"]
+                    cmd += ["--repeats", str(frames), "--magnitude", str(magnitude)]
+                    cmd += ["--threads", str(E2E_THREADS)]
+                    if case == "sh_lgs":
+                        cmd += ["--na-profile", str(profile)]
+                    else:
+                        cmd += ["--n-modulation-points", str(res["n_modulation_points"])]
+                    oo = res["oopao"] = run_json(cmd, env)
+                    res["time_ratio"] = round(oo["frame_ms"] / res["ms_per_frame"], 2)
+                    oo_ms, oo_sig = f"{oo['frame_ms']:.1f}", str(oo["n_signals"])
+                    ratio = f"x{res['time_ratio']}"
+                elif oopao_python:
+                    res["oopao"] = None  # OOPAO's pyramid takes point sources only
+                print(
+                    f"{system:<8}{case:<10}{res['n_signals']:>9}{oo_sig:>11}"
+                    f"{res['setup_s']:>9.2f}{res['ms_per_frame']:>11.1f}{oo_ms:>10}{ratio:>14}",
+                    flush=True,
+                )
+                results.append(res)
+    loads = [r["load_avg_1min"] for r in results]
+    print(f"(load average {min(loads)}-{max(loads)} during the lgswfs runs)", flush=True)
+    return results
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point.
 
@@ -446,6 +690,11 @@ def main(argv: list[str] | None = None) -> None:
         return
     if argv[:1] == ["_pwfs-worker"]:  # internal: the pyramid frame in this (fresh) process
         print(json.dumps(pwfs_worker(int(argv[1]))), flush=True)
+        return
+    if argv[:1] == ["_e2e-worker"]:  # internal: one loop case in this (fresh) process
+        system, case, frames, repeats, mag = argv[1:6]
+        res = e2e_worker(system, case, int(frames), int(repeats), float(mag))
+        print(json.dumps(res), flush=True)
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -469,11 +718,30 @@ def main(argv: list[str] | None = None) -> None:
         help="OOPAO's time per frame at this setting, ms",
     )
     p_pwfs.add_argument("--json", type=Path, help="also save the results to this JSON file")
+    p_e2e = sub.add_parser("e2e", help="one closed-loop frame of the pipeline (optionally OOPAO)")
+    p_e2e.add_argument("--system", choices=[*E2E_SYSTEMS, "all"], default="all")
+    p_e2e.add_argument("--case", choices=[*E2E_CASES, "all"], default="all")
+    p_e2e.add_argument("--frames", type=int, default=20, help="frames per timed run")
+    p_e2e.add_argument("--repeats", type=int, default=5, help="timed runs (lgswfs)")
+    p_e2e.add_argument("--magnitude", type=float, default=10.0, help="guide-star magnitude")
+    p_e2e.add_argument("--oopao-python", help="python of an environment with oopao installed")
+    p_e2e.add_argument("--json", type=Path, help="also save the results to this JSON file")
     args = parser.parse_args(argv)
     if args.command == "sh":
         results = sh(args.repeats, args.oopao_python, args.oopao_precision)
     elif args.command == "pwfs":
         results = pwfs(args.repeats, args.reference_ms)
+    elif args.command == "e2e":
+        systems = list(E2E_SYSTEMS) if args.system == "all" else [args.system]
+        cases = list(E2E_CASES) if args.case == "all" else [args.case]
+        results = e2e(
+            systems,
+            cases,
+            args.frames,
+            args.repeats,
+            args.magnitude,
+            args.oopao_python,
+        )
     else:
         cases = list(CASES) if args.case == "all" else [args.case]
         results = kl(cases, args.oopao_python)

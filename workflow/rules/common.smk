@@ -4,6 +4,7 @@ import re
 
 from snakemake.exceptions import WorkflowError
 
+from lgswfs.stages.closed_loop import input_paths as closed_loop_input_paths
 from lgswfs.config import (
     closed_loop_slice,
     ConfigError,
@@ -105,15 +106,7 @@ def cl_magnitudes(case):
 
 def cl_inputs(system, case):
     """Modes and the calibrated sensor datasets a case of a system reads."""
-    names = config["closed_loop"]["systems"][system]
-    sh, pw = names["shack_hartmann"], names["pyramid"]
-    inputs = {"modes": f"results/modes/{config['pyramid'][pw]['telescope']}.nc"}
-    if case == "sh_lgs":
-        inputs["calibration"] = f"results/calibration/sh_{sh}_lgs.nc"
-        inputs["sensitivity"] = f"results/sensitivity/sh_{sh}_lgs.nc"
-    else:
-        inputs["sensitivity"] = f"results/sensitivity/pwfs_{pw}_{case[5:]}.nc"
-    return inputs
+    return closed_loop_input_paths(config, system, case)
 
 
 def cl_sensor_inputs(wildcards):

@@ -54,6 +54,20 @@ def _stream(*parts: Any) -> list[int]:
     return [int.from_bytes(h[i : i + 4], "little") for i in range(0, 16, 4)]
 
 
+def input_paths(cfg: Mapping[str, Any], system: str, case: str) -> dict[str, str]:
+    """Datasets a case of a system reads, relative to the working directory: ``modes`` and the
+    SH ``calibration`` + ``sensitivity``, or the pyramid ``sensitivity`` (the full config)."""
+    names = cfg["closed_loop"]["systems"][system]
+    sh, pw = names["shack_hartmann"], names["pyramid"]
+    paths = {"modes": f"results/modes/{cfg['pyramid'][pw]['telescope']}.nc"}
+    if case == "sh_lgs":
+        paths["calibration"] = f"results/calibration/sh_{sh}_lgs.nc"
+        paths["sensitivity"] = f"results/sensitivity/sh_{sh}_lgs.nc"
+    else:
+        paths["sensitivity"] = f"results/sensitivity/pwfs_{pw}_{source_of(case)}.nc"
+    return paths
+
+
 def source_of(case: str) -> str:
     """Guide star of a case: ``lgs`` or ``ngs``."""
     if case not in CASES:
