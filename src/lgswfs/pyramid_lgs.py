@@ -505,7 +505,8 @@ def extrapolate_convergence(
     The local model's premise is a source coherence length λ/θ below the pupil pixel, i.e. a
     source of many λ/d_pix; the study's source of s λ/D on N pupil pixels is s / N λ/d_pix. Each
     |difference| (s_RON, s_γ, IM columns per mode) is fitted by a power law a s^b over
-    s ≥ ``fit_from`` and evaluated at s* = ``target_lambda_over_pixel`` × N.
+    s ≥ ``fit_from`` (or the two largest sizes, if fewer are there) and evaluated at
+    s* = ``target_lambda_over_pixel`` × N.
 
     Parameters
     ----------
@@ -523,9 +524,12 @@ def extrapolate_convergence(
         ``target_source_size`` (λ/D).
     """
     s = ds["source_size"].values
+    if s.size < 2:
+        raise ValueError("at least two source sizes are needed to fit a power law")
     use = s >= fit_from
-    if use.sum() < 2:
-        raise ValueError(f"fewer than two source sizes ≥ {fit_from} λ/D to fit")
+    if use.sum() < 2:  # a short study: fit its two largest sizes
+        use = s >= np.sort(s)[-2]
+        fit_from = float(np.sort(s)[-2])
     target = target_lambda_over_pixel * int(ds.attrs["n_subapertures"])
     out = ds.copy()
     for name, long in (
