@@ -144,3 +144,20 @@ def test_pyramid_lgs_system_through_the_stages():
     assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
     assert float(clean["mean_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
     assert float(faint["mean_residual"]) > float(clean["mean_residual"])
+
+
+def test_bootstrap_hands_a_fitted_mirror_to_the_sensor():
+    """During the start-up the ideal modal sensor drives the loop and the WFS is not read; the
+    loop then converges to the same fitting error, after the start-up and the transient."""
+    loop, maps, screen, pupil = toy_loop()
+    calls = []
+    measure = loop.sensor.measure
+    loop.sensor.measure = lambda *a: calls.append(1) or measure(*a)
+    loop.bootstrap = lambda e: np.linalg.lstsq(maps, e, rcond=None)[0]
+    loop.bootstrap_frames = 15
+    res = loop.run(None, 0.0, np.random.default_rng(1), Convergence(settle=30), progress=False)
+    coef = np.linalg.lstsq(maps, screen[pupil], rcond=None)[0]
+    assert len(calls) == res.residual.size - 15
+    assert res.settle == 45 and res.mean == pytest.approx(
+        np.var(screen[pupil] - maps @ coef), rel=1e-6
+    )

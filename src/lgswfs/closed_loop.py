@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -214,6 +214,15 @@ class ClosedLoop:
         Indices corrected by the separate noiseless loop (LGS: tip, tilt, focus).
     noiseless_maps : numpy.ndarray, optional
         Their phase maps on the pupil pixels, (n_pupil_pixels, k), for the exact projection.
+    bootstrap : callable, optional
+        Ideal modal sensor for the start-up: residual on the pupil pixels → coefficients of the
+        controlled modes. During the first ``bootstrap_frames`` frames it replaces the WFS, so that
+        the WFS takes over a mirror already fitted to the screen (as a real loop is closed on a
+        bright star, or with a large modulation, before the science configuration): a modulated
+        pyramid started from the open-loop screen (~10² rad²) can otherwise lock on a false
+        equilibrium (2 of 20 noiseless 8 m NGS loops did, at 3.2 and 9.1 rad²).
+    bootstrap_frames : int
+        Frames of the start-up (0: none).
     """
 
     screen: np.ndarray
@@ -227,6 +236,8 @@ class ClosedLoop:
     n_modes: int
     noiseless_modes: np.ndarray | None = None
     noiseless_maps: np.ndarray | None = None
+    bootstrap: Callable[[np.ndarray], np.ndarray] | None = None
+    bootstrap_frames: int = 0
 
     def __post_init__(self) -> None:
         if self.science_samples % self.sensor.samples:
@@ -257,7 +268,8 @@ class ClosedLoop:
         progress: bool = True,
         desc: str = "closed loop",
     ) -> LoopResult:
-        """Run the loop until convergence (see :class:`Convergence`)."""
+        """Run the loop until convergence (see :class:`Convergence`; its ``settle`` frames are
+        counted after the ``bootstrap_frames``)."""
         d = self.controller.delay_frames
         g = self.controller.gain
         u = np.zeros(self.n_modes)
@@ -265,6 +277,12 @@ class ClosedLoop:
         residual = []
         open_var = self.open_loop_variance()
         cv = convergence
+        if self.bootstrap_frames:
+            cv = replace(
+                cv,
+                settle=cv.settle + self.bootstrap_frames,
+                max_frames=cv.max_frames + self.bootstrap_frames,
+            )
         converged = diverged = False
         bar = tqdm(total=cv.max_frames, disable=not progress, desc=desc, leave=False)
         k = 0
@@ -276,8 +294,11 @@ class ClosedLoop:
             if not np.isfinite(var):
                 diverged = True
                 break
-            phase = e if self._factor == 1 else block_mean(e, self._factor, self.pupil)
-            y = self.reconstructor @ self.sensor.measure(phase, n_photons, ron, rng)
+            if k < self.bootstrap_frames and self.bootstrap is not None:
+                y = self.bootstrap(e[self.pupil])
+            else:
+                phase = e if self._factor == 1 else block_mean(e, self._factor, self.pupil)
+                y = self.reconstructor @ self.sensor.measure(phase, n_photons, ron, rng)
             u = u.copy()
             u[self.controlled] += g * y
             if self.noiseless_modes is not None:

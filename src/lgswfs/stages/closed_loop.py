@@ -161,12 +161,22 @@ def build_loop(
     def mirror_phase(u: np.ndarray) -> np.ndarray:
         return F @ (m2c @ u)
 
+    # start-up sensor: the KL modes are orthonormal (1 rad RMS) on the pupil, so their
+    # coefficients are ≈ ⟨e B_i⟩ = (M2Cᵀ Fᵀ e)_i / n_pixels (exact enough to hand over to the WFS)
+    n_px = int(mask.sum())
+    m2c_ctrl_t = np.ascontiguousarray(m2c[:, ctrl].T)
+    Ft = F.T.tocsr()
+
+    def ideal_modal_sensor(e_pupil: np.ndarray) -> np.ndarray:
+        return m2c_ctrl_t @ (Ft @ e_pupil) / n_px
+
     noiseless = None
     maps = None
     if source_of(case) == "lgs":
         noiseless = np.arange(FIRST_LGS_MODE)
         maps = np.asarray(F @ m2c[:, noiseless])
     lp = cfg["loop"]
+    controller = Integrator(lp["gain"], lp["delay_frames"])
     loop = ClosedLoop(
         screen=screen(cfg, grid, screen_index),
         pupil=mask,
@@ -175,10 +185,12 @@ def build_loop(
         science_samples=cfg["science_samples"],
         reconstructor=R,
         controlled=ctrl,
-        controller=Integrator(lp["gain"], lp["delay_frames"]),
+        controller=controller,
         n_modes=n_modes,
         noiseless_modes=noiseless,
         noiseless_maps=maps,
+        bootstrap=ideal_modal_sensor,
+        bootstrap_frames=controller.settling_frames(1e-3),
     )
     return loop, D
 
