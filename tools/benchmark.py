@@ -367,6 +367,7 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
     t0 = time.perf_counter()
     loop, D = build_loop(case, cfg, modes_ds, sensor_ds)
     setup = time.perf_counter() - t0
+    loop.bootstrap_frames = 0  # time the WFS frames, not the ideal start-up sensor
     diameter = float(modes_ds.attrs["diameter_m"])
     n_ph = float(photons(cfg, [magnitude], diameter)[0])
     ron = cfg["ron_electrons"]

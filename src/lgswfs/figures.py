@@ -378,3 +378,50 @@ def plot_closed_loop(
         ax.legend(fontsize=7, ncol=2, loc="upper right")
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def plot_noise_validation(
+    summaries: dict[tuple[str, str], xr.Dataset], systems: list[str], path: str
+) -> None:
+    """Companion of fig_CL: the noise part of every E2E loop against the model.
+
+    Per magnitude, the E2E residual minus the same loop's noiseless residual (same screen, same
+    sensor: fitting and aliasing cancel) against the model noise σ²_RON + σ²_γ; the lines are
+    δ = the transfer-function value (solid) and the paper's 0.33 (dashed). Diverged runs are left out.
+    """
+    fig, axes = plt.subplots(
+        1, len(systems), figsize=(5.2 * len(systems), 4.4), layout="constrained", squeeze=False
+    )
+    markers = {"8m": "o", "16m": "s"}
+    for ax, system in zip(axes[0], systems, strict=True):
+        lo, hi = np.inf, 0.0
+        for case, (colour, label) in CL_STYLE.items():
+            ds = summaries.get((system, case))
+            if ds is None:
+                continue
+            noise = (ds["model_sigma2_ron"] + ds["model_sigma2_photon"]).values
+            excess = ds["e2e_residual"].values - ds.attrs["noiseless_residual"]
+            err = ds["e2e_residual_sem"].values
+            ok = np.isfinite(excess) & (excess > 0)
+            ax.errorbar(
+                noise[ok],
+                excess[ok],
+                yerr=err[ok],
+                fmt=markers.get(system, "o"),
+                color=colour,
+                ms=5,
+                capsize=2,
+                label=label,
+            )
+            lo, hi = min(lo, noise[ok].min()), max(hi, noise[ok].max())
+            d_tf, d_paper = ds.attrs["delta_transfer_function"], ds.attrs["delta_paper"]
+        x = np.geomspace(lo, hi, 50)
+        ax.loglog(x, d_tf * x, "k-", lw=1, label=f"δ = {d_tf:.3f} (transfer function)")
+        ax.loglog(x, d_paper * x, "k--", lw=1, label=f"δ = {d_paper:.2f} (paper)")
+        ax.set_xlabel(r"model noise $\sigma^2_{RON} + \sigma^2_\gamma$ per frame [rad$^2$]")
+        ax.set_ylabel("E2E residual − noiseless residual [rad²]")
+        ax.set_title(f"{system}: noise propagated by the loops")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

@@ -82,6 +82,12 @@ rule fig_CL:
             category="Closed loop",
             labels={"figure": "fig_CL"},
         ),
+        validation=report(
+            "results/figures/fig_CL_noise_validation.png",
+            caption="../report/fig_CL_noise_validation.rst",
+            category="Closed loop",
+            labels={"figure": "fig_CL_noise_validation"},
+        ),
         delta="results/closed_loop/noise_propagation.nc",
     params:
         systems=CL_SYSTEMS,

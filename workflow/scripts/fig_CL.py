@@ -10,6 +10,7 @@ with logged(snakemake.log[0], "fig_CL"):
     keys = [(s, c) for s in systems for c in cases]
     summaries = {k: open_dataset(p) for k, p in zip(keys, snakemake.input, strict=True)}
     figures.plot_closed_loop(summaries, systems, snakemake.output.figure)
+    figures.plot_noise_validation(summaries, systems, snakemake.output.validation)
     table = closed_loop.noise_propagation_table(summaries)
     write_dataset(
         table,
