@@ -122,10 +122,6 @@ class LocalPyramidSensor:
     def samples(self) -> int:
         return self.model.geometry.pupil_samples
 
-    @property
-    def photon_fraction(self) -> float:
-        return self.model.photon_fraction
-
     def measure(self, phase, n_photons, ron, rng):
         n = self.model.n_valid
         t = self._gradient @ np.asarray(phase, dtype=float).ravel()
