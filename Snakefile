@@ -26,6 +26,7 @@ include: "workflow/rules/shack_hartmann.smk"
 include: "workflow/rules/sh_studies.smk"
 include: "workflow/rules/pyramid.smk"
 include: "workflow/rules/closed_loop.smk"
+include: "workflow/rules/ltao.smk"
 
 
 rule all:

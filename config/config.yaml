@@ -169,6 +169,11 @@ closed_loop:                        # fig_CL: end-to-end loops on a static scree
   science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
   fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs
 
+ltao:                               # §3.3, App. C: 6 LGS around the pupil, combined by GLS
+  n_lgs: 6                          # §3.3
+  shack_hartmann: 40m_cl            # §3.2: 80 × 80, 0.5″ pixels, 25″ FoV, image ⊗ 0.5″ weighting
+  pyramid: 40m
+
 loop:
   gain: 0.3                         # Table 1
   delay_frames: 2                   # Table 1

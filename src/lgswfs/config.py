@@ -180,6 +180,13 @@ def check_consistency(cfg: Mapping) -> None:
                 f"studies.{study}.shack_hartmann",
                 f"unknown Shack-Hartmann design '{name}' (configured: {sorted(cfg.get('shack_hartmann', {}))})",
             )
+    for family in ("shack_hartmann", "pyramid"):
+        name = cfg.get("ltao", {}).get(family)
+        if name is not None and name not in cfg.get(family, {}):
+            raise ConfigError(
+                f"ltao.{family}",
+                f"unknown {family} design '{name}' (configured: {sorted(cfg.get(family, {}))})",
+            )
     cl = cfg.get("closed_loop", {})
     for name, system in cl.get("systems", {}).items():
         key = f"closed_loop.systems.{name}"

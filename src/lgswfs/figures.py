@@ -425,3 +425,37 @@ def plot_noise_validation(
         ax.legend(fontsize=8)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def plot_gls_maps(ds: xr.Dataset, path: str) -> None:
+    """fig_GLSCentroidingVariance{SH,PWFS}: GLS-combined x and y variances per subaperture,
+    normalised by a non-elongated 1″ spot, for RON (top) and photon noise (bottom)."""
+    x, y = ds["subaperture_x"].values, ds["subaperture_y"].values
+    ux, uy = np.unique(np.round(x, 9)), np.unique(np.round(y, 9))
+    ix, iy = np.searchsorted(ux, np.round(x, 9)), np.searchsorted(uy, np.round(y, 9))
+    half = 0.5 * (ux[1] - ux[0]) if ux.size > 1 else 0.5
+    extent = (ux[0] - half, ux[-1] + half, uy[0] - half, uy[-1] + half)
+    fig, axes = plt.subplots(2, 2, figsize=(9, 8), layout="constrained")
+    for i, noise in enumerate(("ron", "photon")):
+        for j, ax_name in enumerate("xy"):
+            ax = axes[i, j]
+            v = ds[f"normalised_var_{ax_name}_{noise}"].values
+            img = np.full((uy.size, ux.size), np.nan)
+            img[iy, ix] = v
+            sc = ax.imshow(
+                img, origin="lower", extent=extent, cmap="viridis", interpolation="nearest"
+            )
+            ax.set_aspect("equal")
+            ax.set_title(
+                f"{ax_name} variance, {'RON' if noise == 'ron' else 'photon noise'} (mean {v.mean():.2f})"
+            )
+            ax.set_xlabel("pupil x [m]")
+            ax.set_ylabel("pupil y [m]")
+            fig.colorbar(sc, ax=ax, label="variance / 1″ round spot")
+    sensor = "SH" if ds.attrs["sensor"] == "shack_hartmann" else "PWFS"
+    fig.suptitle(
+        f"{sensor} {ds.attrs['design']}: {ds.attrs['n_lgs']} LGS combined by GLS "
+        f"(launchers at {', '.join(f'{a:.0f}°' for a in ds['launch_angle'].values)})"
+    )
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -132,6 +132,20 @@ def lgs_size_over_pixel():
     return min(sizes) if sizes else 4.0
 
 
+# LTAO: the designs whose asterism of LGS is combined by GLS
+LTAO = {k: config["ltao"].get(k) for k in ("shack_hartmann", "pyramid")}
+ASTERISM_DESIGNS = [d for d in LTAO.values() if d is not None] or ["(?!)"]
+
+
+def asterism_slice(wildcards):
+    """Config slice of an asterism job: the design's slice and the number of LGS."""
+    if wildcards.family == "sh":
+        cfg = shack_hartmann_slice(config, wildcards.design)
+    else:
+        cfg = pyramid_slice(config, wildcards.design)
+    return {**cfg, "n_lgs": config["ltao"]["n_lgs"]}
+
+
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
@@ -152,4 +166,6 @@ def all_outputs():
         out.append("results/figures/fig_SH_HARMONI.png")
     if config["closed_loop"]["systems"]:
         out.append("results/figures/fig_CL.png")
+    if None not in LTAO.values():
+        out.append("results/tables/tab_SignalVariances.csv")
     return out

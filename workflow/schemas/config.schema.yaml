@@ -173,6 +173,15 @@ properties:
           relative_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: standard error of the mean residual / mean}
           strehl_tolerance: {type: number, exclusiveMinimum: 0, default: 0.001, description: "… or its error on SR = exp(-mean)"}
           settle_optical_gain: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3, description: "transient dropped: the settling time (1e-3) of a loop with gain × this optical gain"}
+  ltao:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "LGS around the pupil combined by GLS (§3.3, App. C): fig_GLSCentroidingVariance*, tab_SignalVariances; skipped when the designs are unset"
+    properties:
+      n_lgs: {type: integer, minimum: 1, maximum: 24, default: 6}
+      shack_hartmann: {$ref: "#/$defs/name", description: SH design of each WFS}
+      pyramid: {$ref: "#/$defs/name", description: pyramid design of each WFS}
   loop:
     type: object
     additionalProperties: false

@@ -1,0 +1,286 @@
+"""Several LGS around the pupil combined by GLS (paper §3.3, App. C, DESIGN §3.7).
+
+For each launcher of an asterism (``n_lgs`` launchers at the pupil edge, evenly spaced in position
+angle from the configured one), the per-subaperture 2 × 2 covariances of a sensor (SH centroids
+with the design's weighting and optical gains; pyramid slopes of the local model), for RON
+(Σ_RON = 1 e⁻, N_ph = 1) and photon noise (N_ph = 1); their GLS combination
+(:mod:`lgswfs.gls`); and the same quantities for a non-elongated 1″ spot (one sodium slice, the
+launcher on axis), by which the paper normalises (tab_SignalVariances).
+
+The covariances are in the pupil's x/y axes: rotating each sensor's axes to its elongation
+(App. C) does not change the GLS result (``tests/test_gls.py``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..centroiding import centroider, covariance_blocks, weighting
+from ..gls import gls_covariance
+from ..lgs import LaserGuideStar
+from ..lgs import from_config as lgs_from_config
+from ..pyramid_local import local_pyramid
+from ..sh_calibration import optical_gains
+from ..shack_hartmann import spot_model
+from . import pyramid as pyramid_stage
+from . import shack_hartmann as sh_stage
+
+
+def launch_angles(first_deg: float, n_lgs: int) -> np.ndarray:
+    """Position angles of ``n_lgs`` launchers evenly spaced from ``first_deg``, deg."""
+    return (first_deg + 360.0 / n_lgs * np.arange(n_lgs)) % 360.0
+
+
+def with_launch_angle(lgs_cfg: Mapping[str, Any], angle_deg: float) -> dict:
+    """The ``lgs`` config section with the launcher moved to position angle ``angle_deg``."""
+    out = copy.deepcopy(dict(lgs_cfg))
+    out.setdefault("launch", {})["position_angle_deg"] = float(angle_deg)
+    return out
+
+
+def round_spot(lgs: LaserGuideStar) -> LaserGuideStar:
+    """The non-elongated reference: one slice at the LGS's focus range, launcher on axis, the
+    same beam."""
+    return LaserGuideStar(np.array([lgs.h_ref]), np.array([1.0]), (0.0, 0.0), lgs.beam_fwhm_arcsec)
+
+
+def sh_covariances(cfg: Mapping[str, Any], lgs: LaserGuideStar) -> tuple[np.ndarray, np.ndarray]:
+    """Centroid covariance blocks of a SH design with a given LGS: the design's weighting, the
+    optical gains making the tilt response unitary (as the calibration stage), arcsec².
+
+    Returns
+    -------
+    ron, photon : numpy.ndarray
+        (n_subapertures, 2, 2) for Σ_RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1.
+    """
+    model = spot_model(sh_stage.sensor(cfg), lgs)
+    sh = model.sensor
+    ref = model.images().astype(float)
+    w = weighting(
+        ref, cfg["weighting"]["kind"], sh.pixel_scale_arcsec, cfg["weighting"].get("fwhm_arcsec")
+    )
+    cent = centroider(ref, w, sh.pixel_scale_arcsec)
+    cent = cent.with_gains(optical_gains(model, cent))
+    return covariance_blocks(cent), covariance_blocks(cent, ref)
+
+
+def pyramid_covariances(
+    cfg: Mapping[str, Any], lgs: LaserGuideStar
+) -> tuple[np.ndarray, np.ndarray]:
+    """Slopes covariance blocks of a pyramid design (local model) with a given LGS, arcsec²."""
+    lp = local_pyramid(
+        cfg["telescope_config"]["diameter_m"],
+        cfg["n_subapertures"],
+        cfg["wavelength_sensing_m"],
+        lgs,
+        pupil_samples=cfg["pupil_samples"],
+        valid_threshold=cfg["valid_pixel_threshold"],
+    )
+    return lp.slope_covariances()
+
+
+def combined_variances(
+    sensor: str, cfg: Mapping[str, Any], n_lgs: int
+) -> dict[str, np.ndarray | float]:
+    """GLS-combined covariances of ``n_lgs`` launchers and the normalisation by a 1″ round spot.
+
+    Parameters
+    ----------
+    sensor : {"shack_hartmann", "pyramid"}
+    cfg : mapping
+        The design's config slice (:func:`lgswfs.config.shack_hartmann_slice` or
+        :func:`lgswfs.config.pyramid_slice`).
+    n_lgs : int
+        Launchers around the pupil.
+
+    Returns
+    -------
+    dict
+        ``angles_deg`` (n_lgs,), ``single_ron``/``single_photon`` (n_lgs, n_sub, 2, 2),
+        ``gls_ron``/``gls_photon`` (n_sub, 2, 2), ``round_ron``/``round_photon`` (the round spot's
+        mean x/y variance, arcsec²), and the normalised mean variances ``ratio_ron`` and
+        ``ratio_photon`` (mean over subapertures and axes of GLS / round; paper Table 2).
+    """
+    covariances = {"shack_hartmann": sh_covariances, "pyramid": pyramid_covariances}[sensor]
+    D = cfg["telescope_config"]["diameter_m"]
+    angles = launch_angles(cfg["lgs"].get("launch", {}).get("position_angle_deg", -90.0), n_lgs)
+    ron, ph = [], []
+    for a in angles:
+        r, p = covariances(cfg, lgs_from_config(with_launch_angle(cfg["lgs"], a), D))
+        ron.append(r)
+        ph.append(p)
+    ron, ph = np.stack(ron), np.stack(ph)
+    r0, p0 = covariances(cfg, round_spot(lgs_from_config(cfg["lgs"], D)))
+    ref_ron = float(np.mean(np.diagonal(r0, axis1=1, axis2=2)))
+    ref_ph = float(np.mean(np.diagonal(p0, axis1=1, axis2=2)))
+    g_ron, g_ph = gls_covariance(ron), gls_covariance(ph)
+    return {
+        "angles_deg": angles,
+        "single_ron": ron,
+        "single_photon": ph,
+        "gls_ron": g_ron,
+        "gls_photon": g_ph,
+        "round_ron": ref_ron,
+        "round_photon": ref_ph,
+        "ratio_ron": float(np.mean(np.diagonal(g_ron, axis1=1, axis2=2)) / ref_ron),
+        "ratio_photon": float(np.mean(np.diagonal(g_ph, axis1=1, axis2=2)) / ref_ph),
+    }
+
+
+def dataset(sensor: str, cfg: Mapping[str, Any], n_lgs: int) -> xr.Dataset:
+    """:func:`combined_variances` as a dataset, with the subaperture positions."""
+    r = combined_variances(sensor, cfg, n_lgs)
+    geom = (
+        sh_stage.sensor(cfg)
+        if sensor == "shack_hartmann"
+        else pyramid_stage.local_model(cfg).geometry
+    )
+    xs, ys = geom.subaperture_centres()
+    v = geom.valid()
+    dims4 = ("lgs", "subaperture", "axis", "axis2")
+    dims3 = ("subaperture", "axis", "axis2")
+    unit = "arcsec2"
+    what = "centroid" if sensor == "shack_hartmann" else "slopes"
+    ron_note = "for RON = 1 e- and N_ph = 1 (multiply by RON^2/N_ph^2)"
+    ph_note = "from photon noise for N_ph = 1 (divide by N_ph)"
+    data = {
+        "single_cov_ron": (
+            dims4,
+            r["single_ron"],
+            {"units": unit, "long_name": f"{what} covariance of each LGS {ron_note}"},
+        ),
+        "single_cov_photon": (
+            dims4,
+            r["single_photon"],
+            {"units": unit, "long_name": f"{what} covariance of each LGS {ph_note}"},
+        ),
+        "gls_cov_ron": (
+            dims3,
+            r["gls_ron"],
+            {"units": unit, "long_name": f"GLS-combined {what} covariance {ron_note}"},
+        ),
+        "gls_cov_photon": (
+            dims3,
+            r["gls_photon"],
+            {"units": unit, "long_name": f"GLS-combined {what} covariance {ph_note}"},
+        ),
+    }
+    for noise in ("ron", "photon"):
+        g = r[f"gls_{noise}"]
+        for k, ax in enumerate("xy"):
+            data[f"normalised_var_{ax}_{noise}"] = (
+                ("subaperture",),
+                g[:, k, k] / r[f"round_{noise}"],
+                {
+                    "units": "1",
+                    "long_name": f"GLS {ax} variance / that of a non-elongated 1 arcsec spot ({noise})",
+                },
+            )
+    return xr.Dataset(
+        data,
+        coords={
+            "lgs": (
+                "lgs",
+                np.arange(n_lgs, dtype=np.int32),
+                {"units": "1", "long_name": "laser guide star"},
+            ),
+            "launch_angle": (
+                "lgs",
+                r["angles_deg"],
+                {"units": "degree", "long_name": "position angle of the launcher"},
+            ),
+            "subaperture": (
+                "subaperture",
+                np.arange(int(v.sum()), dtype=np.int32),
+                {"units": "1", "long_name": "valid subaperture (pupil pixel for the pyramid)"},
+            ),
+            "subaperture_x": (
+                "subaperture",
+                xs[v],
+                {"units": "m", "long_name": "subaperture centre x"},
+            ),
+            "subaperture_y": (
+                "subaperture",
+                ys[v],
+                {"units": "m", "long_name": "subaperture centre y"},
+            ),
+            "axis": (
+                "axis",
+                np.array(["x", "y"], dtype=object),
+                {"units": "1", "long_name": "slope axis"},
+            ),
+            "axis2": (
+                "axis2",
+                np.array(["x", "y"], dtype=object),
+                {"units": "1", "long_name": "slope axis (second)"},
+            ),
+        },
+        attrs={
+            "sensor": sensor,
+            "design": cfg["design"],
+            "diameter_m": cfg["telescope_config"]["diameter_m"],
+            "n_lgs": n_lgs,
+            "round_spot_variance_ron": r["round_ron"],
+            "round_spot_variance_photon": r["round_photon"],
+            "ratio_ron": r["ratio_ron"],
+            "ratio_photon": r["ratio_photon"],
+        },
+    )
+
+
+PAPER_TABLE_2 = {"shack_hartmann": (0.81, 0.24), "pyramid": (0.70, 0.50)}
+"""Paper Table 2: normalised average signal variance (RON, photon) with 6 LGS, 40 m."""
+
+
+def signal_variances_table(datasets: list[xr.Dataset]) -> xr.Dataset:
+    """tab_SignalVariances: mean GLS variance over a 1″ round spot's, per sensor, beside the paper."""
+    sensors = [d.attrs["sensor"] for d in datasets]
+    ron = np.array([d.attrs["ratio_ron"] for d in datasets])
+    ph = np.array([d.attrs["ratio_photon"] for d in datasets])
+    paper = np.array([PAPER_TABLE_2.get(s, (np.nan, np.nan)) for s in sensors])
+    dim = ("sensor",)
+    return xr.Dataset(
+        {
+            "ron": (
+                dim,
+                ron,
+                {"units": "1", "long_name": "normalised average signal variance due to RON"},
+            ),
+            "photon": (
+                dim,
+                ph,
+                {
+                    "units": "1",
+                    "long_name": "normalised average signal variance due to photon noise",
+                },
+            ),
+            "paper_ron": (dim, paper[:, 0], {"units": "1", "long_name": "paper Table 2, RON"}),
+            "paper_photon": (
+                dim,
+                paper[:, 1],
+                {"units": "1", "long_name": "paper Table 2, photon noise"},
+            ),
+            "design": (
+                dim,
+                np.array([d.attrs["design"] for d in datasets], dtype=object),
+                {"units": "1", "long_name": "design"},
+            ),
+            "n_lgs": (
+                dim,
+                np.array([d.attrs["n_lgs"] for d in datasets], dtype=np.int32),
+                {"units": "1", "long_name": "LGS combined"},
+            ),
+        },
+        coords={
+            "sensor": (
+                "sensor",
+                np.array(sensors, dtype=object),
+                {"units": "1", "long_name": "wavefront sensor"},
+            )
+        },
+    )

@@ -1,0 +1,56 @@
+"""Asterism of LGS combined by GLS through the stage functions: a sodium layer too thin to
+elongate gives every launcher the round spot's covariance, so N launchers give exactly 1/N; a
+real layer elongates the spots and the combination is worse than that."""
+
+import numpy as np
+import pytest
+
+from lgswfs.config import pyramid_slice, shack_hartmann_slice, validate_config
+from lgswfs.stages import asterism
+
+
+def config(fwhm_km):
+    return validate_config(
+        {
+            "telescopes": {"4m": {"diameter_m": 4.0, "n_subapertures": 8, "n_modes": 40}},
+            "shack_hartmann": {
+                "4m": {
+                    "telescope": "4m",
+                    "n_subapertures": 8,
+                    "pixel_scale_arcsec": 0.5,
+                    "fov_arcsec": 4.0,
+                }
+            },
+            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
+            "lgs": {
+                "sodium_profile": {
+                    "kind": "gaussian",
+                    "altitude_km": 90.0,
+                    "fwhm_km": fwhm_km,
+                    "n_altitudes": 5,
+                }
+            },
+            "ltao": {"n_lgs": 6, "shack_hartmann": "4m", "pyramid": "4m"},
+        }
+    )
+
+
+@pytest.mark.parametrize("sensor", ["shack_hartmann", "pyramid"])
+def test_round_spots_combine_as_one_over_n(sensor):
+    cfg = config(1e-4)
+    sl = shack_hartmann_slice(cfg, "4m") if sensor == "shack_hartmann" else pyramid_slice(cfg, "4m")
+    r = asterism.combined_variances(sensor, sl, 6)
+    assert r["ratio_ron"] == pytest.approx(1 / 6, rel=2e-3)
+    assert r["ratio_photon"] == pytest.approx(1 / 6, rel=2e-3)
+    thick = asterism.combined_variances(sensor, {**sl, "lgs": config(10.0)["lgs"]}, 6)
+    assert thick["ratio_photon"] > 1.05 / 6
+    assert np.allclose(thick["angles_deg"], (-90 + 60 * np.arange(6)) % 360)
+
+
+def test_dataset_is_complete():
+    from lgswfs.datasets import missing_attributes
+
+    cfg = config(10.0)
+    ds = asterism.dataset("pyramid", pyramid_slice(cfg, "4m"), 6)
+    assert missing_attributes(ds) == []
+    assert ds["gls_cov_ron"].shape[1:] == (2, 2) and ds.sizes["lgs"] == 6

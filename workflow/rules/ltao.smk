@@ -1,0 +1,61 @@
+# LTAO: several LGS around the pupil, combined by GLS; their maps and tab_SignalVariances.
+
+
+rule asterism:
+    output:
+        "results/asterism/{family}_{design}.nc",
+    wildcard_constraints:
+        family="sh|pwfs",
+        design=_alternatives(ASTERISM_DESIGNS),
+    params:
+        cfg=asterism_slice,
+    log:
+        "logs/asterism/{family}_{design}.log",
+    benchmark:
+        "benchmarks/asterism/{family}_{design}.tsv"
+    threads: 2
+    resources:
+        mem_mb=8000,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/asterism.py"
+
+
+rule fig_GLS:
+    input:
+        sh=f"results/asterism/sh_{LTAO['shack_hartmann']}.nc",
+        pw=f"results/asterism/pwfs_{LTAO['pyramid']}.nc",
+    output:
+        sh=report(
+            "results/figures/fig_GLSCentroidingVarianceSH.png",
+            caption="../report/fig_GLSCentroidingVarianceSH.rst",
+            category="LTAO",
+            labels={"figure": "fig_GLSCentroidingVarianceSH"},
+        ),
+        pw=report(
+            "results/figures/fig_GLSCentroidingVariancePWFS.png",
+            caption="../report/fig_GLSCentroidingVariancePWFS.rst",
+            category="LTAO",
+            labels={"figure": "fig_GLSCentroidingVariancePWFS"},
+        ),
+        table=report(
+            "results/tables/tab_SignalVariances.csv",
+            caption="../report/tab_SignalVariances.rst",
+            category="LTAO",
+            labels={"table": "tab_SignalVariances"},
+        ),
+        nc="results/tables/tab_SignalVariances.nc",
+    log:
+        "logs/figures/fig_GLS.log",
+    benchmark:
+        "benchmarks/figures/fig_GLS.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_GLS.py"
