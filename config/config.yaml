@@ -169,6 +169,12 @@ closed_loop:                        # fig_CL: end-to-end loops on a static scree
   science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
   fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs
 
+predictions:                        # fig_CL_40m (§3.2): model curves
+  systems:
+    40m: {shack_hartmann: 40m_cl, pyramid: 40m, fit_alias_from: 16m}   # ASSUMPTION: 40 m loops not run; same pitch and r0 as 16 m
+  limiting_fraction: 0.5            # limiting magnitude: SR at half its noise-free value
+  lgs_return_magnitudes: [7.0, 9.0] # §3.2: expected LGS return
+
 ltao:                               # §3.3, App. C: 6 LGS around the pupil, combined by GLS
   n_lgs: 6                          # §3.3
   shack_hartmann: 40m_cl            # §3.2: 80 × 80, 0.5″ pixels, 25″ FoV, image ⊗ 0.5″ weighting

@@ -46,6 +46,10 @@ studies:
     fov_lambda_over_d: [3, 6, 12, 20]
     fwhm_arcsec: [0.3, 0.8, 1.6, 3.0]
 
+predictions:
+  systems:
+    12m: {shack_hartmann: 12m, pyramid: 12m, fit_alias_from: 4m}
+
 ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m}
 
 closed_loop:

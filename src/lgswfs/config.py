@@ -12,6 +12,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
@@ -187,6 +188,15 @@ def check_consistency(cfg: Mapping) -> None:
                 f"ltao.{family}",
                 f"unknown {family} design '{name}' (configured: {sorted(cfg.get(family, {}))})",
             )
+    for name, system in cfg.get("predictions", {}).get("systems", {}).items():
+        key = f"predictions.systems.{name}"
+        for family in ("shack_hartmann", "pyramid"):
+            if system[family] not in cfg.get(family, {}):
+                raise ConfigError(f"{key}.{family}", f"unknown {family} design '{system[family]}'")
+        if system["fit_alias_from"] not in cfg.get("closed_loop", {}).get("systems", {}):
+            raise ConfigError(
+                f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
+            )
     cl = cfg.get("closed_loop", {})
     for name, system in cl.get("systems", {}).items():
         key = f"closed_loop.systems.{name}"
@@ -287,6 +297,25 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "loop": cfg["loop"],
         "seed": cfg["seed"],
+    }
+
+
+def prediction_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice of the model curves of a prediction system."""
+    p = cfg["predictions"]
+    system = p["systems"][name]
+    tel = cfg["shack_hartmann"][system["shack_hartmann"]]["telescope"]
+    first, last, step = p["magnitude_range"]
+    return {
+        "system": name,
+        **system,
+        "diameter_m": cfg["telescopes"][tel]["diameter_m"],
+        "magnitudes": [round(float(m), 6) for m in np.arange(first, last + step / 2, step)],
+        "limiting_fraction": p["limiting_fraction"],
+        "lgs_return_magnitudes": p["lgs_return_magnitudes"],
+        "ron_electrons": cfg["detector"]["ron_electrons"],
+        "photometry": cfg["photometry"],
+        "loop": cfg["loop"],
     }
 
 

@@ -7,6 +7,7 @@ from snakemake.exceptions import WorkflowError
 from lgswfs.stages.closed_loop import input_paths as closed_loop_input_paths
 from lgswfs.config import (
     closed_loop_slice,
+    prediction_slice,
     ConfigError,
     pyramid_slice,
     shack_hartmann_slice,
@@ -146,6 +147,23 @@ def asterism_slice(wildcards):
     return {**cfg, "n_lgs": config["ltao"]["n_lgs"]}
 
 
+# Predictions: model curves of the systems without loops
+PREDICTIONS = list(config["predictions"]["systems"])
+
+
+def prediction_inputs(wildcards):
+    """Datasets of the model curves of a prediction system: per case, as the loops read them."""
+    system = config["predictions"]["systems"][wildcards.prediction]
+    sh, pw = system["shack_hartmann"], system["pyramid"]
+    return {
+        "sh_calibration": f"results/calibration/sh_{sh}_lgs.nc",
+        "sh_sensitivity": f"results/sensitivity/sh_{sh}_lgs.nc",
+        "pwfs_lgs": f"results/sensitivity/pwfs_{pw}_lgs.nc",
+        "pwfs_ngs": f"results/sensitivity/pwfs_{pw}_ngs.nc",
+        "fit_alias": f"results/closed_loop/{system['fit_alias_from']}/fit_alias.nc",
+    }
+
+
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
@@ -166,6 +184,7 @@ def all_outputs():
         out.append("results/figures/fig_SH_HARMONI.png")
     if config["closed_loop"]["systems"]:
         out.append("results/figures/fig_CL.png")
+    out += expand("results/figures/fig_CL_{p}.png", p=PREDICTIONS)
     if None not in LTAO.values():
         out.append("results/tables/tab_SignalVariances.csv")
     return out

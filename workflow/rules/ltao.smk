@@ -59,3 +59,32 @@ rule fig_GLS:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/fig_GLS.py"
+
+
+rule prediction:
+    input:
+        unpack(prediction_inputs),
+    output:
+        data="results/predictions/{prediction}.nc",
+        figure=report(
+            "results/figures/fig_CL_{prediction}.png",
+            caption="../report/fig_CL_prediction.rst",
+            category="Predictions",
+            labels={"figure": "fig_CL_{prediction}"},
+        ),
+    wildcard_constraints:
+        prediction=_alternatives(PREDICTIONS) if PREDICTIONS else "(?!)",
+    params:
+        cfg=lambda wildcards: prediction_slice(config, wildcards.prediction),
+    log:
+        "logs/predictions/{prediction}.log",
+    benchmark:
+        "benchmarks/predictions/{prediction}.tsv"
+    threads: 2
+    resources:
+        mem_mb=8000,
+        runtime=20,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/prediction.py"

@@ -173,6 +173,33 @@ properties:
           relative_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: standard error of the mean residual / mean}
           strehl_tolerance: {type: number, exclusiveMinimum: 0, default: 0.001, description: "… or its error on SR = exp(-mean)"}
           settle_optical_gain: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3, description: "transient dropped: the settling time (1e-3) of a loop with gain × this optical gain"}
+  predictions:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "model SR curves and limiting magnitudes (fig_CL_<system>, §3.2)"
+    properties:
+      systems:
+        type: object
+        default: {}
+        propertyNames: {$ref: "#/$defs/name"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [shack_hartmann, pyramid, fit_alias_from]
+          properties:
+            shack_hartmann: {$ref: "#/$defs/name"}
+            pyramid: {$ref: "#/$defs/name"}
+            fit_alias_from: {$ref: "#/$defs/name", description: "closed_loop system whose noiseless NGS loops give sigma^2_fit+alias"}
+      magnitude_range:
+        type: array
+        minItems: 3
+        maxItems: 3
+        items: {type: number}
+        default: [3.0, 15.0, 0.05]
+        description: "[first, last, step] of the magnitude grid of the curves"
+      limiting_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "limiting magnitude: SR falls to this fraction of its noise-free value"}
+      lgs_return_magnitudes: {type: array, minItems: 2, maxItems: 2, items: {type: number}, default: [7.0, 9.0], description: "expected LGS return, shaded (§3.2)"}
   ltao:
     type: object
     additionalProperties: false

@@ -1,0 +1,122 @@
+"""Predictions from the sensitivity model (paper §3.2, DESIGN §3.7): SR against magnitude for
+the SH with the LGS, the pyramid with the LGS and the pyramid with the NGS, and limiting
+magnitudes.
+
+SR(m) = exp(−σ²_fit+alias − δ (σ²_RON(m) + σ²_γ(m))), with the noise model of
+:func:`lgswfs.stages.closed_loop.noise_model` (the same D⁺ on the controlled modes as the loops
+that validated it) and δ from the controller. σ²_fit+alias comes from the E2E noiseless NGS loops
+of a closed-loop system (``fit_alias_from``): the 40 m system has the same pitch and r0 as the 8 and
+16 m ones, and the paper notes that the performance is then nearly independent of the diameter
+(an ASSUMPTION: the 40 m loops are not run).
+
+Limiting magnitude (one definition, configurable): where SR falls to ``limiting_fraction`` of its
+noise-free value exp(−σ²_fit+alias).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..control import noise_propagation_factor
+from .closed_loop import CASES, noise_model, photons
+
+
+def limiting_magnitude(magnitudes: np.ndarray, strehl: np.ndarray, threshold: float) -> float:
+    """First magnitude where ``strehl`` (decreasing with magnitude) falls to ``threshold``,
+    by linear interpolation of log SR; NaN if it does not within the range."""
+    m = np.asarray(magnitudes, dtype=float)
+    s = np.asarray(strehl, dtype=float)
+    below = np.flatnonzero(s <= threshold)
+    if below.size == 0:
+        return float("nan")
+    k = int(below[0])
+    if k == 0:
+        return float(m[0])
+    y0, y1 = np.log(s[k - 1]), np.log(max(s[k], 1e-300))
+    t = (np.log(threshold) - y0) / (y1 - y0)
+    return float(m[k - 1] + t * (m[k] - m[k - 1]))
+
+
+def curves(
+    cfg: Mapping[str, Any],
+    sensor_ds: Mapping[str, Mapping[str, xr.Dataset]],
+    fit_alias_ds: xr.Dataset,
+) -> xr.Dataset:
+    """Model SR curves and limiting magnitudes of the three cases of a system.
+
+    Parameters
+    ----------
+    cfg : mapping
+        ``magnitudes`` (grid), ``limiting_fraction``, ``ron_electrons``, ``photometry``, ``loop``,
+        ``diameter_m``.
+    sensor_ds : mapping
+        Per case, the datasets :func:`lgswfs.stages.closed_loop.noise_model` reads.
+    fit_alias_ds : xarray.Dataset
+        A ``fit_alias`` dataset.
+    """
+    mags = np.asarray(cfg["magnitudes"], dtype=float)
+    n_ph = photons(cfg, mags, cfg["diameter_m"])
+    lp = cfg["loop"]
+    delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
+    fa = float(fit_alias_ds["fit_alias"])
+    cases = [c for c in CASES if c in sensor_ds]
+    sr = np.empty((len(cases), mags.size))
+    sr_ph = np.empty_like(sr)
+    lim = np.empty(len(cases))
+    lim_ph = np.empty(len(cases))
+    threshold = cfg["limiting_fraction"] * np.exp(-fa)
+    for i, case in enumerate(cases):
+        ron, ph = noise_model(case, sensor_ds[case], n_ph, cfg["ron_electrons"])
+        sr[i] = np.exp(-fa - delta * (ron + ph))
+        sr_ph[i] = np.exp(-fa - delta * ph)
+        lim[i] = limiting_magnitude(mags, sr[i], threshold)
+        lim_ph[i] = limiting_magnitude(mags, sr_ph[i], threshold)
+    dims = ("case", "magnitude")
+    return xr.Dataset(
+        {
+            "strehl": (dims, sr, {"units": "1", "long_name": "model SR, photon + RON noise"}),
+            "strehl_photon": (
+                dims,
+                sr_ph,
+                {"units": "1", "long_name": "model SR, photon noise only"},
+            ),
+            "n_photons": (
+                ("magnitude",),
+                n_ph,
+                {"units": "photon", "long_name": "photons per frame on the pupil"},
+            ),
+            "limiting_magnitude": (
+                ("case",),
+                lim,
+                {
+                    "units": "mag",
+                    "long_name": "magnitude where SR falls to limiting_fraction of its noise-free value (photon + RON)",
+                },
+            ),
+            "limiting_magnitude_photon": (
+                ("case",),
+                lim_ph,
+                {"units": "mag", "long_name": "the same, photon noise only"},
+            ),
+        },
+        coords={
+            "case": (
+                "case",
+                np.array(cases, dtype=object),
+                {"units": "1", "long_name": "sensor and guide star"},
+            ),
+            "magnitude": ("magnitude", mags, {"units": "mag", "long_name": "guide-star magnitude"}),
+        },
+        attrs={
+            "diameter_m": cfg["diameter_m"],
+            "fit_alias": fa,
+            "fit_alias_system": fit_alias_ds.attrs.get("system", ""),
+            "delta": delta,
+            "limiting_fraction": cfg["limiting_fraction"],
+            "ron_electrons": cfg["ron_electrons"],
+        },
+    )
