@@ -179,6 +179,8 @@ ltao:                               # §3.3, App. C: 6 LGS around the pupil, com
   n_lgs: 6                          # §3.3
   shack_hartmann: 40m_cl            # §3.2: 80 × 80, 0.5″ pixels, 25″ FoV, image ⊗ 0.5″ weighting
   pyramid: 40m
+  prediction: 40m                   # magnitudes, fit + alias and limiting magnitude of fig_CL_40m
+  sub_electron_ron: 0.5             # ASSUMPTION: "sub-electron RON" (§3.3) taken as 0.5 e⁻
 
 loop:
   gain: 0.3                         # Table 1

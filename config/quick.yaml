@@ -50,7 +50,7 @@ predictions:
   systems:
     12m: {shack_hartmann: 12m, pyramid: 12m, fit_alias_from: 4m}
 
-ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m}
+ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m, prediction: 12m}
 
 closed_loop:
   systems:

@@ -16,3 +16,38 @@ def test_limiting_magnitude_of_an_analytic_curve():
     expected = 2.5 * np.log10(np.log(2) / b)
     assert limiting_magnitude(m, sr, 0.5 * np.exp(-a)) == pytest.approx(expected, abs=1e-4)
     assert np.isnan(limiting_magnitude(m, sr, 1e-300))
+
+
+def test_ron_crossing_of_the_ltao_systems():
+    """Two systems with known V_RON, V_γ: the pyramid (less RON-sensitive, more photon-sensitive)
+    overtakes the SH where their limiting magnitudes cross, found by the sweep to its step."""
+    from lgswfs.stages.ltao import curves
+
+    cfg = {
+        "magnitudes": list(np.arange(3, 16, 0.01)),
+        "diameter_m": 40.0,
+        "photometry": {
+            "frame_rate_hz": 1000.0,
+            "zero_point_photons_per_s_per_m2": 8.96e9,
+            "throughput": 1.0,
+        },
+        "loop": {"gain": 0.3, "delay_frames": 2, "noise_propagation": "transfer_function"},
+        "limiting_fraction": 0.5,
+        "ron_electrons": 2.0,
+        "sub_electron_ron": 0.5,
+        "ron_sweep_electrons": list(np.arange(0, 12.01, 0.25)),
+    }
+    sums = {
+        "sh_single": (1e12, 1e7, 1.0),
+        "sh_ltao": (4e10, 2e5, 1.0),
+        "pwfs_single": (1e11, 5e6, 1.0),
+        "pwfs_ltao": (1e10, 4e5, 1.0),
+        "ingot_ltao": (5e9, 2e5, 1.0),
+    }
+    ds = curves(cfg, sums, 1.9)
+    # equal noise where V_RON,sh r² / N² + V_γ,sh / N = V_RON,pw r² / N² + V_γ,pw / N at the
+    # limiting N of either: the sweep's crossing lies where the two limiting magnitudes meet
+    lim = ds["limiting_magnitude_vs_ron"].values
+    k = np.flatnonzero(np.diff(np.sign(lim[1] - lim[0])) > 0)[0]
+    assert ds["ron"].values[k] <= ds.attrs["ron_pwfs_overtakes_sh"] <= ds["ron"].values[k + 1]
+    assert ds.attrs["ron_crossing_note"].startswith("RON above")

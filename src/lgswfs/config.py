@@ -197,6 +197,9 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
             )
+    lt = cfg.get("ltao", {})
+    if "prediction" in lt and lt["prediction"] not in cfg.get("predictions", {}).get("systems", {}):
+        raise ConfigError("ltao.prediction", f"'{lt['prediction']}' is not a predictions system")
     cl = cfg.get("closed_loop", {})
     for name, system in cl.get("systems", {}).items():
         key = f"closed_loop.systems.{name}"
@@ -316,6 +319,19 @@ def prediction_slice(cfg: Mapping, name: str) -> dict:
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "photometry": cfg["photometry"],
         "loop": cfg["loop"],
+    }
+
+
+def ltao_slice(cfg: Mapping) -> dict:
+    """The config slice of fig_CL_LTAO: the prediction system's grid and rule, the two designs."""
+    lt = cfg["ltao"]
+    return {
+        **prediction_slice(cfg, lt["prediction"]),
+        "pyramid": pyramid_slice(cfg, lt["pyramid"]),
+        "shack_hartmann_design": lt["shack_hartmann"],
+        "n_lgs": lt["n_lgs"],
+        "sub_electron_ron": lt["sub_electron_ron"],
+        "ron_sweep_electrons": lt["ron_sweep_electrons"],
     }
 
 

@@ -487,3 +487,55 @@ def plot_prediction(
     ax.legend(fontsize=7, loc="lower left")
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+LTAO_STYLE = {
+    "sh_single": ("tab:green", "-", "SH, 1 LGS"),
+    "pwfs_single": ("tab:red", "-", "PWFS, 1 LGS"),
+    "sh_ltao": ("tab:cyan", "-", "6 SH + 6 LGS (GLS)"),
+    "pwfs_ltao": ("black", "-", "6 PWFS + 6 LGS (GLS)"),
+    "pwfs_ltao_subelectron": ("black", "--", "6 PWFS + 6 LGS, sub-electron RON"),
+    "ingot_ltao": ("tab:purple", ":", "6 'Ingot' (1″ round spot) + 6 LGS"),
+}
+
+
+def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = None) -> None:
+    """fig_CL_LTAO: model SR of the single sensors and of the LTAO approximations (left), and
+    the LTAO limiting magnitudes against RON (right)."""
+    fig, (ax, ax2) = plt.subplots(
+        1, 2, figsize=(13, 4.4), layout="constrained", width_ratios=[1.6, 1]
+    )
+    m = ds["magnitude"].values
+    if shade is not None:
+        ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
+    for i, name in enumerate(ds["system"].values):
+        colour, style, label = LTAO_STYLE[name]
+        if name == "pwfs_ltao_subelectron":
+            label = f"{label} ({ds.attrs['sub_electron_ron']:g} e⁻)"
+        lim = float(ds["limiting_magnitude"][i])
+        ax.plot(m, ds["strehl"][i], style, color=colour, label=f"{label}: limit {lim:.2f}")
+    ax.set_xlabel("LGS magnitude")
+    ax.set_ylabel("Strehl ratio at 589 nm")
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.set_title(
+        f"{ds.attrs['diameter_m']:g} m, LTAO approximation, RON {ds.attrs['ron_electrons']:g} e⁻ (model)"
+    )
+    ax.legend(fontsize=7, loc="lower left")
+    r = ds["ron"].values
+    for k, name in enumerate(ds["ltao"].values):
+        colour, _, label = LTAO_STYLE[name]
+        ax2.plot(r, ds["limiting_magnitude_vs_ron"][k], "-", color=colour, label=label)
+    cross = ds.attrs["ron_pwfs_overtakes_sh"]
+    note = ds.attrs.get("ron_crossing_note", "")
+    if np.isfinite(cross) and cross > r[0]:
+        ax2.axvline(cross, color="0.4", ls=":", label=f"PWFS ahead above {cross:.2f} e⁻")
+    elif note:
+        ax2.text(0.03, 0.04, note, transform=ax2.transAxes, fontsize=8, color="0.3")
+    ax2.set_xlabel("read-out noise [e⁻/pix/frame]")
+    ax2.set_ylabel("limiting magnitude")
+    ax2.grid(alpha=0.3)
+    ax2.set_title("LTAO limiting magnitude against RON")
+    ax2.legend(fontsize=8)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

@@ -7,6 +7,7 @@ from snakemake.exceptions import WorkflowError
 from lgswfs.stages.closed_loop import input_paths as closed_loop_input_paths
 from lgswfs.config import (
     closed_loop_slice,
+    ltao_slice,
     prediction_slice,
     ConfigError,
     pyramid_slice,
@@ -164,6 +165,21 @@ def prediction_inputs(wildcards):
     }
 
 
+def ltao_inputs(wildcards):
+    """Datasets of fig_CL_LTAO: both sensors' single and asterism covariances, fit + alias."""
+    lt = config["ltao"]
+    sh, pw = lt["shack_hartmann"], lt["pyramid"]
+    fa = config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]
+    return {
+        "sh_calibration": f"results/calibration/sh_{sh}_lgs.nc",
+        "sh_sensitivity": f"results/sensitivity/sh_{sh}_lgs.nc",
+        "pw_sensitivity": f"results/sensitivity/pwfs_{pw}_lgs.nc",
+        "sh_asterism": f"results/asterism/sh_{sh}.nc",
+        "pw_asterism": f"results/asterism/pwfs_{pw}.nc",
+        "fit_alias": f"results/closed_loop/{fa}/fit_alias.nc",
+    }
+
+
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
@@ -187,4 +203,6 @@ def all_outputs():
     out += expand("results/figures/fig_CL_{p}.png", p=PREDICTIONS)
     if None not in LTAO.values():
         out.append("results/tables/tab_SignalVariances.csv")
+        if "prediction" in config["ltao"]:
+            out.append("results/figures/fig_CL_LTAO.png")
     return out

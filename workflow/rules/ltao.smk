@@ -88,3 +88,30 @@ rule prediction:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/prediction.py"
+
+
+rule fig_CL_LTAO:
+    input:
+        unpack(ltao_inputs),
+    output:
+        data="results/predictions/ltao.nc",
+        figure=report(
+            "results/figures/fig_CL_LTAO.png",
+            caption="../report/fig_CL_LTAO.rst",
+            category="LTAO",
+            labels={"figure": "fig_CL_LTAO"},
+        ),
+    params:
+        cfg=lambda wildcards: ltao_slice(config),
+    log:
+        "logs/predictions/ltao.log",
+    benchmark:
+        "benchmarks/predictions/ltao.tsv"
+    threads: 2
+    resources:
+        mem_mb=10000,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_CL_LTAO.py"

@@ -209,6 +209,13 @@ properties:
       n_lgs: {type: integer, minimum: 1, maximum: 24, default: 6}
       shack_hartmann: {$ref: "#/$defs/name", description: SH design of each WFS}
       pyramid: {$ref: "#/$defs/name", description: pyramid design of each WFS}
+      prediction: {$ref: "#/$defs/name", description: "predictions system giving the magnitudes, σ²_fit+alias and the limiting-magnitude rule of fig_CL_LTAO"}
+      sub_electron_ron: {type: number, minimum: 0, default: 0.5, description: "RON of the sub-electron pyramid curve, e-"}
+      ron_sweep_electrons:
+        type: array
+        minItems: 2
+        items: {type: number, minimum: 0}
+        default: [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 12.0]
   loop:
     type: object
     additionalProperties: false

@@ -1,0 +1,193 @@
+"""LTAO approximations (paper §3.3): the noise of each sensor's slopes replaced by the GLS
+combination of an asterism (:mod:`lgswfs.stages.asterism`), propagated through the same modal
+least-squares reconstructor as the single sensor; a RON sweep; a sub-electron pyramid; the ideal
+"Ingot" (a pyramid that sees a non-elongated 1″ spot from every LGS).
+
+Both sensors are combined in slope space: the SH's interaction matrix is in centroids; the
+pyramid's is S·D_I, with S the local model's slopes operator (unit response to a pixel's own
+tilt) and D_I its reduced-intensity matrix. The pyramid's single-sensor noise stays that of the
+sensitivity stage (reduced intensity, which keeps more information than the slopes: 0.4 mag at
+40 m); its LTAO and Ingot noises are that × the ratio GLS / single of the slopes route. Per-frame noise for N_ph photons and a RON σ:
+σ²(N_ph, σ) = V_RON σ² / N_ph² + V_γ / N_ph, V = Σ over the controlled modes of (D⁺ C D⁺ᵀ)_ii for
+the 2 × 2 block covariances C (RON: σ = 1, N_ph = 1; photon: N_ph = 1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import xarray as xr
+
+from ..control import noise_propagation_factor
+from ..lgs import from_config as lgs_from_config
+from ..sensitivity import block_diagonal, least_squares_variances
+from . import asterism
+from . import pyramid as pyramid_stage
+from .closed_loop import FIRST_LGS_MODE, photons
+from .predictions import limiting_magnitude
+
+
+def noise_sums(
+    D: np.ndarray, ron_blocks: np.ndarray, photon_blocks: np.ndarray
+) -> tuple[float, float]:
+    """V_RON and V_γ: summed modal noise variances of D⁺ on the LGS-controlled modes."""
+    ctrl = slice(FIRST_LGS_MODE, D.shape[1])
+    v_ron, v_ph = least_squares_variances(
+        D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)]
+    )
+    return float(v_ron.sum()), float(v_ph.sum())
+
+
+def systems(
+    cfg: Mapping[str, Any],
+    sh_calibration: xr.Dataset,
+    sh_sensitivity: xr.Dataset,
+    pw_sensitivity: xr.Dataset,
+    sh_asterism: xr.Dataset,
+    pw_asterism: xr.Dataset,
+) -> dict[str, tuple[float, float, float]]:
+    """(V_RON, V_γ, photon fraction) of the single sensors, the LTAO approximations and Ingot."""
+    D_sh = sh_calibration["interaction_matrix"].values
+    lp = pyramid_stage.local_model(cfg["pyramid"])
+    D_pw = np.asarray(lp.slopes_operator() @ pw_sensitivity["interaction_matrix"].values)
+    f_pw = float(pw_sensitivity.attrs["photon_fraction"])
+    round_lgs = asterism.round_spot(lgs_from_config(cfg["pyramid"]["lgs"], cfg["diameter_m"]))
+    r_ron, r_ph = asterism.pyramid_covariances(cfg["pyramid"], round_lgs)
+    n = pw_asterism.sizes["lgs"]
+    # the pyramid's validated single-sensor noise is in intensity space (the sensitivity stage);
+    # the slopes route gives the GLS gain, applied to it as a ratio per noise type
+    i0 = pw_sensitivity["reference_intensity"].values.ravel()
+    D_i = pw_sensitivity["interaction_matrix"].values[:, FIRST_LGS_MODE:]
+    v_i = least_squares_variances(
+        D_i, [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
+    )
+    single_i = (float(v_i[0].sum()), float(v_i[1].sum()))
+    single_s = noise_sums(
+        D_pw, pw_sensitivity["slope_cov_ron"].values, pw_sensitivity["slope_cov_photon"].values
+    )
+
+    def pyramid(ron_blocks: np.ndarray, photon_blocks: np.ndarray) -> tuple[float, float, float]:
+        v = noise_sums(D_pw, ron_blocks, photon_blocks)
+        return (single_i[0] * v[0] / single_s[0], single_i[1] * v[1] / single_s[1], f_pw)
+
+    sh_single = noise_sums(
+        D_sh,
+        sh_sensitivity["centroid_cov_ron"].values,
+        sh_sensitivity["centroid_cov_photon"].values,
+    )
+    sh_ltao = noise_sums(
+        D_sh, sh_asterism["gls_cov_ron"].values, sh_asterism["gls_cov_photon"].values
+    )
+    return {
+        "sh_single": (*sh_single, 1.0),
+        "sh_ltao": (*sh_ltao, 1.0),
+        "pwfs_single": (*single_i, f_pw),
+        "pwfs_ltao": pyramid(
+            pw_asterism["gls_cov_ron"].values, pw_asterism["gls_cov_photon"].values
+        ),
+        "ingot_ltao": pyramid(r_ron / n, r_ph / n),
+    }
+
+
+def curves(
+    cfg: Mapping[str, Any], sums: Mapping[str, tuple[float, float, float]], fit_alias: float
+) -> xr.Dataset:
+    """SR curves of the systems at the configured RON (and the sub-electron pyramid), limiting
+    magnitudes, and the limiting magnitudes of the LTAO systems against RON."""
+    mags = np.asarray(cfg["magnitudes"], dtype=float)
+    n_ph = photons(cfg, mags, cfg["diameter_m"])
+    lp = cfg["loop"]
+    delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
+    thr = cfg["limiting_fraction"] * np.exp(-fit_alias)
+    ron0, ron_sub = cfg["ron_electrons"], cfg["sub_electron_ron"]
+    cases = [*sums, "pwfs_ltao_subelectron"]
+    sr = np.empty((len(cases), mags.size))
+    lim = np.empty(len(cases))
+
+    def strehl(name: str, ron: float) -> np.ndarray:
+        v_ron, v_ph, frac = sums[name]
+        n = n_ph * frac
+        return np.exp(-fit_alias - delta * (v_ron * ron**2 / n**2 + v_ph / n))
+
+    for i, c in enumerate(cases):
+        sr[i] = strehl("pwfs_ltao", ron_sub) if c == "pwfs_ltao_subelectron" else strehl(c, ron0)
+        lim[i] = limiting_magnitude(mags, sr[i], thr)
+    rons = np.asarray(cfg["ron_sweep_electrons"], dtype=float)
+    sweep = np.array(
+        [
+            [limiting_magnitude(mags, strehl(c, r), thr) for r in rons]
+            for c in ("sh_ltao", "pwfs_ltao")
+        ]
+    )
+    diff = sweep[1] - sweep[0]  # PWFS − SH
+    cross, note = np.nan, "the SH system is ahead over the whole sweep"
+    if diff[0] > 0:
+        cross, note = float(rons[0]), "the pyramid system is ahead over the whole sweep"
+    else:
+        k = np.flatnonzero((diff[:-1] <= 0) & (diff[1:] > 0))
+        if k.size:
+            j = int(k[0])
+            cross = float(rons[j] - diff[j] * (rons[j + 1] - rons[j]) / (diff[j + 1] - diff[j]))
+            note = "RON above which the pyramid system is ahead"
+    return xr.Dataset(
+        {
+            "strehl": (
+                ("system", "magnitude"),
+                sr,
+                {"units": "1", "long_name": "model SR, photon + RON"},
+            ),
+            "limiting_magnitude": (
+                ("system",),
+                lim,
+                {"units": "mag", "long_name": "SR at limiting_fraction of its noise-free value"},
+            ),
+            "v_ron": (
+                ("system",),
+                [sums.get(c, sums["pwfs_ltao"])[0] for c in cases],
+                {
+                    "units": "rad2",
+                    "long_name": "summed modal RON variance for RON = 1 e-, N_ph = 1",
+                },
+            ),
+            "v_photon": (
+                ("system",),
+                [sums.get(c, sums["pwfs_ltao"])[1] for c in cases],
+                {"units": "rad2", "long_name": "summed modal photon variance for N_ph = 1"},
+            ),
+            "limiting_magnitude_vs_ron": (
+                ("ltao", "ron"),
+                sweep,
+                {"units": "mag", "long_name": "limiting magnitude of the LTAO systems against RON"},
+            ),
+        },
+        coords={
+            "system": (
+                "system",
+                np.array(cases, dtype=object),
+                {"units": "1", "long_name": "sensor system"},
+            ),
+            "magnitude": ("magnitude", mags, {"units": "mag", "long_name": "LGS magnitude"}),
+            "ltao": (
+                "ltao",
+                np.array(["sh_ltao", "pwfs_ltao"], dtype=object),
+                {"units": "1", "long_name": "LTAO system"},
+            ),
+            "ron": (
+                "ron",
+                rons,
+                {"units": "electron", "long_name": "read-out noise per pixel per frame"},
+            ),
+        },
+        attrs={
+            "fit_alias": fit_alias,
+            "delta": delta,
+            "ron_electrons": ron0,
+            "sub_electron_ron": ron_sub,
+            "ron_pwfs_overtakes_sh": cross,
+            "ron_crossing_note": note,
+            "diameter_m": cfg["diameter_m"],
+        },
+    )
