@@ -48,12 +48,10 @@ class LoopSensor(Protocol):
         ...
 
 
-def block_mean(phase: np.ndarray, factor: int, mask: np.ndarray | None = None) -> np.ndarray:
-    """Average a (n, n) phase over factor × factor blocks → (n/factor, n/factor); with a mask,
-    over the samples inside it only (0 where a block has none)."""
+def block_mean(phase: np.ndarray, factor: int, mask: np.ndarray) -> np.ndarray:
+    """Average a (n, n) phase over the samples inside ``mask`` of each factor × factor block →
+    (n/factor, n/factor) (0 where a block has none)."""
     n = phase.shape[0] // factor
-    if mask is None:
-        return phase.reshape(n, factor, n, factor).mean(axis=(1, 3))
     w = mask.reshape(n, factor, n, factor).sum(axis=(1, 3))
     s = (phase * mask).reshape(n, factor, n, factor).sum(axis=(1, 3))
     return np.divide(s, w, out=np.zeros_like(s), where=w > 0)

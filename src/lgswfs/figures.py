@@ -392,7 +392,6 @@ def plot_noise_validation(
     fig, axes = plt.subplots(
         1, len(systems), figsize=(5.2 * len(systems), 4.4), layout="constrained", squeeze=False
     )
-    markers = {"8m": "o", "16m": "s"}
     for ax, system in zip(axes[0], systems, strict=True):
         lo, hi = np.inf, 0.0
         for case, (colour, label) in CL_STYLE.items():
@@ -407,7 +406,7 @@ def plot_noise_validation(
                 noise[ok],
                 excess[ok],
                 yerr=err[ok],
-                fmt=markers.get(system, "o"),
+                fmt="o",
                 color=colour,
                 ms=5,
                 capsize=2,

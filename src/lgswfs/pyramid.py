@@ -393,6 +393,7 @@ class PyramidModel:
         # modulation: K points of equal weight on the circle (tilt phasors, cached)
         self._modulation = self.source_points(pyr.modulation_points())
         self._buffers: dict[tuple, np.ndarray] = {}
+        self._reference_fields: np.ndarray | None = None
         # detector binning: rows/columns of the output grid that belong to pupil images
         lo, hi = pyr.image_origins()
         idx = np.concatenate([lo + np.arange(npup), hi + np.arange(npup)])
@@ -661,11 +662,14 @@ class PyramidModel:
         """
         pts = self._modulation
         n = self.sensor.n_fft
-        # w_k E_k of the flat wavefront: K n_fft² × 8 bytes (170 MB at 40 m)
-        reference = np.empty((pts.n_points, n, n), dtype=np.complex64)
-        for idx, g in self._output_fields(self._field0, pts):
-            reference[idx] = g * pts.weights[idx, None, None]
-        ref = reference.view(np.float32)
+        if self._reference_fields is None:
+            # w_k E_k of the flat wavefront, kept for the next call (the pipeline calls this in
+            # chunks of modes): K n_fft² × 8 bytes (170 MB at 40 m)
+            reference = np.empty((pts.n_points, n, n), dtype=np.complex64)
+            for idx, g in self._output_fields(self._field0, pts):
+                reference[idx] = g * pts.weights[idx, None, None]
+            self._reference_fields = reference
+        ref = self._reference_fields.view(np.float32)
         phases = np.asarray(mode_phases)
         D = np.empty((self.n_valid, phases.shape[0]))
         scale = np.float32(2 * self._norm * self._valid_norm)

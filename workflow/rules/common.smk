@@ -166,13 +166,14 @@ def prediction_inputs(wildcards):
 
 
 def ltao_inputs(wildcards):
-    """Datasets of fig_CL_LTAO: both sensors' single and asterism covariances, fit + alias."""
+    """Datasets of fig_CL_LTAO: the prediction (single-sensor noise), the interaction matrices,
+    both asterisms and fit + alias."""
     lt = config["ltao"]
     sh, pw = lt["shack_hartmann"], lt["pyramid"]
     fa = config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]
     return {
+        "prediction": f"results/predictions/{lt['prediction']}.nc",
         "sh_calibration": f"results/calibration/sh_{sh}_lgs.nc",
-        "sh_sensitivity": f"results/sensitivity/sh_{sh}_lgs.nc",
         "pw_sensitivity": f"results/sensitivity/pwfs_{pw}_lgs.nc",
         "sh_asterism": f"results/asterism/sh_{sh}.nc",
         "pw_asterism": f"results/asterism/pwfs_{pw}.nc",

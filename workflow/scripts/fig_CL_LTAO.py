@@ -10,8 +10,8 @@ with logged(snakemake.log[0], "fig_CL_LTAO"):
     i = snakemake.input
     sums = ltao.systems(
         cfg,
+        open_dataset(i.prediction),
         open_dataset(i.sh_calibration),
-        open_dataset(i.sh_sensitivity),
         open_dataset(i.pw_sensitivity),
         open_dataset(i.sh_asterism),
         open_dataset(i.pw_asterism),

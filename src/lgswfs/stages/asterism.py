@@ -24,7 +24,6 @@ from ..centroiding import centroider, covariance_blocks, weighting
 from ..gls import gls_covariance
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
-from ..pyramid_local import local_pyramid
 from ..sh_calibration import optical_gains
 from ..shack_hartmann import spot_model
 from . import pyramid as pyramid_stage
@@ -73,15 +72,7 @@ def pyramid_covariances(
     cfg: Mapping[str, Any], lgs: LaserGuideStar
 ) -> tuple[np.ndarray, np.ndarray]:
     """Slopes covariance blocks of a pyramid design (local model) with a given LGS, arcsec²."""
-    lp = local_pyramid(
-        cfg["telescope_config"]["diameter_m"],
-        cfg["n_subapertures"],
-        cfg["wavelength_sensing_m"],
-        lgs,
-        pupil_samples=cfg["pupil_samples"],
-        valid_threshold=cfg["valid_pixel_threshold"],
-    )
-    return lp.slope_covariances()
+    return pyramid_stage.local_model(cfg, lgs).slope_covariances()
 
 
 def combined_variances(

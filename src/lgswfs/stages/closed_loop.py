@@ -324,10 +324,11 @@ def fit_alias(
     n = cfg["fit_alias_runs"]
     cv = convergence(cfg)
     means, sems, frames = np.empty(n), np.empty(n), np.empty(n, dtype=np.int32)
+    loop, _ = build_loop("pwfs_ngs", cfg, modes_ds, {"sensitivity": pwfs_ngs_ds}, screen_index=1)
+    grid = science_grid(modes_ds, cfg["science_samples"])
     for i in range(n):
-        loop, _ = build_loop(
-            "pwfs_ngs", cfg, modes_ds, {"sensitivity": pwfs_ngs_ds}, screen_index=i + 1
-        )
+        if i:  # the sensor, reconstructor and mirror are the same: only the screen changes
+            loop.screen = screen(cfg, grid, i + 1)
         res = loop.run(
             None,
             0.0,
@@ -383,6 +384,48 @@ def fit_alias(
     )
 
 
+def modal_noise_sums(D: np.ndarray, covariances: Sequence[sp.spmatrix]) -> tuple[float, ...]:
+    """Σ_i (D⁺ C D⁺ᵀ)_ii for each covariance C: the summed modal noise of the reconstructor D⁺."""
+    return tuple(float(v.sum()) for v in least_squares_variances(D, list(covariances)))
+
+
+def block_noise_sums(
+    D: np.ndarray, ron_blocks: np.ndarray, photon_blocks: np.ndarray, case: str = "sh_lgs"
+) -> tuple[float, float]:
+    """V_RON, V_γ of D⁺ on the case's controlled modes for 2 × 2 slope covariance blocks."""
+    ctrl = controlled_modes(case, D.shape[1])
+    return modal_noise_sums(D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)])
+
+
+def noise_sums(case: str, sensor_ds: Mapping[str, xr.Dataset]) -> tuple[float, float, float]:
+    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of the loop's D⁺ for
+    RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1, and the share of the pupil's
+    photons its measurement pixels receive (1 for the SH, whose images are I/N_ph of the pupil).
+    """
+    if case == "sh_lgs":
+        s = sensor_ds["sensitivity"]
+        D = sensor_ds["calibration"]["interaction_matrix"].values
+        return (
+            *block_noise_sums(D, s["centroid_cov_ron"].values, s["centroid_cov_photon"].values),
+            1.0,
+        )
+    s = sensor_ds["sensitivity"]
+    D = s["interaction_matrix"].values
+    i0 = s["reference_intensity"].values.ravel()
+    ctrl = controlled_modes(case, D.shape[1])
+    covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
+    return (*modal_noise_sums(D[:, ctrl], covs), float(s.attrs["photon_fraction"]))
+
+
+def noise_variances(
+    sums: tuple[float, float, float], n_photons: np.ndarray, ron: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """σ²_RON = V_RON σ²/N², σ²_γ = V_γ/N per frame, rad², with N = N_ph × photon fraction."""
+    v_ron, v_ph, fraction = sums
+    n = np.asarray(n_photons, dtype=float) * fraction
+    return v_ron * ron**2 / n**2, v_ph / n
+
+
 def noise_model(
     case: str,
     sensor_ds: Mapping[str, xr.Dataset],
@@ -390,29 +433,9 @@ def noise_model(
     ron: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """σ²_RON and σ²_γ per frame (rad², summed over the controlled modes) for the same D and
-    reconstructor D⁺ as the loop (paper Eq. 3 with G⁺ = D⁺M for the SH, D⁺ for the pyramid).
-
-    N_ph is the photons the sensor's measurement pixels receive: the pupil's for the SH (its
-    images are I/N_ph of the pupil), × ``photon_fraction`` for the pyramid.
-    """
-    if case == "sh_lgs":
-        D = sensor_ds["calibration"]["interaction_matrix"].values
-        s = sensor_ds["sensitivity"]
-        covs = [
-            block_diagonal(s["centroid_cov_ron"].values),
-            block_diagonal(s["centroid_cov_photon"].values),
-        ]
-        fraction = 1.0
-    else:
-        s = sensor_ds["sensitivity"]
-        D = s["interaction_matrix"].values
-        i0 = s["reference_intensity"].values.ravel()
-        covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
-        fraction = float(s.attrs["photon_fraction"])
-    ctrl = controlled_modes(case, D.shape[1])
-    v_ron, v_ph = least_squares_variances(D[:, ctrl], covs)
-    n = np.asarray(n_photons, dtype=float)[:, None] * fraction
-    return (v_ron * ron**2 / n**2).sum(axis=1), (v_ph / n).sum(axis=1)
+    reconstructor D⁺ as the loop (paper Eq. 3 with G⁺ = D⁺M for the SH, D⁺ for the pyramid);
+    :func:`noise_sums` then :func:`noise_variances`."""
+    return noise_variances(noise_sums(case, sensor_ds), n_photons, ron)
 
 
 def summary(

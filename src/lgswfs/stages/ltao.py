@@ -18,73 +18,54 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 import xarray as xr
 
 from ..control import noise_propagation_factor
 from ..lgs import from_config as lgs_from_config
-from ..sensitivity import block_diagonal, least_squares_variances
 from . import asterism
 from . import pyramid as pyramid_stage
-from .closed_loop import FIRST_LGS_MODE, photons
+from .closed_loop import block_noise_sums, photons
 from .predictions import limiting_magnitude
-
-
-def noise_sums(
-    D: np.ndarray, ron_blocks: np.ndarray, photon_blocks: np.ndarray
-) -> tuple[float, float]:
-    """V_RON and V_γ: summed modal noise variances of D⁺ on the LGS-controlled modes."""
-    ctrl = slice(FIRST_LGS_MODE, D.shape[1])
-    v_ron, v_ph = least_squares_variances(
-        D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)]
-    )
-    return float(v_ron.sum()), float(v_ph.sum())
 
 
 def systems(
     cfg: Mapping[str, Any],
+    prediction: xr.Dataset,
     sh_calibration: xr.Dataset,
-    sh_sensitivity: xr.Dataset,
     pw_sensitivity: xr.Dataset,
     sh_asterism: xr.Dataset,
     pw_asterism: xr.Dataset,
 ) -> dict[str, tuple[float, float, float]]:
-    """(V_RON, V_γ, photon fraction) of the single sensors, the LTAO approximations and Ingot."""
+    """(V_RON, V_γ, photon fraction) of the single sensors (read from the ``prediction``
+    dataset, which computed them for fig_CL_40m), the LTAO approximations and Ingot."""
+    single = {
+        c: tuple(float(prediction[v].sel(case=c)) for v in ("v_ron", "v_photon", "photon_fraction"))
+        for c in ("sh_lgs", "pwfs_lgs")
+    }
     D_sh = sh_calibration["interaction_matrix"].values
     lp = pyramid_stage.local_model(cfg["pyramid"])
     D_pw = np.asarray(lp.slopes_operator() @ pw_sensitivity["interaction_matrix"].values)
-    f_pw = float(pw_sensitivity.attrs["photon_fraction"])
     round_lgs = asterism.round_spot(lgs_from_config(cfg["pyramid"]["lgs"], cfg["diameter_m"]))
     r_ron, r_ph = asterism.pyramid_covariances(cfg["pyramid"], round_lgs)
     n = pw_asterism.sizes["lgs"]
     # the pyramid's validated single-sensor noise is in intensity space (the sensitivity stage);
     # the slopes route gives the GLS gain, applied to it as a ratio per noise type
-    i0 = pw_sensitivity["reference_intensity"].values.ravel()
-    D_i = pw_sensitivity["interaction_matrix"].values[:, FIRST_LGS_MODE:]
-    v_i = least_squares_variances(
-        D_i, [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
-    )
-    single_i = (float(v_i[0].sum()), float(v_i[1].sum()))
-    single_s = noise_sums(
+    single_i = single["pwfs_lgs"]
+    single_s = block_noise_sums(
         D_pw, pw_sensitivity["slope_cov_ron"].values, pw_sensitivity["slope_cov_photon"].values
     )
 
     def pyramid(ron_blocks: np.ndarray, photon_blocks: np.ndarray) -> tuple[float, float, float]:
-        v = noise_sums(D_pw, ron_blocks, photon_blocks)
-        return (single_i[0] * v[0] / single_s[0], single_i[1] * v[1] / single_s[1], f_pw)
+        v = block_noise_sums(D_pw, ron_blocks, photon_blocks)
+        return (single_i[0] * v[0] / single_s[0], single_i[1] * v[1] / single_s[1], single_i[2])
 
-    sh_single = noise_sums(
-        D_sh,
-        sh_sensitivity["centroid_cov_ron"].values,
-        sh_sensitivity["centroid_cov_photon"].values,
-    )
-    sh_ltao = noise_sums(
+    sh_ltao = block_noise_sums(
         D_sh, sh_asterism["gls_cov_ron"].values, sh_asterism["gls_cov_photon"].values
     )
     return {
-        "sh_single": (*sh_single, 1.0),
+        "sh_single": single["sh_lgs"],
         "sh_ltao": (*sh_ltao, 1.0),
-        "pwfs_single": (*single_i, f_pw),
+        "pwfs_single": single_i,
         "pwfs_ltao": pyramid(
             pw_asterism["gls_cov_ron"].values, pw_asterism["gls_cov_photon"].values
         ),

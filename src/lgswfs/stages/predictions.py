@@ -22,7 +22,7 @@ import numpy as np
 import xarray as xr
 
 from ..control import noise_propagation_factor
-from .closed_loop import CASES, noise_model, photons
+from .closed_loop import CASES, noise_sums, noise_variances, photons
 
 
 def limiting_magnitude(magnitudes: np.ndarray, strehl: np.ndarray, threshold: float) -> float:
@@ -69,8 +69,10 @@ def curves(
     lim = np.empty(len(cases))
     lim_ph = np.empty(len(cases))
     threshold = cfg["limiting_fraction"] * np.exp(-fa)
+    sums = np.empty((len(cases), 3))
     for i, case in enumerate(cases):
-        ron, ph = noise_model(case, sensor_ds[case], n_ph, cfg["ron_electrons"])
+        sums[i] = noise_sums(case, sensor_ds[case])
+        ron, ph = noise_variances(tuple(sums[i]), n_ph, cfg["ron_electrons"])
         sr[i] = np.exp(-fa - delta * (ron + ph))
         sr_ph[i] = np.exp(-fa - delta * ph)
         lim[i] = limiting_magnitude(mags, sr[i], threshold)
@@ -96,6 +98,24 @@ def curves(
                     "units": "mag",
                     "long_name": "magnitude where SR falls to limiting_fraction of its noise-free value (photon + RON)",
                 },
+            ),
+            "v_ron": (
+                ("case",),
+                sums[:, 0],
+                {
+                    "units": "rad2",
+                    "long_name": "summed modal RON variance for RON = 1 e-, N_ph = 1",
+                },
+            ),
+            "v_photon": (
+                ("case",),
+                sums[:, 1],
+                {"units": "rad2", "long_name": "summed modal photon variance for N_ph = 1"},
+            ),
+            "photon_fraction": (
+                ("case",),
+                sums[:, 2],
+                {"units": "1", "long_name": "share of the pupil photons in the measurement pixels"},
             ),
             "limiting_magnitude_photon": (
                 ("case",),

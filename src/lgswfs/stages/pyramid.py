@@ -20,6 +20,7 @@ import scipy.sparse as sp
 import xarray as xr
 from tqdm.auto import tqdm
 
+from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
 from ..pyramid import Pyramid, PyramidModel, mode_phases, pyramid_model
 from ..pyramid_local import LocalPyramid, local_pyramid
@@ -81,14 +82,14 @@ def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs
     )
 
 
-def local_model(cfg: Mapping[str, Any]) -> LocalPyramid:
-    """The local (geometric) pyramid of a design's config slice with the LGS."""
+def local_model(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> LocalPyramid:
+    """The local (geometric) pyramid of a design's config slice with its LGS (or ``lgs``)."""
     D_m = cfg["telescope_config"]["diameter_m"]
     return local_pyramid(
         D_m,
         cfg["n_subapertures"],
         cfg["wavelength_sensing_m"],
-        lgs_from_config(cfg["lgs"], D_m),
+        lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs,
         pupil_samples=cfg["pupil_samples"],
         valid_threshold=cfg["valid_pixel_threshold"],
     )
