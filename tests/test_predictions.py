@@ -20,7 +20,7 @@ def test_limiting_magnitude_of_an_analytic_curve():
 
 def test_ron_crossing_of_the_ltao_systems():
     """Two systems with known V_RON, V_γ: the pyramid (less RON-sensitive, more photon-sensitive)
-    overtakes the SH where their limiting magnitudes cross, found by the sweep to its step."""
+    overtakes the SH at the RON where both reach half their noise-free SR at the same flux."""
     from lgswfs.stages.ltao import curves
 
     cfg = {
@@ -45,9 +45,11 @@ def test_ron_crossing_of_the_ltao_systems():
         "ingot_ltao": (5e9, 2e5, 1.0),
     }
     ds = curves(cfg, sums, 1.9)
-    # equal noise where V_RON,sh r² / N² + V_γ,sh / N = V_RON,pw r² / N² + V_γ,pw / N at the
-    # limiting N of either: the sweep's crossing lies where the two limiting magnitudes meet
-    lim = ds["limiting_magnitude_vs_ron"].values
-    k = np.flatnonzero(np.diff(np.sign(lim[1] - lim[0])) > 0)[0]
-    assert ds["ron"].values[k] <= ds.attrs["ron_pwfs_overtakes_sh"] <= ds["ron"].values[k + 1]
+    # at the limiting magnitude δ σ² = ln 2 for both: V_RON,i a + V_γ,i b = ln 2 / δ with
+    # a = r²/N², b = 1/N, solved for the common (r, N)
+    (A1, B1, _), (A2, B2, _) = sums["sh_ltao"], sums["pwfs_ltao"]
+    c = np.log(2) / ds.attrs["delta"]
+    det = A1 * B2 - A2 * B1
+    a, b = c * (B2 - B1) / det, c * (A1 - A2) / det
+    assert ds.attrs["ron_pwfs_overtakes_sh"] == pytest.approx(np.sqrt(a) / b, abs=0.03)
     assert ds.attrs["ron_crossing_note"].startswith("RON above")
