@@ -27,6 +27,7 @@ include: "workflow/rules/sh_studies.smk"
 include: "workflow/rules/pyramid.smk"
 include: "workflow/rules/closed_loop.smk"
 include: "workflow/rules/ltao.smk"
+include: "workflow/rules/claims.smk"
 
 
 rule all:

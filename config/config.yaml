@@ -182,6 +182,12 @@ ltao:                               # §3.3, App. C: 6 LGS around the pupil, com
   prediction: 40m                   # magnitudes, fit + alias and limiting magnitude of fig_CL_40m
   sub_electron_ron: 0.5             # ASSUMPTION: "sub-electron RON" (§3.3) taken as 0.5 e⁻
 
+conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
+  sodium_profiles:                  # ASSUMPTION: two common alternatives to the stand-in (lgs.sodium_profile)
+    gaussian_10km: {kind: gaussian, altitude_km: 90.0, fwhm_km: 10.0, n_altitudes: 41}
+    double_peak: {kind: multi_peak, altitudes_km: [85.0, 94.0], fwhms_km: [3.0, 3.0], weights: [0.5, 0.5], n_altitudes: 41}
+  weighting_fwhm_arcsec: [0.25, 1.0, 2.0]   # around §3.2's 0.5″ (§2.3 uses 1″)
+
 loop:
   gain: 0.3                         # Table 1
   delay_frames: 2                   # Table 1

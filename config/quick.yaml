@@ -52,6 +52,11 @@ predictions:
 
 ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m, prediction: 12m}
 
+conclusions_study:
+  sodium_profiles:
+    gaussian_10km: {kind: gaussian, altitude_km: 90.0, fwhm_km: 10.0, n_altitudes: 21}
+  weighting_fwhm_arcsec: [1.5]
+
 closed_loop:
   systems:
     4m: {shack_hartmann: 4m, pyramid: 4m}

@@ -161,3 +161,42 @@ def test_bootstrap_hands_a_fitted_mirror_to_the_sensor():
     assert res.settle == 45 and res.mean == pytest.approx(
         np.var(screen[pupil] - maps @ coef), rel=1e-6
     )
+
+
+def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
+    """σ²_fit from the Gram route equals a dense least-squares fit of the mode maps, and a
+    screen made of the modes is fitted exactly."""
+    from lgswfs.config import closed_loop_slice, telescope_slice, validate_config
+    from lgswfs.stages import closed_loop as cl
+    from lgswfs.stages import modes as modes_stage
+
+    cfg = validate_config(
+        {
+            "telescopes": {
+                "4m": {"diameter_m": 4.0, "n_subapertures": 8, "n_modes": 40, "pixels_per_subaperture": 4}
+            },
+            "shack_hartmann": {
+                "4m": {"telescope": "4m", "n_subapertures": 8, "pixel_scale_arcsec": 0.5, "fov_arcsec": 4.0}
+            },
+            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
+            "closed_loop": {"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}, "fit_alias_runs": 2},
+        }
+    )
+    c = closed_loop_slice(cfg, "4m")
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    grid = cl.science_grid(modes, c["science_samples"])
+    mask = grid.mask()
+    F = modes_stage.mirror(modes).influence_matrix(grid.coordinates, mask).toarray()
+    B = F @ modes["m2c"].values
+    ds = cl.fitting_error(c, modes)
+    for i in range(2):
+        phi = cl.screen(c, grid, i + 1)[mask]
+        A = np.column_stack([B, np.ones(len(phi))])  # piston is free
+        coef, *_ = np.linalg.lstsq(A, phi, rcond=None)
+        assert float(ds["residual"][i]) == pytest.approx(np.var(phi - A @ coef), rel=1e-8)
+    assert 0 < float(ds["fitting"]) < np.var(cl.screen(c, grid, 1)[mask])
+
+    in_span = np.zeros(mask.shape)
+    in_span[mask] = B @ np.random.default_rng(3).normal(size=B.shape[1]) + 0.7  # + piston
+    monkeypatch.setattr(cl, "screen", lambda *a, **k: in_span)
+    assert float(cl.fitting_error(c, modes)["fitting"]) < 1e-12 * np.var(in_span[mask])

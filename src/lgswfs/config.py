@@ -343,3 +343,25 @@ def telescope_slice(cfg: Mapping, name: str) -> dict:
         "atmosphere": {k: cfg["atmosphere"][k] for k in ("r0_m", "r0_wavelength_m", "L0_m")},
         "wavelength_sensing_m": cfg["wavelength_sensing_m"],
     }
+
+
+def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
+    """The config slice of the claims table: the diameter of every system a claim may read
+    (claims find their systems by diameter), the photometry and the limiting-magnitude rule."""
+
+    def diameter(family: str, design: str) -> float:
+        return float(cfg["telescopes"][cfg[family][design]["telescope"]]["diameter_m"])
+
+    return {
+        "sensitivity": {d: diameter("pyramid", d) for d in sensitivity_designs},
+        "closed_loop": {
+            s: diameter("shack_hartmann", v["shack_hartmann"])
+            for s, v in cfg["closed_loop"]["systems"].items()
+        },
+        "predictions": {
+            p: diameter("shack_hartmann", v["shack_hartmann"])
+            for p, v in cfg["predictions"]["systems"].items()
+        },
+        "photometry": cfg["photometry"],
+        "limiting_fraction": cfg["predictions"]["limiting_fraction"],
+    }

@@ -538,3 +538,55 @@ def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = Non
     ax2.legend(fontsize=8)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def plot_conclusions_study(
+    ds: xr.Dataset,
+    profiles: dict[str, tuple[np.ndarray, np.ndarray]],
+    path: str,
+) -> None:
+    """fig_conclusions_study: the sodium profiles (left); the two main conclusions (PWFS − SH
+    single, SH − PWFS LTAO, mag) against the sodium profile (middle) and the SH weighting width
+    (right), with the paper's values dashed."""
+    from .stages.conclusions import CONCLUSIONS
+
+    fig, (a0, a1, a2) = plt.subplots(
+        1, 3, figsize=(13, 4.2), layout="constrained", width_ratios=[1, 1.1, 1.1]
+    )
+    for name, (h, rho) in profiles.items():
+        a0.plot(rho, h, "-", lw=1.2, label=name, color="black" if name == "baseline" else None)
+    a0.set_xlabel("sodium density [km⁻¹] (unit column)")
+    a0.set_ylabel("altitude [km]")
+    a0.set_title("sodium profiles")
+    a0.grid(alpha=0.3)
+    a0.legend(fontsize=7)
+    kind = ds["variant_kind"].values
+    names = ds["variant"].values
+    colours = {"scao_pwfs_minus_sh": "tab:red", "ltao_sh_minus_pwfs": "tab:cyan"}
+    na = [i for i, k in enumerate(kind) if k in ("baseline", "sodium_profile")]
+    width = ds["weighting_fwhm_arcsec"].values
+    w = [i for i, k in enumerate(kind) if k in ("baseline", "weighting") and np.isfinite(width[i])]
+    wx = width[w]
+    order = np.argsort(wx)
+    for c, (_, _, paper, label) in CONCLUSIONS.items():
+        y = ds[c].values
+        a1.plot(range(len(na)), y[na], "o", ms=7, color=colours[c], label=label)
+        a2.plot(wx[order], y[np.array(w)[order]], "o-", color=colours[c], label=label)
+        for ax in (a1, a2):
+            ax.axhline(paper, color=colours[c], ls="--", lw=0.9)
+    a1.set_xticks(range(len(na)), [str(names[i]) for i in na], fontsize=8)
+    a1.set_xlim(-0.5, len(na) - 0.5)
+    a1.set_xlabel("sodium profile (baseline SH weighting)")
+    a2.set_xscale("log")
+    a2.set_xticks(wx[order], [f"{x:g}" for x in wx[order]])
+    a2.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    a2.set_xlabel("SH weighting: image ⊗ Gaussian, FWHM [arcsec]")
+    for ax in (a1, a2):
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_ylabel("limiting-magnitude difference [mag]")
+        ax.grid(alpha=0.3)
+    a1.set_title("vs sodium profile (dashed: paper)")
+    a2.set_title("vs SH weighting width (dashed: paper)")
+    a2.legend(fontsize=8)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

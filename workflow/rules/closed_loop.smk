@@ -43,6 +43,27 @@ rule fit_alias:
         "../scripts/fit_alias.py"
 
 
+rule fitting_error:
+    input:
+        modes=lambda wildcards: cl_inputs(wildcards.system, "pwfs_ngs")["modes"],
+    output:
+        "results/closed_loop/{system}/fitting.nc",
+    params:
+        cfg=lambda wildcards: closed_loop_slice(config, wildcards.system),
+    log:
+        "logs/closed_loop/{system}/fitting.log",
+    benchmark:
+        "benchmarks/closed_loop/{system}/fitting.tsv"
+    threads: 1
+    resources:
+        mem_mb=cl_mem_mb,
+        runtime=20,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fitting_error.py"
+
+
 rule closed_loop_summary:
     input:
         unpack(cl_sensor_inputs),

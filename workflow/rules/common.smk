@@ -5,7 +5,9 @@ import re
 from snakemake.exceptions import WorkflowError
 
 from lgswfs.stages.closed_loop import input_paths as closed_loop_input_paths
+from lgswfs.stages import conclusions as conclusions_stage
 from lgswfs.config import (
+    claims_slice,
     closed_loop_slice,
     ltao_slice,
     prediction_slice,
@@ -181,6 +183,59 @@ def ltao_inputs(wildcards):
     }
 
 
+# The conclusions study and the claims table: they need the LTAO systems
+HAS_LTAO = None not in LTAO.values() and "prediction" in config["ltao"]
+CONCLUSION_VARIANTS = (
+    list(conclusions_stage.variants(config["conclusions_study"])) if HAS_LTAO else []
+)
+
+
+def conclusion_variant_inputs(wildcards):
+    """Datasets of one variant job: the modes, fit + alias, and the pipeline's pyramid datasets
+    when the variant leaves the pyramid unchanged (a weighting width)."""
+    lt = config["ltao"]
+    tel = config["shack_hartmann"][lt["shack_hartmann"]]["telescope"]
+    fa = config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]
+    out = {"modes": f"results/modes/{tel}.nc", "fit_alias": f"results/closed_loop/{fa}/fit_alias.nc"}
+    change = conclusions_stage.variants(config["conclusions_study"])[wildcards.variant]
+    if "sodium_profile" not in change:
+        out["pw_sensitivity"] = f"results/sensitivity/pwfs_{lt['pyramid']}_lgs.nc"
+        out["pw_asterism"] = f"results/asterism/pwfs_{lt['pyramid']}.nc"
+    return out
+
+
+def claims_inputs(wildcards):
+    """Every dataset a claim may read that this configuration computes (key → path); a claim
+    whose input is absent is reported as not computed, with the reason."""
+    out = {}
+    if SRON_DESIGNS:
+        out["ratios"] = "results/sensitivity/ratios.nc"
+        for d in SRON_DESIGNS:
+            out[f"sensitivity/sh/{d}"] = f"results/sensitivity/sh_{d}_lgs.nc"
+            out[f"sensitivity/pwfs/{d}"] = f"results/sensitivity/pwfs_{d}_lgs.nc"
+    if {"40m", "harmoni"} <= set(SH_DESIGNS):  # the designs of fig_SH_HARMONI
+        out["sensitivity/sh/harmoni"] = "results/sensitivity/sh_harmoni_lgs.nc"
+        out["sensitivity/sh/harmoni_reference"] = "results/sensitivity/sh_40m_lgs.nc"
+    for s in CL_SYSTEMS:
+        out[f"fit_alias/{s}"] = f"results/closed_loop/{s}/fit_alias.nc"
+        out[f"fitting/{s}"] = f"results/closed_loop/{s}/fitting.nc"
+        for c in CL_CASES:
+            out[f"closed_loop/{s}/{c}"] = f"results/closed_loop/{s}/{c}.nc"
+    if CL_SYSTEMS:
+        out["noise_propagation"] = "results/closed_loop/noise_propagation.nc"
+    for p in PREDICTIONS:
+        out[f"prediction/{p}"] = f"results/predictions/{p}.nc"
+    if None not in LTAO.values():
+        out["asterism/sh"] = f"results/asterism/sh_{LTAO['shack_hartmann']}.nc"
+        out["asterism/pwfs"] = f"results/asterism/pwfs_{LTAO['pyramid']}.nc"
+    if HAS_LTAO:
+        out["ltao"] = "results/predictions/ltao.nc"
+        if CONCLUSION_VARIANTS:
+            out["conclusions"] = "results/studies/conclusions.nc"
+    # Snakemake's named inputs must be identifiers: "/" travels as "__"
+    return {k.replace("/", "__"): v for k, v in out.items()}
+
+
 def all_outputs():
     """Every final output of the pipeline for the configured cases."""
     out = expand("results/figures/modes_{telescope}.png", telescope=TELESCOPES)
@@ -204,6 +259,9 @@ def all_outputs():
     out += expand("results/figures/fig_CL_{p}.png", p=PREDICTIONS)
     if None not in LTAO.values():
         out.append("results/tables/tab_SignalVariances.csv")
-        if "prediction" in config["ltao"]:
-            out.append("results/figures/fig_CL_LTAO.png")
+    if HAS_LTAO:
+        out.append("results/figures/fig_CL_LTAO.png")
+        if CONCLUSION_VARIANTS:
+            out.append("results/figures/fig_conclusions_study.png")
+    out.append("results/claims.csv")
     return out

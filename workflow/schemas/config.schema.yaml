@@ -216,6 +216,22 @@ properties:
         minItems: 2
         items: {type: number, minimum: 0}
         default: [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 12.0]
+  conclusions_study:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "how the two main conclusions (PWFS − SH at 40 m; LTAO SH − PWFS) move when one input of the ltao systems changes; each entry is one variant job (claims.csv, fig_conclusions_study)"
+    properties:
+      sodium_profiles:
+        type: object
+        default: {}
+        description: "name → sodium profile replacing lgs.sodium_profile (both sensors)"
+        additionalProperties: {$ref: "#/$defs/sodium_profile"}
+      weighting_fwhm_arcsec:
+        type: array
+        default: []
+        description: "FWHMs (arcsec) replacing shack_hartmann.<ltao.shack_hartmann>.weighting.fwhm_arcsec (SH only)"
+        items: {type: number, exclusiveMinimum: 0, maximum: 10}
   loop:
     type: object
     additionalProperties: false

@@ -574,6 +574,69 @@ def summary(
     )
 
 
+def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
+    """σ²_fit: the residual of the least-squares fit of the modal basis to the screens of
+    :func:`fit_alias` (1 … ``fit_alias_runs``), without a sensor (paper §3.1: "fitting error
+    alone").
+
+    Piston is free: the fit minimises the pupil variance of φ − B c, with B = F M2C the mode
+    maps on the science grid (F the sparse influence matrix). With B̃ the piston-removed maps,
+    c = (B̃ᵀB̃)⁻¹ B̃ᵀ φ and B̃ᵀB̃ = M2Cᵀ (FᵀF) M2C − n b̄ b̄ᵀ (b̄ the maps' pupil means), so no dense
+    pixels × modes matrix is formed.
+    """
+    grid = science_grid(modes_ds, cfg["science_samples"])
+    mask = grid.mask()
+    n_modes = modes_ds.sizes["mode"]
+    F = modes_stage.mirror(modes_ds).influence_matrix(grid.coordinates, mask).tocsr()
+    m2c = modes_ds["m2c"].values[:, :n_modes]
+    n_px = F.shape[0]
+    mean_map = m2c.T @ np.asarray(F.sum(axis=0)).ravel() / n_px  # pupil mean of each mode map
+    gram = m2c.T @ (F.T @ F).toarray() @ m2c - n_px * np.outer(mean_map, mean_map)
+    n = cfg["fit_alias_runs"]
+    fit = np.empty(n)
+    for i in range(n):
+        phi = screen(cfg, grid, i + 1)[mask]
+        phi = phi - phi.mean()
+        c = np.linalg.solve(gram, m2c.T @ (F.T @ phi))
+        r = phi - F @ (m2c @ c)
+        fit[i] = float(np.var(r))
+        log.info("fitting error, screen %d: %.4g rad²", i + 1, fit[i])
+    return xr.Dataset(
+        {
+            "residual": (
+                ("run",),
+                fit,
+                {
+                    "units": "rad2",
+                    "long_name": "fitting residual variance on the pupil (piston removed)",
+                },
+            ),
+            "fitting": (
+                (),
+                float(fit.mean()),
+                {"units": "rad2", "long_name": "sigma^2_fit: mean over the screens"},
+            ),
+            "fitting_sem": (
+                (),
+                float(fit.std(ddof=1) / np.sqrt(n)),
+                {"units": "rad2", "long_name": "standard error of sigma^2_fit over the screens"},
+            ),
+        },
+        coords={
+            "run": (
+                "run",
+                np.arange(1, n + 1, dtype=np.int32),
+                {"units": "1", "long_name": "screen index"},
+            )
+        },
+        attrs={
+            "system": cfg["system"],
+            "diameter_m": float(modes_ds.attrs["diameter_m"]),
+            "n_modes": n_modes,
+        },
+    )
+
+
 def noise_propagation_table(
     summaries: Mapping[tuple[str, str], xr.Dataset],
     min_noise: float = 0.05,

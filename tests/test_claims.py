@@ -1,0 +1,97 @@
+"""The claims table: verdicts from the accepted interval and the statistics, "not computed" with
+a reason whenever an input is missing, and claims computed from known inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from lgswfs.stages import claims
+
+CFG = {
+    "sensitivity": {"a": 8.0, "b": 40.0},
+    "closed_loop": {"small": 8.0},
+    "predictions": {"big": 12.0},
+    "photometry": {
+        "zero_point_photons_per_s_per_m2": 8.96e9,
+        "throughput": 1.0,
+        "frame_rate_hz": 1000.0,
+    },
+    "limiting_fraction": 0.5,
+}
+
+
+def test_claim_ids_are_unique_and_intervals_ordered():
+    ids = [c.id for c in claims.CLAIMS]
+    assert len(ids) == len(set(ids))
+    assert all(c.low <= c.high for c in claims.CLAIMS)
+
+
+@pytest.mark.parametrize(
+    ("value", "sem", "expected"),
+    [
+        (1.0, 0.0, "agrees"),
+        (1.6, 0.0, "differs"),
+        (1.6, 0.04, "agrees"),  # 3 standard errors reach the interval
+        (1.6, 0.03, "differs"),
+        (np.nan, 0.0, "differs"),
+    ],
+)
+def test_verdict_uses_three_standard_errors(value, sem, expected):
+    assert claims.verdict(value, sem, 0.5, 1.5) == expected
+
+
+def test_missing_inputs_are_reported_not_computed_with_the_reason():
+    ds = claims.table(CFG, {})
+    v = dict(zip(ds["claim"].values, ds["verdict"].values, strict=True))
+    notes = dict(zip(ds["claim"].values, ds["note"].values, strict=True))
+    # only the photometry claim needs no dataset
+    assert v.pop("sec2.2.photons_mag10_16m") == "agrees"
+    assert set(v.values()) == {"not computed"}
+    assert np.isnan(ds["computed"].sel(claim="abstract.ltao_sh_minus_pwfs"))
+    assert "ltao was not computed" in notes["abstract.ltao_sh_minus_pwfs"]
+    # a configured system of another diameter is named in the reason
+    assert "no 40 m predictions system" in notes["abstract.scao_40m_pwfs_minus_sh"]
+    assert "big (12 m)" in notes["abstract.scao_40m_pwfs_minus_sh"]
+    assert ds.attrs["n_not_computed"] == len(claims.CLAIMS) - 1
+
+
+def test_photons_at_magnitude_10_on_16_m():
+    """8.96e9 ph/s/m² × 10^(−4) × π 8² m² × 1 ms = 1.8015e5 (paper: 1.8e5)."""
+    ds = claims.table(CFG, {})
+    assert float(ds["computed"].sel(claim="sec2.2.photons_mag10_16m")) == pytest.approx(
+        8.96e9 * 1e-4 * np.pi * 64 * 1e-3, rel=1e-12
+    )
+
+
+def test_sensitivity_ratios_are_read_by_diameter():
+    ratios = xr.Dataset(
+        {"ratio_s_ron": ("telescope", [3.2, 9.0]), "ratio_s_gamma": ("telescope", [1.0, 1.7])},
+        coords={"telescope": ["a", "b"]},
+    )
+    ds = claims.table(CFG, {"ratios": ratios})
+    got = ds.sel(claim=["sec2.3.ratio_s_ron_8m", "sec2.3.ratio_s_ron_40m", "sec2.3.ratio_s_gamma_40m"])
+    np.testing.assert_array_equal(got["computed"].values, [3.2, 9.0, 1.7])
+    assert list(got["verdict"].values) == ["agrees", "differs", "agrees"]
+    assert "no 16 m sensitivity system" in str(ds["note"].sel(claim="sec2.3.ratio_s_gamma_16m").values)
+
+
+def test_ltao_claims_from_a_synthetic_dataset():
+    systems = ["sh_single", "pwfs_single", "sh_ltao", "pwfs_ltao", "ingot_ltao", "pwfs_ltao_subelectron"]
+    ltao = xr.Dataset(
+        {"limiting_magnitude": ("system", [8.0, 9.0, 12.4, 12.1, 13.4, 12.35])},
+        coords={"system": systems},
+        attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": 7.2, "ron_crossing_note": ""},
+    )
+    ds = claims.table(CFG, {"ltao": ltao})
+    c = ds["computed"]
+    assert float(c.sel(claim="sec3.3.sh_ltao_gain")) == pytest.approx(4.4)
+    assert float(c.sel(claim="abstract.ltao_sh_minus_pwfs")) == pytest.approx(0.3)
+    # 0.3 mag = a flux ratio of 10^(−0.12): 24 % fewer photons
+    assert float(c.sel(claim="sec3.3.sh_photon_saving")) == pytest.approx(1 - 10**-0.12)
+    assert str(ds["verdict"].sel(claim="sec3.3.sh_photon_saving").values) == "agrees"
+    assert str(ds["verdict"].sel(claim="sec3.3.ron_crossing").values) == "agrees"
+    # an LTAO dataset on another telescope is not taken for the paper's 40 m
+    ds12 = claims.table(CFG, {"ltao": ltao.assign_attrs(diameter_m=12.0)})
+    assert str(ds12["verdict"].sel(claim="sec3.3.sh_ltao_gain").values) == "not computed"
