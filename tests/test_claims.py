@@ -71,14 +71,25 @@ def test_sensitivity_ratios_are_read_by_diameter():
         coords={"telescope": ["a", "b"]},
     )
     ds = claims.table(CFG, {"ratios": ratios})
-    got = ds.sel(claim=["sec2.3.ratio_s_ron_8m", "sec2.3.ratio_s_ron_40m", "sec2.3.ratio_s_gamma_40m"])
+    got = ds.sel(
+        claim=["sec2.3.ratio_s_ron_8m", "sec2.3.ratio_s_ron_40m", "sec2.3.ratio_s_gamma_40m"]
+    )
     np.testing.assert_array_equal(got["computed"].values, [3.2, 9.0, 1.7])
     assert list(got["verdict"].values) == ["agrees", "differs", "agrees"]
-    assert "no 16 m sensitivity system" in str(ds["note"].sel(claim="sec2.3.ratio_s_gamma_16m").values)
+    assert "no 16 m sensitivity system" in str(
+        ds["note"].sel(claim="sec2.3.ratio_s_gamma_16m").values
+    )
 
 
 def test_ltao_claims_from_a_synthetic_dataset():
-    systems = ["sh_single", "pwfs_single", "sh_ltao", "pwfs_ltao", "ingot_ltao", "pwfs_ltao_subelectron"]
+    systems = [
+        "sh_single",
+        "pwfs_single",
+        "sh_ltao",
+        "pwfs_ltao",
+        "ingot_ltao",
+        "pwfs_ltao_subelectron",
+    ]
     ltao = xr.Dataset(
         {"limiting_magnitude": ("system", [8.0, 9.0, 12.4, 12.1, 13.4, 12.35])},
         coords={"system": systems},

@@ -173,13 +173,26 @@ def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
     cfg = validate_config(
         {
             "telescopes": {
-                "4m": {"diameter_m": 4.0, "n_subapertures": 8, "n_modes": 40, "pixels_per_subaperture": 4}
+                "4m": {
+                    "diameter_m": 4.0,
+                    "n_subapertures": 8,
+                    "n_modes": 40,
+                    "pixels_per_subaperture": 4,
+                }
             },
             "shack_hartmann": {
-                "4m": {"telescope": "4m", "n_subapertures": 8, "pixel_scale_arcsec": 0.5, "fov_arcsec": 4.0}
+                "4m": {
+                    "telescope": "4m",
+                    "n_subapertures": 8,
+                    "pixel_scale_arcsec": 0.5,
+                    "fov_arcsec": 4.0,
+                }
             },
             "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
-            "closed_loop": {"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}, "fit_alias_runs": 2},
+            "closed_loop": {
+                "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
+                "fit_alias_runs": 2,
+            },
         }
     )
     c = closed_loop_slice(cfg, "4m")

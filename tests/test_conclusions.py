@@ -23,7 +23,12 @@ def _config(study: dict) -> dict:
                 }
             },
             "shack_hartmann": {
-                "4m": {"telescope": "4m", "n_subapertures": 8, "pixel_scale_arcsec": 0.5, "fov_arcsec": 4.0},
+                "4m": {
+                    "telescope": "4m",
+                    "n_subapertures": 8,
+                    "pixel_scale_arcsec": 0.5,
+                    "fov_arcsec": 4.0,
+                },
                 "4m_image": {
                     "telescope": "4m",
                     "n_subapertures": 8,
@@ -35,7 +40,9 @@ def _config(study: dict) -> dict:
             "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
             "lgs": {"n_samples": 200},
             "closed_loop": {"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
-            "predictions": {"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m", "fit_alias_from": "4m"}}},
+            "predictions": {
+                "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m", "fit_alias_from": "4m"}}
+            },
             "ltao": {"shack_hartmann": "4m", "pyramid": "4m", "prediction": "4m"},
             "conclusions_study": study,
         }

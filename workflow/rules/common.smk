@@ -206,34 +206,35 @@ def conclusion_variant_inputs(wildcards):
 
 def claims_inputs(wildcards):
     """Every dataset a claim may read that this configuration computes (key → path); a claim
-    whose input is absent is reported as not computed, with the reason."""
+    whose input is absent is reported as not computed, with the reason. Keys are the claims
+    stage's dataset keys with their slashes as double underscores (named inputs must be
+    identifiers)."""
     out = {}
     if SRON_DESIGNS:
         out["ratios"] = "results/sensitivity/ratios.nc"
         for d in SRON_DESIGNS:
-            out[f"sensitivity/sh/{d}"] = f"results/sensitivity/sh_{d}_lgs.nc"
-            out[f"sensitivity/pwfs/{d}"] = f"results/sensitivity/pwfs_{d}_lgs.nc"
+            out[f"sensitivity__sh__{d}"] = f"results/sensitivity/sh_{d}_lgs.nc"
+            out[f"sensitivity__pwfs__{d}"] = f"results/sensitivity/pwfs_{d}_lgs.nc"
     if {"40m", "harmoni"} <= set(SH_DESIGNS):  # the designs of fig_SH_HARMONI
-        out["sensitivity/sh/harmoni"] = "results/sensitivity/sh_harmoni_lgs.nc"
-        out["sensitivity/sh/harmoni_reference"] = "results/sensitivity/sh_40m_lgs.nc"
+        out["sensitivity__sh__harmoni"] = "results/sensitivity/sh_harmoni_lgs.nc"
+        out["sensitivity__sh__harmoni_reference"] = "results/sensitivity/sh_40m_lgs.nc"
     for s in CL_SYSTEMS:
-        out[f"fit_alias/{s}"] = f"results/closed_loop/{s}/fit_alias.nc"
-        out[f"fitting/{s}"] = f"results/closed_loop/{s}/fitting.nc"
+        out[f"fit_alias__{s}"] = f"results/closed_loop/{s}/fit_alias.nc"
+        out[f"fitting__{s}"] = f"results/closed_loop/{s}/fitting.nc"
         for c in CL_CASES:
-            out[f"closed_loop/{s}/{c}"] = f"results/closed_loop/{s}/{c}.nc"
+            out[f"closed_loop__{s}__{c}"] = f"results/closed_loop/{s}/{c}.nc"
     if CL_SYSTEMS:
         out["noise_propagation"] = "results/closed_loop/noise_propagation.nc"
     for p in PREDICTIONS:
-        out[f"prediction/{p}"] = f"results/predictions/{p}.nc"
+        out[f"prediction__{p}"] = f"results/predictions/{p}.nc"
     if None not in LTAO.values():
-        out["asterism/sh"] = f"results/asterism/sh_{LTAO['shack_hartmann']}.nc"
-        out["asterism/pwfs"] = f"results/asterism/pwfs_{LTAO['pyramid']}.nc"
+        out["asterism__sh"] = f"results/asterism/sh_{LTAO['shack_hartmann']}.nc"
+        out["asterism__pwfs"] = f"results/asterism/pwfs_{LTAO['pyramid']}.nc"
     if HAS_LTAO:
         out["ltao"] = "results/predictions/ltao.nc"
         if CONCLUSION_VARIANTS:
             out["conclusions"] = "results/studies/conclusions.nc"
-    # Snakemake's named inputs must be identifiers: "/" travels as "__"
-    return {k.replace("/", "__"): v for k, v in out.items()}
+    return out
 
 
 def all_outputs():
