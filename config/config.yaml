@@ -172,6 +172,7 @@ closed_loop:                        # fig_CL: end-to-end loops on a static scree
 predictions:                        # fig_CL_40m (§3.2): model curves
   systems:
     40m: {shack_hartmann: 40m_cl, pyramid: 40m, fit_alias_from: 16m}   # ASSUMPTION: 40 m loops not run; same pitch and r0 as 16 m
+    harmoni: {shack_hartmann: harmoni, pyramid: 40m, fit_alias_from: 16m}   # §3.2: HARMONI's SH against the same pyramids
   limiting_fraction: 0.5            # limiting magnitude: SR at half its noise-free value
   lgs_return_magnitudes: [7.0, 9.0] # §3.2: expected LGS return
 

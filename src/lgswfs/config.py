@@ -347,7 +347,8 @@ def telescope_slice(cfg: Mapping, name: str) -> dict:
 
 def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
     """The config slice of the claims table: the diameter of every system a claim may read
-    (claims find their systems by diameter), the photometry and the limiting-magnitude rule."""
+    (claims find their systems by diameter; the LTAO's prediction system first), the prediction
+    system of the HARMONI SH design, the photometry and the limiting-magnitude rule."""
 
     def diameter(family: str, design: str) -> float:
         return float(cfg["telescopes"][cfg[family][design]["telescope"]]["diameter_m"])
@@ -358,10 +359,22 @@ def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
             s: diameter("shack_hartmann", v["shack_hartmann"])
             for s, v in cfg["closed_loop"]["systems"].items()
         },
+        # the LTAO's prediction system first: it stands for the paper's 40 m single sensors
         "predictions": {
             p: diameter("shack_hartmann", v["shack_hartmann"])
-            for p, v in cfg["predictions"]["systems"].items()
+            for p, v in sorted(
+                cfg["predictions"]["systems"].items(),
+                key=lambda item: item[0] != cfg["ltao"].get("prediction"),
+            )
         },
+        "harmoni_prediction": next(
+            (
+                p
+                for p, v in cfg["predictions"]["systems"].items()
+                if v["shack_hartmann"] == "harmoni"
+            ),
+            None,
+        ),
         "photometry": cfg["photometry"],
         "limiting_fraction": cfg["predictions"]["limiting_fraction"],
     }

@@ -588,5 +588,10 @@ def plot_conclusions_study(
     a1.set_title("vs sodium profile (dashed: paper)")
     a2.set_title("vs SH weighting width (dashed: paper)")
     a2.legend(fontsize=8)
+    fig.suptitle(
+        f"{ds.attrs['diameter_m']:g} m, model: red > 0 the single PWFS is ahead, "
+        "cyan > 0 the SH LTAO system is ahead",
+        fontsize=10,
+    )
     fig.savefig(path, dpi=130)
     plt.close(fig)

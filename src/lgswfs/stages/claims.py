@@ -208,6 +208,15 @@ def _scao_gain(inp: Inputs, d: float) -> tuple[float, float, str]:
     return pw - sh, 0.0, f"SH {sh:.2f}, PWFS {pw:.2f}"
 
 
+def _harmoni_like_80(inp: Inputs) -> tuple[float, float, str]:
+    name = inp.cfg.get("harmoni_prediction")
+    if name is None:
+        raise NotComputedError("no predictions system uses the 'harmoni' SH design")
+    h = float(inp.get(f"prediction/{name}")["limiting_magnitude"].sel(case="sh_lgs"))
+    ref = float(_prediction(inp, 40.0)["limiting_magnitude"].sel(case="sh_lgs"))
+    return h - ref, 0.0, f"HARMONI SH {h:.2f}, 80×80 SH {ref:.2f}"
+
+
 def _ron_loss(inp: Inputs, d: float, case: str) -> float:
     p = _prediction(inp, d)
     return float(
@@ -610,6 +619,16 @@ def _claims() -> list[Claim]:
             ),
         )
 
+    add(
+        "sec3.2.harmoni_like_80x80",
+        "§3.2",
+        "HARMONI's 68×68, 1.15″/pix SH behaves like the well-sampled 80×80 SH (HARMONI − 80×80 "
+        "limiting magnitude)",
+        "similar (0)",
+        _approx(0.0, 0.5, "a similar way"),
+        "mag",
+        _harmoni_like_80,
+    )
     # §3.3 and App. C: LTAO
     for fam, label in (("sh", "SH"), ("pwfs", "PWFS")):
         for noise in ("ron", "photon"):

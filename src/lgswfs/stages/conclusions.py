@@ -323,6 +323,7 @@ def study(
                 {"units": "1", "long_name": "sensor"},
             ),
         },
+        attrs={"diameter_m": float(baseline_ltao.attrs["diameter_m"])},
     )
 
 
