@@ -76,7 +76,8 @@ def test_weighting_width_of_a_design_without_gaussian_is_refused():
 
 def test_thin_sodium_layer_gives_the_sixfold_gls_gain_through_the_chain():
     """Without elongation the 6 LGS see the same round spot: GLS divides both noise sums by 6
-    exactly, for both sensors, after spots → calibration → sensitivity → prediction → LTAO."""
+    exactly, for both sensors (the pyramid against its single sensor in the same slopes route),
+    after spots → calibration → sensitivity → prediction → LTAO."""
     from lgswfs.config import telescope_slice
     from lgswfs.stages import modes as modes_stage
 
@@ -84,13 +85,14 @@ def test_thin_sodium_layer_gives_the_sixfold_gls_gain_through_the_chain():
     modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
     fa = xr.Dataset({"fit_alias": ((), 1.0, {"units": "rad2", "long_name": "fit + alias"})})
     ds = conclusions.run(conclusions.variant_slice(cfg, "na_thin"), modes, fa)
+    single = {"sh": "sh_single", "pwfs": "pwfs_single_slopes"}
     for sensor in ("sh", "pwfs"):
         for v in ("v_ron", "v_photon"):
-            ratio = float(ds[v].sel(system=f"{sensor}_ltao") / ds[v].sel(system=f"{sensor}_single"))
+            ratio = float(ds[v].sel(system=f"{sensor}_ltao") / ds[v].sel(system=single[sensor]))
             assert ratio == pytest.approx(1 / 6, rel=1e-6), (sensor, v)
     # and the limiting magnitude moves by what the noise budget says: between 2.5 log10 √6
     # (RON-limited, σ² ∝ N⁻²) and 2.5 log10 6 (photon-limited, σ² ∝ N⁻¹)
     lim = ds["limiting_magnitude"]
     for sensor in ("sh", "pwfs"):
-        gain = float(lim.sel(system=f"{sensor}_ltao") - lim.sel(system=f"{sensor}_single"))
+        gain = float(lim.sel(system=f"{sensor}_ltao") - lim.sel(system=single[sensor]))
         assert 2.5 * np.log10(np.sqrt(6)) - 0.01 < gain < 2.5 * np.log10(6) + 0.01

@@ -491,6 +491,7 @@ def plot_prediction(
 LTAO_STYLE = {
     "sh_single": ("tab:green", "-", "SH, 1 LGS"),
     "pwfs_single": ("tab:red", "-", "PWFS, 1 LGS"),
+    "pwfs_single_slopes": ("tab:red", ":", "PWFS, 1 LGS, slopes (the GLS route)"),
     "sh_ltao": ("tab:cyan", "-", "6 SH + 6 LGS (GLS)"),
     "pwfs_ltao": ("black", "-", "6 PWFS + 6 LGS (GLS)"),
     "pwfs_ltao_subelectron": ("black", "--", "6 PWFS + 6 LGS, sub-electron RON"),

@@ -37,6 +37,7 @@ log = logging.getLogger(__name__)
 SYSTEMS = (
     "sh_single",
     "pwfs_single",
+    "pwfs_single_slopes",
     "sh_ltao",
     "pwfs_ltao",
     "ingot_ltao",

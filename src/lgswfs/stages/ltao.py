@@ -3,13 +3,19 @@ combination of an asterism (:mod:`lgswfs.stages.asterism`), propagated through t
 least-squares reconstructor as the single sensor; a RON sweep; a sub-electron pyramid; the ideal
 "Ingot" (a pyramid that sees a non-elongated 1″ spot from every LGS).
 
-Both sensors are combined in slope space: the SH's interaction matrix is in centroids; the
-pyramid's is S·D_I, with S the local model's slopes operator (unit response to a pixel's own
-tilt) and D_I its reduced-intensity matrix. The pyramid's single-sensor noise stays that of the
-sensitivity stage (reduced intensity, which keeps more information than the slopes: 0.4 mag at
-40 m); its LTAO and Ingot noises are that × the ratio GLS / single of the slopes route. Per-frame noise for N_ph photons and a RON σ:
-σ²(N_ph, σ) = V_RON σ² / N_ph² + V_γ / N_ph, V = Σ over the controlled modes of (D⁺ C D⁺ᵀ)_ii for
-the 2 × 2 block covariances C (RON: σ = 1, N_ph = 1; photon: N_ph = 1).
+Both sensors are combined in slope space, as in paper App. C: the SH's interaction matrix is in
+centroids; the pyramid's is S·D_I, with S the local model's slopes operator (unit response to a
+pixel's own tilt) and D_I its reduced-intensity matrix. The single pyramid stays the sensitivity
+stage's (reduced intensity, validated by the loops); ``pwfs_single_slopes`` is the same sensor in
+the slopes route of its GLS, which keeps less information (0.4 mag at 40 m with the stand-in
+profile). Scaling the GLS result by the single sensor's intensity/slopes ratio is not done: that
+ratio depends on the spot (0.61–0.66 with the stand-in profile, 0.11 with a double-peaked one,
+whose slope gains vanish at the focus), so it does not carry over to the GLS combination or to the
+Ingot's round spot.
+
+Per-frame noise for N_ph photons and a RON σ: σ²(N_ph, σ) = V_RON σ² / N_ph² + V_γ / N_ph,
+V = Σ over the controlled modes of (D⁺ C D⁺ᵀ)_ii for the 2 × 2 block covariances C (RON: σ = 1,
+N_ph = 1; photon: N_ph = 1).
 """
 
 from __future__ import annotations
@@ -48,16 +54,10 @@ def systems(
     round_lgs = asterism.round_spot(lgs_from_config(cfg["pyramid"]["lgs"], cfg["diameter_m"]))
     r_ron, r_ph = asterism.pyramid_covariances(cfg["pyramid"], round_lgs)
     n = pw_asterism.sizes["lgs"]
-    # the pyramid's validated single-sensor noise is in intensity space (the sensitivity stage);
-    # the slopes route gives the GLS gain, applied to it as a ratio per noise type
-    single_i = single["pwfs_lgs"]
-    single_s = block_noise_sums(
-        D_pw, pw_sensitivity["slope_cov_ron"].values, pw_sensitivity["slope_cov_photon"].values
-    )
+    fraction = single["pwfs_lgs"][2]  # the slopes are formed from the same pixels
 
     def pyramid(ron_blocks: np.ndarray, photon_blocks: np.ndarray) -> tuple[float, float, float]:
-        v = block_noise_sums(D_pw, ron_blocks, photon_blocks)
-        return (single_i[0] * v[0] / single_s[0], single_i[1] * v[1] / single_s[1], single_i[2])
+        return (*block_noise_sums(D_pw, ron_blocks, photon_blocks), fraction)
 
     sh_ltao = block_noise_sums(
         D_sh, sh_asterism["gls_cov_ron"].values, sh_asterism["gls_cov_photon"].values
@@ -65,7 +65,10 @@ def systems(
     return {
         "sh_single": single["sh_lgs"],
         "sh_ltao": (*sh_ltao, 1.0),
-        "pwfs_single": single_i,
+        "pwfs_single": single["pwfs_lgs"],
+        "pwfs_single_slopes": pyramid(
+            pw_sensitivity["slope_cov_ron"].values, pw_sensitivity["slope_cov_photon"].values
+        ),
         "pwfs_ltao": pyramid(
             pw_asterism["gls_cov_ron"].values, pw_asterism["gls_cov_photon"].values
         ),
