@@ -106,3 +106,37 @@ def test_ltao_claims_from_a_synthetic_dataset():
     # an LTAO dataset on another telescope is not taken for the paper's 40 m
     ds12 = claims.table(CFG, {"ltao": ltao.assign_attrs(diameter_m=12.0)})
     assert str(ds12["verdict"].sel(claim="sec3.3.sh_ltao_gain").values) == "not computed"
+
+
+def test_study_range_only_beside_a_computed_claim():
+    """The conclusions study's range is reported for the main conclusions, not for a claim the
+    configuration could not compute."""
+    study = xr.Dataset(
+        {
+            "ltao_sh_minus_pwfs": ("variant", [-1.2, -0.9]),
+            "scao_pwfs_minus_sh": ("variant", [0.8, 1.3]),
+        },
+        coords={"weighting_fwhm_arcsec": ("variant", [0.5, np.nan])},
+    )
+    systems = [
+        "sh_single",
+        "pwfs_single",
+        "sh_ltao",
+        "pwfs_ltao",
+        "ingot_ltao",
+        "pwfs_ltao_subelectron",
+    ]
+    ltao = xr.Dataset(
+        {"limiting_magnitude": ("system", [8.0, 9.0, 11.0, 12.0, 13.0, 12.5])},
+        coords={"system": systems},
+        attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": 0.0, "ron_crossing_note": ""},
+    )
+    ds = claims.table(CFG, {"conclusions": study, "ltao": ltao})
+    row = ds.sel(claim="abstract.ltao_sh_minus_pwfs")
+    assert (float(row["study_low"]), float(row["study_high"])) == (-1.2, -0.9)
+    assert str(row["study_verdict"].values) == "agrees in 0 of 2 configurations"
+    # no 40 m prediction system: not computed, and no range beside it
+    assert np.isnan(ds["study_low"].sel(claim="abstract.scao_40m_pwfs_minus_sh"))
+    assert "fewer than two SH weighting widths" in str(
+        ds["note"].sel(claim="sec2.3.wcog_wider_more_ron").values
+    )

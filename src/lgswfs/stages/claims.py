@@ -763,7 +763,7 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
             value, sem, v, note = np.nan, np.nan, "not computed", str(err)
         lo = hi = np.nan
         study_verdict = ""
-        if cl.id in STUDY_ROWS and "conclusions" in datasets:
+        if cl.id in STUDY_ROWS and "conclusions" in datasets and v != "not computed":
             y = datasets["conclusions"][STUDY_ROWS[cl.id]].values
             lo, hi = float(np.nanmin(y)), float(np.nanmax(y))
             n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
