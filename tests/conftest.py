@@ -45,3 +45,32 @@ def top_hat_lgs(diameter: float, position_angle_deg: float = -90.0):
         "launch": {"position_angle_deg": position_angle_deg, "radius_fraction": 1.0},
     }
     return from_config(cfg, diameter)
+
+
+def small_config(**sections):
+    """The validated configuration of a 4 m telescope (8 × 8 subapertures, 40 modes, 4 pupil
+    samples per subaperture) with an SH and a pyramid named ``4m``; ``sections`` are added."""
+    from lgswfs.config import validate_config
+
+    return validate_config(
+        {
+            "telescopes": {
+                "4m": {
+                    "diameter_m": 4.0,
+                    "n_subapertures": 8,
+                    "n_modes": 40,
+                    "pixels_per_subaperture": 4,
+                }
+            },
+            "shack_hartmann": {
+                "4m": {
+                    "telescope": "4m",
+                    "n_subapertures": 8,
+                    "pixel_scale_arcsec": 0.5,
+                    "fov_arcsec": 4.0,
+                }
+            },
+            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
+            **sections,
+        }
+    )

@@ -4,34 +4,23 @@ real layer elongates the spots and the combination is worse than that."""
 
 import numpy as np
 import pytest
+from conftest import small_config
 
-from lgswfs.config import pyramid_slice, shack_hartmann_slice, validate_config
+from lgswfs.config import pyramid_slice, shack_hartmann_slice
 from lgswfs.stages import asterism
 
 
 def config(fwhm_km):
-    return validate_config(
-        {
-            "telescopes": {"4m": {"diameter_m": 4.0, "n_subapertures": 8, "n_modes": 40}},
-            "shack_hartmann": {
-                "4m": {
-                    "telescope": "4m",
-                    "n_subapertures": 8,
-                    "pixel_scale_arcsec": 0.5,
-                    "fov_arcsec": 4.0,
-                }
-            },
-            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
-            "lgs": {
-                "sodium_profile": {
-                    "kind": "gaussian",
-                    "altitude_km": 90.0,
-                    "fwhm_km": fwhm_km,
-                    "n_altitudes": 5,
-                }
-            },
-            "ltao": {"n_lgs": 6, "shack_hartmann": "4m", "pyramid": "4m"},
-        }
+    return small_config(
+        lgs={
+            "sodium_profile": {
+                "kind": "gaussian",
+                "altitude_km": 90.0,
+                "fwhm_km": fwhm_km,
+                "n_altitudes": 5,
+            }
+        },
+        ltao={"n_lgs": 6, "shack_hartmann": "4m", "pyramid": "4m"},
     )
 
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from conftest import small_config
 
 from lgswfs.closed_loop import ClosedLoop, Convergence
 from lgswfs.control import Integrator
@@ -106,35 +107,14 @@ def test_unstable_or_wrong_sign_loop_is_reported_as_diverged(gain, sign):
 def test_pyramid_lgs_system_through_the_stages():
     """A 4 m, 8 × 8 pyramid with the LGS: the noiseless loop corrects most of the screen, a
     faint star adds noise, the dataset is complete."""
-    from lgswfs.config import closed_loop_slice, telescope_slice, validate_config
+    from lgswfs.config import closed_loop_slice, telescope_slice
     from lgswfs.stages import closed_loop as cl
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pyramid as pyramid_stage
 
-    cfg = validate_config(
-        {
-            "telescopes": {
-                "4m": {
-                    "diameter_m": 4.0,
-                    "n_subapertures": 8,
-                    "n_modes": 40,
-                    "pixels_per_subaperture": 4,
-                }
-            },
-            "shack_hartmann": {
-                "4m": {
-                    "telescope": "4m",
-                    "n_subapertures": 8,
-                    "pixel_scale_arcsec": 0.5,
-                    "fov_arcsec": 4.0,
-                }
-            },
-            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
-            "lgs": {"n_samples": 200},
-            "closed_loop": {
-                "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
-            },
-        }
+    cfg = small_config(
+        lgs={"n_samples": 200},
+        closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
     )
     c = closed_loop_slice(cfg, "4m")
     modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
@@ -166,33 +146,14 @@ def test_bootstrap_hands_a_fitted_mirror_to_the_sensor():
 def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
     """σ²_fit from the Gram route equals a dense least-squares fit of the mode maps, and a
     screen made of the modes is fitted exactly."""
-    from lgswfs.config import closed_loop_slice, telescope_slice, validate_config
+    from lgswfs.config import closed_loop_slice, telescope_slice
     from lgswfs.stages import closed_loop as cl
     from lgswfs.stages import modes as modes_stage
 
-    cfg = validate_config(
-        {
-            "telescopes": {
-                "4m": {
-                    "diameter_m": 4.0,
-                    "n_subapertures": 8,
-                    "n_modes": 40,
-                    "pixels_per_subaperture": 4,
-                }
-            },
-            "shack_hartmann": {
-                "4m": {
-                    "telescope": "4m",
-                    "n_subapertures": 8,
-                    "pixel_scale_arcsec": 0.5,
-                    "fov_arcsec": 4.0,
-                }
-            },
-            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
-            "closed_loop": {
-                "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
-                "fit_alias_runs": 2,
-            },
+    cfg = small_config(
+        closed_loop={
+            "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
+            "fit_alias_runs": 2,
         }
     )
     c = closed_loop_slice(cfg, "4m")

@@ -6,46 +6,36 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import small_config
 
-from lgswfs.config import ConfigError, pyramid_slice, validate_config
+from lgswfs.config import ConfigError, pyramid_slice
 from lgswfs.stages import conclusions
 
 
 def _config(study: dict) -> dict:
-    return validate_config(
-        {
-            "telescopes": {
-                "4m": {
-                    "diameter_m": 4.0,
-                    "n_subapertures": 8,
-                    "n_modes": 40,
-                    "pixels_per_subaperture": 4,
-                }
+    return small_config(
+        shack_hartmann={
+            "4m": {
+                "telescope": "4m",
+                "n_subapertures": 8,
+                "pixel_scale_arcsec": 0.5,
+                "fov_arcsec": 4.0,
             },
-            "shack_hartmann": {
-                "4m": {
-                    "telescope": "4m",
-                    "n_subapertures": 8,
-                    "pixel_scale_arcsec": 0.5,
-                    "fov_arcsec": 4.0,
-                },
-                "4m_image": {
-                    "telescope": "4m",
-                    "n_subapertures": 8,
-                    "pixel_scale_arcsec": 0.5,
-                    "fov_arcsec": 4.0,
-                    "weighting": {"kind": "image"},
-                },
+            "4m_image": {
+                "telescope": "4m",
+                "n_subapertures": 8,
+                "pixel_scale_arcsec": 0.5,
+                "fov_arcsec": 4.0,
+                "weighting": {"kind": "image"},
             },
-            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
-            "lgs": {"n_samples": 200},
-            "closed_loop": {"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
-            "predictions": {
-                "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m", "fit_alias_from": "4m"}}
-            },
-            "ltao": {"shack_hartmann": "4m", "pyramid": "4m", "prediction": "4m"},
-            "conclusions_study": study,
-        }
+        },
+        lgs={"n_samples": 200},
+        closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
+        predictions={
+            "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m", "fit_alias_from": "4m"}}
+        },
+        ltao={"shack_hartmann": "4m", "pyramid": "4m", "prediction": "4m"},
+        conclusions_study=study,
     )
 
 
