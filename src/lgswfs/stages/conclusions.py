@@ -154,12 +154,21 @@ def run(
     sums = ltao.systems(lt, pred, calib, pw_sens, sh_ast, pw_ast)
     lt_ds = ltao.curves(lt, sums, float(fit_alias_ds["fit_alias"]))
     table = asterism.signal_variances_table([sh_ast, pw_ast])
-    return _variant_dataset(cfg["variant"], lt_ds, table, cfg["change"])
+    change = cfg["change"]
+    return _variant_dataset(
+        lt_ds,
+        table,
+        variant=cfg["variant"],
+        variant_kind="weighting" if "weighting_fwhm_arcsec" in change else "sodium_profile",
+        weighting_fwhm_arcsec=float(change.get("weighting_fwhm_arcsec", np.nan)),
+        change=_describe(change),
+    )
 
 
-def _variant_dataset(
-    name: str, lt_ds: xr.Dataset, table: xr.Dataset, change: Mapping[str, Any]
-) -> xr.Dataset:
+def _variant_dataset(lt_ds: xr.Dataset, table: xr.Dataset, **attrs: Any) -> xr.Dataset:
+    """The limiting magnitudes and noise sums of the fig_CL_LTAO systems and the
+    tab_SignalVariances of one configuration; ``attrs``: ``variant``, ``variant_kind``,
+    ``weighting_fwhm_arcsec`` (NaN: not changed) and ``change`` (its description)."""
     sel = {"system": list(SYSTEMS)}
     return xr.Dataset(
         {
@@ -192,12 +201,7 @@ def _variant_dataset(
                 {"units": "1", "long_name": "sensor"},
             ),
         },
-        attrs={
-            "variant": name,
-            "variant_kind": "weighting" if "weighting_fwhm_arcsec" in change else "sodium_profile",
-            "weighting_fwhm_arcsec": float(change.get("weighting_fwhm_arcsec", np.nan)),
-            "change": _describe(change),
-        },
+        attrs=attrs,
     )
 
 
@@ -229,103 +233,48 @@ def study(
     baseline_fwhm : float or None
         FWHM (arcsec) of the baseline SH weighting's Gaussian; None if it has none.
     """
-    names = ["baseline", *runs]
-
-    def stack(v: str) -> np.ndarray:
-        base = baseline_ltao[v].sel(system=list(SYSTEMS)).values
-        return np.vstack([base, *[r[v].values for r in runs.values()]])
-
-    lim = stack("limiting_magnitude")
-    lim_base = lim[0]
-    ron = np.vstack(
-        [
-            baseline_table["ron"].values,
-            *[r["normalised_variance_ron"].values for r in runs.values()],
-        ]
+    base = _variant_dataset(
+        baseline_ltao,
+        baseline_table,
+        variant="baseline",
+        variant_kind="baseline",
+        weighting_fwhm_arcsec=np.nan if baseline_fwhm is None else float(baseline_fwhm),
+        change=baseline_label,
     )
-    ph = np.vstack(
-        [
-            baseline_table["photon"].values,
-            *[r["normalised_variance_photon"].values for r in runs.values()],
-        ]
-    )
-    kind = ["baseline"] + [r.attrs["variant_kind"] for r in runs.values()]
-    sys_index = {s: i for i, s in enumerate(SYSTEMS)}
-    data: dict[str, Any] = {
-        "limiting_magnitude": (
-            ("variant", "system"),
-            lim,
-            {"units": "mag", "long_name": "limiting magnitude (photon + RON)"},
+    parts = [base, *runs.values()]
+    per_variant = {  # the variants' attributes become coordinates along "variant"
+        "variant": ("configuration variant", "1", object),
+        "weighting_fwhm_arcsec": (
+            "FWHM of the SH weighting's Gaussian (NaN: that of the baseline)",
+            "arcsec",
+            float,
         ),
-        **{v: (("variant", "system"), stack(v), baseline_ltao[v].attrs) for v in NOISE_SUMS},
-        "normalised_variance_ron": (
-            ("variant", "sensor"),
-            ron,
-            {"units": "1", "long_name": "tab_SignalVariances, RON"},
-        ),
-        "normalised_variance_photon": (
-            ("variant", "sensor"),
-            ph,
-            {"units": "1", "long_name": "tab_SignalVariances, photon noise"},
-        ),
+        "variant_kind": ("what the variant changes", "1", object),
+        "description": ("the variant's change", "1", object),
     }
+    source = {"description": "change"}
+    ds = xr.concat(parts, dim="variant", combine_attrs="override")
+    ds = ds.assign_coords(
+        {
+            name: (
+                "variant",
+                np.array([p.attrs[source.get(name, name)] for p in parts], dtype=dtype),
+                {"units": units, "long_name": long_name},
+            )
+            for name, (long_name, units, dtype) in per_variant.items()
+        }
+    )
+    lim = ds["limiting_magnitude"]
     for c, (a, b, paper, label) in CONCLUSIONS.items():
-        data[c] = (
-            ("variant",),
-            lim[:, sys_index[a]] - lim[:, sys_index[b]],
-            {"units": "mag", "long_name": label, "paper_value": paper},
+        ds[c] = (lim.sel(system=a) - lim.sel(system=b)).assign_attrs(
+            units="mag", long_name=label, paper_value=paper
         )
     # the single-sensor limiting magnitudes of the baseline must be fig_CL_40m's
     single = baseline_prediction["limiting_magnitude"].sel(case=["sh_lgs", "pwfs_lgs"]).values
-    if not np.allclose(single, lim_base[:2], atol=1e-9):
+    if not np.allclose(single, base["limiting_magnitude"].values[:2], atol=1e-9):
         raise ValueError("fig_CL_LTAO's single-sensor limiting magnitudes differ from fig_CL_40m's")
-    return xr.Dataset(
-        data,
-        coords={
-            "variant": (
-                "variant",
-                np.array(names, dtype=object),
-                {"units": "1", "long_name": "configuration variant"},
-            ),
-            "weighting_fwhm_arcsec": (
-                "variant",
-                np.array(
-                    [
-                        np.nan if baseline_fwhm is None else baseline_fwhm,
-                        *[r.attrs.get("weighting_fwhm_arcsec", np.nan) for r in runs.values()],
-                    ],
-                    dtype=float,
-                ),
-                {
-                    "units": "arcsec",
-                    "long_name": "FWHM of the SH weighting's Gaussian (NaN: that of the baseline)",
-                },
-            ),
-            "variant_kind": (
-                "variant",
-                np.array(kind, dtype=object),
-                {"units": "1", "long_name": "what the variant changes"},
-            ),
-            "description": (
-                "variant",
-                np.array(
-                    [baseline_label, *[r.attrs["change"] for r in runs.values()]], dtype=object
-                ),
-                {"units": "1", "long_name": "the variant's change"},
-            ),
-            "system": (
-                "system",
-                np.array(SYSTEMS, dtype=object),
-                {"units": "1", "long_name": "system of fig_CL_LTAO"},
-            ),
-            "sensor": (
-                "sensor",
-                baseline_table["sensor"].values,
-                {"units": "1", "long_name": "sensor"},
-            ),
-        },
-        attrs={"diameter_m": float(baseline_ltao.attrs["diameter_m"])},
-    )
+    ds.attrs = {"diameter_m": float(baseline_ltao.attrs["diameter_m"])}
+    return ds
 
 
 def profile_curves(profiles: Mapping[str, Mapping[str, Any]], n: int = 400) -> dict[str, tuple]:
