@@ -23,7 +23,7 @@ with logged(snakemake.log[0], "claims") as log:
         ds.attrs["n_differ"],
         ds.attrs["n_not_computed"],
     )
-    claims.to_csv(ds, snakemake.output.csv)
+    ds.to_dataframe().to_csv(snakemake.output.csv)  # one row per claim, its id first
     write_dataset(
         ds,
         snakemake.output.nc,

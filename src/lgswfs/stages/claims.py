@@ -90,6 +90,16 @@ class Inputs:
             raise NotComputedError(f"{key} was not computed in this configuration")
         return self.datasets[key]
 
+    def on_telescope(self, key: str, diameter: float) -> xr.Dataset:
+        """The dataset ``key``, which must be of a ``diameter`` m telescope (attribute
+        ``diameter_m``)."""
+        ds = self.get(key)
+        if abs(ds.attrs["diameter_m"] - diameter) > 1e-6:
+            raise NotComputedError(
+                f"{key} is on a {ds.attrs['diameter_m']:g} m telescope, not {diameter:g} m"
+            )
+        return ds
+
     def named(self, kind: str, diameter: float) -> str:
         """The name of the configured ``kind`` (``closed_loop``, ``predictions``,
         ``sensitivity``) system on a telescope of ``diameter`` m."""
@@ -119,31 +129,30 @@ def _limit(ds: xr.Dataset, variable: str, threshold: float) -> float:
     return limiting_magnitude(ds["magnitude"].values, s, threshold)
 
 
-def _cl_limit(inp: Inputs, d: float, case: str, variable: str = "model_strehl") -> float:
-    """Limiting magnitude of a closed-loop system's curve: the model's (``model_strehl``,
+def _cl_limit(
+    inp: Inputs,
+    d: float,
+    case: str,
+    variable: str = "model_strehl",
+    fraction: float | None = None,
+) -> float:
+    """Magnitude where a closed-loop system's curve falls to ``fraction`` (default: the
+    limiting fraction) of its noise-free value: the model's (``model_strehl``,
     ``model_strehl_photon``) against exp(−σ²_fit+alias), the E2E (``e2e_strehl``) and the model
     with the loop's own noiseless level (``model_strehl_own_noiseless``) against that level."""
     ds = inp.get(f"closed_loop/{inp.named('closed_loop', d)}/{case}")
     own = variable in ("e2e_strehl", "model_strehl_own_noiseless")
     noise_free = ds.attrs["noiseless_residual" if own else "fit_alias"]
-    return _limit(ds, variable, inp.cfg["limiting_fraction"] * np.exp(-noise_free))
+    f = inp.cfg["limiting_fraction"] if fraction is None else fraction
+    return _limit(ds, variable, f * np.exp(-noise_free))
 
 
 def _prediction(inp: Inputs, d: float) -> xr.Dataset:
     return inp.get(f"prediction/{inp.named('predictions', d)}")
 
 
-def _ltao(inp: Inputs, d: float) -> xr.Dataset:
-    ds = inp.get("ltao")
-    if abs(ds.attrs["diameter_m"] - d) > 1e-6:
-        raise NotComputedError(
-            f"the LTAO systems are on a {ds.attrs['diameter_m']:g} m telescope, not {d:g} m"
-        )
-    return ds
-
-
 def _ltao_lim(inp: Inputs, system: str, d: float = 40.0) -> float:
-    return float(_ltao(inp, d)["limiting_magnitude"].sel(system=system))
+    return float(inp.on_telescope("ltao", d)["limiting_magnitude"].sel(system=system))
 
 
 def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
@@ -151,27 +160,23 @@ def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
     return float(inp.get("ratios")[variable].sel(telescope=name)), 0.0, ""
 
 
-def _mean_sensitivity(ds: xr.Dataset, variable: str, n: int) -> float:
-    """Mean sensitivity over modes 4 … n (tip, tilt and focus are left to the NGS loop)."""
-    return float(ds[variable].values[3:n].mean())
+def _mean_ratio(a: xr.Dataset, b: xr.Dataset, variable: str) -> tuple[float, float, str]:
+    """Mean ``variable`` of ``a`` over that of ``b``, over their common modes 4 … n (tip, tilt
+    and focus are left to the NGS loop)."""
+    n = min(a.sizes["mode"], b.sizes["mode"])
+    r = float(a[variable].values[3:n].mean() / b[variable].values[3:n].mean())
+    return r, 0.0, f"mean over modes 4–{n}"
 
 
 def _sensitivity_trend(inp: Inputs, family: str) -> tuple[float, float, str]:
-    small = inp.get(f"sensitivity/{family}/{inp.named('sensitivity', 8.0)}")
     big = inp.get(f"sensitivity/{family}/{inp.named('sensitivity', 40.0)}")
-    n = min(small.sizes["mode"], big.sizes["mode"])
-    r = _mean_sensitivity(big, "s_ron", n) / _mean_sensitivity(small, "s_ron", n)
-    return r, 0.0, f"mean over modes 4–{n}"
+    small = inp.get(f"sensitivity/{family}/{inp.named('sensitivity', 8.0)}")
+    return _mean_ratio(big, small, "s_ron")
 
 
 def _harmoni(inp: Inputs, variable: str) -> tuple[float, float, str]:
     h, ref = inp.get("sensitivity/sh/harmoni"), inp.get("sensitivity/sh/harmoni_reference")
-    n = min(h.sizes["mode"], ref.sizes["mode"])
-    return (
-        _mean_sensitivity(h, variable, n) / _mean_sensitivity(ref, variable, n),
-        0.0,
-        f"mean over modes 4–{n}",
-    )
+    return _mean_ratio(h, ref, variable)
 
 
 def _delta_e2e(inp: Inputs) -> tuple[float, float]:
@@ -186,10 +191,21 @@ def _delta_e2e(inp: Inputs) -> tuple[float, float]:
     return float((w * d[ok]).sum() / w.sum()), float(1 / np.sqrt(w.sum()))
 
 
+def _strehl(ds: xr.Dataset, variable: str) -> tuple[float, float]:
+    """exp(−σ²) of a mean residual variable and its standard error (``<variable>_sem``)."""
+    sr = float(np.exp(-ds[variable]))
+    return sr, sr * float(ds[f"{variable}_sem"])
+
+
+def _delta_over_model(inp: Inputs) -> tuple[float, float, str]:
+    delta, sem = _delta_e2e(inp)
+    model = float(inp.get("noise_propagation").attrs["delta_model"])
+    return delta / model, sem / model, ""
+
+
 def _fit_alias_strehl(inp: Inputs, d: float) -> tuple[float, float, str]:
     ds = inp.get(f"fit_alias/{inp.named('closed_loop', d)}")
-    sr = float(np.exp(-ds["fit_alias"]))
-    return sr, sr * float(ds["fit_alias_sem"]), f"σ²_fit+alias = {float(ds['fit_alias']):.3f} rad²"
+    return *_strehl(ds, "fit_alias"), f"σ²_fit+alias = {float(ds['fit_alias']):.3f} rad²"
 
 
 def _e2e_drop(inp: Inputs, d: float) -> tuple[float, float, str]:
@@ -230,26 +246,17 @@ def _ltao_diff(inp: Inputs, a: str, b: str) -> tuple[float, float, str]:
 
 
 def _crossing(inp: Inputs) -> tuple[float, float, str]:
-    ds = _ltao(inp, 40.0)
+    ds = inp.on_telescope("ltao", 40.0)
     return float(ds.attrs["ron_pwfs_overtakes_sh"]), 0.0, str(ds.attrs.get("ron_crossing_note", ""))
 
 
-def _asterism(inp: Inputs, family: str, d: float) -> xr.Dataset:
-    ds = inp.get(f"asterism/{family}")
-    if abs(ds.attrs["diameter_m"] - d) > 1e-6:
-        raise NotComputedError(
-            f"the asterism is on a {ds.attrs['diameter_m']:g} m telescope, not {d:g} m"
-        )
-    return ds
-
-
 def _table2(inp: Inputs, family: str, noise: str) -> tuple[float, float, str]:
-    ds = _asterism(inp, family, 40.0)
+    ds = inp.on_telescope(f"asterism/{family}", 40.0)
     return float(ds.attrs[f"ratio_{noise}"]), 0.0, ""
 
 
 def _gls_fraction_below(inp: Inputs, family: str, noise: str) -> tuple[float, float, str]:
-    ds = _asterism(inp, family, 40.0)
+    ds = inp.on_telescope(f"asterism/{family}", 40.0)
     v = np.concatenate([ds[f"normalised_var_{a}_{noise}"].values for a in "xy"])
     r = np.hypot(ds["subaperture_x"].values, ds["subaperture_y"].values)
     inner = np.concatenate([r < ds.attrs["diameter_m"] / 4] * 2)
@@ -262,18 +269,10 @@ def _gls_fraction_below(inp: Inputs, family: str, noise: str) -> tuple[float, fl
 
 def _fitting_strehl(inp: Inputs, d: float) -> tuple[float, float, str]:
     ds = inp.get(f"fitting/{inp.named('closed_loop', d)}")
-    sr = float(np.exp(-ds["fitting"]))
     return (
-        sr,
-        sr * float(ds["fitting_sem"]),
+        *_strehl(ds, "fitting"),
         f"σ²_fit = {float(ds['fitting']):.3f} rad², {ds.attrs['n_modes']} modes",
     )
-
-
-def _knee(inp: Inputs, d: float, case: str, fraction: float) -> float:
-    """Magnitude where a closed-loop system's model SR falls to ``fraction`` of its noise-free value."""
-    ds = inp.get(f"closed_loop/{inp.named('closed_loop', d)}/{case}")
-    return _limit(ds, "model_strehl", fraction * np.exp(-ds.attrs["fit_alias"]))
 
 
 def _weighting_trend(inp: Inputs, variable: str) -> tuple[float, float, str]:
@@ -522,11 +521,7 @@ def _claims() -> list[Claim]:
         "good agreement (1)",
         (1.0, 1.0, "equal within 3 standard errors of the measurement"),
         "1",
-        lambda i: (
-            _delta_e2e(i)[0] / float(i.get("noise_propagation").attrs["delta_model"]),
-            _delta_e2e(i)[1] / float(i.get("noise_propagation").attrs["delta_model"]),
-            "",
-        ),
+        _delta_over_model,
     )
     add(
         "sec3.1.ngs_8m_limit",
@@ -536,7 +531,11 @@ def _claims() -> list[Claim]:
         "up to 12",
         _approx(12.0, 0.5, "up to magnitude 12"),
         "mag",
-        lambda i: (_knee(i, 8.0, "pwfs_ngs", 0.9), 0.0, "a 10 % loss taken as significant"),
+        lambda i: (
+            _cl_limit(i, 8.0, "pwfs_ngs", fraction=0.9),
+            0.0,
+            "a 10 % loss taken as significant",
+        ),
     )
     add(
         "sec3.1.ngs_size_independent",
@@ -825,8 +824,3 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
             "n_not_computed": sum(r[3] == "not computed" for r in rows),
         },
     )
-
-
-def to_csv(ds: xr.Dataset, path: str) -> None:
-    """Write the claims table as CSV, one row per claim (the claim id first)."""
-    ds.to_dataframe().to_csv(path)
