@@ -313,6 +313,34 @@ def run(
     return _result_dataset(res, attrs)
 
 
+def _over_screens(values: np.ndarray, name: str, what: str) -> dict[str, tuple]:
+    """Dataset variables ``name`` and ``name_sem``: the mean of per-screen residual variances
+    (rad²) and its standard error over the screens."""
+    return {
+        name: (
+            (),
+            float(values.mean()),
+            {"units": "rad2", "long_name": f"{what}: mean over the screens"},
+        ),
+        f"{name}_sem": (
+            (),
+            float(values.std(ddof=1) / np.sqrt(values.size)),
+            {"units": "rad2", "long_name": f"standard error of {what} over the screens"},
+        ),
+    }
+
+
+def _screen_coords(n: int) -> dict[str, tuple]:
+    """The ``run`` coordinate of screens 1 … n."""
+    return {
+        "run": (
+            "run",
+            np.arange(1, n + 1, dtype=np.int32),
+            {"units": "1", "long_name": "screen index"},
+        )
+    }
+
+
 def fit_alias(
     cfg: Mapping[str, Any],
     modes_ds: xr.Dataset,
@@ -355,27 +383,9 @@ def fit_alias(
                 {"units": "rad2", "long_name": "its standard error over frames"},
             ),
             "n_frames": (run_dim, frames, {"units": "1", "long_name": "frames run"}),
-            "fit_alias": (
-                (),
-                float(means.mean()),
-                {"units": "rad2", "long_name": "sigma^2_fit+alias: mean over the runs"},
-            ),
-            "fit_alias_sem": (
-                (),
-                float(means.std(ddof=1) / np.sqrt(n)),
-                {
-                    "units": "rad2",
-                    "long_name": "standard error of sigma^2_fit+alias over the screens",
-                },
-            ),
+            **_over_screens(means, "fit_alias", "sigma^2_fit+alias"),
         },
-        coords={
-            "run": (
-                "run",
-                np.arange(1, n + 1, dtype=np.int32),
-                {"units": "1", "long_name": "screen index"},
-            )
-        },
+        coords=_screen_coords(n),
         attrs={
             "system": cfg["system"],
             "diameter_m": float(modes_ds.attrs["diameter_m"]),
@@ -611,24 +621,9 @@ def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
                     "long_name": "fitting residual variance on the pupil (piston removed)",
                 },
             ),
-            "fitting": (
-                (),
-                float(fit.mean()),
-                {"units": "rad2", "long_name": "sigma^2_fit: mean over the screens"},
-            ),
-            "fitting_sem": (
-                (),
-                float(fit.std(ddof=1) / np.sqrt(n)),
-                {"units": "rad2", "long_name": "standard error of sigma^2_fit over the screens"},
-            ),
+            **_over_screens(fit, "fitting", "sigma^2_fit"),
         },
-        coords={
-            "run": (
-                "run",
-                np.arange(1, n + 1, dtype=np.int32),
-                {"units": "1", "long_name": "screen index"},
-            )
-        },
+        coords=_screen_coords(n),
         attrs={
             "system": cfg["system"],
             "diameter_m": float(modes_ds.attrs["diameter_m"]),
