@@ -82,7 +82,9 @@ def test_sensitivity_ratios_are_read_by_diameter():
     )
 
 
-def test_ltao_claims_from_a_synthetic_dataset():
+def _ltao(limits: list[float], ron_crossing: float) -> xr.Dataset:
+    """A 40 m fig_CL_LTAO dataset with the given limiting magnitudes of single SH, single PWFS,
+    SH LTAO, PWFS LTAO, Ingot and sub-electron PWFS LTAO."""
     systems = [
         "sh_single",
         "pwfs_single",
@@ -91,11 +93,15 @@ def test_ltao_claims_from_a_synthetic_dataset():
         "ingot_ltao",
         "pwfs_ltao_subelectron",
     ]
-    ltao = xr.Dataset(
-        {"limiting_magnitude": ("system", [8.0, 9.0, 12.4, 12.1, 13.4, 12.35])},
+    return xr.Dataset(
+        {"limiting_magnitude": ("system", limits)},
         coords={"system": systems},
-        attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": 7.2, "ron_crossing_note": ""},
+        attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": ron_crossing, "ron_crossing_note": ""},
     )
+
+
+def test_ltao_claims_from_a_synthetic_dataset():
+    ltao = _ltao([8.0, 9.0, 12.4, 12.1, 13.4, 12.35], ron_crossing=7.2)
     ds = claims.table(CFG, {"ltao": ltao})
     c = ds["computed"]
     assert float(c.sel(claim="sec3.3.sh_ltao_gain")) == pytest.approx(4.4)
@@ -120,19 +126,7 @@ def test_study_range_only_beside_a_computed_claim():
         },
         coords={"weighting_fwhm_arcsec": ("variant", [0.5, np.nan])},
     )
-    systems = [
-        "sh_single",
-        "pwfs_single",
-        "sh_ltao",
-        "pwfs_ltao",
-        "ingot_ltao",
-        "pwfs_ltao_subelectron",
-    ]
-    ltao = xr.Dataset(
-        {"limiting_magnitude": ("system", [8.0, 9.0, 11.0, 12.0, 13.0, 12.5])},
-        coords={"system": systems},
-        attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": 0.0, "ron_crossing_note": ""},
-    )
+    ltao = _ltao([8.0, 9.0, 11.0, 12.0, 13.0, 12.5], ron_crossing=0.0)
     ds = claims.table(CFG, {"conclusions": study, "ltao": ltao})
     row = ds.sel(claim="abstract.ltao_sh_minus_pwfs")
     assert (float(row["study_low"]), float(row["study_high"])) == (-1.2, -0.9)
