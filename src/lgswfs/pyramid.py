@@ -342,6 +342,12 @@ class PyramidModel:
         Modulation points per batched FFT call (memory: batch × n_fft² × 8 bytes).
     workers : int
         Threads for scipy.fft (−1: all cores).
+    source_positions : numpy.ndarray, optional
+        An incoherent source of point samples instead of the modulation ring (unmodulated
+        sensor only): positions (x, y) on the pyramid, λ/D, shape (K, 2) …
+    source_weights : numpy.ndarray, optional
+        … and their relative intensities, shape (K,), summing to 1 (None: equal). Frames,
+        I0 and :meth:`jacobian` are then those of that source (the brute-force sum over points).
 
     Attributes
     ----------
@@ -369,6 +375,8 @@ class PyramidModel:
     valid_pixels: np.ndarray | None = field(default=None, repr=False)
     batch: int = 4
     workers: int = -1
+    source_positions: np.ndarray | None = field(default=None, repr=False)
+    source_weights: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         pyr = self.sensor
@@ -390,8 +398,14 @@ class PyramidModel:
         centring = about_pupil_centre * np.exp(1j * np.pi * k * (1 - n) / n)
         # one face of the separable pyramid: a tilt of ∓s pixels on either side of the apex
         self._face = (np.exp(-2j * np.pi * s * np.abs(u) / n) * centring).astype(np.complex64)
-        # modulation: K points of equal weight on the circle (tilt phasors, cached)
-        self._modulation = self.source_points(pyr.modulation_points())
+        # modulation: K points of equal weight on the circle (tilt phasors, cached), or the
+        # point samples of an extended incoherent source on an unmodulated pyramid
+        if self.source_positions is not None:
+            if pyr.modulation_lambda_over_d != 0:
+                raise ValueError("source points need an unmodulated Pyramid (modulation 0)")
+            self._modulation = self.source_points(self.source_positions, self.source_weights)
+        else:
+            self._modulation = self.source_points(pyr.modulation_points())
         self._buffers: dict[tuple, np.ndarray] = {}
         self._reference_fields: np.ndarray | None = None
         # detector binning: rows/columns of the output grid that belong to pupil images
@@ -528,6 +542,18 @@ class PyramidModel:
             g *= face
             g = scipy.fft.ifft(g, axis=2, workers=w, overwrite_x=True)
             yield idx, g
+
+    @property
+    def face(self) -> np.ndarray:
+        """One axis of the separable pyramid mask with its centring phasors, complex64 (n_fft,):
+        the output field is ifft(face · fft(e)) along each axis of the padded pupil field e, i.e.
+        the circular convolution of e with h = ifft(face) ⊗ ifft(face)."""
+        return self._face
+
+    def to_detector(self, intensity: np.ndarray) -> np.ndarray:
+        """Crop an output-plane intensity (n_fft, n_fft) to the pupil images and bin it to
+        detector pixels, (2N, 2N) indexed [y, x]."""
+        return self._to_detector(intensity)
 
     def _to_detector(self, intensity: np.ndarray) -> np.ndarray:
         """Crop the output grid to the pupil images and bin to detector pixels, (2N, 2N)."""
@@ -764,6 +790,8 @@ def pyramid_model(
     valid_pixels: np.ndarray | None = None,
     batch: int = 4,
     workers: int = -1,
+    source_positions: np.ndarray | None = None,
+    source_weights: np.ndarray | None = None,
 ) -> PyramidModel:
     """Build the diffractive model of a pyramid sensor with a point source at infinity.
 
@@ -782,6 +810,9 @@ def pyramid_model(
         Modulation points per batched FFT.
     workers : int
         scipy.fft threads (−1: all cores).
+    source_positions, source_weights : numpy.ndarray, optional
+        Point samples (λ/D, (K, 2)) and weights ((K,)) of an extended incoherent source seen by
+        an unmodulated sensor, instead of the modulation ring (:class:`PyramidModel`).
 
     Returns
     -------
@@ -794,6 +825,8 @@ def pyramid_model(
         valid_pixels=valid_pixels,
         batch=batch,
         workers=workers,
+        source_positions=source_positions,
+        source_weights=source_weights,
     )
 
 
