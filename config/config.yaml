@@ -158,6 +158,10 @@ studies:
     n_subapertures: 8
     n_kl: 5
     padding: 2.0                    # focal samples per λ/D: the four pupil images touch
+  pwfs_source_size:                 # fig_pwfs_source_size (DESIGN §3.4; not in the paper): exact vs fast pyramid models
+    pyramid: 8m                     # the 8 m design: 16 × 16 pixels of 0.5 m, 200 modes
+    fwhm_arcsec: [0.1, 0.2, 0.5, 1.0]   # round Gaussian sources, plus the configured LGS
+    include_lgs: true
   open_loop:                        # fig_SH_OL_16m: flat wavefront, open loop
     shack_hartmann: 16m_image
     n_realisations: 200             # §2.2

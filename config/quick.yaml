@@ -41,6 +41,7 @@ studies:
   lgs_centroiding: {shack_hartmann: 8m, n_draws: 2000}
   open_loop: {shack_hartmann: 12m_image, n_realisations: 50}
   pwfs_lgs_convergence: {sizes_lambda_over_d: [2, 3], n_kl: 2}
+  pwfs_source_size: {pyramid: 4m, fwhm_arcsec: [0.5, 1.0], convergence_modes: 5}
   single_spot:
     n_draws: 5000
     fov_lambda_over_d: [3, 6, 12, 20]

@@ -98,6 +98,14 @@ def test_modulation_beyond_the_focal_field_says_what_to_raise(paper):
     assert exc.value.key == "pyramid.8m.pupil_samples"
 
 
+def test_a_study_of_an_unknown_design_is_named(paper):
+    cfg = copy.deepcopy(paper)
+    cfg["studies"]["pwfs_source_size"]["pyramid"] = "9m"
+    with pytest.raises(ConfigError, match="unknown pyramid design '9m'") as exc:
+        validate_config(cfg)
+    assert exc.value.key == "studies.pwfs_source_size.pyramid"
+
+
 def test_missing_required_key_is_named(paper):
     cfg = copy.deepcopy(paper)
     del cfg["telescopes"]["16m"]["diameter_m"]

@@ -141,6 +141,18 @@ def check_consistency(cfg: Mapping) -> None:
             )
         except ValueError as err:
             raise ConfigError(f"pyramid.{name}.pupil_samples", str(err)) from None
+    studies = cfg.get("studies", {})
+    for study, family in (
+        ("pwfs_source_size", "pyramid"),
+        ("open_loop", "shack_hartmann"),
+        ("lgs_centroiding", "shack_hartmann"),
+    ):
+        name = studies.get(study, {}).get(family)
+        if name is not None and name not in cfg.get(family, {}):
+            raise ConfigError(
+                f"studies.{study}.{family}",
+                f"unknown {family} design '{name}' (configured: {sorted(cfg.get(family, {}))})",
+            )
     for name, sh in cfg.get("shack_hartmann", {}).items():
         key = f"shack_hartmann.{name}"
         tel = telescopes.get(sh["telescope"], {})

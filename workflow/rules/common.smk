@@ -136,6 +136,10 @@ def lgs_size_over_pixel():
     return min(sizes) if sizes else 4.0
 
 
+# the pyramid design of the exact-vs-fast model study (fig_pwfs_source_size), or None
+PWFS_SOURCE_SIZE = config["studies"]["pwfs_source_size"].get("pyramid")
+
+
 # LTAO: the designs whose asterism of LGS is combined by GLS
 LTAO = {k: config["ltao"].get(k) for k in ("shack_hartmann", "pyramid")}
 ASTERISM_DESIGNS = [d for d in LTAO.values() if d is not None] or ["(?!)"]
@@ -253,6 +257,8 @@ def all_outputs():
     if SRON_DESIGNS:
         out.append("results/figures/fig_SH_sRON.png")
     out.append("results/figures/fig_pwfs_lgs_model_convergence.png")
+    if PWFS_SOURCE_SIZE:
+        out.append("results/figures/fig_pwfs_source_size.png")
     if {"40m", "harmoni"} <= set(SH_DESIGNS) and "40m" in PWFS_DESIGNS:
         out.append("results/figures/fig_SH_HARMONI.png")
     if config["closed_loop"]["systems"]:

@@ -103,3 +103,51 @@ rule pwfs_lgs_convergence:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/pwfs_lgs_convergence.py"
+
+
+rule pwfs_source_size:
+    input:
+        modes=lambda wildcards: f"results/modes/{config['pyramid'][PWFS_SOURCE_SIZE]['telescope']}.nc",
+    output:
+        "results/studies/pwfs_source_size.nc",
+    params:
+        cfg=lambda wildcards: {
+            **pyramid_slice(config, PWFS_SOURCE_SIZE),
+            "study": config["studies"]["pwfs_source_size"],
+        },
+    log:
+        "logs/studies/pwfs_source_size.log",
+    benchmark:
+        "benchmarks/studies/pwfs_source_size.tsv"
+    threads: 2
+    resources:
+        mem_mb=8000,
+        runtime=60,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/pwfs_source_size.py"
+
+
+rule fig_pwfs_source_size:
+    input:
+        "results/studies/pwfs_source_size.nc",
+    output:
+        report(
+            "results/figures/fig_pwfs_source_size.png",
+            caption="../report/fig_pwfs_source_size.rst",
+            category="Pyramid",
+            labels={"figure": "fig_pwfs_source_size"},
+        ),
+    log:
+        "logs/figures/fig_pwfs_source_size.log",
+    benchmark:
+        "benchmarks/figures/fig_pwfs_source_size.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_pwfs_source_size.py"

@@ -129,6 +129,22 @@ properties:
           n_subapertures: {type: integer, minimum: 2, default: 8}
           n_kl: {type: integer, minimum: 1, default: 5}
           padding: {type: number, minimum: 2, default: 2.0}
+      pwfs_source_size:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "fig_pwfs_source_size: exact diffractive vs fast pyramid models with the LGS at the pipeline's operating point (round Gaussian sources and the configured LGS)"
+        properties:
+          pyramid: {$ref: "#/$defs/name", description: "pyramid design studied (the study is skipped when unset)"}
+          fwhm_arcsec:
+            type: array
+            minItems: 1
+            items: {type: number, exclusiveMinimum: 0}
+            default: [0.1, 0.2, 0.5, 1.0]
+            description: round Gaussian sources (FWHM, arcsec)
+          include_lgs: {type: boolean, default: true, description: "also the configured LGS (elongated, side launch)"}
+          convergence_modes: {type: integer, minimum: 2, default: 20, description: "modes of the pupil-sampling convergence check (evenly spread)"}
+          convergence_factor: {type: number, minimum: 1.1, default: 1.5, description: "finer pupil sampling of the check, × the study's"}
       open_loop:
         type: object
         additionalProperties: false
@@ -431,6 +447,23 @@ $defs:
         default: 4
         description: "phase samples across a pupil pixel (local model: for the mean gradient)"
       valid_pixel_threshold: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+      diffractive:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the exact diffractive pyramid with the LGS (lgswfs.pyramid_extended)"
+        properties:
+          min_pupil_samples:
+            type: integer
+            minimum: 2
+            default: 8
+            description: "fewest pupil samples per detector pixel (more are taken when the source needs them: its farthest light must fit in the focal field)"
+          coherence_tolerance:
+            type: number
+            exclusiveMinimum: 0
+            exclusiveMaximum: 1
+            default: 1.0e-4
+            description: "smallest beam coherence factor C(Δ) kept in the mutual-intensity sum (1e-4: |Δ| ≤ 0.195 m for a 1″ beam; frames converged to 1e-5 of their peak)"
       lgs_model:
         enum: [local]
         default: local

@@ -30,7 +30,12 @@ from ..closed_loop import (
     LoopResult,
     ShackHartmannSensor,
 )
-from ..control import PAPER_NOISE_PROPAGATION, Integrator, noise_propagation_factor
+from ..control import (
+    LGS_NOISELESS_MODES,
+    PAPER_NOISE_PROPAGATION,
+    Integrator,
+    noise_propagation_factor,
+)
 from ..datasets import inherited_attrs
 from ..phase_screens import phase_screens
 from ..photometry import collecting_area, photons_per_frame
@@ -45,7 +50,7 @@ log = logging.getLogger(__name__)
 
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 MODEL = "end_to_end_static_screen_integrator"
-FIRST_LGS_MODE = 3  # zero-based: tip, tilt, focus (modes 1-3) go to the noiseless loop
+FIRST_LGS_MODE = LGS_NOISELESS_MODES  # zero-based: tip, tilt, focus go to the noiseless loop
 
 
 def _stream(*parts: Any) -> list[int]:

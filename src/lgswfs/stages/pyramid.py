@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -23,12 +24,19 @@ from tqdm.auto import tqdm
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
 from ..pyramid import Pyramid, PyramidModel, mode_phases, pyramid_model
+from ..pyramid_extended import (
+    ExtendedSourcePyramid,
+    choose_method,
+    point_sum_pyramid,
+    required_pupil_samples,
+)
 from ..pyramid_local import LocalPyramid, local_pyramid
 from ..sensitivity import least_squares_variances
 from . import modes as modes_stage
 
 MODELS = {"lgs": "pyramid_local_geometric", "ngs": "pyramid_diffractive_jacobian"}
 MODES_PER_CHUNK = 100
+EXACT_MODES_PER_CHUNK = 25
 
 log = logging.getLogger(__name__)
 
@@ -95,6 +103,122 @@ def local_model(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> Lo
     )
 
 
+@dataclass(frozen=True)
+class ExactLGSResponse:
+    """Interaction matrix and I0 of the exact diffractive pyramid with an LGS.
+
+    Attributes
+    ----------
+    D : numpy.ndarray
+        ΔI per rad RMS, (4 N_sap, n_modes).
+    I0 : numpy.ndarray
+        Flat-wavefront intensities of the valid pixels, (4, N_sap), summing to 1.
+    photon_fraction : float
+        Share of the pupil's photons in the valid pixels.
+    method : str
+        ``mutual_intensity`` or ``point_sum`` (:func:`lgswfs.pyramid_extended.choose_method`).
+    pupil_samples : int
+        Pupil samples per detector pixel of the diffractive grid.
+    n_terms : int
+        Offsets Δ (mutual intensity) or point samples (point sum) of one frame.
+    """
+
+    D: np.ndarray
+    I0: np.ndarray
+    photon_fraction: float
+    method: str
+    pupil_samples: int
+    n_terms: int
+
+
+def exact_lgs_response(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    lgs: LaserGuideStar | None = None,
+    modes: np.ndarray | None = None,
+    pupil_samples: int | None = None,
+    workers: int = 1,
+    progress: bool = True,
+) -> ExactLGSResponse:
+    """Exact diffractive interaction matrix of a pyramid design with its LGS (or ``lgs``).
+
+    The unmodulated pyramid of :mod:`lgswfs.pyramid` on the valid pixels of the local model,
+    with the source summed exactly (:mod:`lgswfs.pyramid_extended`: the mutual-intensity sum, or
+    the point sum for a small round source, whichever is cheaper), on the smallest pupil grid that
+    holds the source (:func:`~lgswfs.pyramid_extended.required_pupil_samples`) and at least
+    ``diffractive.min_pupil_samples``; the Jacobian is exact (no push-pull).
+
+    Parameters
+    ----------
+    cfg : mapping
+        The design's config slice (:func:`lgswfs.config.pyramid_slice`).
+    modes_ds : xarray.Dataset
+        The telescope's modes.
+    lgs : LaserGuideStar, optional
+        Source (default: the configured LGS on this telescope).
+    modes : numpy.ndarray, optional
+        Mode indices (default all).
+    pupil_samples : int, optional
+        Impose the pupil sampling (convergence checks).
+    workers : int
+        FFT threads.
+    progress : bool
+        Progress bar over the modes.
+    """
+    tel = cfg["telescope_config"]
+    D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
+    src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
+    opts = cfg["diffractive"]
+    valid = local_model(cfg, src).geometry.valid().reshape(N, N)
+    ps = pupil_samples or max(
+        required_pupil_samples(D_m, N, wl, src), int(opts["min_pupil_samples"])
+    )
+    ps += (N * ps) % 2
+    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=ps)
+    tol = float(opts["coherence_tolerance"])
+    method = choose_method(pyr, src, tol)
+    if method == "mutual_intensity":
+        sensor = ExtendedSourcePyramid(
+            pyramid_model(pyr, valid_pixels=valid, workers=workers), src, tol, workers=workers
+        )
+        model, n_terms = sensor.model, sensor.offsets.n
+        fraction = model.detector_fraction * sensor.valid_flux
+        i0 = sensor.i0
+    else:
+        sensor = point_sum_pyramid(pyr, src.beam_fwhm_arcsec, valid_pixels=valid, workers=workers)
+        model, n_terms = sensor, int(sensor.source_positions.shape[0])
+        fraction = model.detector_fraction * (1 - model.outside_valid_fraction)
+        i0 = sensor.i0
+    idx = np.arange(modes_ds.sizes["mode"]) if modes is None else np.asarray(modes)
+    log.info(
+        "exact LGS pyramid (%s): %d pupil samples per pixel, %d terms per frame, %d modes",
+        method,
+        ps,
+        n_terms,
+        idx.size,
+    )
+    D = np.empty((model.n_valid, idx.size))
+    bar = tqdm(total=idx.size, disable=not progress, desc=f"PWFS LGS exact Jacobian ({method})")
+    for c in range(0, idx.size, EXACT_MODES_PER_CHUNK):
+        sel = idx[c : c + EXACT_MODES_PER_CHUNK]
+        D[:, c : c + sel.size] = sensor.jacobian(mode_phases(modes_ds, pyr, sel))
+        bar.update(sel.size)
+    bar.close()
+    return ExactLGSResponse(
+        D, np.asarray(i0, dtype=float).reshape(4, -1), fraction, method, ps, n_terms
+    )
+
+
+def sensitivities_of(D: np.ndarray, I0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """s_RON and s_γ per mode of the reduced intensity (paper Eq. 9, 10 with G⁺ = D⁺): RON
+    covariance 𝟙, photon noise diag(I0), N_sap = I0.shape[1] pixel positions."""
+    n = I0.shape[1]
+    v_ron, v_ph = least_squares_variances(
+        D, [sp.identity(4 * n, format="csr"), sp.diags(np.asarray(I0, dtype=float).ravel())]
+    )
+    return np.sqrt(n / v_ron), 1.0 / np.sqrt(v_ph)
+
+
 def diffractive_model(cfg: Mapping[str, Any]) -> PyramidModel:
     """The diffractive modulated pyramid of a design's config slice (NGS)."""
     tel = cfg["telescope_config"]
@@ -151,19 +275,17 @@ def _dataset(
 ) -> xr.Dataset:
     """Sensitivities (least squares on D with 𝟙 and diag(I0)), I0 and D as a dataset."""
     n = I0.shape[1]
-    v_ron, v_ph = least_squares_variances(
-        D, [sp.identity(4 * n, format="csr"), sp.diags(np.asarray(I0, dtype=float).ravel())]
-    )
+    s_ron, s_gamma = sensitivities_of(D, I0)
     return xr.Dataset(
         {
             "s_ron": (
                 "mode",
-                np.sqrt(n / v_ron),
+                s_ron,
                 {"units": "1", "long_name": "sensitivity to read-out noise (Eq. 9)"},
             ),
             "s_gamma": (
                 "mode",
-                1.0 / np.sqrt(v_ph),
+                s_gamma,
                 {"units": "1", "long_name": "sensitivity to photon noise (Eq. 10)"},
             ),
             "reference_intensity": (

@@ -1,0 +1,323 @@
+"""Study ``pwfs_source_size``: the fast pyramid models with the LGS against the exact one, where
+the pipeline uses them (DESIGN §3.4, issue 11 item 2).
+
+One pyramid design of the config (the paper's 8 m: 16 × 16 pixels of 0.5 m, 200 KL modes),
+unmodulated, with
+
+- round Gaussian sources of FWHM ``fwhm_arcsec`` (no depth: every slice at h_ref), and
+- the configured LGS itself (elongated, side launch),
+
+through
+
+- ``diffractive``: the exact diffractive pyramid (:mod:`lgswfs.pyramid_extended`: the
+  mutual-intensity sum or, for a small round source, the point sum; exact Jacobian), on the
+  smallest pupil grid that holds the source;
+- ``local``: the local geometric model of :mod:`lgswfs.pyramid_local` at the design's
+  ``pupil_samples`` (what the pipeline's LGS sensitivities come from when
+  ``lgs_model: local``).
+
+For each: I0, the interaction matrix on the modes of the telescope's modes dataset, s_RON and
+s_γ per mode (least squares on the reduced intensity, paper Eq. 9–10). The errors reported are
+those of a noise budget over the modes the LGS loop controls (modes ≥ 4): the mean of the
+per-mode ratios (model / diffractive − 1), the error of the summed noise Σ 1/s² (expressed as
+an error on the sensitivity, √(Σ 1/s_diffractive² / Σ 1/s_model²) − 1) and the largest per-mode
+error. The exact model's own convergence is checked on ``convergence_modes`` modes with a pupil
+grid ``convergence_factor`` × finer (IM columns and the sensitivities of that subset).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..control import LGS_NOISELESS_MODES
+from ..lgs import LaserGuideStar
+from ..lgs import from_config as lgs_from_config
+from . import modes as modes_stage
+from .pyramid import exact_lgs_response, local_model, sensitivities_of
+
+log = logging.getLogger(__name__)
+
+MODELS = ("diffractive", "local")
+MODEL = "pyramid_exact_diffractive_vs_fast_models"
+
+
+def local_response(
+    cfg: Mapping[str, Any], modes_ds: xr.Dataset, lgs: LaserGuideStar
+) -> tuple[np.ndarray, np.ndarray]:
+    """Interaction matrix (4 N_sap, n_modes) and I0 (4, N_sap) of the local model with ``lgs``."""
+    lp = local_model(cfg, lgs)
+    F = modes_stage.mirror(modes_ds).influence_matrix(lp.geometry.pupil_grid.coordinates)
+    D = np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values)
+    return D, lp.reference()
+
+
+def error_summary(s_model: np.ndarray, s_exact: np.ndarray, first: int) -> dict[str, float]:
+    """Errors of a model's sensitivities against the exact ones over modes ≥ ``first``.
+
+    Returns
+    -------
+    dict
+        ``mean_ratio``: mean over modes of s_model/s_exact − 1; ``noise``: √(Σ 1/s_exact² /
+        Σ 1/s_model²) − 1, the error of the sensitivity a summed noise budget sees;
+        ``max_abs``: max over modes of |s_model/s_exact − 1|.
+    """
+    a, b = np.asarray(s_model)[first:], np.asarray(s_exact)[first:]
+    r = a / b
+    return {
+        "mean_ratio": float(r.mean() - 1),
+        "noise": float(np.sqrt(np.sum(1 / b**2) / np.sum(1 / a**2)) - 1),
+        "max_abs": float(np.abs(r - 1).max()),
+    }
+
+
+def compute(
+    cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int = 1, progress: bool = True
+) -> xr.Dataset:
+    """Run the study.
+
+    Parameters
+    ----------
+    cfg : mapping
+        The pyramid design's slice (:func:`lgswfs.config.pyramid_slice`) with the study's
+        section under ``study`` (``fwhm_arcsec``, ``include_lgs``, ``convergence_modes``,
+        ``convergence_factor``).
+    modes_ds : xarray.Dataset
+        The telescope's modes.
+    workers : int
+        FFT threads.
+    progress : bool
+        Progress bars.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``model``, ``fwhm_arcsec``, ``mode`` (and ``check_mode``); see the module
+        docstring.
+    """
+    st = cfg["study"]
+    fwhms = np.asarray(st["fwhm_arcsec"], dtype=float)
+    n_modes = modes_ds.sizes["mode"]
+    first = LGS_NOISELESS_MODES
+    check = np.unique(np.linspace(first, n_modes - 1, st["convergence_modes"]).round().astype(int))
+    sources: list[tuple[str, LaserGuideStar]] = [
+        (f"round {f:g}″", LaserGuideStar.gaussian_spot(float(f))) for f in fwhms
+    ]
+    if st["include_lgs"]:
+        sources.append(
+            ("configured LGS", lgs_from_config(cfg["lgs"], cfg["telescope_config"]["diameter_m"]))
+        )
+    n_src = len(sources)
+    s_ron = np.full((len(MODELS), n_src, n_modes), np.nan)
+    s_gam = np.full_like(s_ron, np.nan)
+    i0_rel = np.full((len(MODELS), n_src), np.nan)
+    im_rel = np.full((len(MODELS), n_src, n_modes), np.nan)
+    conv_im = np.full((n_src, check.size), np.nan)
+    conv_sron = np.full((n_src, check.size), np.nan)
+    conv_sg = np.full((n_src, check.size), np.nan)
+    method, samples, samples_fine, terms = [], [], [], []
+    for j, (label, src) in enumerate(sources):
+        exact = exact_lgs_response(cfg, modes_ds, src, workers=workers, progress=progress)
+        D_loc, I0_loc = local_response(cfg, modes_ds, src)
+        s_ron[0, j], s_gam[0, j] = sensitivities_of(exact.D, exact.I0)
+        s_ron[1, j], s_gam[1, j] = sensitivities_of(D_loc, I0_loc)
+        for m, (D, I0) in enumerate(((exact.D, exact.I0), (D_loc, I0_loc))):
+            i0_rel[m, j] = np.linalg.norm(I0 - exact.I0) / np.linalg.norm(exact.I0)
+            im_rel[m, j] = np.linalg.norm(D - exact.D, axis=0) / np.linalg.norm(exact.D, axis=0)
+        # the exact model's own convergence in pupil sampling, on a subset of modes
+        ps_fine = int(np.ceil(exact.pupil_samples * st["convergence_factor"]))
+        fine = exact_lgs_response(
+            cfg,
+            modes_ds,
+            src,
+            modes=check,
+            pupil_samples=ps_fine,
+            workers=workers,
+            progress=progress,
+        )
+        sub = exact.D[:, check]
+        conv_im[j] = np.linalg.norm(fine.D - sub, axis=0) / np.linalg.norm(sub, axis=0)
+        a_ron, a_g = sensitivities_of(sub, exact.I0)
+        b_ron, b_g = sensitivities_of(fine.D, fine.I0)
+        conv_sron[j], conv_sg[j] = b_ron / a_ron - 1, b_g / a_g - 1
+        method.append(exact.method)
+        samples.append(exact.pupil_samples)
+        samples_fine.append(fine.pupil_samples)
+        terms.append(exact.n_terms)
+        e_r = error_summary(s_ron[1, j], s_ron[0, j], first)
+        e_g = error_summary(s_gam[1, j], s_gam[0, j], first)
+        log.info(
+            "%s: local vs exact (%s, %d px/pixel): s_RON mean %+.1f %%, noise %+.1f %%, "
+            "max %.1f %%; s_γ mean %+.1f %%, noise %+.1f %%, max %.1f %%; exact converged to "
+            "%.2g (IM) with %d px/pixel",
+            label,
+            exact.method,
+            exact.pupil_samples,
+            100 * e_r["mean_ratio"],
+            100 * e_r["noise"],
+            100 * e_r["max_abs"],
+            100 * e_g["mean_ratio"],
+            100 * e_g["noise"],
+            100 * e_g["max_abs"],
+            float(conv_im[j].max()),
+            fine.pupil_samples,
+        )
+    errors = {
+        f"{q}_{kind}": np.array(
+            [
+                [error_summary(s[m, j], s[0, j], first)[kind] for j in range(n_src)]
+                for m in range(len(MODELS))
+            ]
+        )
+        for q, s in (("s_ron", s_ron), ("s_gamma", s_gam))
+        for kind in ("mean_ratio", "noise", "max_abs")
+    }
+    return _dataset(
+        cfg,
+        modes_ds,
+        sources,
+        fwhms,
+        dict(
+            s_ron=s_ron,
+            s_gamma=s_gam,
+            i0_rel=i0_rel,
+            im_rel=im_rel,
+            conv_im=conv_im,
+            conv_sron=conv_sron,
+            conv_sg=conv_sg,
+            errors=errors,
+        ),
+        check,
+        dict(method=method, samples=samples, samples_fine=samples_fine, terms=terms),
+    )
+
+
+def _var(dims: tuple[str, ...], data: Any, units: str, long_name: str) -> tuple:
+    return (dims, data, {"units": units, "long_name": long_name})
+
+
+def _dataset(cfg, modes_ds, sources, fwhms, v, check, info) -> xr.Dataset:
+    """Split the round sources (dim ``fwhm_arcsec``) from the configured LGS (suffix ``_lgs``)."""
+    n_round = fwhms.size
+    rnd, lgs = slice(0, n_round), slice(n_round, None)
+    has_lgs = len(sources) > n_round
+    first = LGS_NOISELESS_MODES
+    data: dict[str, tuple] = {}
+
+    def put(name, arr, dims_round, units, long_name, src_axis):
+        idx_r = [slice(None)] * arr.ndim
+        idx_r[src_axis] = rnd
+        data[name] = _var(dims_round, arr[tuple(idx_r)], units, long_name)
+        if has_lgs:
+            idx_l = [slice(None)] * arr.ndim
+            idx_l[src_axis] = n_round
+            dims_l = tuple(d for d in dims_round if d != "fwhm_arcsec")
+            data[f"{name}_lgs"] = _var(
+                dims_l, arr[tuple(idx_l)], units, f"{long_name}, configured LGS"
+            )
+
+    mf = ("model", "fwhm_arcsec")
+    put("s_ron", v["s_ron"], mf + ("mode",), "1", "sensitivity to read-out noise (Eq. 9)", 1)
+    put("s_gamma", v["s_gamma"], mf + ("mode",), "1", "sensitivity to photon noise (Eq. 10)", 1)
+    put(
+        "i0_rel_diff", v["i0_rel"], mf, "1", "||I0_model - I0_diffractive|| / ||I0_diffractive||", 1
+    )
+    put(
+        "im_rel_diff",
+        v["im_rel"],
+        mf + ("mode",),
+        "1",
+        "||D_model - D_diffractive|| / ||D_diffractive|| per IM column",
+        1,
+    )
+    for key, long in (
+        ("mean_ratio", f"mean over modes >= {first + 1} of s_model / s_diffractive - 1"),
+        ("noise", f"sqrt(sum 1/s_diffractive^2 / sum 1/s_model^2) - 1 over modes >= {first + 1}"),
+        ("max_abs", f"max over modes >= {first + 1} of |s_model / s_diffractive - 1|"),
+    ):
+        for q, qn in (("s_ron", "s_RON"), ("s_gamma", "s_gamma")):
+            put(f"{q}_error_{key}", v["errors"][f"{q}_{key}"], mf, "1", f"{qn}: {long}", 1)
+    fc = ("fwhm_arcsec", "check_mode")
+    put(
+        "exact_im_sampling_change",
+        v["conv_im"],
+        fc,
+        "1",
+        "exact model: ||D(finer pupil grid) - D|| / ||D|| per IM column",
+        0,
+    )
+    put(
+        "exact_s_ron_sampling_change",
+        v["conv_sron"],
+        fc,
+        "1",
+        "exact model: s_RON(finer) / s_RON - 1 (subset)",
+        0,
+    )
+    put(
+        "exact_s_gamma_sampling_change",
+        v["conv_sg"],
+        fc,
+        "1",
+        "exact model: s_gamma(finer) / s_gamma - 1 (subset)",
+        0,
+    )
+    arr = {
+        "exact_pupil_samples": (
+            np.array(info["samples"]),
+            "pupil samples per detector pixel, exact model",
+        ),
+        "exact_pupil_samples_check": (
+            np.array(info["samples_fine"]),
+            "pupil samples per pixel of the convergence check",
+        ),
+        "exact_terms": (
+            np.array(info["terms"]),
+            "offsets (mutual intensity) or points (point sum) per frame",
+        ),
+        "exact_method": (
+            np.array(info["method"], dtype=object),
+            "exact method: mutual_intensity or point_sum",
+        ),
+    }
+    for name, (a, long) in arr.items():
+        data[name] = _var(("fwhm_arcsec",), a[rnd], "1", long)
+        if has_lgs:
+            data[f"{name}_lgs"] = _var((), a[lgs][0], "1", f"{long}, configured LGS")
+    tel = cfg["telescope_config"]
+    lod = cfg["wavelength_sensing_m"] / (tel["diameter_m"] / cfg["n_subapertures"]) * 206264.806
+    kinds = modes_ds["mode_kind"].values if "mode_kind" in modes_ds else None
+    coords = {
+        "model": _var(("model",), np.array(MODELS, dtype=object), "1", "pyramid model"),
+        "fwhm_arcsec": _var(("fwhm_arcsec",), fwhms, "arcsec", "FWHM of the round Gaussian source"),
+        "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
+        "check_mode": (
+            "check_mode",
+            modes_ds["mode"].values[check],
+            {**modes_ds["mode"].attrs, "long_name": "modes of the convergence check"},
+        ),
+        "fwhm_lambda_over_pixel": _var(
+            ("fwhm_arcsec",), fwhms / lod, "1", "source FWHM in lambda / pupil pixel"
+        ),
+    }
+    if kinds is not None:
+        coords["mode_kind"] = ("mode", kinds, modes_ds["mode_kind"].attrs)
+    return xr.Dataset(
+        data,
+        coords=coords,
+        attrs={
+            "design": cfg["design"],
+            "diameter_m": tel["diameter_m"],
+            "n_subapertures": cfg["n_subapertures"],
+            "local_pupil_samples": cfg["pupil_samples"],
+            "first_controlled_mode": first + 1,
+            "lgs_beam_fwhm_arcsec": cfg["lgs"]["beam_fwhm_arcsec"],
+            "lambda_over_pixel_arcsec": lod,
+            "exact_model": "lgswfs.pyramid_extended (exact diffractive, unmodulated, padding 2)",
+            "local_model": "lgswfs.pyramid_local (geometric)",
+        },
+    )

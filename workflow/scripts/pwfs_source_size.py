@@ -1,0 +1,19 @@
+"""Rule `pwfs_source_size`: exact diffractive vs fast pyramid models with the LGS (8 m design)."""
+
+from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.runtime import logged
+from lgswfs.stages import pwfs_source_size
+
+with logged(snakemake.log[0], "pwfs_source_size"):
+    cfg = snakemake.params.cfg
+    ds = pwfs_source_size.compute(
+        cfg, open_dataset(snakemake.input.modes), workers=snakemake.threads
+    )
+    write_dataset(
+        ds,
+        snakemake.output[0],
+        stage="study",
+        config_slice=cfg,
+        model=pwfs_source_size.MODEL,
+        title="fig_pwfs_source_size",
+    )
