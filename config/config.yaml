@@ -43,6 +43,14 @@ telescopes:
     valid_actuator_margin: 0.3      # ASSUMPTION (as 8m)
     n_modes: 700                    # Table 1: 700 KL modes
     pixels_per_subaperture: 8       # ASSUMPTION (as 8m)
+  4m:                               # NOT in the paper: a 4 m telescope with the same 0.5 m pupil pixels, on which
+    diameter_m: 4.0                 # the exact pyramid model measures the local model's correction a second time
+    central_obstruction: 0.0        # (studies.pwfs_source_size.transfer_from), to test its transfer to 8 m
+    n_subapertures: 8
+    mechanical_coupling: 0.35
+    valid_actuator_margin: 0.3
+    n_modes: 50                     # 50 of its 61 valid actuators (the 8 m: 200 of 221)
+    pixels_per_subaperture: 8
   40m:
     diameter_m: 40.0                # §3.2
     central_obstruction: 0.0        # ASSUMPTION: as Table 1
@@ -125,18 +133,26 @@ shack_hartmann:
 
 # Pyramid designs
 pyramid:
+  4m:                               # NOT in the paper: validation of the local-model correction (studies.pwfs_source_size)
+    telescope: 4m
+    n_subapertures: 8
+    modulation_lambda_over_d: 4.0
+    lgs_model: diffractive
   8m:
     telescope: 8m
     n_subapertures: 16              # §2.3: same number of subapertures as the SH
     modulation_lambda_over_d: 4.0   # Table 1 (NGS)
+    lgs_model: diffractive          # the exact 3D-LGS model fits at 8 m (fig_pwfs_source_size)
   16m:
     telescope: 16m
     n_subapertures: 32
     modulation_lambda_over_d: 4.0
+    lgs_model: local_corrected      # the exact model does not fit (≈ 5 h): local × the correction measured at 8 m
   40m:
     telescope: 40m
     n_subapertures: 80
     modulation_lambda_over_d: 4.0
+    lgs_model: local_corrected      # as 16 m
 
 # Validation studies (Appendix A, §2.2)
 studies:
@@ -162,6 +178,7 @@ studies:
     pyramid: 8m                     # the 8 m design: 16 × 16 pixels of 0.5 m, 200 modes
     fwhm_arcsec: [0.1, 0.2, 0.5, 1.0]   # round Gaussian sources, plus the configured LGS
     include_lgs: true
+    transfer_from: 4m               # the correction of the local model measured on 4 m, tested on 8 m
   open_loop:                        # fig_SH_OL_16m: flat wavefront, open loop
     shack_hartmann: 16m_image
     n_realisations: 200             # §2.2

@@ -65,6 +65,6 @@ closed_loop:
   convergence: {max_frames: 400}
 
 pyramid:
-  4m: {telescope: 4m, n_subapertures: 8}
+  4m: {telescope: 4m, n_subapertures: 8, lgs_model: diffractive}
   8m: {telescope: 8m, n_subapertures: 16}
   12m: {telescope: 12m, n_subapertures: 24}

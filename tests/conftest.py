@@ -70,7 +70,7 @@ def small_config(**sections):
                     "fov_arcsec": 4.0,
                 }
             },
-            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8}},
+            "pyramid": {"4m": {"telescope": "4m", "n_subapertures": 8, "lgs_model": "local"}},
             **sections,
         }
     )

@@ -108,6 +108,7 @@ def test_pyramid_stage_dataset_and_source_size(tmp_path):
         "padding": 2.0,
         "pupil_samples": 4,
         "valid_pixel_threshold": 0.5,
+        "lgs_model": "local",
         "telescope_config": tel,
         "lgs": lgs,
         "wavelength_sensing_m": WL,
@@ -116,7 +117,7 @@ def test_pyramid_stage_dataset_and_source_size(tmp_path):
     s_ngs = pyramid_stage.sensitivity(cfg, modes, "ngs")
     for source, ds in (("lgs", s_lgs), ("ngs", s_ngs)):
         assert missing_attributes(ds) == []
-        model = pyramid_stage.MODELS[source]
+        model = pyramid_stage.model_name(cfg, source)
         write_dataset(
             ds, tmp_path / f"{source}.nc", stage="sensitivity", config_slice=cfg, model=model
         )

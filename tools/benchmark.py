@@ -6,6 +6,8 @@ Usage (from the repository root, with the lgswfs environment)::
     python tools/benchmark.py sh [--repeats 20] [--oopao-python PYTHON] [--oopao-precision 32|64]
                                  [--json out.json]
     python tools/benchmark.py pwfs [--repeats 20] [--reference-ms 318] [--json out.json]
+    python tools/benchmark.py pwfs-lgs [--case 4m|8m|16m|all] [--repeats 3] [--modes 4]
+                                       [--json out.json]
     python tools/benchmark.py e2e [--system 8m|16m|all] [--case sh_lgs|pwfs_lgs|pwfs_ngs|all]
                                   [--frames 20] [--repeats 5] [--magnitude 10]
                                   [--oopao-python PYTHON] [--json out.json]
@@ -45,6 +47,14 @@ wavefront is a fixed random phase (1 rad RMS per pupil pixel; the cost does not 
 OOPAO is not run: ``--reference-ms`` (default :data:`PWFS_OOPAO_REFERENCE_MS`) is its time per
 frame at this setting, and the ratio reference / lgswfs is printed. Note that 20 points are too
 few at 3 λ/D for a converged tip (3.3 % off, ``tests/test_pyramid.py``); lgswfs's default is 40.
+
+``pwfs-lgs`` times the exact diffractive pyramid with the configured 3D LGS
+(:mod:`lgswfs.pyramid_extended`, the mutual-intensity sum, 2 FFT threads) on 4, 8 or 16 m
+telescopes with 0.5 m pupil pixels, each in a fresh subprocess: the set-up (pupil grid holding
+the source, offsets, the stored flat-wavefront f_Δ, I0), one frame with an aberrated wavefront
+(median of ``--repeats``), the flat frame, and ``--modes`` columns of the exact Jacobian, with the
+projected time of a 200-mode interaction matrix and the number of point-source propagations the
+brute-force sum (:func:`lgswfs.pyramid_lgs.reference_frame`) would need per frame.
 
 ``e2e`` times one iteration of the end-to-end closed loop of the pipeline (``fig_CL``), each
 (system, case) in a fresh subprocess, with the real pipeline objects: the loop is built by
@@ -138,6 +148,9 @@ modulation points, pupil samples per pixel."""
 
 PWFS_OOPAO_REFERENCE_MS = 318.0
 """OOPAO's time per frame for :data:`PWFS_DESIGN` on this machine (2 cores), ms."""
+
+PWFS_LGS_CASES: dict[str, tuple[float, int]] = {"4m": (4.0, 8), "8m": (8.0, 16), "16m": (16.0, 32)}
+"""``pwfs-lgs`` cases: diameter m, pixels across a pupil image (0.5 m pupil pixels)."""
 
 OOPAO_E2E_SCRIPT = Path(__file__).with_name("oopao_e2e_frame.py")
 ROOT = CONFIG.parents[1]
@@ -324,6 +337,69 @@ def pwfs_worker(repeats: int, warmup: int = 1) -> dict:
         "n_valid_pixels": model.n_valid,
         "frame_shape": list(frame.shape),
         "frame_dtype": str(frame.dtype),
+        "peak_rss_gb": round(peak_rss_gb(), 3),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
+    }
+
+
+def pwfs_lgs_worker(diameter: float, n_subapertures: int, modes: int, repeats: int) -> dict:
+    """Build the exact 3D-LGS pyramid (:mod:`lgswfs.pyramid_extended`) of the configured LGS on a
+    telescope of ``diameter`` m, in this process, and time one frame with an aberrated wavefront,
+    the flat frame and ``modes`` columns of the exact Jacobian (2 FFT threads).
+
+    Returns
+    -------
+    dict
+        ``setup_s`` (model, offsets, stored f_Δ, I0), ``s_per_frame`` (median of ``repeats``),
+        ``s_per_flat_frame``, ``s_per_jacobian_column``, the projected ``jacobian_200_min`` for
+        200 modes, the sampling, ``n_offsets``, the brute-force sum's number of propagations
+        per frame (``reference_propagations``) and ``peak_rss_gb``.
+    """
+    import numpy as np
+
+    from lgswfs.config import validate_config
+    from lgswfs.lgs import from_config
+    from lgswfs.pyramid_extended import extended_source_pyramid
+    from lgswfs.pyramid_lgs import n_propagations
+
+    cfg = validate_config(load_config())
+    wl = cfg["wavelength_sensing_m"]
+    lgs = from_config(cfg["lgs"], diameter)
+    t0 = time.perf_counter()
+    ex = extended_source_pyramid(diameter, n_subapertures, wl, lgs, workers=2)
+    setup = time.perf_counter() - t0
+    npup = ex.model.sensor.n_pupil
+    rng = np.random.default_rng(0)
+    x, y = ex.model.sensor.pupil_grid.meshgrid()
+    phase = np.cos(2 * np.pi * (3 * x + 2 * y) / diameter) + 0.1 * rng.standard_normal((npup, npup))
+    ex.frame(phase)  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ex.frame(phase)
+        times.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    ex.frame()
+    flat = time.perf_counter() - t0
+    maps = np.stack([np.cos(2 * np.pi * (k + 1) * x / diameter) for k in range(modes)])
+    t0 = time.perf_counter()
+    ex.jacobian(maps)
+    column = (time.perf_counter() - t0) / modes
+    return {
+        "tool": "lgswfs",
+        "diameter_m": diameter,
+        "n_subapertures": n_subapertures,
+        "pupil_samples": ex.model.sensor.pupil_samples,
+        "n_pupil": npup,
+        "n_fft": ex.model.sensor.n_fft,
+        "n_slices": int(np.count_nonzero(lgs.weights)),
+        "n_offsets": ex.offsets.n,
+        "reference_propagations": n_propagations(ex.model, lgs),
+        "setup_s": round(setup, 2),
+        "s_per_frame": round(statistics.median(times), 3),
+        "s_per_flat_frame": round(flat, 3),
+        "s_per_jacobian_column": round(column, 3),
+        "jacobian_200_min": round(200 * column / 60, 1),
         "peak_rss_gb": round(peak_rss_gb(), 3),
         "load_avg_1min": round(os.getloadavg()[0], 2),
     }
@@ -589,6 +665,31 @@ def pwfs(repeats: int, reference_ms: float = PWFS_OOPAO_REFERENCE_MS) -> list[di
     return [res]
 
 
+def pwfs_lgs(cases: list[str], repeats: int, modes: int) -> list[dict]:
+    """Run the exact 3D-LGS pyramid benchmark for each case (a fresh subprocess each) and print a
+    table."""
+    print(
+        f"{'case':<6}{'n_pup':>7}{'n_fft':>7}{'slices':>8}{'offsets':>9}{'brute-force':>13}"
+        f"{'setup s':>9}{'s/frame':>9}{'s/flat':>8}{'s/column':>10}{'200 cols min':>14}{'RSS GB':>8}"
+    )
+    out = []
+    for case in cases:
+        D, N = PWFS_LGS_CASES[case]
+        res = run_json(
+            [sys.executable, __file__, "_pwfs-lgs-worker", str(D), str(N), str(modes), str(repeats)]
+        )
+        res["case"] = case
+        print(
+            f"{case:<6}{res['n_pupil']:>7}{res['n_fft']:>7}{res['n_slices']:>8}{res['n_offsets']:>9}"
+            f"{res['reference_propagations']:>13}{res['setup_s']:>9.1f}{res['s_per_frame']:>9.2f}"
+            f"{res['s_per_flat_frame']:>8.2f}{res['s_per_jacobian_column']:>10.2f}"
+            f"{res['jacobian_200_min']:>14.1f}{res['peak_rss_gb']:>8.2f}",
+            flush=True,
+        )
+        out.append(res)
+    return out
+
+
 def e2e(
     systems: list[str],
     cases: list[str],
@@ -692,6 +793,10 @@ def main(argv: list[str] | None = None) -> None:
     if argv[:1] == ["_pwfs-worker"]:  # internal: the pyramid frame in this (fresh) process
         print(json.dumps(pwfs_worker(int(argv[1]))), flush=True)
         return
+    if argv[:1] == ["_pwfs-lgs-worker"]:  # internal: one telescope in this (fresh) process
+        D, N, modes, repeats = float(argv[1]), int(argv[2]), int(argv[3]), int(argv[4])
+        print(json.dumps(pwfs_lgs_worker(D, N, modes, repeats)), flush=True)
+        return
     if argv[:1] == ["_e2e-worker"]:  # internal: one loop case in this (fresh) process
         system, case, frames, repeats, mag = argv[1:6]
         res = e2e_worker(system, case, int(frames), int(repeats), float(mag))
@@ -719,6 +824,11 @@ def main(argv: list[str] | None = None) -> None:
         help="OOPAO's time per frame at this setting, ms",
     )
     p_pwfs.add_argument("--json", type=Path, help="also save the results to this JSON file")
+    p_lgs = sub.add_parser("pwfs-lgs", help="the exact 3D-LGS pyramid: frame and Jacobian")
+    p_lgs.add_argument("--case", choices=[*PWFS_LGS_CASES, "all"], default="8m")
+    p_lgs.add_argument("--repeats", type=int, default=3, help="timed frames")
+    p_lgs.add_argument("--modes", type=int, default=4, help="timed Jacobian columns")
+    p_lgs.add_argument("--json", type=Path, help="also save the results to this JSON file")
     p_e2e = sub.add_parser("e2e", help="one closed-loop frame of the pipeline (optionally OOPAO)")
     p_e2e.add_argument("--system", choices=[*E2E_SYSTEMS, "all"], default="all")
     p_e2e.add_argument("--case", choices=[*E2E_CASES, "all"], default="all")
@@ -732,6 +842,9 @@ def main(argv: list[str] | None = None) -> None:
         results = sh(args.repeats, args.oopao_python, args.oopao_precision)
     elif args.command == "pwfs":
         results = pwfs(args.repeats, args.reference_ms)
+    elif args.command == "pwfs-lgs":
+        cases = list(PWFS_LGS_CASES) if args.case == "all" else [args.case]
+        results = pwfs_lgs(cases, args.repeats, args.modes)
     elif args.command == "e2e":
         systems = list(E2E_SYSTEMS) if args.system == "all" else [args.system]
         cases = list(E2E_CASES) if args.case == "all" else [args.case]

@@ -144,14 +144,31 @@ def check_consistency(cfg: Mapping) -> None:
     studies = cfg.get("studies", {})
     for study, family in (
         ("pwfs_source_size", "pyramid"),
+        ("pwfs_source_size", "transfer_from"),
         ("open_loop", "shack_hartmann"),
         ("lgs_centroiding", "shack_hartmann"),
     ):
         name = studies.get(study, {}).get(family)
-        if name is not None and name not in cfg.get(family, {}):
+        kind = "pyramid" if family == "transfer_from" else family
+        if name is not None and name not in cfg.get(kind, {}):
             raise ConfigError(
                 f"studies.{study}.{family}",
-                f"unknown {family} design '{name}' (configured: {sorted(cfg.get(family, {}))})",
+                f"unknown {kind} design '{name}' (configured: {sorted(cfg.get(kind, {}))})",
+            )
+    size = studies.get("pwfs_source_size", {})
+    for name, pw in cfg.get("pyramid", {}).items():
+        if pw["lgs_model"] != "local_corrected":
+            continue
+        if size.get("pyramid") is None or not size.get("include_lgs", True):
+            raise ConfigError(
+                f"pyramid.{name}.lgs_model",
+                "local_corrected needs the correction measured by studies.pwfs_source_size "
+                "(set its pyramid, with include_lgs), or choose local or diffractive",
+            )
+        if size["pyramid"] == name:
+            raise ConfigError(
+                f"pyramid.{name}.lgs_model",
+                "the design of studies.pwfs_source_size measures the correction: it cannot use it",
             )
     for name, sh in cfg.get("shack_hartmann", {}).items():
         key = f"shack_hartmann.{name}"

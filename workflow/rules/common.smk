@@ -138,6 +138,35 @@ def lgs_size_over_pixel():
 
 # the pyramid design of the exact-vs-fast model study (fig_pwfs_source_size), or None
 PWFS_SOURCE_SIZE = config["studies"]["pwfs_source_size"].get("pyramid")
+PWFS_SOURCE_TRANSFER = config["studies"]["pwfs_source_size"].get("transfer_from")
+
+
+def source_size_slice(design):
+    """Config slice of the source-size study on a pyramid design (the study's section under
+    ``study``)."""
+    return {**pyramid_slice(config, design), "study": config["studies"]["pwfs_source_size"]}
+
+
+def source_size_inputs(wildcards):
+    """Modes of the studied design's telescope and of the transfer design's, and the design's
+    exact LGS sensitivity when the pipeline computes it (read, not computed again)."""
+    out = {"modes": f"results/modes/{config['pyramid'][PWFS_SOURCE_SIZE]['telescope']}.nc"}
+    if PWFS_SOURCE_TRANSFER:
+        out["transfer_modes"] = (
+            f"results/modes/{config['pyramid'][PWFS_SOURCE_TRANSFER]['telescope']}.nc"
+        )
+    if config["pyramid"][PWFS_SOURCE_SIZE]["lgs_model"] == "diffractive":
+        out["lgs_sensitivity"] = f"results/sensitivity/pwfs_{PWFS_SOURCE_SIZE}_lgs.nc"
+    return out
+
+
+def pwfs_sensitivity_inputs(wildcards):
+    """Modes of the design's telescope; with the LGS and the corrected local model, the study
+    that measured the correction."""
+    out = {"modes": f"results/modes/{config['pyramid'][wildcards.pwfs]['telescope']}.nc"}
+    if wildcards.source == "lgs" and config["pyramid"][wildcards.pwfs]["lgs_model"] == "local_corrected":
+        out["correction"] = "results/studies/pwfs_source_size.nc"
+    return out
 
 
 # LTAO: the designs whose asterism of LGS is combined by GLS

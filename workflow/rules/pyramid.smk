@@ -3,7 +3,7 @@
 
 rule pwfs_sensitivity:
     input:
-        modes=lambda wildcards: f"results/modes/{config['pyramid'][wildcards.pwfs]['telescope']}.nc",
+        unpack(pwfs_sensitivity_inputs),
     output:
         "results/sensitivity/pwfs_{pwfs}_{source}.nc",
     params:
@@ -107,14 +107,14 @@ rule pwfs_lgs_convergence:
 
 rule pwfs_source_size:
     input:
-        modes=lambda wildcards: f"results/modes/{config['pyramid'][PWFS_SOURCE_SIZE]['telescope']}.nc",
+        unpack(source_size_inputs),
     output:
         "results/studies/pwfs_source_size.nc",
     params:
-        cfg=lambda wildcards: {
-            **pyramid_slice(config, PWFS_SOURCE_SIZE),
-            "study": config["studies"]["pwfs_source_size"],
-        },
+        cfg=lambda wildcards: source_size_slice(PWFS_SOURCE_SIZE),
+        transfer=lambda wildcards: source_size_slice(PWFS_SOURCE_TRANSFER)
+        if PWFS_SOURCE_TRANSFER
+        else None,
     log:
         "logs/studies/pwfs_source_size.log",
     benchmark:

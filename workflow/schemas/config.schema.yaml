@@ -143,6 +143,7 @@ properties:
             default: [0.1, 0.2, 0.5, 1.0]
             description: round Gaussian sources (FWHM, arcsec)
           include_lgs: {type: boolean, default: true, description: "also the configured LGS (elongated, side launch)"}
+          transfer_from: {$ref: "#/$defs/name", description: "a smaller pyramid design with the same pupil pixel: the local-model correction measured there is tested on the studied design (model local_corrected)"}
           convergence_modes: {type: integer, minimum: 2, default: 20, description: "modes of the pupil-sampling convergence check (evenly spread)"}
           convergence_factor: {type: number, minimum: 1.1, default: 1.5, description: "finer pupil sampling of the check, × the study's"}
       open_loop:
@@ -465,6 +466,6 @@ $defs:
             default: 1.0e-4
             description: "smallest beam coherence factor C(Δ) kept in the mutual-intensity sum (1e-4: |Δ| ≤ 0.195 m for a 1″ beam; frames converged to 1e-5 of their peak)"
       lgs_model:
-        enum: [local]
-        default: local
-        description: "model of the pyramid with the LGS: the local (geometric) model, validated against the diffractive reference by fig_pwfs_lgs_model_convergence"
+        enum: [local, local_corrected, diffractive]
+        default: local_corrected
+        description: "model of the pyramid with the LGS: the exact diffractive model (lgswfs.pyramid_extended; fits up to 8 m), the local geometric model corrected by the exact/local ratio measured in studies.pwfs_source_size (lgswfs.pyramid_correction), or the local model as it is (over-estimates the sensitivities: fig_pwfs_source_size)"

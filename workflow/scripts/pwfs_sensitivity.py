@@ -7,12 +7,19 @@ from lgswfs.stages import pyramid
 with logged(snakemake.log[0], "pwfs_sensitivity"):
     cfg = snakemake.params.cfg
     source = snakemake.wildcards.source
-    ds = pyramid.sensitivity(cfg, open_dataset(snakemake.input.modes), source)
+    correction = snakemake.input.get("correction")
+    ds = pyramid.sensitivity(
+        cfg,
+        open_dataset(snakemake.input.modes),
+        source,
+        correction_ds=open_dataset(correction) if correction else None,
+        workers=snakemake.threads,
+    )
     write_dataset(
         ds,
         snakemake.output[0],
         stage="sensitivity",
         config_slice={**cfg, "source": source},
-        model=pyramid.MODELS[source],
+        model=pyramid.model_name(cfg, source),
         title=f"Pyramid {cfg['design']} sensitivities ({source})",
     )

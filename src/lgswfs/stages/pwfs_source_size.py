@@ -37,8 +37,15 @@ import xarray as xr
 from ..control import LGS_NOISELESS_MODES
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
+from ..pyramid_correction import fit_correction
 from . import modes as modes_stage
-from .pyramid import exact_lgs_response, local_model, sensitivities_of
+from .pyramid import (
+    ExactLGSResponse,
+    exact_lgs_response,
+    local_model,
+    mode_frequencies,
+    sensitivities_of,
+)
 
 log = logging.getLogger(__name__)
 
@@ -75,8 +82,45 @@ def error_summary(s_model: np.ndarray, s_exact: np.ndarray, first: int) -> dict[
     }
 
 
+def sources(cfg: Mapping[str, Any]) -> list[tuple[str, LaserGuideStar]]:
+    """The study's sources on the design's telescope: round spots, then the configured LGS."""
+    st = cfg["study"]
+    out = [(f"round {f:g}″", LaserGuideStar.gaussian_spot(float(f))) for f in st["fwhm_arcsec"]]
+    if st["include_lgs"]:
+        out.append(
+            ("configured LGS", lgs_from_config(cfg["lgs"], cfg["telescope_config"]["diameter_m"]))
+        )
+    return out
+
+
+def stored_response(ds: xr.Dataset) -> ExactLGSResponse:
+    """The exact response stored in a ``diffractive`` pyramid sensitivity dataset."""
+    if ds.attrs.get("lgs_model") != "diffractive":
+        raise ValueError("the pyramid LGS dataset was not made with the exact diffractive model")
+    a = ds.attrs
+    return ExactLGSResponse(
+        ds["interaction_matrix"].values,
+        ds["reference_intensity"].values,
+        float(a["photon_fraction"]),
+        str(a["exact_method"]),
+        int(a["exact_pupil_samples"]),
+        int(a["exact_terms"]),
+    )
+
+
+def correction_ratio(s_exact: tuple, s_local: tuple) -> np.ndarray:
+    """Per-mode correction of the local model: √(ratio_RON × ratio_γ) of exact / local (the two
+    ratios differ by < 1 %; one factor per IM column scales both)."""
+    return np.sqrt((s_exact[0] / s_local[0]) * (s_exact[1] / s_local[1]))
+
+
 def compute(
-    cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int = 1, progress: bool = True
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    workers: int = 1,
+    progress: bool = True,
+    transfer: tuple[Mapping[str, Any], xr.Dataset] | None = None,
+    lgs_sensitivity: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """Run the study.
 
@@ -92,6 +136,15 @@ def compute(
         FFT threads.
     progress : bool
         Progress bars.
+    transfer : (mapping, xarray.Dataset), optional
+        Slice and modes of a second, smaller design with the same pupil pixel (``transfer_from``):
+        the correction of the local model measured there (per source, against the modes'
+        spatial frequency) is applied to this design's local model (model ``local_corrected``),
+        an out-of-sample test of the correction the pipeline transfers to 16 and 40 m.
+    lgs_sensitivity : xarray.Dataset, optional
+        The pipeline's sensitivity dataset of this design with the LGS when its ``lgs_model`` is
+        ``diffractive``: its interaction matrix and I0 are the exact model's for the configured
+        LGS, read instead of computed again.
 
     Returns
     -------
@@ -104,28 +157,43 @@ def compute(
     n_modes = modes_ds.sizes["mode"]
     first = LGS_NOISELESS_MODES
     check = np.unique(np.linspace(first, n_modes - 1, st["convergence_modes"]).round().astype(int))
-    sources: list[tuple[str, LaserGuideStar]] = [
-        (f"round {f:g}″", LaserGuideStar.gaussian_spot(float(f))) for f in fwhms
-    ]
-    if st["include_lgs"]:
-        sources.append(
-            ("configured LGS", lgs_from_config(cfg["lgs"], cfg["telescope_config"]["diameter_m"]))
-        )
-    n_src = len(sources)
-    s_ron = np.full((len(MODELS), n_src, n_modes), np.nan)
+    srcs = sources(cfg)
+    models = MODELS + (("local_corrected",) if transfer is not None else ())
+    freq = mode_frequencies(cfg, modes_ds)
+    n_src = len(srcs)
+    s_ron = np.full((len(models), n_src, n_modes), np.nan)
     s_gam = np.full_like(s_ron, np.nan)
-    i0_rel = np.full((len(MODELS), n_src), np.nan)
-    im_rel = np.full((len(MODELS), n_src, n_modes), np.nan)
+    i0_rel = np.full((len(models), n_src), np.nan)
+    im_rel = np.full((len(models), n_src, n_modes), np.nan)
     conv_im = np.full((n_src, check.size), np.nan)
     conv_sron = np.full((n_src, check.size), np.nan)
     conv_sg = np.full((n_src, check.size), np.nan)
     method, samples, samples_fine, terms = [], [], [], []
-    for j, (label, src) in enumerate(sources):
-        exact = exact_lgs_response(cfg, modes_ds, src, workers=workers, progress=progress)
+    corrections = []
+    if transfer is not None:
+        t_cfg, t_modes = transfer
+        t_freq = mode_frequencies(t_cfg, t_modes)
+        t_srcs = sources(t_cfg)
+        for (label, _), (_, src) in zip(srcs, t_srcs, strict=True):
+            ex = exact_lgs_response(t_cfg, t_modes, src, workers=workers, progress=progress)
+            D_loc, I0_loc = local_response(t_cfg, t_modes, src)
+            ratio = correction_ratio(sensitivities_of(ex.D, ex.I0), sensitivities_of(D_loc, I0_loc))
+            corrections.append(fit_correction(t_freq[first:], ratio[first:]))
+            log.info("%s: correction measured on %s", label, t_cfg["design"])
+    for j, (label, src) in enumerate(srcs):
+        if label == "configured LGS" and lgs_sensitivity is not None:
+            exact = stored_response(lgs_sensitivity)
+        else:
+            exact = exact_lgs_response(cfg, modes_ds, src, workers=workers, progress=progress)
         D_loc, I0_loc = local_response(cfg, modes_ds, src)
         s_ron[0, j], s_gam[0, j] = sensitivities_of(exact.D, exact.I0)
         s_ron[1, j], s_gam[1, j] = sensitivities_of(D_loc, I0_loc)
-        for m, (D, I0) in enumerate(((exact.D, exact.I0), (D_loc, I0_loc))):
+        mats = [(exact.D, exact.I0), (D_loc, I0_loc)]
+        if transfer is not None:
+            D_c = D_loc * corrections[j](freq)[None, :]
+            s_ron[2, j], s_gam[2, j] = sensitivities_of(D_c, I0_loc)
+            mats.append((D_c, I0_loc))
+        for m, (D, I0) in enumerate(mats):
             i0_rel[m, j] = np.linalg.norm(I0 - exact.I0) / np.linalg.norm(exact.I0)
             im_rel[m, j] = np.linalg.norm(D - exact.D, axis=0) / np.linalg.norm(exact.D, axis=0)
         # the exact model's own convergence in pupil sampling, on a subset of modes
@@ -148,21 +216,26 @@ def compute(
         samples.append(exact.pupil_samples)
         samples_fine.append(fine.pupil_samples)
         terms.append(exact.n_terms)
-        e_r = error_summary(s_ron[1, j], s_ron[0, j], first)
-        e_g = error_summary(s_gam[1, j], s_gam[0, j], first)
+        for m in range(1, len(models)):
+            e_r = error_summary(s_ron[m, j], s_ron[0, j], first)
+            e_g = error_summary(s_gam[m, j], s_gam[0, j], first)
+            log.info(
+                "%s: %s vs exact (%s, %d px/pixel): s_RON mean %+.1f %%, noise %+.1f %%, "
+                "max %.1f %%; s_γ mean %+.1f %%, noise %+.1f %%, max %.1f %%",
+                label,
+                models[m],
+                exact.method,
+                exact.pupil_samples,
+                100 * e_r["mean_ratio"],
+                100 * e_r["noise"],
+                100 * e_r["max_abs"],
+                100 * e_g["mean_ratio"],
+                100 * e_g["noise"],
+                100 * e_g["max_abs"],
+            )
         log.info(
-            "%s: local vs exact (%s, %d px/pixel): s_RON mean %+.1f %%, noise %+.1f %%, "
-            "max %.1f %%; s_γ mean %+.1f %%, noise %+.1f %%, max %.1f %%; exact converged to "
-            "%.2g (IM) with %d px/pixel",
+            "%s: exact model converged to %.2g (IM columns) with %d px/pixel",
             label,
-            exact.method,
-            exact.pupil_samples,
-            100 * e_r["mean_ratio"],
-            100 * e_r["noise"],
-            100 * e_r["max_abs"],
-            100 * e_g["mean_ratio"],
-            100 * e_g["noise"],
-            100 * e_g["max_abs"],
             float(conv_im[j].max()),
             fine.pupil_samples,
         )
@@ -170,16 +243,17 @@ def compute(
         f"{q}_{kind}": np.array(
             [
                 [error_summary(s[m, j], s[0, j], first)[kind] for j in range(n_src)]
-                for m in range(len(MODELS))
+                for m in range(len(models))
             ]
         )
         for q, s in (("s_ron", s_ron), ("s_gamma", s_gam))
         for kind in ("mean_ratio", "noise", "max_abs")
     }
-    return _dataset(
+    ds = _dataset(
         cfg,
         modes_ds,
-        sources,
+        models,
+        srcs,
         fwhms,
         dict(
             s_ron=s_ron,
@@ -194,13 +268,39 @@ def compute(
         check,
         dict(method=method, samples=samples, samples_fine=samples_fine, terms=terms),
     )
+    ds = ds.assign(
+        mode_frequency=(
+            "mode",
+            freq,
+            {
+                "units": "1",
+                "long_name": "RMS spatial frequency of the mode, cycles per pupil pixel",
+            },
+        )
+    )
+    if st["include_lgs"]:
+        ratio = correction_ratio((s_ron[0, -1], s_gam[0, -1]), (s_ron[1, -1], s_gam[1, -1]))
+        ds = ds.assign(
+            correction_lgs=(
+                "mode",
+                ratio,
+                {
+                    "units": "1",
+                    "long_name": "correction of the local model with the configured LGS: "
+                    "sqrt(s_RON ratio x s_gamma ratio), exact / local",
+                },
+            )
+        )
+    if transfer is not None:
+        ds.attrs["transfer_from"] = transfer[0]["design"]
+    return ds
 
 
 def _var(dims: tuple[str, ...], data: Any, units: str, long_name: str) -> tuple:
     return (dims, data, {"units": units, "long_name": long_name})
 
 
-def _dataset(cfg, modes_ds, sources, fwhms, v, check, info) -> xr.Dataset:
+def _dataset(cfg, modes_ds, models, sources, fwhms, v, check, info) -> xr.Dataset:
     """Split the round sources (dim ``fwhm_arcsec``) from the configured LGS (suffix ``_lgs``)."""
     n_round = fwhms.size
     rnd, lgs = slice(0, n_round), slice(n_round, None)
@@ -292,7 +392,7 @@ def _dataset(cfg, modes_ds, sources, fwhms, v, check, info) -> xr.Dataset:
     lod = cfg["wavelength_sensing_m"] / (tel["diameter_m"] / cfg["n_subapertures"]) * 206264.806
     kinds = modes_ds["mode_kind"].values if "mode_kind" in modes_ds else None
     coords = {
-        "model": _var(("model",), np.array(MODELS, dtype=object), "1", "pyramid model"),
+        "model": _var(("model",), np.array(models, dtype=object), "1", "pyramid model"),
         "fwhm_arcsec": _var(("fwhm_arcsec",), fwhms, "arcsec", "FWHM of the round Gaussian source"),
         "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
         "check_mode": (

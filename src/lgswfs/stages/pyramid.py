@@ -24,6 +24,7 @@ from tqdm.auto import tqdm
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
 from ..pyramid import Pyramid, PyramidModel, mode_phases, pyramid_model
+from ..pyramid_correction import fit_correction, spatial_frequency
 from ..pyramid_extended import (
     ExtendedSourcePyramid,
     choose_method,
@@ -34,33 +35,85 @@ from ..pyramid_local import LocalPyramid, local_pyramid
 from ..sensitivity import least_squares_variances
 from . import modes as modes_stage
 
-MODELS = {"lgs": "pyramid_local_geometric", "ngs": "pyramid_diffractive_jacobian"}
 MODES_PER_CHUNK = 100
 EXACT_MODES_PER_CHUNK = 25
 
 log = logging.getLogger(__name__)
 
 
-def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs") -> xr.Dataset:
+def sensitivity(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    source: str = "lgs",
+    correction_ds: xr.Dataset | None = None,
+    workers: int = 1,
+    progress: bool = True,
+) -> xr.Dataset:
     """s_RON and s_γ per mode of a pyramid design with the LGS or the modulated NGS.
 
     The measurement is the reduced intensity of the 4 × N_sap valid pixels; read-out noise has
     covariance 𝟙 (Σ_RON = 1, N_ph = 1) and photon noise diag(I0); N_sap = valid pixel positions.
-    The LGS dataset also holds the per-pixel slopes covariances the GLS stage combines.
+    With the LGS, the design's ``lgs_model`` chooses the interaction matrix and I0:
+
+    - ``diffractive``: the exact diffractive model (:func:`exact_lgs_response`);
+    - ``local_corrected``: the local model with its IM columns multiplied by the correction
+      c(f) measured against the exact model in ``correction_ds`` (the ``pwfs_source_size``
+      study, :mod:`lgswfs.pyramid_correction`), f the mode's spatial frequency;
+    - ``local``: the local geometric model as it is.
+
+    The LGS dataset also holds the per-pixel slopes covariances of the local model, which the
+    GLS stage combines, and the measured error of its model (attributes ``lgs_model_error_*``).
     """
     if source == "ngs":
         return _ngs_sensitivity(cfg, modes_ds)
     if source != "lgs":
         raise ValueError(f"source must be 'lgs' or 'ngs', got {source!r}")
+    kind = cfg["lgs_model"]
     lp = local_model(cfg)
-    dm = modes_stage.mirror(modes_ds)
-    F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
-    D = np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values)
-    I0 = lp.reference()
     xs, ys = lp.geometry.subaperture_centres()
     v = lp.geometry.valid()
+    attrs: dict[str, Any] = {"lgs_model": kind}
+    if kind == "diffractive":
+        exact = exact_lgs_response(cfg, modes_ds, workers=workers, progress=progress)
+        D, I0, fraction = exact.D, exact.I0, exact.photon_fraction
+        attrs.update(
+            exact_method=exact.method,
+            exact_pupil_samples=exact.pupil_samples,
+            exact_terms=exact.n_terms,
+        )
+        attrs["lgs_model_error_basis"] = (
+            "exact diffractive model, checked against the brute-force sum (tests); its pupil-"
+            "sampling convergence is in results/studies/pwfs_source_size.nc"
+        )
+    else:
+        dm = modes_stage.mirror(modes_ds)
+        F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
+        D = np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values)
+        I0, fraction = lp.reference(), lp.photon_fraction
+        if kind == "local_corrected":
+            if correction_ds is None or "correction_lgs" not in correction_ds:
+                raise ValueError(
+                    f"pyramid.{cfg['design']}.lgs_model local_corrected needs the "
+                    "pwfs_source_size study with include_lgs"
+                )
+            c = correction_ds
+            first = int(c.attrs["first_controlled_mode"]) - 1
+            fit = fit_correction(
+                c["mode_frequency"].values[first:], c["correction_lgs"].values[first:]
+            )
+            factor = fit(mode_frequencies(cfg, modes_ds))
+            D = D * factor[None, :]
+            attrs.update(_corrected_error_attrs(c))
+            attrs["correction_from"] = str(c.attrs["design"])
+            log.info(
+                "local model corrected by the %s study: column factors %.3f … %.3f",
+                c.attrs["design"],
+                factor.min(),
+                factor.max(),
+            )
     ds = _dataset(cfg, modes_ds, D, I0, xs[v], ys[v], "lgs")
-    ds.attrs["photon_fraction"] = lp.photon_fraction
+    ds.attrs["photon_fraction"] = fraction
+    ds.attrs.update(attrs)
     cov_ron, cov_ph = lp.slope_covariances()
     axes = {"units": "1", "long_name": "slope axis"}
     return ds.assign(
@@ -88,6 +141,46 @@ def sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, source: str = "lgs
             {**axes, "long_name": "slope axis (second)"},
         ),
     )
+
+
+def mode_frequencies(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> np.ndarray:
+    """Spatial frequency of every mode in cycles per pupil pixel, from its map at the local
+    model's sampling (``pupil_samples`` per pixel), as :func:`lgswfs.pyramid_correction.spatial_frequency`."""
+    ps = cfg["pupil_samples"]
+    grid = modes_stage.pupil_grid(modes_ds, ps)
+    maps = modes_stage.mode_maps(modes_ds, slice(None), ps)
+    pitch = cfg["telescope_config"]["diameter_m"] / cfg["n_subapertures"]
+    return spatial_frequency(maps, grid.mask(), grid.pixel_size, pitch)
+
+
+def model_name(cfg: Mapping[str, Any], source: str) -> str:
+    """The ``lgswfs_model`` of a pyramid sensitivity dataset."""
+    if source == "ngs":
+        return "pyramid_diffractive_jacobian"
+    return {
+        "local": "pyramid_local_geometric",
+        "local_corrected": "pyramid_local_geometric_corrected",
+        "diffractive": "pyramid_exact_diffractive_lgs",
+    }[cfg["lgs_model"]]
+
+
+def _corrected_error_attrs(study: xr.Dataset) -> dict[str, Any]:
+    """Remaining error of the corrected local model: the correction measured on the study's
+    transfer design applied to the studied design, against its exact model (configured LGS)."""
+    if "local_corrected" not in study["model"].values:
+        return {"lgs_model_error_basis": "not measured (the study has no transfer_from design)"}
+    sel = {"model": "local_corrected"}
+    out = {
+        f"lgs_model_error_{q}_{k}": float(study[f"{q}_error_{k}_lgs"].sel(sel))
+        for q in ("s_ron", "s_gamma")
+        for k in ("mean_ratio", "noise", "max_abs")
+    }
+    out["lgs_model_error_basis"] = (
+        f"correction measured on {study.attrs['transfer_from']} applied to the local model of "
+        f"{study.attrs['design']}, against its exact diffractive model, configured LGS, modes >= "
+        f"{study.attrs['first_controlled_mode']} (results/studies/pwfs_source_size.nc)"
+    )
+    return out
 
 
 def local_model(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> LocalPyramid:
