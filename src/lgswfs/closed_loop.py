@@ -18,15 +18,18 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.ndimage import distance_transform_edt, map_coordinates
 from tqdm.auto import tqdm
 
 from .centroiding import Centroider
 from .control import Integrator
+from .pupil import PupilGrid
 from .pyramid import PyramidModel
+from .pyramid_extended import ExtendedSourcePyramid
 from .pyramid_local import LocalPyramid
 from .sh_calibration import gradient_operator
 from .shack_hartmann import SpotModel, detector_frame
@@ -128,6 +131,56 @@ class LocalPyramidSensor:
             scale = n_photons * self.model.photon_fraction
             inten = detector_frame(inten * scale, ron, rng) / scale
         return (inten - self._i0).ravel()
+
+
+@dataclass
+class ExactLGSPyramidSensor:
+    """Unmodulated pyramid with the 3D LGS, frames from the exact diffractive model
+    (:class:`~lgswfs.pyramid_extended.ExtendedSourcePyramid`: every slice and beam sample, by
+    the mutual-intensity sum), Poisson + RON noise, reduced intensity ΔI.
+
+    The model's pupil grid is finer than the loop's (it must hold the source's angular extent in
+    its focal field, 32 samples per pupil pixel at 8 m): the residual phase, given at
+    ``samples`` per pupil pixel, is interpolated bilinearly onto it, after filling the samples
+    outside the pupil with their nearest pupil value (so that the pupil edge interpolates
+    between pupil values). ``n_photons`` are the photons on the pupil; the frame holds
+    n_photons × detector_fraction.
+
+    Its frames share no approximation with the local model: a loop with it tests the noise model
+    of any pyramid-LGS interaction matrix independently (of the exact model's own matrix, it
+    tests the linear noise propagation through a non-linear sensor and the loop).
+    """
+
+    model: ExtendedSourcePyramid
+    samples: int
+    sensor_model: ClassVar[str] = "pyramid_exact_diffractive_lgs"
+    estimator: ClassVar[str] = "reduced_intensity_least_squares"
+    _fill: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
+    _coords: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        pyr = self.model.model.sensor
+        n_in = pyr.n_subapertures * self.samples
+        grid_in = PupilGrid(pyr.diameter, n_in, pyr.central_obstruction)
+        inside = grid_in.mask()
+        _, idx = distance_transform_edt(~inside, return_indices=True)
+        self._fill = (idx[0], idx[1])
+        # fine-grid sample centres in units of coarse-grid samples
+        c = (np.arange(pyr.n_pupil) + 0.5) * n_in / pyr.n_pupil - 0.5
+        yy, xx = np.meshgrid(c, c, indexing="ij")
+        self._coords = np.stack([yy, xx])
+
+    def fine_phase(self, phase: np.ndarray) -> np.ndarray:
+        """The residual phase on the model's pupil grid, rad, (n_pup, n_pup)."""
+        filled = np.asarray(phase, dtype=float)[self._fill]
+        return map_coordinates(filled, self._coords, order=1, mode="nearest")
+
+    def measure(self, phase, n_photons, ron, rng):
+        frame = self.model.frame(self.fine_phase(phase))
+        if n_photons is not None:
+            scale = n_photons * self.model.model.detector_fraction
+            frame = detector_frame(frame * scale, ron, rng) / scale
+        return self.model.signal(frame)
 
 
 @dataclass(frozen=True)

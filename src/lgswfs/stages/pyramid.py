@@ -148,9 +148,15 @@ def mode_frequencies(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> np.ndarray
     model's sampling (``pupil_samples`` per pixel), as :func:`lgswfs.pyramid_correction.spatial_frequency`."""
     ps = cfg["pupil_samples"]
     grid = modes_stage.pupil_grid(modes_ds, ps)
-    maps = modes_stage.mode_maps(modes_ds, slice(None), ps)
+    mask = grid.mask()
     pitch = cfg["telescope_config"]["diameter_m"] / cfg["n_subapertures"]
-    return spatial_frequency(maps, grid.mask(), grid.pixel_size, pitch)
+    n = modes_ds.sizes["mode"]
+    out = np.empty(n)
+    for c in range(0, n, MODES_PER_CHUNK):  # the maps of 4000 modes at 40 m would be 3 GB
+        sel = np.arange(c, min(c + MODES_PER_CHUNK, n))
+        maps = modes_stage.mode_maps(modes_ds, sel, ps)
+        out[sel] = spatial_frequency(maps, mask, grid.pixel_size, pitch)
+    return out
 
 
 def model_name(cfg: Mapping[str, Any], source: str) -> str:
