@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lgswfs.deformable_mirror import DeformableMirror
@@ -74,3 +75,24 @@ def small_config(**sections):
             **sections,
         }
     )
+
+
+def direct_wcog(
+    frames: np.ndarray, reference: np.ndarray, weights: np.ndarray, gains: np.ndarray, pixel: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The weighted centroid of each subaperture of each frame, minus that of the reference,
+    times the gain, subaperture by subaperture (no matrix): (n_frames, 2 n_sub) slopes, arcsec,
+    and the (n_frames, n_sub) weighted fluxes Σ W I."""
+    n_frames, n_sub, npx, _ = frames.shape
+    c = (np.arange(npx) - (npx - 1) / 2) * pixel
+    out = np.empty((n_frames, 2 * n_sub))
+    flux = np.empty((n_frames, n_sub))
+    for k in range(n_sub):
+        w0 = weights[k] * reference[k]
+        ref_x, ref_y = (w0 * c[None, :]).sum() / w0.sum(), (w0 * c[:, None]).sum() / w0.sum()
+        for f in range(n_frames):
+            wi = weights[k] * frames[f, k]
+            flux[f, k] = wi.sum()
+            out[f, k] = gains[k, 0] * ((wi * c[None, :]).sum() / wi.sum() - ref_x)
+            out[f, n_sub + k] = gains[k, 1] * ((wi * c[:, None]).sum() / wi.sum() - ref_y)
+    return out, flux

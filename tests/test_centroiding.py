@@ -4,7 +4,7 @@ brute-force G⁺ = D⁺ M."""
 
 import numpy as np
 import pytest
-from conftest import top_hat_lgs
+from conftest import direct_wcog, top_hat_lgs
 from scipy.special import erf
 
 from lgswfs.centroiding import centroider, covariance_blocks, weighting
@@ -147,3 +147,52 @@ def test_least_squares_variances_equal_pseudo_inverse():
     C = block_diagonal(np.einsum("kij,klj->kil", blocks, blocks))  # SPD 2 × 2 blocks
     (fast,) = least_squares_variances(D, [C])
     np.testing.assert_allclose(fast, propagated_variance(np.linalg.pinv(D), C), rtol=1e-9)
+
+
+def test_per_frame_wcog_of_a_shifted_gaussian_is_the_shift():
+    """Gaussian spot (σ_s) shifted by d, Gaussian weight (σ_w) at the reference: the weighted
+    centroid of the frame is d σ_w²/(σ_s² + σ_w²) exactly (product of Gaussians), so with the
+    calibrated gain (σ_s² + σ_w²)/σ_w² the per-frame WCoG returns d at any shift, while the
+    frozen denominator returns d exp(−|d|²/(2(σ_s² + σ_w²))) (the weighted flux falls)."""
+    ref = gaussian_image()
+    cent = centroider(ref, weighting(ref, "image_gaussian", PIX, 1.0), PIX)
+    w = weighting(ref, "image_gaussian", PIX, 1.0)
+    delta = 0.01
+    response = (
+        cent.slopes(gaussian_image(delta, delta)) - cent.slopes(gaussian_image(-delta, -delta))
+    ) / (2 * delta)
+    cent = cent.with_gains(np.array([1.0 / response]))
+    sigma_s2 = (FWHM_SPOT * FWHM_TO_SIGMA) ** 2 + PIX**2 / 12
+    sigma_w2 = sigma_s2 + (1.0 * FWHM_TO_SIGMA) ** 2
+    d = np.array([0.8, -0.5])  # arcsec, well inside the 6″ field
+    img = gaussian_image(*d)
+    np.testing.assert_allclose(cent.slopes_nonlinear(img, w, ref), d, rtol=3e-3)
+    frozen = d * np.exp(-(d @ d) / (2 * (sigma_s2 + sigma_w2)))
+    np.testing.assert_allclose(cent.slopes(img), frozen, rtol=3e-3)
+
+
+def test_per_frame_wcog_is_the_direct_weighted_centroid():
+    """Noisy frames of LGS spots (faint, RON 2 e⁻): slopes_nonlinear equals the weighted
+    centroid of each noisy subaperture image minus the reference centroid, times the calibrated
+    gain, computed directly; a subaperture whose weighted flux is ≤ 0 gives NaN, or the
+    ``invalid`` value."""
+    sh = ShackHartmann(4.0, 8, 0.5, 4.0, WL, pupil_samples=8)
+    model = spot_model(sh, top_hat_lgs(4.0))
+    ref = model.images().astype(float)
+    w = weighting(ref, "image_gaussian", 0.5, 1.0)
+    cent = centroider(ref, w, 0.5)
+    cent = cent.with_gains(optical_gains(model, cent))
+    rng = np.random.default_rng(5)
+    n_ph = 3.0 * model.n_valid  # 3 photons per subaperture: some weighted fluxes go negative
+    frames = np.stack([detector_frame(ref * n_ph, 2.0, rng) for _ in range(20)]) / n_ph
+    expect, flux = direct_wcog(frames, ref, w, cent.gains, 0.5)
+    bad = np.concatenate([flux <= 0, flux <= 0], axis=1)
+    assert 0 < bad.sum() < 0.5 * bad.size  # both branches are exercised
+    got = cent.slopes_nonlinear(frames, w, ref)
+    np.testing.assert_allclose(got[~bad], expect[~bad], rtol=1e-9, atol=1e-12)
+    assert np.isnan(got[bad]).all()
+    zero = cent.slopes_nonlinear(frames, w, ref, invalid=0.0)
+    np.testing.assert_array_equal(zero[bad], 0.0)
+    np.testing.assert_array_equal(zero[~bad], got[~bad])
+    # noiseless, on the reference: exactly the reference centroid, zero slopes
+    assert np.abs(cent.slopes_nonlinear(ref, w, ref)).max() < 1e-12

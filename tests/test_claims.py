@@ -136,3 +136,48 @@ def test_study_range_only_beside_a_computed_claim():
     assert "fewer than two SH weighting widths" in str(
         ds["note"].sel(claim="sec2.3.wcog_wider_more_ron").values
     )
+
+
+def test_lgs_loop_claims_say_which_loops_test_the_model_independently():
+    """sec3.1.e2e_lgs_agree and sec2.1.delta_e2e: the inverse-variance mean of the LGS loops' δ,
+    and a note that names, from the loops' own attributes, the independent tests and the
+    consistency checks."""
+    dims = ("system", "case")
+    cases = ["sh_lgs", "pwfs_lgs", "pwfs_ngs"]
+
+    def strings(*row):
+        return dims, np.array([row], dtype=object)
+
+    table = xr.Dataset(
+        {
+            "delta_measured": (dims, [[0.25, 0.23, 0.30]]),
+            "delta_measured_sem": (dims, [[0.01, 0.02, 0.05]]),
+            "sensor_model": strings(
+                "shack_hartmann_diffractive_lgs_kernels",
+                "pyramid_local_geometric",
+                "pyramid_diffractive_modulated",
+            ),
+            "estimator": strings(
+                "wcog_per_frame_denominator",
+                "reduced_intensity_least_squares",
+                "reduced_intensity_least_squares",
+            ),
+            "sensitivity_model": strings("sh_model", "pyramid_local_geometric", "jacobian"),
+            "validation": strings("independent_test", "consistency_check", "independent_test"),
+            "delta_transfer_function": ((), 0.242),
+        },
+        coords={"system": ["small"], "case": cases},
+        attrs={"delta_model": 0.242},
+    )
+    ds = claims.table(CFG, {"noise_propagation": table})
+    w = np.array([1 / 0.01**2, 1 / 0.02**2])
+    mean = float((w * [0.25, 0.23]).sum() / w.sum())
+    got = ds.sel(claim=["sec2.1.delta_e2e", "sec3.1.e2e_lgs_agree"])
+    np.testing.assert_allclose(got["computed"].values, [mean, mean / 0.242])
+    for note in got["note"].values:
+        independent, consistency = note.split("; consistency checks")
+        assert "independent tests: small sh_lgs δ = 0.250" in independent
+        assert "wcog_per_frame_denominator" in independent and "pwfs_lgs" not in independent
+        assert "small pwfs_lgs δ = 0.230" in consistency
+        assert "frames pyramid_local_geometric" in consistency
+        assert "pwfs_ngs" not in note  # the NGS loop is not an LGS claim

@@ -1,16 +1,18 @@
 """End-to-end loop mechanics against exact results: the fitting error of a perfect modal sensor,
-the integrator's transient with its delay, δ of white measurement noise, divergence; and one
-small pyramid-LGS system through the stage functions."""
+the integrator's transient with its delay, δ of white measurement noise, divergence; the SH
+loop sensor's per-frame WCoG against a direct computation; and small SH- and pyramid-LGS systems
+through the stage functions, with the names of their frame models and estimators."""
 
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from conftest import small_config
+import xarray as xr
+from conftest import direct_wcog, small_config
 
 from lgswfs.closed_loop import ClosedLoop, Convergence
 from lgswfs.control import Integrator
-from lgswfs.datasets import missing_attributes
+from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
 
 N = 32
 
@@ -124,6 +126,16 @@ def test_pyramid_lgs_system_through_the_stages():
     assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
     assert float(clean["mean_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
     assert float(faint["mean_residual"]) > float(clean["mean_residual"])
+    # the local model senses and the local model gave the sensitivity: a consistency check
+    for ds in (clean, faint):
+        assert ds.attrs["sensor_model"] == "pyramid_local_geometric" == pyramid_stage.MODELS["lgs"]
+        assert ds.attrs["estimator"] == "reduced_intensity_least_squares"
+    sens.attrs["lgswfs_model"] = pyramid_stage.MODELS["lgs"]  # as the pipeline writes it
+    summary = cl.summary(
+        "pwfs_lgs", c, [faint], clean, synthetic_fit_alias(), {"sensitivity": sens}
+    )
+    assert summary.attrs["validation"] == "consistency_check"
+    assert summary.attrs["sensor_model"] == "pyramid_local_geometric"
 
 
 def test_bootstrap_hands_a_fitted_mirror_to_the_sensor():
@@ -174,3 +186,146 @@ def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
     in_span[mask] = B @ np.random.default_rng(3).normal(size=B.shape[1]) + 0.7  # + piston
     monkeypatch.setattr(cl, "screen", lambda *a, **k: in_span)
     assert float(cl.fitting_error(c, modes)["fitting"]) < 1e-12 * np.var(in_span[mask])
+
+
+def synthetic_fit_alias(value: float = 2.0, runs: int = 3) -> xr.Dataset:
+    """A fit_alias dataset with σ²_fit+alias = ``value`` rad² over ``runs`` screens (what
+    :func:`lgswfs.stages.closed_loop.summary` reads of it)."""
+    return xr.Dataset(
+        {"fit_alias": ((), value, {"units": "rad2", "long_name": "sigma^2_fit+alias"})},
+        coords={"run": ("run", np.arange(1, runs + 1), {"units": "1", "long_name": "screen"})},
+    )
+
+
+def _through_file(ds: xr.Dataset, path, stage: str, cfg, model: str) -> xr.Dataset:
+    write_dataset(ds, path, stage=stage, config_slice=cfg, model=model)
+    return open_dataset(path)
+
+
+@pytest.fixture(scope="module")
+def sh_system(tmp_path_factory):
+    """The 4 m SH with the LGS through spots, calibration and sensitivity, each through its file
+    as in the pipeline: (closed-loop config slice, modes, {spots, calibration, sensitivity})."""
+    from lgswfs.config import closed_loop_slice, telescope_slice
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import shack_hartmann as sh_stage
+
+    cfg = small_config(
+        lgs={"n_samples": 200},
+        closed_loop={
+            "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
+            "convergence": {"max_frames": 400},
+        },
+    )
+    c = closed_loop_slice(cfg, "4m")
+    s = c["shack_hartmann"]
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    d = tmp_path_factory.mktemp("sh_loop")
+    spots = _through_file(sh_stage.spots(s), d / "spots.nc", "spots", s, sh_stage.MODEL)
+    model = f"{sh_stage.MODEL}; interaction matrix: push_pull"
+    calib = sh_stage.calibration(s, spots, modes, progress=False)
+    calib = _through_file(calib, d / "calib.nc", "calibration", s, model)
+    sens = _through_file(sh_stage.sensitivity(spots, calib), d / "sens.nc", "sensitivity", s, model)
+    return c, modes, {"spots": spots, "calibration": calib, "sensitivity": sens}
+
+
+def test_sh_loop_sensor_takes_the_wcog_of_each_noisy_frame(sh_system):
+    """The SH loop sensor's slopes are the weighted centroid of the noisy frame (weights of the
+    spots dataset, its own denominator Σ W I) minus the reference centroid, times the calibrated
+    gains, computed directly from the same frame; a subaperture without positive weighted flux
+    gives 0."""
+    from lgswfs.shack_hartmann import detector_frame
+    from lgswfs.stages import closed_loop as cl
+
+    c, _, datasets = sh_system
+    sensor, D = cl.sensor_and_matrix("sh_lgs", c, datasets)
+    assert sensor.sensor_model == "shack_hartmann_diffractive_lgs_kernels"
+    assert sensor.estimator == "wcog_per_frame_denominator"
+    assert D.shape == datasets["calibration"]["interaction_matrix"].shape
+    n = sensor.model.sensor.pupil_grid.n_pixels
+    y, x = (np.mgrid[:n, :n] - (n - 1) / 2) / n
+    phase = 3.0 * x + 2.0 * x * y - 1.5 * y**2  # rad: tilt + astigmatism + defocus-like terms
+    n_ph, ron = 4.0 * sensor.model.n_valid, 2.0  # 4 photons per subaperture: faint
+    got = sensor.measure(phase, n_ph, ron, np.random.default_rng(11))
+    img = sensor.model.images(sensor.model.sensor.subaperture_phases(phase)).astype(float)
+    frame = detector_frame(img * n_ph, ron, np.random.default_rng(11)) / n_ph
+    spots, calib = datasets["spots"], datasets["calibration"]
+    args = (
+        spots["reference_image"].values.astype(float),
+        spots["weight"].values.astype(float),
+        calib["optical_gain"].values,
+        float(spots.attrs["pixel_scale_arcsec"]),
+    )
+    expect, flux = direct_wcog(frame[None], *args)
+    bad = np.concatenate([flux[0] <= 0, flux[0] <= 0])
+    assert bad.any() and not bad.all()
+    np.testing.assert_allclose(got[~bad], expect[0][~bad], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(got[bad], 0.0)
+    clean = sensor.measure(phase, None, ron, np.random.default_rng(0))
+    np.testing.assert_allclose(clean, direct_wcog(img[None], *args)[0][0], rtol=1e-9)
+
+
+def test_sh_loop_refuses_spots_that_are_not_the_calibrations(sh_system):
+    from lgswfs.stages import closed_loop as cl
+
+    c, _, datasets = sh_system
+    spots = datasets["spots"].copy(deep=True)
+    spots["weight"] = spots["weight"] ** 2  # another weighting: other reference centroids
+    with pytest.raises(ValueError, match="not made from these spots"):
+        cl.sensor_and_matrix("sh_lgs", c, {**datasets, "spots": spots})
+
+
+def test_sh_lgs_system_through_the_stages(sh_system):
+    """The SH-LGS loop corrects most of the screen noiselessly, a faint star adds noise; runs and
+    summary name the frame model and estimator, the summary calls the comparison an independent
+    test; its model curves on the loop's own noiseless residual start from that residual."""
+    from lgswfs.control import Integrator
+    from lgswfs.stages import closed_loop as cl
+
+    c, modes, datasets = sh_system
+    clean = cl.run("sh_lgs", None, c, modes, datasets, progress=False)
+    faint = cl.run("sh_lgs", 11.0, c, modes, datasets, progress=False)
+    assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
+    assert float(clean["mean_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
+    assert float(faint["mean_residual"]) > float(clean["mean_residual"])
+    for ds in (clean, faint):
+        assert ds.attrs["sensor_model"] == "shack_hartmann_diffractive_lgs_kernels"
+        assert ds.attrs["estimator"] == "wcog_per_frame_denominator"
+    s = cl.summary("sh_lgs", c, [faint], clean, synthetic_fit_alias(), datasets)
+    assert missing_attributes(s) == []
+    assert s.attrs["validation"] == "independent_test"
+    assert s.attrs["sensitivity_model"] == datasets["sensitivity"].attrs["lgswfs_model"]
+    assert (s.attrs["sensor_model"], s.attrs["estimator"]) == (
+        "shack_hartmann_diffractive_lgs_kernels",
+        "wcog_per_frame_denominator",
+    )
+    delta = Integrator(c["loop"]["gain"], c["loop"]["delay_frames"]).noise_propagation()
+    base = float(clean["mean_residual"])
+    np.testing.assert_allclose(
+        s["model_strehl_own_noiseless_photon"], np.exp(-base - delta * s["model_sigma2_photon"])
+    )
+    assert (s["model_strehl_own_noiseless"] < s["model_strehl_own_noiseless_photon"]).all()
+    table = cl.noise_propagation_table({("4m", "sh_lgs"): s})
+    assert str(table["validation"].sel(system="4m", case="sh_lgs").values) == "independent_test"
+    # runs of another sensor are not mixed into a summary
+    other = faint.assign_attrs(estimator="wcog_frozen_denominator")
+    with pytest.raises(ValueError, match="different sensors"):
+        cl.summary("sh_lgs", c, [other], clean, synthetic_fit_alias(), datasets)
+
+
+@pytest.mark.parametrize(
+    ("sensor_model", "sensitivity_model", "kind"),
+    [
+        ("pyramid_local_geometric", "pyramid_local_geometric", "consistency_check"),
+        ("pyramid_diffractive_modulated", "pyramid_diffractive_jacobian", "independent_test"),
+        (
+            "shack_hartmann_diffractive_lgs_kernels",
+            "diffractive_sh_band_limited_mft; interaction matrix: push_pull",
+            "independent_test",
+        ),
+    ],
+)
+def test_validation_kind(sensor_model, sensitivity_model, kind):
+    from lgswfs.stages.closed_loop import validation_kind
+
+    assert validation_kind(sensor_model, sensitivity_model) == kind

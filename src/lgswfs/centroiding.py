@@ -132,19 +132,50 @@ class Centroider:
         )
 
     def slopes_nonlinear(
-        self, images: np.ndarray, weights: np.ndarray, reference: np.ndarray
+        self,
+        images: np.ndarray,
+        weights: np.ndarray,
+        reference: np.ndarray,
+        invalid: float = np.nan,
     ) -> np.ndarray:
-        """The true (W)CoG: each frame normalised by its own weighted flux Σ W I instead of the
-        reference's S = Σ W I0 (the linear M freezes it). Shape (…, 2 n_sub), arcsec.
+        """The true (W)CoG of each frame: normalised by its own weighted flux Σ_p W_kp I_kp
+        instead of the reference's S_k = Σ_p W_kp I0_kp, which the linear M freezes.
 
-        Subapertures whose measured weighted flux is ≤ 0 (possible with read-out noise) give NaN.
+        With the same weights, reference centroid c_k and optical gains g_k as M,
+
+            s_x,k = g_x,k (Σ_p W_kp x_p I_kp / Σ_p W_kp I_kp − c_x,k),
+
+        and likewise along y; it equals M I × S_k / Σ_p W_kp I_kp.
+
+        Parameters
+        ----------
+        images : numpy.ndarray
+            Frames in I/N_ph (N_ph the photons on the pupil), shape (…, n_sub, n_pix, n_pix).
+        weights : numpy.ndarray
+            The weighting masks M was built with, shape (n_sub, n_pix, n_pix) (ones for CoG).
+        reference : numpy.ndarray
+            The noiseless images I0/N_ph M was built with, shape (n_sub, n_pix, n_pix).
+        invalid : float
+            Slope given to a subaperture whose measured weighted flux Σ W I is ≤ 0 (possible
+            with read-out noise at faint flux), where the centroid is undefined: NaN (default,
+            to count such frames) or e.g. 0 (what a real-time computer outputs for a rejected
+            subaperture).
+
+        Returns
+        -------
+        numpy.ndarray
+            Slopes, arcsec, shape (…, 2 n_sub): x of every subaperture, then y.
         """
         lin = self.slopes(images)
         S = (weights * reference).sum(axis=(-1, -2))
         measured = (weights * images).sum(axis=(-1, -2))
         with np.errstate(divide="ignore", invalid="ignore"):
             factor = np.where(measured > 0, S / measured, np.nan)
-        return lin * np.concatenate([factor, factor], axis=-1)
+        s = lin * np.concatenate([factor, factor], axis=-1)
+        if not np.isnan(invalid):
+            bad = np.concatenate([measured <= 0, measured <= 0], axis=-1)
+            s = np.where(bad, invalid, s)
+        return s
 
     def with_gains(self, gains: np.ndarray) -> Centroider:
         """The same centroider with optical gains ``gains`` (n_sub, 2) replacing the current ones."""

@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,10 +35,26 @@ log = logging.getLogger(__name__)
 
 
 class LoopSensor(Protocol):
-    """What the loop needs from a wavefront sensor."""
+    """What the loop needs from a wavefront sensor, and what it says about itself.
+
+    ``sensor_model`` and ``estimator`` name the frame model (how the detector frame is made from
+    the phase) and the estimator (how the measurement is made from the frame); the stages copy
+    them into every closed-loop dataset, so that a comparison with the sensitivity model says
+    whether the loop tested it independently or reused its approximations.
+    """
 
     samples: int
     """Phase samples per subaperture (or pupil pixel) the sensor works at."""
+
+    @property
+    def sensor_model(self) -> str:
+        """Frame model, e.g. ``shack_hartmann_diffractive_lgs_kernels``."""
+        ...
+
+    @property
+    def estimator(self) -> str:
+        """Estimator applied to each frame, e.g. ``wcog_per_frame_denominator``."""
+        ...
 
     def measure(
         self, phase: np.ndarray, n_photons: float | None, ron: float, rng: np.random.Generator
@@ -59,25 +75,60 @@ def block_mean(phase: np.ndarray, factor: int, mask: np.ndarray) -> np.ndarray:
 
 @dataclass
 class ShackHartmannSensor:
-    """Shack-Hartmann with its LGS: band-limited spot model, Poisson + RON frames, the linear
-    (W)CoG centroider M with its optical gains (the one the sensitivity model uses).
+    """Shack-Hartmann with its LGS: diffractive lenslet images of the LGS kernels (band-limited
+    spot model), Poisson + RON frames, and the true (W)CoG of each frame.
 
-    ``n_photons`` are the photons on the pupil; images are I / N_ph (:meth:`SpotModel.images`).
+    The estimator is the one a real-time computer applies: the weighted centroid of the noisy
+    frame, with the weighting masks the calibration used, normalised by that frame's own
+    weighted flux Σ W I, minus the reference centroid, times the calibrated optical gains
+    (:meth:`Centroider.slopes_nonlinear`). It is not the frozen-denominator matrix M of the
+    sensitivity model (Σ W I0 in the denominator, linear in I), so the loop tests that model
+    instead of repeating it.
+
+    A subaperture whose measured weighted flux is ≤ 0 (read-out noise at faint magnitudes) has
+    no centroid; it gives a zero slope, as a real-time computer outputs for a rejected
+    subaperture (zero is its reference: it pulls nothing). The alternative, holding the
+    frozen-denominator value M I for it, would put the linear model back in exactly the regime
+    the loop exists to test. Small positive denominators are kept as they are: their large
+    slopes are what a WCoG without a flux threshold does.
+
+    Parameters
+    ----------
+    model : SpotModel
+        Image model; images are I/N_ph with N_ph the photons on the pupil.
+    centroider : Centroider
+        The calibrated centroider (reference centroids and optical gains).
+    weights : numpy.ndarray
+        Weighting masks of the calibration, (n_sub, n_pix, n_pix) (ones for CoG).
+    reference : numpy.ndarray
+        Noiseless images I0/N_ph of the calibration, (n_sub, n_pix, n_pix).
     """
 
     model: SpotModel
     centroider: Centroider
+    weights: np.ndarray
+    reference: np.ndarray
 
     @property
     def samples(self) -> int:
         return self.model.sensor.pupil_samples
+
+    @property
+    def sensor_model(self) -> str:
+        source = "lgs_kernels" if self.model.lgs is not None else "point_source"
+        return f"shack_hartmann_diffractive_{source}"
+
+    @property
+    def estimator(self) -> str:
+        kind = "cog" if np.all(self.weights == self.weights.flat[0]) else "wcog"
+        return f"{kind}_per_frame_denominator"
 
     def measure(self, phase, n_photons, ron, rng):
         sub = self.model.sensor.subaperture_phases(phase)
         img = self.model.images(sub).astype(np.float64)
         if n_photons is not None:
             img = detector_frame(img * n_photons, ron, rng) / n_photons
-        return self.centroider.slopes(img)
+        return self.centroider.slopes_nonlinear(img, self.weights, self.reference, invalid=0.0)
 
 
 @dataclass
@@ -87,6 +138,8 @@ class DiffractivePyramidSensor:
     n_photons × detector_fraction."""
 
     model: PyramidModel
+    sensor_model: ClassVar[str] = "pyramid_diffractive_modulated"
+    estimator: ClassVar[str] = "reduced_intensity_least_squares"
 
     @property
     def samples(self) -> int:
@@ -106,9 +159,15 @@ class LocalPyramidSensor:
     pupil pixel from its mean local tilt (non-linear: Gaussian CDFs), Poisson + RON noise, ΔI.
 
     ``n_photons`` are the photons on the pupil, of which ``photon_fraction`` reach the valid
-    pupil pixels (I/N_ph of :class:`LocalPyramid` sums to 1 over them)."""
+    pupil pixels (I/N_ph of :class:`LocalPyramid` sums to 1 over them).
+
+    Its frames come from the same local model as the pyramid-LGS sensitivity, so a loop with
+    this sensor is a consistency check of the noise model, not an independent test of it.
+    """
 
     model: LocalPyramid
+    sensor_model: ClassVar[str] = "pyramid_local_geometric"
+    estimator: ClassVar[str] = "reduced_intensity_least_squares"
     _gradient: sp.csr_matrix = field(init=False, repr=False)
     _i0: np.ndarray = field(init=False, repr=False)
 

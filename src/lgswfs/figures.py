@@ -320,62 +320,102 @@ CL_STYLE = {
 }
 
 
+def _log_interp(fine: np.ndarray, m: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Log-linear interpolation of a positive curve y(m) onto ``fine``."""
+    return np.exp(np.interp(fine, m, np.log(np.clip(y, 1e-300, None))))
+
+
+CL_BASELINES = {
+    "fit_alias": (
+        (("model_strehl", "-"), ("model_strehl_photon", "--")),
+        "model on σ²_fit+alias (mean of {runs} noiseless NGS PWFS screens)",
+    ),
+    "own": (
+        (("model_strehl_own_noiseless", "-."), ("model_strehl_own_noiseless_photon", ":")),
+        "model on this loop's noiseless residual (same screen)",
+    ),
+}
+"""fig_CL columns: the model curves (photon + RON, photon only) and their baseline."""
+
+
 def plot_closed_loop(
     summaries: dict[tuple[str, str], xr.Dataset], systems: list[str], path: str
 ) -> None:
-    """fig_CL: SR against magnitude per system (one panel each); model curves (solid: photon +
-    RON, dashed: photon only), E2E markers with their frame-to-frame spread; diverged loops as ×."""
+    """fig_CL: SR at 589 nm against guide-star magnitude, one row per system.
+
+    Left: the paper's model, SR = exp(−σ²_fit+alias − δσ²_noise) (solid: photon + RON, dashed:
+    photon only). Right: the same noise model on each loop's own noiseless residual (dash-dot:
+    photon + RON, dotted: photon only), the baseline the E2E points share, so that the gap
+    between points and curves is the noise propagation alone. Both: E2E markers with their
+    frame-to-frame spread, diverged loops as × at SR = 0, the fit + alias level as a grey line.
+    """
     fig, axes = plt.subplots(
-        len(systems), 1, figsize=(7.5, 3.6 * len(systems)), layout="constrained", squeeze=False
+        len(systems),
+        2,
+        figsize=(11.0, 3.9 * len(systems)),
+        layout="constrained",
+        squeeze=False,
+        sharey="row",
     )
-    for ax, system in zip(axes[:, 0], systems, strict=True):
-        fa = None
-        for case, (colour, label) in CL_STYLE.items():
-            ds = summaries.get((system, case))
-            if ds is None:
-                continue
-            m = ds["magnitude"].values
-            fine = np.linspace(m.min(), m.max(), 200)
-            for var, style in (("model_strehl", "-"), ("model_strehl_photon", "--")):
-                y = np.exp(np.interp(fine, m, np.log(np.clip(ds[var].values, 1e-300, None))))
-                ax.plot(fine, y, style, color=colour, lw=1.4)
-            sr = ds["e2e_strehl"].values
-            ok = np.isfinite(sr)
-            ax.errorbar(
-                m[ok],
-                sr[ok],
-                yerr=ds["e2e_strehl_spread"].values[ok],
-                fmt="o",
-                color=colour,
-                ms=5,
-                capsize=2,
-                label=f"{label} (E2E)",
-            )
-            bad = ds["e2e_status"].values == "diverged"
-            if bad.any():
-                ax.plot(
-                    m[bad], np.zeros(bad.sum()), "x", color=colour, ms=8, label=f"{label}: diverged"
+    for row, system in zip(axes, systems, strict=True):
+        present = [(c, summaries[(system, c)]) for c in CL_STYLE if (system, c) in summaries]
+        first = present[0][1]
+        fa, delta = first.attrs["fit_alias"], first.attrs["delta_model"]
+        for ax, (curves, title) in zip(row, CL_BASELINES.values(), strict=True):
+            for case, ds in present:
+                colour, label = CL_STYLE[case]
+                m = ds["magnitude"].values
+                fine = np.linspace(m.min(), m.max(), 200)
+                for var, style in curves:
+                    ax.plot(fine, _log_interp(fine, m, ds[var].values), style, color=colour, lw=1.3)
+                sr = ds["e2e_strehl"].values
+                ok = np.isfinite(sr)
+                ax.errorbar(
+                    m[ok],
+                    sr[ok],
+                    yerr=ds["e2e_strehl_spread"].values[ok],
+                    fmt="o",
+                    color=colour,
+                    ms=5,
+                    capsize=2,
+                    label=f"{label} E2E ({ds.attrs['validation'].replace('_', ' ')})",
                 )
-            fa = ds.attrs["fit_alias"]
-            delta = ds.attrs["delta_model"]
-        if fa is not None:
+                bad = ds["e2e_status"].values == "diverged"
+                if bad.any():
+                    ax.plot(m[bad], np.zeros(bad.sum()), "x", color=colour, ms=8)
             ax.axhline(np.exp(-fa), color="0.5", lw=0.8, ls=":")
-            ax.text(
-                ax.get_xlim()[0] + 0.1,
-                np.exp(-fa) * 1.03,
-                r"fit + alias, $e^{-\sigma^2_{fa}}$",
+            ax.annotate(
+                r"$e^{-\sigma^2_{fit+alias}}$",
+                (0.01, np.exp(-fa)),
+                xycoords=("axes fraction", "data"),
+                xytext=(2, 2),
+                textcoords="offset points",
                 fontsize=8,
                 color="0.4",
             )
-        ax.plot([], [], "k-", label="model: photon + RON")
-        ax.plot([], [], "k--", label="model: photon only")
-        ax.set_ylim(0, None)
-        ax.set_xlabel("guide-star magnitude")
-        ax.set_ylabel("Strehl ratio at 589 nm")
-        d_m = summaries[next(k for k in summaries if k[0] == system)].attrs["diameter_m"]
-        ax.set_title(f"{system}: {d_m:g} m telescope, closed loop (model δ = {delta:.3f})")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2, loc="upper right")
+            (_, total), (_, photon) = curves
+            ax.plot([], [], total, color="k", label="model: photon + RON")
+            ax.plot([], [], photon, color="k", label="model: photon only")
+            if any((ds["e2e_status"].values == "diverged").any() for _, ds in present):
+                ax.plot([], [], "kx", label="E2E loop diverged")
+            ax.set_ylim(0, None)
+            ax.set_xlabel("guide-star magnitude")
+            ax.set_title(title.format(runs=first.attrs.get("fit_alias_runs", "the")), fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="lower left")
+        row[0].set_ylabel("Strehl ratio at 589 nm")
+        d_m = first.attrs["diameter_m"]
+        ron = first.attrs["ron_electrons"]
+        row[0].text(
+            0.99,
+            0.98,
+            f"{system}: {d_m:g} m, RON {ron:g} e⁻, model δ = {delta:.3f}\n"
+            + _photons_at(first, 10.0),
+            transform=row[0].transAxes,
+            ha="right",
+            va="top",
+            fontsize=8,
+        )
     fig.savefig(path, dpi=130)
     plt.close(fig)
 

@@ -179,16 +179,49 @@ def _harmoni(inp: Inputs, variable: str) -> tuple[float, float, str]:
     return _mean_ratio(h, ref, variable)
 
 
+LGS_CASES = ("sh_lgs", "pwfs_lgs")
+
+
 def _delta_e2e(inp: Inputs) -> tuple[float, float]:
     """Inverse-variance mean of the δ measured in the LGS loops (all systems)."""
     t = inp.get("noise_propagation")
-    d = t["delta_measured"].sel(case=["sh_lgs", "pwfs_lgs"]).values.ravel()
-    e = t["delta_measured_sem"].sel(case=["sh_lgs", "pwfs_lgs"]).values.ravel()
+    d = t["delta_measured"].sel(case=list(LGS_CASES)).values.ravel()
+    e = t["delta_measured_sem"].sel(case=list(LGS_CASES)).values.ravel()
     ok = np.isfinite(d) & np.isfinite(e) & (e > 0)
     if not ok.any():
         raise NotComputedError("no LGS loop measured δ")
     w = 1 / e[ok] ** 2
     return float((w * d[ok]).sum() / w.sum()), float(1 / np.sqrt(w.sum()))
+
+
+def _loop_tests(inp: Inputs) -> str:
+    """Which LGS loops test the noise model independently and which are consistency checks, with
+    each one's δ, frame model and estimator, as the loops' datasets name them."""
+    t = inp.get("noise_propagation")
+    parts = {"independent_test": [], "consistency_check": []}
+    for system in t["system"].values:
+        for case in LGS_CASES:
+            if case not in t["case"].values:
+                continue
+            row = t.sel(system=system, case=case)
+            kind = str(row["validation"].values)
+            if kind not in parts:  # the case was not run for this system
+                continue
+            d, e = float(row["delta_measured"]), float(row["delta_measured_sem"])
+            parts[kind].append(
+                f"{system} {case} δ = {d:.3f} ± {e:.3f} (frames {row['sensor_model'].values}, "
+                f"estimator {row['estimator'].values}, sensitivity {row['sensitivity_model'].values})"
+            )
+    words = {
+        "independent_test": "independent tests",
+        "consistency_check": "consistency checks (the loop senses with its sensitivity's model)",
+    }
+    return "; ".join(f"{words[k]}: " + ", ".join(v) for k, v in parts.items() if v)
+
+
+def _delta_measured(inp: Inputs) -> tuple[float, float, str]:
+    delta, sem = _delta_e2e(inp)
+    return delta, sem, f"inverse-variance mean; {_loop_tests(inp)}"
 
 
 def _strehl(ds: xr.Dataset, variable: str) -> tuple[float, float]:
@@ -200,7 +233,7 @@ def _strehl(ds: xr.Dataset, variable: str) -> tuple[float, float]:
 def _delta_over_model(inp: Inputs) -> tuple[float, float, str]:
     delta, sem = _delta_e2e(inp)
     model = float(inp.get("noise_propagation").attrs["delta_model"])
-    return delta / model, sem / model, ""
+    return delta / model, sem / model, _loop_tests(inp)
 
 
 def _fit_alias_strehl(inp: Inputs, d: float) -> tuple[float, float, str]:
@@ -370,7 +403,7 @@ def _claims() -> list[Claim]:
         "0.33",
         _plain(0.33, 2),
         "1",
-        lambda i: (*_delta_e2e(i), "inverse-variance mean"),
+        _delta_measured,
         "the loops agree with the computed 0.242, not 0.33",
     )
 

@@ -9,6 +9,12 @@
 
 Every case senses the same screen (index 0 of the system), so the sensors are compared on the
 same turbulence; noise draws are seeded by (seed, system, case, magnitude).
+
+The loops test the noise model, so they estimate as a real system would: the SH with the WCoG
+of each noisy frame (its own denominator Σ W I, the weights of the spots dataset), not with the
+linear M of the sensitivity model. Every dataset names its loop's frame model and estimator
+(attributes ``sensor_model``, ``estimator``); the summary adds the sensitivity's model and
+whether the comparison is an independent test or a consistency check (:func:`validation_kind`).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from ..closed_loop import (
     DiffractivePyramidSensor,
     LocalPyramidSensor,
     LoopResult,
+    LoopSensor,
     ShackHartmannSensor,
 )
 from ..control import PAPER_NOISE_PROPAGATION, Integrator, noise_propagation_factor
@@ -46,6 +53,13 @@ log = logging.getLogger(__name__)
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 MODEL = "end_to_end_static_screen_integrator"
 FIRST_LGS_MODE = 3  # zero-based: tip, tilt, focus (modes 1-3) go to the noiseless loop
+NAMING_ATTRS = {
+    "sensor_model": "frame model of the loop's sensor",
+    "estimator": "estimator the loop applies to each frame",
+    "sensitivity_model": "model of the sensitivity the noise model is computed from",
+    "validation": "independent_test or consistency_check (same frame model as the sensitivity)",
+}
+"""Attributes of a case's summary that say what its loop tested, with their descriptions."""
 
 
 def _stream(*parts: Any) -> list[int]:
@@ -56,11 +70,13 @@ def _stream(*parts: Any) -> list[int]:
 
 def input_paths(cfg: Mapping[str, Any], system: str, case: str) -> dict[str, str]:
     """Datasets a case of a system reads, relative to the working directory: ``modes`` and the
-    SH ``calibration`` + ``sensitivity``, or the pyramid ``sensitivity`` (the full config)."""
+    SH ``spots`` (the weighting masks and reference images of its WCoG) + ``calibration`` +
+    ``sensitivity``, or the pyramid ``sensitivity`` (the full config)."""
     names = cfg["closed_loop"]["systems"][system]
     sh, pw = names["shack_hartmann"], names["pyramid"]
     paths = {"modes": f"results/modes/{cfg['pyramid'][pw]['telescope']}.nc"}
     if case == "sh_lgs":
+        paths["spots"] = f"results/spots/sh_{sh}_lgs.nc"
         paths["calibration"] = f"results/calibration/sh_{sh}_lgs.nc"
         paths["sensitivity"] = f"results/sensitivity/sh_{sh}_lgs.nc"
     else:
@@ -112,20 +128,47 @@ def controlled_modes(case: str, n_modes: int) -> np.ndarray:
 def sensor_and_matrix(case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset]):
     """The loop sensor of a case and the interaction matrix it was calibrated with.
 
+    The SH estimates with the true WCoG of each frame (:class:`ShackHartmannSensor`): the
+    weighting masks and reference images of the ``spots`` dataset, the reference centroids and
+    optical gains of the ``calibration`` (which was built from those spots: checked).
+
     Parameters
     ----------
+    case : str
+        One of :data:`CASES`.
+    cfg : mapping
+        The system's config slice (:func:`lgswfs.config.closed_loop_slice`).
     sensor_ds : mapping
-        ``calibration`` (SH) or ``sensitivity`` (pyramid) dataset of the case.
+        ``spots`` and ``calibration`` (SH) or ``sensitivity`` (pyramid) datasets of the case.
 
     Returns
     -------
     sensor, D : LoopSensor, numpy.ndarray
+        The sensor and D, (n_measurements, n_modes), measurement units per rad RMS.
+
+    Raises
+    ------
+    ValueError
+        If a stored dataset was made for another sensor than the config's.
     """
     if case == "sh_lgs":
-        calib = sensor_ds["calibration"]
+        calib, spots = sensor_ds["calibration"], sensor_ds["spots"]
         model = sh_stage.model_of(cfg["shack_hartmann"], "lgs")
         cent = sh_stage.centroider_from_calibration(calib)
-        return ShackHartmannSensor(model, cent), calib["interaction_matrix"].values
+        weights = spots["weight"].values.astype(np.float64)
+        reference = spots["reference_image"].values.astype(np.float64)
+        own = sh_stage.centroider_from(spots).reference_centroid
+        if not np.allclose(own, cent.reference_centroid, rtol=0, atol=1e-9):
+            raise ValueError(
+                "the SH calibration was not made from these spots (reference centroids differ)"
+            )
+        flat = model.images().astype(np.float64)
+        if flat.shape != reference.shape or not np.allclose(
+            flat, reference, rtol=1e-4, atol=1e-7 * reference.max()
+        ):
+            raise ValueError("the SH spots dataset was made for another sensor (I0 differs)")
+        sensor = ShackHartmannSensor(model, cent, weights, reference)
+        return sensor, calib["interaction_matrix"].values
     ds = sensor_ds["sensitivity"]
     if case == "pwfs_lgs":
         sensor = LocalPyramidSensor(pyramid_stage.local_model(cfg["pyramid"]))
@@ -139,6 +182,32 @@ def sensor_and_matrix(case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str,
             f"the {case} sensitivity dataset was made for another sensor (I0 differs): rerun it"
         )
     return sensor, ds["interaction_matrix"].values
+
+
+def sensor_attrs(sensor: LoopSensor) -> dict[str, str]:
+    """The dataset attributes naming a loop sensor's frame model and estimator."""
+    return {"sensor_model": sensor.sensor_model, "estimator": sensor.estimator}
+
+
+def validation_kind(sensor_model: str, sensitivity_model: str) -> str:
+    """What a loop's comparison with the noise model is (DESIGN §3.6).
+
+    ``consistency_check`` when the loop's frames come from the very model the sensitivity was
+    computed with (the frame model ``sensitivity_model`` names before any ``;``): the loop then
+    tests the linearisation, the noise statistics and δ, but shares that model's physics and
+    cannot find its errors (today the pyramid with the LGS, sensed with the local model).
+    ``independent_test`` otherwise: the SH loop's diffractive frames with the per-frame WCoG
+    against the frozen-denominator M, the NGS pyramid's diffractive frames against its Jacobian.
+
+    Parameters
+    ----------
+    sensor_model : str
+        The loop sensor's frame model (:attr:`LoopSensor.sensor_model`).
+    sensitivity_model : str
+        The ``lgswfs_model`` of the sensitivity dataset the noise model read.
+    """
+    same = sensor_model == sensitivity_model.split(";")[0].strip()
+    return "consistency_check" if same else "independent_test"
 
 
 def build_loop(
@@ -309,6 +378,7 @@ def run(
         "n_modes": loop.n_modes,
         "n_controlled": int(loop.controlled.size),
         "diameter_m": D_m,
+        **sensor_attrs(loop.sensor),
     }
     return _result_dataset(res, attrs)
 
@@ -390,6 +460,7 @@ def fit_alias(
             "system": cfg["system"],
             "diameter_m": float(modes_ds.attrs["diameter_m"]),
             "case": "pwfs_ngs",
+            **sensor_attrs(loop.sensor),
         },
     )
 
@@ -460,9 +531,20 @@ def summary(
 
     δ measured at a magnitude = (E2E residual − the same loop's noiseless residual) / (σ²_RON +
     σ²_γ of the model); its standard error from the runs' standard errors. The model SR curves
-    use the configured δ (``loop.noise_propagation``) and σ²_fit+alias of the NGS pyramid runs.
+    use the configured δ (``loop.noise_propagation``) on two baselines: σ²_fit+alias of the NGS
+    pyramid runs (the paper's), and this loop's own noiseless residual (the same screen and
+    sensor as the E2E points, so that only the noise propagation separates them).
+
+    The noise model is the linear sensitivity model of the sensitivity dataset, whatever the
+    loop's estimator; the dataset names the loop's frame model and estimator (``sensor_model``,
+    ``estimator``, which every run must share), the sensitivity's model and whether the
+    comparison is an independent test or a consistency check (:func:`validation_kind`).
     """
     runs = sorted(runs, key=lambda d: d.attrs["magnitude"])
+    named = {(d.attrs["sensor_model"], d.attrs["estimator"]) for d in [noiseless, *runs]}
+    if len(named) != 1:
+        raise ValueError(f"the {case} runs come from different sensors {sorted(named)}: rerun them")
+    sensitivity_model = str(sensor_ds["sensitivity"].attrs["lgswfs_model"])
     mag = np.array([d.attrs["magnitude"] for d in runs])
     n_ph = np.array([d.attrs["n_photons"] for d in runs])
     e2e = np.array([float(d["mean_residual"]) for d in runs])
@@ -544,6 +626,14 @@ def summary(
                     "long_name": "model SR with this loop's own noiseless residual instead of fit_alias",
                 },
             ),
+            "model_strehl_own_noiseless_photon": (
+                m,
+                np.exp(-base - delta * s_ph),
+                {
+                    "units": "1",
+                    "long_name": "model SR with this loop's own noiseless residual, photon noise only",
+                },
+            ),
             "deviation_strehl": (
                 m,
                 sr - np.exp(-fa - delta * noise),
@@ -576,10 +666,13 @@ def summary(
             "magnitude": np.nan,
             "noiseless_residual": base,
             "fit_alias": fa,
+            "fit_alias_runs": int(fit_alias_ds.sizes["run"]),
             "delta_model": delta,
             "delta_transfer_function": delta_tf,
             "delta_paper": PAPER_NOISE_PROPAGATION,
             "n_diverged": int(diverged.sum()),
+            "sensitivity_model": sensitivity_model,
+            "validation": validation_kind(noiseless.attrs["sensor_model"], sensitivity_model),
         },
     )
 
@@ -642,16 +735,20 @@ def noise_propagation_table(
     Per case, the inverse-variance weighted mean of :func:`summary`'s ``delta_measured`` over the
     magnitudes where the model noise δσ²_noise lies between ``min_noise`` and ``max_noise`` rad²:
     large enough to stand out of the frame-to-frame scatter, small enough for the loop to stay
-    linear (at SR ≳ 0.05).
+    linear (at SR ≳ 0.05). Each case also carries its loop's frame model, estimator, the model
+    of its sensitivity and the kind of comparison (:data:`NAMING_ATTRS`; "" where not run).
     """
     systems = sorted({s for s, _ in summaries})
     cases = [c for c in CASES if any(k[1] == c for k in summaries)]
     dm = np.full((len(systems), len(cases)), np.nan)
     ds_ = np.full_like(dm, np.nan)
     nm = np.zeros(dm.shape, dtype=np.int32)
+    names = {k: np.full(dm.shape, "", dtype=object) for k in NAMING_ATTRS}
     delta_model = delta_tf = np.nan
     for (s, c), ds in summaries.items():
         i, j = systems.index(s), cases.index(c)
+        for k in NAMING_ATTRS:
+            names[k][i, j] = ds.attrs[k]
         delta_model, delta_tf = ds.attrs["delta_model"], ds.attrs["delta_transfer_function"]
         noise = delta_model * (ds["model_sigma2_ron"] + ds["model_sigma2_photon"]).values
         d, e = ds["delta_measured"].values, ds["delta_measured_sem"].values
@@ -671,6 +768,10 @@ def noise_propagation_table(
             ),
             "delta_measured_sem": (dims, ds_, {"units": "1", "long_name": "its standard error"}),
             "n_magnitudes": (dims, nm, {"units": "1", "long_name": "magnitudes used"}),
+            **{
+                k: (dims, names[k], {"units": "1", "long_name": long_name})
+                for k, long_name in NAMING_ATTRS.items()
+            },
             "delta_transfer_function": (
                 (),
                 delta_tf,
