@@ -329,3 +329,77 @@ def test_validation_kind(sensor_model, sensitivity_model, kind):
     from lgswfs.stages.closed_loop import validation_kind
 
     assert validation_kind(sensor_model, sensitivity_model) == kind
+
+
+PHOTOMETRY = {
+    "photometry": {
+        "zero_point_photons_per_s_per_m2": 8.96e9,
+        "throughput": 1.0,
+        "frame_rate_hz": 1000.0,
+    }
+}
+
+
+def synthetic_summary(case: str, magnitudes: list[float], sums=(3e3, 40.0, 1.0)) -> xr.Dataset:
+    """A summary dataset of the 4 m system whose model noise is σ²_RON = V_RON RON²/N²,
+    σ²_γ = V_γ/N (``sums``) at ``magnitudes``; E2E = model on its noiseless residual."""
+    from lgswfs.stages import closed_loop as cl
+
+    m = np.asarray(magnitudes, dtype=float)
+    n = cl.photons(PHOTOMETRY, m, 4.0)
+    s_ron, s_ph = cl.noise_variances(sums, n, 2.0)
+    base, fa, delta = 1.7, 2.2, 0.242
+    dims = ("magnitude",)
+    unit = {"units": "1", "long_name": "-"}
+    sr = np.exp(-base - delta * (s_ron + s_ph))
+    return xr.Dataset(
+        {
+            "n_photons": (dims, n, unit),
+            "model_sigma2_ron": (dims, s_ron, unit),
+            "model_sigma2_photon": (dims, s_ph, unit),
+            "model_strehl": (dims, np.exp(-fa - delta * (s_ron + s_ph)), unit),
+            "model_strehl_photon": (dims, np.exp(-fa - delta * s_ph), unit),
+            "model_strehl_own_noiseless": (dims, sr, unit),
+            "model_strehl_own_noiseless_photon": (dims, np.exp(-base - delta * s_ph), unit),
+            "e2e_strehl": (dims, np.where(m < 13, sr, np.nan), unit),
+            "e2e_strehl_spread": (dims, 0.05 * sr, unit),
+            "e2e_status": (dims, np.where(m < 13, "converged", "diverged").astype(object), unit),
+        },
+        coords={"magnitude": ("magnitude", m, unit)},
+        attrs={
+            "fit_alias": fa,
+            "fit_alias_runs": 3,
+            "noiseless_residual": base,
+            "delta_model": delta,
+            "diameter_m": 4.0,
+            "ron_electrons": 2.0,
+            "validation": "independent_test" if case != "pwfs_lgs" else "consistency_check",
+        },
+    )
+
+
+def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
+    """Between the summary's magnitudes the drawn model is exp(−σ²_0 − δ(σ²_RON + σ²_γ)) of the
+    photometry (σ²_RON ∝ N⁻², σ²_γ ∝ N⁻¹), on either baseline; at them it is the stored curves."""
+    from lgswfs import figures
+    from lgswfs.stages import closed_loop as cl
+
+    ds = synthetic_summary("sh_lgs", [6.0, 10.0, 14.0])
+    for baseline, var in (("fit_alias", "model_strehl"), ("own", "model_strehl_own_noiseless")):
+        stored = ds[var].values
+        np.testing.assert_allclose(
+            figures.model_strehl_curve(ds, ds["magnitude"].values, baseline), stored, rtol=1e-12
+        )
+    mid = np.array([7.3, 12.6])
+    s_ron, s_ph = cl.noise_variances((3e3, 40.0, 1.0), cl.photons(PHOTOMETRY, mid, 4.0), 2.0)
+    np.testing.assert_allclose(
+        figures.model_strehl_curve(ds, mid, "own"), np.exp(-1.7 - 0.242 * (s_ron + s_ph)), 1e-10
+    )
+    np.testing.assert_allclose(
+        figures.model_strehl_curve(ds, mid, "fit_alias", photon_only=True),
+        np.exp(-2.2 - 0.242 * s_ph),
+        rtol=1e-10,
+    )
+    summaries = {("4m", c): synthetic_summary(c, [6.0, 10.0, 14.0]) for c in cl.CASES}
+    figures.plot_closed_loop(summaries, ["4m"], tmp_path / "fig_CL.png")
+    assert (tmp_path / "fig_CL.png").stat().st_size > 10_000

@@ -320,22 +320,51 @@ CL_STYLE = {
 }
 
 
-def _log_interp(fine: np.ndarray, m: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Log-linear interpolation of a positive curve y(m) onto ``fine``."""
-    return np.exp(np.interp(fine, m, np.log(np.clip(y, 1e-300, None))))
+def model_strehl_curve(
+    ds: xr.Dataset, magnitudes: np.ndarray, baseline: str, photon_only: bool = False
+) -> np.ndarray:
+    """The noise model's SR of a closed-loop summary at any magnitude in its range.
+
+    σ²_RON ∝ N_ph⁻² and σ²_γ ∝ N_ph⁻¹ with N_ph ∝ 10^(−0.4 m), so log σ² is linear in m and its
+    linear interpolation between the summary's magnitudes is exact; SR = exp(−σ²_0 − δ σ²_noise)
+    with σ²_0 the baseline. At the summary's magnitudes this is its ``model_strehl*`` variables.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A :func:`lgswfs.stages.closed_loop.summary` dataset.
+    magnitudes : numpy.ndarray
+        Guide-star magnitudes, mag, (n,), within those of ``ds``.
+    baseline : {"fit_alias", "own"}
+        σ²_0: σ²_fit+alias (the paper's) or this loop's own noiseless residual.
+    photon_only : bool
+        Photon noise only (no RON).
+
+    Returns
+    -------
+    numpy.ndarray
+        SR at 589 nm, (n,).
+    """
+    m = ds["magnitude"].values
+    x = np.asarray(magnitudes, dtype=float)
+    noise = np.exp(np.interp(x, m, np.log(ds["model_sigma2_photon"].values)))
+    if not photon_only:
+        noise = noise + np.exp(np.interp(x, m, np.log(ds["model_sigma2_ron"].values)))
+    base = ds.attrs["fit_alias" if baseline == "fit_alias" else "noiseless_residual"]
+    return np.exp(-base - ds.attrs["delta_model"] * noise)
 
 
 CL_BASELINES = {
     "fit_alias": (
-        (("model_strehl", "-"), ("model_strehl_photon", "--")),
-        "model on σ²_fit+alias (mean of {runs} noiseless NGS PWFS screens)",
+        ("-", "--"),
+        r"model on $\sigma^2_{fit+alias}$ (mean of {runs} noiseless NGS PWFS screens)",
     ),
     "own": (
-        (("model_strehl_own_noiseless", "-."), ("model_strehl_own_noiseless_photon", ":")),
-        "model on this loop's noiseless residual (same screen)",
+        ("-.", ":"),
+        "model on each loop's own noiseless residual (same screen as its E2E points)",
     ),
 }
-"""fig_CL columns: the model curves (photon + RON, photon only) and their baseline."""
+"""fig_CL columns: line styles (photon + RON, photon only) and title of each model baseline."""
 
 
 def plot_closed_loop(
@@ -345,14 +374,14 @@ def plot_closed_loop(
 
     Left: the paper's model, SR = exp(−σ²_fit+alias − δσ²_noise) (solid: photon + RON, dashed:
     photon only). Right: the same noise model on each loop's own noiseless residual (dash-dot:
-    photon + RON, dotted: photon only), the baseline the E2E points share, so that the gap
+    photon + RON, dotted: photon only), the baseline its E2E points share, so that the gap
     between points and curves is the noise propagation alone. Both: E2E markers with their
     frame-to-frame spread, diverged loops as × at SR = 0, the fit + alias level as a grey line.
     """
     fig, axes = plt.subplots(
         len(systems),
         2,
-        figsize=(11.0, 3.9 * len(systems)),
+        figsize=(11.0, 4.0 * len(systems)),
         layout="constrained",
         squeeze=False,
         sharey="row",
@@ -360,14 +389,16 @@ def plot_closed_loop(
     for row, system in zip(axes, systems, strict=True):
         present = [(c, summaries[(system, c)]) for c in CL_STYLE if (system, c) in summaries]
         first = present[0][1]
-        fa, delta = first.attrs["fit_alias"], first.attrs["delta_model"]
-        for ax, (curves, title) in zip(row, CL_BASELINES.values(), strict=True):
+        fa = first.attrs["fit_alias"]
+        diverged = any((ds["e2e_status"].values == "diverged").any() for _, ds in present)
+        for ax, (baseline, (styles, title)) in zip(row, CL_BASELINES.items(), strict=True):
             for case, ds in present:
                 colour, label = CL_STYLE[case]
                 m = ds["magnitude"].values
-                fine = np.linspace(m.min(), m.max(), 200)
-                for var, style in curves:
-                    ax.plot(fine, _log_interp(fine, m, ds[var].values), style, color=colour, lw=1.3)
+                fine = np.linspace(m.min(), m.max(), 300)
+                for style, photon_only in zip(styles, (False, True), strict=True):
+                    sr = model_strehl_curve(ds, fine, baseline, photon_only)
+                    ax.plot(fine, sr, style, color=colour, lw=1.3)
                 sr = ds["e2e_strehl"].values
                 ok = np.isfinite(sr)
                 ax.errorbar(
@@ -382,8 +413,8 @@ def plot_closed_loop(
                 )
                 bad = ds["e2e_status"].values == "diverged"
                 if bad.any():
-                    ax.plot(m[bad], np.zeros(bad.sum()), "x", color=colour, ms=8)
-            ax.axhline(np.exp(-fa), color="0.5", lw=0.8, ls=":")
+                    ax.plot(m[bad], 0 * m[bad], "x", color=colour, ms=8, mew=2, clip_on=False)
+            ax.axhline(np.exp(-fa), color="0.55", lw=0.8)
             ax.annotate(
                 r"$e^{-\sigma^2_{fit+alias}}$",
                 (0.01, np.exp(-fa)),
@@ -393,23 +424,21 @@ def plot_closed_loop(
                 fontsize=8,
                 color="0.4",
             )
-            (_, total), (_, photon) = curves
-            ax.plot([], [], total, color="k", label="model: photon + RON")
-            ax.plot([], [], photon, color="k", label="model: photon only")
-            if any((ds["e2e_status"].values == "diverged").any() for _, ds in present):
-                ax.plot([], [], "kx", label="E2E loop diverged")
+            ax.plot([], [], styles[0], color="k", label="model: photon + RON")
+            ax.plot([], [], styles[1], color="k", label="model: photon only")
+            if diverged:
+                ax.plot([], [], "x", color="k", mew=2, label="E2E loop diverged")
             ax.set_ylim(0, None)
             ax.set_xlabel("guide-star magnitude")
-            ax.set_title(title.format(runs=first.attrs.get("fit_alias_runs", "the")), fontsize=9)
+            ax.set_title(title.replace("{runs}", str(first.attrs["fit_alias_runs"])), fontsize=9)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="lower left")
         row[0].set_ylabel("Strehl ratio at 589 nm")
-        d_m = first.attrs["diameter_m"]
-        ron = first.attrs["ron_electrons"]
         row[0].text(
             0.99,
             0.98,
-            f"{system}: {d_m:g} m, RON {ron:g} e⁻, model δ = {delta:.3f}\n"
+            f"{system}: {first.attrs['diameter_m']:g} m telescope, RON "
+            f"{first.attrs['ron_electrons']:g} e⁻, model δ = {first.attrs['delta_model']:.3f}\n"
             + _photons_at(first, 10.0),
             transform=row[0].transAxes,
             ha="right",

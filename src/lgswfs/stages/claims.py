@@ -210,7 +210,8 @@ def _loop_tests(inp: Inputs) -> str:
             d, e = float(row["delta_measured"]), float(row["delta_measured_sem"])
             parts[kind].append(
                 f"{system} {case} δ = {d:.3f} ± {e:.3f} (frames {row['sensor_model'].values}, "
-                f"estimator {row['estimator'].values}, sensitivity {row['sensitivity_model'].values})"
+                f"estimator {row['estimator'].values}, sensitivity from "
+                f"{str(row['sensitivity_model'].values).split(';')[0]})"
             )
     words = {
         "independent_test": "independent tests",
