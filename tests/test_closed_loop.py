@@ -403,3 +403,32 @@ def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
     summaries = {("4m", c): synthetic_summary(c, [6.0, 10.0, 14.0]) for c in cl.CASES}
     figures.plot_closed_loop(summaries, ["4m"], tmp_path / "fig_CL.png")
     assert (tmp_path / "fig_CL.png").stat().st_size > 10_000
+
+
+def test_linearised_local_pyramid_is_the_first_order_of_the_local_model():
+    """The diagnostic sensor's ΔI = J G φ is the tangent of the local model's non-linear ΔI: the
+    remainder of a phase a φ is second order (halving a quarters it) and is small at a small a;
+    it refuses noisy frames."""
+    from lgswfs.closed_loop import LinearisedLocalPyramidSensor, LocalPyramidSensor
+    from lgswfs.config import pyramid_slice
+    from lgswfs.stages import pyramid as pyramid_stage
+
+    cfg = small_config(lgs={"n_samples": 200})
+    model = pyramid_stage.local_model(pyramid_slice(cfg, "4m"))
+    full, lin = LocalPyramidSensor(model), LinearisedLocalPyramidSensor(model)
+    n = model.geometry.pupil_grid.n_pixels
+    y, x = (np.mgrid[:n, :n] - (n - 1) / 2) / n
+    phase = 2.0 * np.sin(2 * np.pi * 1.5 * x) * np.cos(2 * np.pi * y) + 1.0 * x * y  # rad
+    rng = np.random.default_rng(0)
+
+    def remainder(a):
+        exact = full.measure(a * phase, None, 0.0, rng)
+        first = lin.measure(a * phase, None, 0.0, rng)
+        return np.linalg.norm(exact - first), np.linalg.norm(first)
+
+    (r1, s1), (r2, s2) = remainder(0.2), remainder(0.1)
+    assert s1 == pytest.approx(2 * s2, rel=1e-12)  # linear by construction
+    assert r1 / r2 == pytest.approx(4.0, rel=0.1)  # the local model's remainder is O(a²)
+    assert r2 < 0.02 * s2
+    with pytest.raises(ValueError, match="noiseless"):
+        lin.measure(phase, 100.0, 0.0, rng)

@@ -89,8 +89,11 @@ class ShackHartmannSensor:
     no centroid; it gives a zero slope, as a real-time computer outputs for a rejected
     subaperture (zero is its reference: it pulls nothing). The alternative, holding the
     frozen-denominator value M I for it, would put the linear model back in exactly the regime
-    the loop exists to test. Small positive denominators are kept as they are: their large
-    slopes are what a WCoG without a flux threshold does.
+    the loop exists to test. Small positive denominators are kept as they are: a ratio whose
+    denominator carries Gaussian read-out noise has heavy tails, and near the limiting magnitude
+    one frame with Σ W I ≪ Σ W I0 gives slopes many times too large and can throw the loop off
+    (the small profile's 4 m loop at m = 12, 34 photons per subaperture, diverges, where the
+    frozen denominator kept SR ≈ 0.02): that is what a WCoG without a flux threshold does.
 
     Parameters
     ----------
@@ -187,6 +190,35 @@ class LocalPyramidSensor:
             scale = n_photons * self.model.photon_fraction
             inten = detector_frame(inten * scale, ron, rng) / scale
         return (inten - self._i0).ravel()
+
+
+@dataclass
+class LinearisedLocalPyramidSensor:
+    """The local pyramid model linearised about the flat wavefront: ΔI = J · G · φ (J the
+    analytic tilt Jacobian of :meth:`LocalPyramid.tilt_jacobian`, G the mean-gradient operator),
+    the very map the pyramid-LGS interaction matrix is made of. Noiseless only.
+
+    A diagnostic, not a sensor of the pipeline: a loop with it against a loop with
+    :class:`LocalPyramidSensor` on the same screen separates what the non-linearity of the local
+    model (its Gaussian CDFs) costs from what its linear response does.
+    """
+
+    model: LocalPyramid
+    sensor_model: ClassVar[str] = "pyramid_local_geometric_linearised"
+    estimator: ClassVar[str] = "reduced_intensity_least_squares"
+    _operator: sp.csr_matrix = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._operator = self.model.phase_operator()
+
+    @property
+    def samples(self) -> int:
+        return self.model.geometry.pupil_samples
+
+    def measure(self, phase, n_photons, ron, rng):
+        if n_photons is not None:
+            raise ValueError("the linearised local pyramid is noiseless")
+        return self._operator @ np.asarray(phase, dtype=float).ravel()
 
 
 @dataclass(frozen=True)
