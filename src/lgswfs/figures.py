@@ -361,7 +361,7 @@ CL_BASELINES = {
     ),
     "own": (
         ("-.", ":"),
-        "model on each loop's own noiseless residual (same screen as its E2E points)",
+        "model on each loop's own noiseless residual (the screen of its E2E points)",
     ),
 }
 """fig_CL columns: line styles (photon + RON, photon only) and title of each model baseline."""
@@ -378,15 +378,10 @@ def plot_closed_loop(
     between points and curves is the noise propagation alone. Both: E2E markers with their
     frame-to-frame spread, diverged loops as × at SR = 0, the fit + alias level as a grey line.
     """
-    fig, axes = plt.subplots(
-        len(systems),
-        2,
-        figsize=(11.0, 4.0 * len(systems)),
-        layout="constrained",
-        squeeze=False,
-        sharey="row",
-    )
-    for row, system in zip(axes, systems, strict=True):
+    fig = plt.figure(figsize=(11.0, 4.3 * len(systems)), layout="constrained")
+    subfigs = np.atleast_1d(fig.subfigures(len(systems), 1))
+    for sub, system in zip(subfigs, systems, strict=True):
+        row = sub.subplots(1, 2, sharey=True)
         present = [(c, summaries[(system, c)]) for c in CL_STYLE if (system, c) in summaries]
         first = present[0][1]
         fa = first.attrs["fit_alias"]
@@ -434,16 +429,11 @@ def plot_closed_loop(
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="lower left")
         row[0].set_ylabel("Strehl ratio at 589 nm")
-        row[0].text(
-            0.99,
-            0.98,
+        sub.suptitle(
             f"{system}: {first.attrs['diameter_m']:g} m telescope, RON "
-            f"{first.attrs['ron_electrons']:g} e⁻, model δ = {first.attrs['delta_model']:.3f}\n"
+            f"{first.attrs['ron_electrons']:g} e⁻, model δ = {first.attrs['delta_model']:.3f}, "
             + _photons_at(first, 10.0),
-            transform=row[0].transAxes,
-            ha="right",
-            va="top",
-            fontsize=8,
+            fontsize=10,
         )
     fig.savefig(path, dpi=130)
     plt.close(fig)
