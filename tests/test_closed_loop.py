@@ -311,6 +311,10 @@ def test_sh_lgs_system_through_the_stages(sh_system):
     other = faint.assign_attrs(estimator="wcog_frozen_denominator")
     with pytest.raises(ValueError, match="different sensors"):
         cl.summary("sh_lgs", c, [other], clean, synthetic_fit_alias(), datasets)
+    old = faint.copy()
+    del old.attrs["sensor_model"]
+    with pytest.raises(ValueError, match="does not name its sensor"):
+        cl.summary("sh_lgs", c, [old], clean, synthetic_fit_alias(), datasets)
 
 
 @pytest.mark.parametrize(

@@ -541,6 +541,11 @@ def summary(
     comparison is an independent test or a consistency check (:func:`validation_kind`).
     """
     runs = sorted(runs, key=lambda d: d.attrs["magnitude"])
+    if any("sensor_model" not in d.attrs for d in [noiseless, *runs]):
+        raise ValueError(
+            f"a {case} run does not name its sensor (made by an older lgswfs): rerun the loops "
+            "(snakemake --forcerun closed_loop_run fit_alias)"
+        )
     named = {(d.attrs["sensor_model"], d.attrs["estimator"]) for d in [noiseless, *runs]}
     if len(named) != 1:
         raise ValueError(f"the {case} runs come from different sensors {sorted(named)}: rerun them")
