@@ -320,62 +320,121 @@ CL_STYLE = {
 }
 
 
+def model_strehl_curve(
+    ds: xr.Dataset, magnitudes: np.ndarray, baseline: str, photon_only: bool = False
+) -> np.ndarray:
+    """The noise model's SR of a closed-loop summary at any magnitude in its range.
+
+    σ²_RON ∝ N_ph⁻² and σ²_γ ∝ N_ph⁻¹ with N_ph ∝ 10^(−0.4 m), so log σ² is linear in m and its
+    linear interpolation between the summary's magnitudes is exact; SR = exp(−σ²_0 − δ σ²_noise)
+    with σ²_0 the baseline. At the summary's magnitudes this is its ``model_strehl*`` variables.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A :func:`lgswfs.stages.closed_loop.summary` dataset.
+    magnitudes : numpy.ndarray
+        Guide-star magnitudes, mag, (n,), within those of ``ds``.
+    baseline : {"fit_alias", "own"}
+        σ²_0: σ²_fit+alias (the paper's) or this loop's own noiseless residual.
+    photon_only : bool
+        Photon noise only (no RON).
+
+    Returns
+    -------
+    numpy.ndarray
+        SR at 589 nm, (n,).
+    """
+    m = ds["magnitude"].values
+    x = np.asarray(magnitudes, dtype=float)
+    noise = np.exp(np.interp(x, m, np.log(ds["model_sigma2_photon"].values)))
+    if not photon_only:
+        noise = noise + np.exp(np.interp(x, m, np.log(ds["model_sigma2_ron"].values)))
+    base = ds.attrs["fit_alias" if baseline == "fit_alias" else "noiseless_residual"]
+    return np.exp(-base - ds.attrs["delta_model"] * noise)
+
+
+CL_BASELINES = {
+    "fit_alias": (
+        ("-", "--"),
+        r"model on $\sigma^2_{fit+alias}$ (mean of {runs} noiseless NGS PWFS screens)",
+    ),
+    "own": (
+        ("-.", ":"),
+        "model on each loop's own noiseless residual (the screen of its E2E points)",
+    ),
+}
+"""fig_CL columns: line styles (photon + RON, photon only) and title of each model baseline."""
+
+
 def plot_closed_loop(
     summaries: dict[tuple[str, str], xr.Dataset], systems: list[str], path: str
 ) -> None:
-    """fig_CL: SR against magnitude per system (one panel each); model curves (solid: photon +
-    RON, dashed: photon only), E2E markers with their frame-to-frame spread; diverged loops as ×."""
-    fig, axes = plt.subplots(
-        len(systems), 1, figsize=(7.5, 3.6 * len(systems)), layout="constrained", squeeze=False
-    )
-    for ax, system in zip(axes[:, 0], systems, strict=True):
-        fa = None
-        for case, (colour, label) in CL_STYLE.items():
-            ds = summaries.get((system, case))
-            if ds is None:
-                continue
-            m = ds["magnitude"].values
-            fine = np.linspace(m.min(), m.max(), 200)
-            for var, style in (("model_strehl", "-"), ("model_strehl_photon", "--")):
-                y = np.exp(np.interp(fine, m, np.log(np.clip(ds[var].values, 1e-300, None))))
-                ax.plot(fine, y, style, color=colour, lw=1.4)
-            sr = ds["e2e_strehl"].values
-            ok = np.isfinite(sr)
-            ax.errorbar(
-                m[ok],
-                sr[ok],
-                yerr=ds["e2e_strehl_spread"].values[ok],
-                fmt="o",
-                color=colour,
-                ms=5,
-                capsize=2,
-                label=f"{label} (E2E)",
-            )
-            bad = ds["e2e_status"].values == "diverged"
-            if bad.any():
-                ax.plot(
-                    m[bad], np.zeros(bad.sum()), "x", color=colour, ms=8, label=f"{label}: diverged"
+    """fig_CL: SR at 589 nm against guide-star magnitude, one row per system.
+
+    Left: the paper's model, SR = exp(−σ²_fit+alias − δσ²_noise) (solid: photon + RON, dashed:
+    photon only). Right: the same noise model on each loop's own noiseless residual (dash-dot:
+    photon + RON, dotted: photon only), the baseline its E2E points share, so that the gap
+    between points and curves is the noise propagation alone. Both: E2E markers with their
+    frame-to-frame spread, diverged loops as × at SR = 0, the fit + alias level as a grey line.
+    """
+    fig = plt.figure(figsize=(11.0, 4.3 * len(systems)), layout="constrained")
+    subfigs = np.atleast_1d(fig.subfigures(len(systems), 1))
+    for sub, system in zip(subfigs, systems, strict=True):
+        row = sub.subplots(1, 2, sharey=True)
+        present = [(c, summaries[(system, c)]) for c in CL_STYLE if (system, c) in summaries]
+        first = present[0][1]
+        fa = first.attrs["fit_alias"]
+        diverged = any((ds["e2e_status"].values == "diverged").any() for _, ds in present)
+        for ax, (baseline, (styles, title)) in zip(row, CL_BASELINES.items(), strict=True):
+            for case, ds in present:
+                colour, label = CL_STYLE[case]
+                m = ds["magnitude"].values
+                fine = np.linspace(m.min(), m.max(), 300)
+                for style, photon_only in zip(styles, (False, True), strict=True):
+                    sr = model_strehl_curve(ds, fine, baseline, photon_only)
+                    ax.plot(fine, sr, style, color=colour, lw=1.3)
+                sr = ds["e2e_strehl"].values
+                ok = np.isfinite(sr)
+                ax.errorbar(
+                    m[ok],
+                    sr[ok],
+                    yerr=ds["e2e_strehl_spread"].values[ok],
+                    fmt="o",
+                    color=colour,
+                    ms=5,
+                    capsize=2,
+                    label=f"{label} E2E ({ds.attrs['validation'].replace('_', ' ')})",
                 )
-            fa = ds.attrs["fit_alias"]
-            delta = ds.attrs["delta_model"]
-        if fa is not None:
-            ax.axhline(np.exp(-fa), color="0.5", lw=0.8, ls=":")
-            ax.text(
-                ax.get_xlim()[0] + 0.1,
-                np.exp(-fa) * 1.03,
-                r"fit + alias, $e^{-\sigma^2_{fa}}$",
+                bad = ds["e2e_status"].values == "diverged"
+                if bad.any():
+                    ax.plot(m[bad], 0 * m[bad], "x", color=colour, ms=8, mew=2, clip_on=False)
+            ax.axhline(np.exp(-fa), color="0.55", lw=0.8)
+            ax.annotate(
+                r"$e^{-\sigma^2_{fit+alias}}$",
+                (0.01, np.exp(-fa)),
+                xycoords=("axes fraction", "data"),
+                xytext=(2, 2),
+                textcoords="offset points",
                 fontsize=8,
                 color="0.4",
             )
-        ax.plot([], [], "k-", label="model: photon + RON")
-        ax.plot([], [], "k--", label="model: photon only")
-        ax.set_ylim(0, None)
-        ax.set_xlabel("guide-star magnitude")
-        ax.set_ylabel("Strehl ratio at 589 nm")
-        d_m = summaries[next(k for k in summaries if k[0] == system)].attrs["diameter_m"]
-        ax.set_title(f"{system}: {d_m:g} m telescope, closed loop (model δ = {delta:.3f})")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2, loc="upper right")
+            ax.plot([], [], styles[0], color="k", label="model: photon + RON")
+            ax.plot([], [], styles[1], color="k", label="model: photon only")
+            if diverged:
+                ax.plot([], [], "x", color="k", mew=2, label="E2E loop diverged")
+            ax.set_ylim(0, None)
+            ax.set_xlabel("guide-star magnitude")
+            ax.set_title(title.replace("{runs}", str(first.attrs["fit_alias_runs"])), fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="lower left")
+        row[0].set_ylabel("Strehl ratio at 589 nm")
+        sub.suptitle(
+            f"{system}: {first.attrs['diameter_m']:g} m telescope, RON "
+            f"{first.attrs['ron_electrons']:g} e⁻, model δ = {first.attrs['delta_model']:.3f}, "
+            + _photons_at(first, 10.0),
+            fontsize=10,
+        )
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
