@@ -128,9 +128,9 @@ def test_pyramid_lgs_system_through_the_stages():
     assert float(faint["mean_residual"]) > float(clean["mean_residual"])
     # the local model senses and the local model gave the sensitivity: a consistency check
     for ds in (clean, faint):
-        assert ds.attrs["sensor_model"] == "pyramid_local_geometric" == pyramid_stage.MODELS["lgs"]
+        assert ds.attrs["sensor_model"] == "pyramid_local_geometric"
         assert ds.attrs["estimator"] == "reduced_intensity_least_squares"
-    sens.attrs["lgswfs_model"] = pyramid_stage.MODELS["lgs"]  # as the pipeline writes it
+    sens.attrs["lgswfs_model"] = pyramid_stage.model_name(c["pyramid"], "lgs")  # as written
     summary = cl.summary(
         "pwfs_lgs", c, [faint], clean, synthetic_fit_alias(), {"sensitivity": sens}
     )
@@ -321,6 +321,9 @@ def test_sh_lgs_system_through_the_stages(sh_system):
     ("sensor_model", "sensitivity_model", "kind"),
     [
         ("pyramid_local_geometric", "pyramid_local_geometric", "consistency_check"),
+        ("pyramid_local_geometric", "pyramid_local_geometric_corrected", "consistency_check"),
+        ("pyramid_exact_diffractive_lgs", "pyramid_exact_diffractive_lgs", "independent_test"),
+        ("pyramid_exact_diffractive_lgs", "pyramid_local_geometric", "independent_test"),
         ("pyramid_diffractive_modulated", "pyramid_diffractive_jacobian", "independent_test"),
         (
             "shack_hartmann_diffractive_lgs_kernels",

@@ -194,15 +194,23 @@ def sensor_attrs(sensor: LoopSensor) -> dict[str, str]:
     return {"sensor_model": sensor.sensor_model, "estimator": sensor.estimator}
 
 
+EXACT_FRAME_MODELS = frozenset({"pyramid_exact_diffractive_lgs"})
+"""Frame models without approximation beyond their sampling (the exact 3D-LGS pyramid): a
+loop with them tests the noise model even when the sensitivity is their own linearisation."""
+
+
 def validation_kind(sensor_model: str, sensitivity_model: str) -> str:
     """What a loop's comparison with the noise model is (DESIGN §3.6).
 
     ``consistency_check`` when the loop's frames come from the very model the sensitivity was
     computed with (the frame model ``sensitivity_model`` names before any ``;``): the loop then
     tests the linearisation, the noise statistics and δ, but shares that model's physics and
-    cannot find its errors (today the pyramid with the LGS, sensed with the local model).
-    ``independent_test`` otherwise: the SH loop's diffractive frames with the per-frame WCoG
-    against the frozen-denominator M, the NGS pyramid's diffractive frames against its Jacobian.
+    cannot find its errors (the pyramid with the LGS sensed with the local model, whether or not
+    its sensitivity carries the measured correction). ``independent_test`` otherwise: the SH
+    loop's diffractive frames with the per-frame WCoG against the frozen-denominator M, the NGS
+    pyramid's diffractive frames against its Jacobian, and the exact 3D-LGS pyramid's frames
+    (:data:`EXACT_FRAME_MODELS`) against any pyramid-LGS sensitivity, its own linearisation
+    included: they share no approximation with it, only the linear noise propagation is tested.
 
     Parameters
     ----------
@@ -211,7 +219,11 @@ def validation_kind(sensor_model: str, sensitivity_model: str) -> str:
     sensitivity_model : str
         The ``lgswfs_model`` of the sensitivity dataset the noise model read.
     """
-    same = sensor_model == sensitivity_model.split(";")[0].strip()
+    frames = sensitivity_model.split(";")[0].strip()
+    # the same frame model, possibly with a measured correction (``…_corrected``)
+    same = frames == sensor_model or frames.startswith(f"{sensor_model}_")
+    if sensor_model in EXACT_FRAME_MODELS:
+        same = False  # exact frames share no approximation: only linearity and δ are tested
     return "consistency_check" if same else "independent_test"
 
 
