@@ -171,3 +171,12 @@ def test_refusals(elongated):
         ExtendedSourcePyramid(pyramid_model(Pyramid(D_TEL, N, WL, 3.0, pupil_samples=6)), lgs)
     with pytest.raises(ValueError, match="too small"):
         ExtendedSourcePyramid(model, LaserGuideStar.gaussian_spot(0.01))
+
+
+def test_threads_give_the_same_frame(elongated):
+    """Sharing the offsets between two threads sums the same terms."""
+    model, lgs = elongated
+    ph = smooth_phase(model.sensor.n_pupil, 0.5, 5)
+    one = ExtendedSourcePyramid(model, lgs, workers=1).frame(ph)
+    two = ExtendedSourcePyramid(model, lgs, workers=2).frame(ph)
+    np.testing.assert_allclose(two, one, rtol=0, atol=1e-6 * one.max())

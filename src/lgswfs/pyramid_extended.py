@@ -48,6 +48,7 @@ point sources is cheaper when the source is small (coherence length ≳ the pupi
 from __future__ import annotations
 
 import logging
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -152,7 +153,7 @@ class ExtendedSourcePyramid:
     batch : int
         Offsets per batched x-FFT (memory: batch × n_pup × n_fft × 8 bytes).
     workers : int
-        scipy.fft threads.
+        Threads: the offsets are shared between them (see :meth:`_accumulate`).
     store_fields : bool
         Keep the flat-wavefront f_Δ of every offset for :meth:`jacobian` (n_offsets × n_pup² × 8
         bytes; 0.6 GB for the 8 m LGS); otherwise they are recomputed for every mode.
@@ -273,7 +274,31 @@ class ExtendedSourcePyramid:
         """2 Re of the half-plane sum Σ_Δ g_Δ ⊛ f_Δ, on the output grid, float64 (n_fft, n_fft).
 
         ``write_field(i, out)`` writes f_Δ of offset i (× its weight) into the zeroed
-        (n_pup, n_pup) array ``out``, on the window where x′ and x′ − Δ are both on the grid."""
+        (n_pup, n_pup) array ``out``, on the window where x′ and x′ − Δ are both on the grid.
+        With ``workers`` > 1 the distinct Δy are shared between as many threads (numpy and
+        scipy.fft release the GIL), each summing its own part of Î."""
+        n = self.model.sensor.n_fft
+        dy = self.offsets.dy
+        values, counts = np.unique(dy, return_counts=True)
+        parts: list[list[int]] = [[] for _ in range(max(1, self.workers))]
+        load = np.zeros(len(parts))
+        for b, c in sorted(zip(values.tolist(), counts.tolist(), strict=True), key=lambda t: -t[1]):
+            k = int(np.argmin(load))  # longest first onto the least loaded thread
+            parts[k].append(b)
+            load[k] += c
+        if len(parts) == 1:
+            acc = self._accumulate_rows(write_field, parts[0])
+        else:
+            with ThreadPoolExecutor(max_workers=len(parts)) as pool:
+                accs = list(pool.map(lambda p: self._accumulate_rows(write_field, p), parts))
+            acc = accs[0]
+            for other in accs[1:]:
+                acc += other
+        out = scipy.fft.ifft2(acc, workers=self.workers, overwrite_x=True)
+        return 2.0 * out.real.astype(np.float64, copy=False)[:n, :n]
+
+    def _accumulate_rows(self, write_field, dy_values: list[int]) -> np.ndarray:
+        """Î of the offsets whose Δy is in ``dy_values``, complex64 (n_fft, n_fft)."""
         pyr = self.model.sensor
         n, npup = pyr.n_fft, pyr.n_pupil
         r = self.offsets.radius
@@ -281,7 +306,7 @@ class ExtendedSourcePyramid:
         buf = np.empty((self.batch, npup, n), dtype=np.complex64)
         T = np.empty((n, n), dtype=np.complex64)
         dy = self.offsets.dy
-        for b in np.unique(dy):
+        for b in dy_values:
             idx = np.nonzero(dy == b)[0]
             T[npup:] = 0
             rows = T[:npup]
@@ -292,14 +317,13 @@ class ExtendedSourcePyramid:
                 F.fill(0)
                 for j, i in enumerate(chunk):
                     write_field(int(i), F[j, :, :npup])
-                F = scipy.fft.fft(F, axis=2, workers=self.workers, overwrite_x=True)
+                F = scipy.fft.fft(F, axis=2, workers=1, overwrite_x=True)
                 F *= self._g1[self.offsets.dx[chunk] + r][:, None, :]
                 rows += F.sum(axis=0)
-            G = scipy.fft.fft(T, axis=0, workers=self.workers, overwrite_x=True)
+            G = scipy.fft.fft(T, axis=0, workers=1, overwrite_x=True)
             G *= self._g1[b + r][:, None]
             acc += G
-        out = scipy.fft.ifft2(acc, workers=self.workers, overwrite_x=True)
-        return 2.0 * out.real.astype(np.float64)
+        return acc
 
     # -- public API ------------------------------------------------------------------------
     def frame(self, phase: np.ndarray | None = None) -> np.ndarray:
