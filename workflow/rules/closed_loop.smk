@@ -12,7 +12,7 @@ rule closed_loop_run:
         "logs/closed_loop/{system}/{case}/{magnitude}.log",
     benchmark:
         "benchmarks/closed_loop/{system}/{case}/{magnitude}.tsv"
-    threads: 1
+    threads: cl_threads
     resources:
         mem_mb=cl_mem_mb,
         runtime=60,
@@ -71,7 +71,7 @@ rule closed_loop_summary:
             "results/closed_loop/{system}/{case}/{magnitude}.nc",
             system=wildcards.system,
             case=wildcards.case,
-            magnitude=cl_magnitudes(wildcards.case),
+            magnitude=cl_magnitudes(wildcards.system, wildcards.case),
         ),
         noiseless="results/closed_loop/{system}/{case}/noiseless.nc",
         fit_alias="results/closed_loop/{system}/fit_alias.nc",

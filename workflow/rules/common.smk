@@ -102,10 +102,25 @@ wildcard_constraints:
     magnitude=r"m[0-9]+(\.[0-9]+)?|noiseless",
 
 
-def cl_magnitudes(case):
-    """Magnitude labels of a case's runs: m<magnitude> from lgs.magnitudes or ngs.magnitudes."""
+def cl_magnitudes(system, case):
+    """Magnitude labels of a case's runs: m<magnitude> from lgs.magnitudes or ngs.magnitudes
+    (the pyramid-LGS case: the system's pwfs_lgs_magnitudes, when set)."""
     source = case.rsplit("_", 1)[1]
-    return [f"m{m:g}" for m in config[source]["magnitudes"]]
+    mags = config[source]["magnitudes"]
+    if case == "pwfs_lgs":
+        mags = config["closed_loop"]["systems"][system].get("pwfs_lgs_magnitudes", mags)
+    return [f"m{m:g}" for m in mags]
+
+
+def cl_exact_pyramid(system, case):
+    """The case senses with the exact 3D-LGS pyramid (its design's lgs_model is diffractive)."""
+    pw = config["closed_loop"]["systems"][system]["pyramid"]
+    return case == "pwfs_lgs" and config["pyramid"][pw]["lgs_model"] == "diffractive"
+
+
+def cl_threads(wildcards):
+    """Two threads for the exact 3D-LGS pyramid (it keeps both busy), one otherwise."""
+    return 2 if cl_exact_pyramid(wildcards.system, wildcards.case) else 1
 
 
 def cl_inputs(system, case):
@@ -122,7 +137,10 @@ def cl_mem_mb(wildcards):
     system = config["closed_loop"]["systems"][wildcards.system]
     tel = config["telescopes"][config["pyramid"][system["pyramid"]]["telescope"]]
     n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
-    return int(1500 + 2e-3 * n**2 * 8 * 4 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6)
+    mem = 1500 + 2e-3 * n**2 * 8 * 4 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6
+    if cl_exact_pyramid(wildcards.system, wildcards.get("case", "")):
+        mem += 2500  # the exact pyramid's stored f_Δ (0.6 GB at 8 m) and FFT buffers
+    return int(mem)
 
 
 def lgs_size_over_pixel():

@@ -172,6 +172,11 @@ properties:
           properties:
             shack_hartmann: {$ref: "#/$defs/name"}
             pyramid: {$ref: "#/$defs/name"}
+            pwfs_lgs_magnitudes:
+              type: array
+              minItems: 1
+              items: {type: number}
+              description: "magnitudes of the pyramid-LGS loops (default lgs.magnitudes): with the exact diffractive model (lgs_model diffractive) a frame costs ~1 s at 8 m, so a few that bracket the knee of the model curve"
       science_samples:
         type: integer
         minimum: 2

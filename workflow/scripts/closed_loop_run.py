@@ -9,7 +9,14 @@ with logged(snakemake.log[0], "closed_loop_run"):
     case, label = snakemake.wildcards.case, snakemake.wildcards.magnitude
     magnitude = None if label == "noiseless" else float(label[1:])
     inputs = {k: open_dataset(v) for k, v in snakemake.input.items() if k != "modes"}
-    ds = closed_loop.run(case, magnitude, cfg, open_dataset(snakemake.input.modes), inputs)
+    ds = closed_loop.run(
+        case,
+        magnitude,
+        cfg,
+        open_dataset(snakemake.input.modes),
+        inputs,
+        threads=snakemake.threads,
+    )
     write_dataset(
         ds,
         snakemake.output[0],

@@ -32,6 +32,7 @@ from ..closed_loop import (
     ClosedLoop,
     Convergence,
     DiffractivePyramidSensor,
+    ExactLGSPyramidSensor,
     LocalPyramidSensor,
     LoopResult,
     LoopSensor,
@@ -130,7 +131,19 @@ def controlled_modes(case: str, n_modes: int) -> np.ndarray:
     return np.arange(first, n_modes)
 
 
-def sensor_and_matrix(case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset]):
+def loop_matrix(ds: xr.Dataset) -> np.ndarray:
+    """The interaction matrix a loop sensing with the dataset's own frame model calibrates with:
+    the stored one, or for a corrected local pyramid model (``correction_factor``) the local
+    model's own, D / c (its loop senses local-model frames: a consistency check)."""
+    D = ds["interaction_matrix"].values
+    if "correction_factor" in ds:
+        return D / ds["correction_factor"].values[None, :]
+    return D
+
+
+def sensor_and_matrix(
+    case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset], threads: int = 1
+):
     """The loop sensor of a case and the interaction matrix it was calibrated with.
 
     The SH estimates with the true WCoG of each frame (:class:`ShackHartmannSensor`): the
@@ -175,7 +188,13 @@ def sensor_and_matrix(case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str,
         sensor = ShackHartmannSensor(model, cent, weights, reference)
         return sensor, calib["interaction_matrix"].values
     ds = sensor_ds["sensitivity"]
-    if case == "pwfs_lgs":
+    if case == "pwfs_lgs" and ds.attrs.get("lgs_model") == "diffractive":
+        exact = pyramid_stage.exact_lgs_sensor(
+            cfg["pyramid"], int(ds.attrs["exact_pupil_samples"]), workers=threads
+        )
+        sensor = ExactLGSPyramidSensor(exact, cfg["science_samples"])
+        i0 = exact.i0.reshape(4, -1)
+    elif case == "pwfs_lgs":
         sensor = LocalPyramidSensor(pyramid_stage.local_model(cfg["pyramid"]))
         i0 = sensor.model.reference()
     else:
@@ -186,7 +205,7 @@ def sensor_and_matrix(case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str,
         raise ValueError(
             f"the {case} sensitivity dataset was made for another sensor (I0 differs): rerun it"
         )
-    return sensor, ds["interaction_matrix"].values
+    return sensor, loop_matrix(ds)
 
 
 def sensor_attrs(sensor: LoopSensor) -> dict[str, str]:
@@ -233,11 +252,13 @@ def build_loop(
     modes_ds: xr.Dataset,
     sensor_ds: Mapping[str, xr.Dataset],
     screen_index: int = 0,
+    threads: int = 1,
 ) -> tuple[ClosedLoop, np.ndarray]:
-    """Assemble the loop of a case on screen ``screen_index``; also returns D."""
+    """Assemble the loop of a case on screen ``screen_index``; also returns D. ``threads``:
+    for the exact 3D-LGS pyramid sensor."""
     grid = science_grid(modes_ds, cfg["science_samples"])
     mask = grid.mask()
-    sensor, D = sensor_and_matrix(case, cfg, sensor_ds)
+    sensor, D = sensor_and_matrix(case, cfg, sensor_ds, threads=threads)
     n_modes = D.shape[1]
     ctrl = controlled_modes(case, n_modes)
     R = np.linalg.pinv(D[:, ctrl])
@@ -354,9 +375,10 @@ def run(
     modes_ds: xr.Dataset,
     sensor_ds: Mapping[str, xr.Dataset],
     progress: bool = True,
+    threads: int = 1,
 ) -> xr.Dataset:
     """One E2E loop of a case at one magnitude (None: noiseless)."""
-    loop, _ = build_loop(case, cfg, modes_ds, sensor_ds)
+    loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, threads=threads)
     D_m = float(modes_ds.attrs["diameter_m"])
     n_ph = None if magnitude is None else float(photons(cfg, [magnitude], D_m)[0])
     ron = cfg["ron_electrons"]
@@ -495,10 +517,16 @@ def block_noise_sums(
     return modal_noise_sums(D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)])
 
 
-def noise_sums(case: str, sensor_ds: Mapping[str, xr.Dataset]) -> tuple[float, float, float]:
-    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of the loop's D⁺ for
+def noise_sums(
+    case: str, sensor_ds: Mapping[str, xr.Dataset], loop: bool = False
+) -> tuple[float, float, float]:
+    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of D⁺ for
     RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1, and the share of the pupil's
     photons its measurement pixels receive (1 for the SH, whose images are I/N_ph of the pupil).
+
+    ``loop``: the D of the E2E loop's own sensor (:func:`loop_matrix`) instead of the
+    sensitivity's (they differ for a corrected local pyramid model, whose loop senses with the
+    local model itself).
     """
     if case == "sh_lgs":
         s = sensor_ds["sensitivity"]
@@ -508,7 +536,7 @@ def noise_sums(case: str, sensor_ds: Mapping[str, xr.Dataset]) -> tuple[float, f
             1.0,
         )
     s = sensor_ds["sensitivity"]
-    D = s["interaction_matrix"].values
+    D = loop_matrix(s) if loop else s["interaction_matrix"].values
     i0 = s["reference_intensity"].values.ravel()
     ctrl = controlled_modes(case, D.shape[1])
     covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
@@ -532,8 +560,8 @@ def noise_model(
 ) -> tuple[np.ndarray, np.ndarray]:
     """σ²_RON and σ²_γ per frame (rad², summed over the controlled modes) for the same D and
     reconstructor D⁺ as the loop (paper Eq. 3 with G⁺ = D⁺M for the SH, D⁺ for the pyramid);
-    :func:`noise_sums` then :func:`noise_variances`."""
-    return noise_variances(noise_sums(case, sensor_ds), n_photons, ron)
+    :func:`noise_sums` (of the loop's own D) then :func:`noise_variances`."""
+    return noise_variances(noise_sums(case, sensor_ds, loop=True), n_photons, ron)
 
 
 def summary(

@@ -103,6 +103,7 @@ def sensitivity(
             )
             factor = fit(mode_frequencies(cfg, modes_ds))
             D = D * factor[None, :]
+            correction = factor
             attrs.update(_corrected_error_attrs(c))
             attrs["correction_from"] = str(c.attrs["design"])
             log.info(
@@ -114,6 +115,15 @@ def sensitivity(
     ds = _dataset(cfg, modes_ds, D, I0, xs[v], ys[v], "lgs")
     ds.attrs["photon_fraction"] = fraction
     ds.attrs.update(attrs)
+    if kind == "local_corrected":
+        ds["correction_factor"] = (
+            "mode",
+            correction,
+            {
+                "units": "1",
+                "long_name": "factor c(f) applied to the local model's IM column (and s) of each mode",
+            },
+        )
     cov_ron, cov_ph = lp.slope_covariances()
     axes = {"units": "1", "long_name": "slope axis"}
     return ds.assign(
@@ -277,9 +287,7 @@ def exact_lgs_response(
     tol = float(opts["coherence_tolerance"])
     method = choose_method(pyr, src, tol)
     if method == "mutual_intensity":
-        sensor = ExtendedSourcePyramid(
-            pyramid_model(pyr, valid_pixels=valid, workers=workers), src, tol, workers=workers
-        )
+        sensor = exact_lgs_sensor(cfg, ps, workers=workers, lgs=src)
         model, n_terms = sensor.model, sensor.offsets.n
         fraction = model.detector_fraction * sensor.valid_flux
         i0 = sensor.i0
@@ -305,6 +313,26 @@ def exact_lgs_response(
     bar.close()
     return ExactLGSResponse(
         D, np.asarray(i0, dtype=float).reshape(4, -1), fraction, method, ps, n_terms
+    )
+
+
+def exact_lgs_sensor(
+    cfg: Mapping[str, Any],
+    pupil_samples: int,
+    workers: int = 1,
+    lgs: LaserGuideStar | None = None,
+) -> ExtendedSourcePyramid:
+    """The exact diffractive pyramid of a design with its configured LGS (or ``lgs``) by the
+    mutual-intensity sum, on ``pupil_samples`` per pixel and the local model's valid pixels: the
+    frame model of :func:`exact_lgs_response` and of the E2E loop's exact sensor."""
+    tel = cfg["telescope_config"]
+    D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
+    src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
+    valid = local_model(cfg, src).geometry.valid().reshape(N, N)
+    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=pupil_samples)
+    tol = float(cfg["diffractive"]["coherence_tolerance"])
+    return ExtendedSourcePyramid(
+        pyramid_model(pyr, valid_pixels=valid, workers=workers), src, tol, workers=workers
     )
 
 
