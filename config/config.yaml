@@ -185,7 +185,8 @@ studies:
 
 closed_loop:                        # fig_CL: end-to-end loops on a static screen (§3.1, Table 1)
   systems:
-    8m: {shack_hartmann: 8m, pyramid: 8m}      # 16 × 16, 17 × 17 DM, 200 KL
+    8m: {shack_hartmann: 8m, pyramid: 8m,      # 16 × 16, 17 × 17 DM, 200 KL
+         pwfs_lgs_magnitudes: [10, 11, 12]}    # exact 3D-LGS frames (~1 s each): around the knee of the model (δσ² = 0.2, 0.55, 1.7 rad²)
     16m: {shack_hartmann: 16m, pyramid: 16m}   # 32 × 32, 33 × 33 DM, 700 KL
   science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
   fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs

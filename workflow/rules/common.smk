@@ -252,6 +252,8 @@ def conclusion_variant_inputs(wildcards):
     if "sodium_profile" not in change:
         out["pw_sensitivity"] = f"results/sensitivity/pwfs_{lt['pyramid']}_lgs.nc"
         out["pw_asterism"] = f"results/asterism/pwfs_{lt['pyramid']}.nc"
+    elif config["pyramid"][lt["pyramid"]]["lgs_model"] == "local_corrected":
+        out["correction"] = "results/studies/pwfs_source_size.nc"
     return out
 
 

@@ -12,7 +12,10 @@ with logged(snakemake.log[0], "conclusions_variant"):
         if "pw_sensitivity" in i.keys()
         else None
     )
-    ds = conclusions.run(cfg, open_dataset(i.modes), open_dataset(i.fit_alias), pyramid)
+    correction = open_dataset(i.correction) if "correction" in i.keys() else None
+    ds = conclusions.run(
+        cfg, open_dataset(i.modes), open_dataset(i.fit_alias), pyramid, correction_ds=correction
+    )
     write_dataset(
         ds,
         snakemake.output[0],

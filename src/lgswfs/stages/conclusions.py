@@ -112,6 +112,7 @@ def run(
     modes_ds: xr.Dataset,
     fit_alias_ds: xr.Dataset,
     pyramid: tuple[xr.Dataset, xr.Dataset] | None = None,
+    correction_ds: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """Limiting magnitudes of the fig_CL_LTAO systems for one variant.
 
@@ -126,6 +127,11 @@ def run(
     pyramid : (xarray.Dataset, xarray.Dataset), optional
         The pyramid's LGS sensitivity and asterism datasets, when the variant does not change
         them (a weighting variant); computed otherwise.
+    correction_ds : xarray.Dataset, optional
+        The ``pwfs_source_size`` study, for a pyramid computed with the corrected local model:
+        its correction was measured with the baseline's sodium profile (the local model's error
+        is set by the beam's coherence, nearly the same for a 1″ round spot and the elongated
+        LGS: 15.8 % and 14.4 % at 8 m), and is applied to the variant's local model as it is.
     """
     sh_cfg, lt = cfg["shack_hartmann"], cfg["ltao"]
     n_lgs = lt["n_lgs"]
@@ -136,7 +142,9 @@ def run(
     sens = sh_stage.sensitivity(spots, calib)
     if pyramid is None:
         log.info("pyramid LGS sensitivity and asterism")
-        pw_sens = pyramid_stage.sensitivity(lt["pyramid"], modes_ds, "lgs")
+        pw_sens = pyramid_stage.sensitivity(
+            lt["pyramid"], modes_ds, "lgs", correction_ds=correction_ds
+        )
         pw_ast = asterism.dataset("pyramid", lt["pyramid"], n_lgs)
     else:
         pw_sens, pw_ast = pyramid
