@@ -174,24 +174,56 @@ COLOURS = ["tab:red", "tab:green", "tab:blue", "tab:purple", "tab:orange"]
 def plot_sron(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[str], path: str) -> None:
     """fig_SH_sRON: s_RON (top) and s_γ (bottom) per mode; SH solid, PWFS dashed; one colour per
     telescope."""
-    fig, axes = plt.subplots(2, 1, figsize=(6.5, 7.5), sharex=True, layout="constrained")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 8.4), sharex=True, layout="constrained")
     for i, (a, b, lab) in enumerate(zip(sh, pw, labels, strict=True)):
         c = COLOURS[i % len(COLOURS)]
+        short = PWFS_LGS_MODEL_SHORT.get(b.attrs.get("lgs_model", "local"), "")
         for ax, var in zip(axes, ("s_ron", "s_gamma"), strict=True):
             ax.loglog(a["mode"], a[var], "-", color=c, lw=1, label=f"SH {lab}")
-            ax.loglog(b["mode"], b[var], "--", color=c, lw=1, label=f"PWFS {lab}")
+            ax.loglog(b["mode"], b[var], "--", color=c, lw=1, label=f"PWFS {lab} ({short})")
     axes[0].set_ylabel(r"$s_{RON}$")
     axes[1].set_ylabel(r"$s_\gamma$")
     axes[1].set_xlabel("mode number (1-3: tip, tilt, focus; then KL)")
-    model = pw[0].attrs.get("lgswfs_model", "")
-    axes[0].set_title(
-        f"Sensitivities with the LGS: SH (solid, WCoG) and PWFS (dashed, {model})", fontsize=9
-    )
+    axes[0].set_title("Sensitivities with the LGS: SH (solid, WCoG) and PWFS (dashed)", fontsize=9)
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, ncols=2)
+    notes = [f"PWFS {lab}: {pwfs_lgs_model_note(b)}" for b, lab in zip(pw, labels, strict=True)]
+    fig.text(0.01, 0.0, "\n".join(notes), fontsize=6.5, va="bottom", wrap=True)
+    bottom = 0.02 + 0.021 * len(notes)
+    fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+PWFS_LGS_MODEL_SHORT = {
+    "diffractive": "exact diffractive",
+    "local_corrected": "local × c(f)",
+    "local": "local, uncorrected",
+}
+
+
+def pwfs_lgs_model_note(ds: xr.Dataset) -> str:
+    """One line on the model of a pyramid LGS sensitivity dataset and its measured error."""
+    a = ds.attrs
+    kind = a.get("lgs_model", "local")
+    if kind == "diffractive":
+        return (
+            f"exact diffractive 3D-LGS model ({a.get('exact_method', '')}, "
+            f"{a.get('exact_pupil_samples', '?')} pupil samples per pixel)"
+        )
+    if kind == "local_corrected" and "lgs_model_error_s_ron_mean_ratio" in a:
+        worst = max(a["lgs_model_error_s_ron_max_abs"], a["lgs_model_error_s_gamma_max_abs"])
+        return (
+            f"local × c(f) from {a.get('correction_from')}; transfer error "
+            f"({a.get('correction_tested_from')}→{a.get('correction_from')}): mean "
+            f"{100 * a['lgs_model_error_s_ron_mean_ratio']:+.1f} % (s_RON), "
+            f"{100 * a['lgs_model_error_s_gamma_mean_ratio']:+.1f} % (s_γ), "
+            f"worst mode {100 * worst:.1f} %"
+        )
+    if kind == "local_corrected":
+        return f"local × c(f) from {a.get('correction_from')} (transfer error not measured)"
+    return "local geometric model, uncorrected (over-estimates: fig_pwfs_source_size)"
 
 
 def plot_harmoni(datasets: list[xr.Dataset], labels: list[str], path: str) -> None:
@@ -240,7 +272,7 @@ def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[
                 {"units": "1", "long_name": "telescope"},
             )
         },
-        attrs={"pwfs_model": pw[0].attrs.get("lgswfs_model", "")},
+        attrs={"pwfs_model": "; ".join(str(b.attrs.get("lgswfs_model", "")) for b in pw)},
     )
 
 
@@ -520,11 +552,19 @@ def plot_gls_maps(ds: xr.Dataset, path: str) -> None:
 
 
 def plot_prediction(
-    ds: xr.Dataset, path: str, title: str, shade: tuple[float, float] | None = None
+    ds: xr.Dataset,
+    path: str,
+    title: str,
+    shade: tuple[float, float] | None = None,
+    note: str | None = None,
 ) -> None:
     """fig_CL_40m: model SR against magnitude (solid photon + RON, dashed photon only), limiting
-    magnitudes marked, the expected LGS return shaded."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    magnitudes marked, the expected LGS return shaded; ``note`` (e.g. the pyramid-LGS model
+    and its measured error) under the axes."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.5 if note else 4.2), layout="constrained")
+    if note:
+        fig.text(0.01, 0.005, note, fontsize=6.5, va="bottom")
+        fig.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
     m = ds["magnitude"].values
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")

@@ -31,4 +31,5 @@ with logged(snakemake.log[0], "prediction"):
         snakemake.output.figure,
         f"{cfg['system']}: {cfg['diameter_m']:g} m, model (δ = {ds.attrs['delta']:.3f}, fit + alias from {cfg['fit_alias_from']})",
         tuple(cfg["lgs_return_magnitudes"]),
+        note="PWFS LGS: " + figures.pwfs_lgs_model_note(sensors["pwfs_lgs"]["sensitivity"]),
     )

@@ -191,6 +191,7 @@ def _corrected_error_attrs(study: xr.Dataset) -> dict[str, Any]:
         for q in ("s_ron", "s_gamma")
         for k in ("mean_ratio", "noise", "max_abs")
     }
+    out["correction_tested_from"] = str(study.attrs["transfer_from"])
     out["lgs_model_error_basis"] = (
         f"correction measured on {study.attrs['transfer_from']} applied to the local model of "
         f"{study.attrs['design']}, against its exact diffractive model, configured LGS, modes >= "
