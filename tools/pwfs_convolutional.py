@@ -1,0 +1,174 @@
+"""Sensitivities of the 8 m pyramid with round Gaussian sources by the paper's route: the
+unmodulated point-source interaction matrix times convolutional optical gains
+(:mod:`lgswfs.pyramid_convolutional`), with the convolutional I_c as I0.
+
+Usage: ``python tools/pwfs_convolutional.py [--config config/config.yaml] [--telescope 8m]
+[--fwhm 0.1 0.2 0.5 1.0] [--pupil-samples N] [--no-local]``.
+
+The modes are those of the ``modes`` stage for the telescope's config slice (computed in memory,
+as :func:`lgswfs.pyramid_lgs.convergence_study` does); the pyramid is the telescope's pyramid
+design (``n_subapertures``, ``padding``, ``valid_pixel_threshold``) without modulation, with
+``pupil_samples`` large enough that the largest source fits in the focal field, with touching
+pupil images (default), or as given. Prints, per source, the mean s_RON and s_γ over modes 4…n, the valid fraction f_ω
+(N_ph = f_ω × the pupil's photons) and the timings, then the per-mode table; with the local
+(geometric) model of the pipeline for comparison unless ``--no-local``. Nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import yaml
+
+from lgswfs import pyramid_convolutional as pc
+from lgswfs.config import telescope_slice, validate_config
+from lgswfs.lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
+from lgswfs.pyramid import Pyramid, mode_phases, pyramid_model
+from lgswfs.pyramid_local import local_pyramid
+from lgswfs.sensitivity import least_squares_variances
+from lgswfs.stages import modes as modes_stage
+
+LOST = 1e-3  # largest share of a source outside the focal field
+
+
+def sensitivities(D: np.ndarray, i0: np.ndarray, n_sap: int) -> tuple[np.ndarray, np.ndarray]:
+    """s_RON, s_γ per mode (paper Eq. 9, 10, least squares)."""
+    v_ron, v_ph = least_squares_variances(D, [sp.identity(D.shape[0]), sp.diags(i0)])
+    return np.sqrt(n_sap / v_ron), 1.0 / np.sqrt(v_ph)
+
+
+def needed_pupil_samples(n_sub: int, fwhm_lambda_over_d: float, wavelength: float) -> int:
+    """Smallest pupil_samples (≥ 4) whose focal field (±n_pup/2 λ/D) holds a round Gaussian
+    with less than LOST of it outside (erf(H / (σ√2))² > 1 − LOST, plus 1 λ/D) and whose FFT
+    grid needs no gap between the pupil images (the touching images of ``padding`` = 2: a gap
+    changes the unmodulated pyramid by several per cent)."""
+    from scipy.special import erfinv
+
+    sigma = fwhm_lambda_over_d * FWHM_TO_SIGMA
+    half = np.sqrt(2) * sigma * erfinv(np.sqrt(1 - LOST))
+    ps = max(4, int(np.ceil(2 * (half + 1.0) / n_sub)))
+    while Pyramid(1.0, n_sub, wavelength, 0.0, pupil_samples=ps).gap:
+        ps += 1
+    return ps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path("config/config.yaml"))
+    ap.add_argument("--telescope", default="8m")
+    ap.add_argument("--fwhm", type=float, nargs="+", default=[0.1, 0.2, 0.5, 1.0], help="arcsec")
+    ap.add_argument("--pupil-samples", type=int, default=None)
+    ap.add_argument("--no-local", action="store_true", help="skip the local model")
+    args = ap.parse_args()
+
+    with open(args.config) as fh:
+        cfg = validate_config(yaml.safe_load(fh))
+    tel = telescope_slice(cfg, args.telescope)
+    design = next(
+        (p for p in cfg["pyramid"].values() if p["telescope"] == args.telescope), None
+    ) or {"n_subapertures": tel["n_subapertures"]}
+    diameter, wl = float(tel["diameter_m"]), float(tel["wavelength_sensing_m"])
+    n_sub = int(design["n_subapertures"])
+    lod_arcsec = wl / diameter * RAD_TO_ARCSEC
+    ps = args.pupil_samples or max(
+        needed_pupil_samples(n_sub, f / lod_arcsec, wl) for f in args.fwhm
+    )
+
+    t0 = time.perf_counter()
+    mds = modes_stage.compute(tel, workers=1, progress=False)
+    t_modes = time.perf_counter() - t0
+    n_modes = mds.sizes["mode"]
+    pyr = Pyramid(
+        diameter,
+        n_sub,
+        wl,
+        0.0,
+        pupil_samples=ps,
+        padding=design.get("padding", 2.0),
+        central_obstruction=tel.get("central_obstruction", 0.0),
+    )
+    t0 = time.perf_counter()
+    model = pyramid_model(pyr, valid_threshold=design.get("valid_pixel_threshold", 0.5), workers=1)
+    phases = mode_phases(mds, pyr)
+    t_setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    D_point = model.jacobian(phases)
+    t_point = time.perf_counter() - t0
+    print(
+        f"{args.telescope}: D = {diameter:g} m, {n_sub} × {n_sub} pixels, {n_modes} modes, "
+        f"λ/D = {lod_arcsec:.4f}″, pupil_samples {ps} (n_fft {pyr.n_fft}), "
+        f"{model.n_sap} valid pixels per image"
+    )
+    print(
+        f"timings: modes {t_modes:.1f} s, point model + mode maps {t_setup:.1f} s, "
+        f"D_point (exact Jacobian, unmodulated) {t_point:.1f} s"
+    )
+    s_pt = sensitivities(D_point, model.i0.astype(float), model.n_sap)
+    print(
+        f"point source (unmodulated, its own I0): mean s_RON {s_pt[0][3:].mean():.4f}, "
+        f"s_γ {s_pt[1][3:].mean():.4f} over modes 4…{n_modes}"
+    )
+
+    if not args.no_local:
+        dm = modes_stage.mirror(mds)
+    rows = {}
+    for fwhm in args.fwhm:
+        lgs = LaserGuideStar.gaussian_spot(fwhm)
+        t0 = time.perf_counter()
+        image = pc.full_aperture_image(
+            lgs, diameter, wl, pyr.n_fft, pyr.samples_per_lambda_over_d, max_lost_fraction=LOST
+        )
+        src = pc.source_from_image(pyr, image)
+        t_src = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        D, g = pc.convolutional_interaction_matrix(model, phases, src, point_matrix=D_point)
+        t_gain = time.perf_counter() - t0
+        i0, f_src = pc.reference_intensity(model, src)
+        s_ron, s_gamma = sensitivities(D, i0, model.n_sap)
+        line = (
+            f"FWHM {fwhm:g}″ ({fwhm / lod_arcsec:.1f} λ/D): convolutional route mean s_RON "
+            f"{s_ron[3:].mean():.4f}, s_γ {s_gamma[3:].mean():.4f} (modes 4…{n_modes}); "
+            f"tip {s_ron[0]:.4f}/{s_gamma[0]:.4f}, focus {s_ron[2]:.4f}/{s_gamma[2]:.4f}; "
+            f"f_ω {f_src:.4f}; gains {g[3:].min():.4f}…{g[3:].max():.4f}; "
+            f"image + TF {t_src:.2f} s, gains + D {t_gain:.2f} s"
+        )
+        rows[fwhm] = {"conv": (s_ron, s_gamma, g)}
+        if not args.no_local:
+            t0 = time.perf_counter()
+            lp = local_pyramid(
+                diameter,
+                n_sub,
+                wl,
+                lgs,
+                pupil_samples=4,
+                valid_threshold=design.get("valid_pixel_threshold", 0.5),
+            )
+            F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
+            D_loc = np.asarray((lp.phase_operator() @ F) @ mds["m2c"].values)
+            sl = sensitivities(D_loc, lp.reference().ravel(), lp.n_valid)
+            t_loc = time.perf_counter() - t0
+            rows[fwhm]["local"] = sl
+            line += (
+                f"\n    local model: mean s_RON {sl[0][3:].mean():.4f}, s_γ {sl[1][3:].mean():.4f} "
+                f"(convolutional / local: {s_ron[3:].mean() / sl[0][3:].mean():.3f}, "
+                f"{s_gamma[3:].mean() / sl[1][3:].mean():.3f}; {t_loc:.2f} s)"
+            )
+        print(line)
+
+    print("\nper mode: s_RON, s_γ of the convolutional route (and gain g) for each FWHM")
+    head = "mode " + " ".join(f"{f'{f:g}″ s_RON':>11s} {'s_γ':>8s} {'g':>7s}" for f in args.fwhm)
+    print(head)
+    for i in range(n_modes):
+        cells = " ".join(
+            f"{rows[f]['conv'][0][i]:11.4f} {rows[f]['conv'][1][i]:8.4f} {rows[f]['conv'][2][i]:7.4f}"
+            for f in args.fwhm
+        )
+        print(f"{i + 1:4d} {cells}")
+
+
+if __name__ == "__main__":
+    main()
