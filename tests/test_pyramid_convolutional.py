@@ -343,3 +343,62 @@ def test_round_gaussian_against_the_brute_force_reference(small_2m, fwhm, tol):
     )
     ron_proj, _ = per_pupil_photon(model, D_proj, i0, f_src)
     assert np.mean(ron_proj[3:] / ref_ron[3:]) < 0.6
+
+
+@pytest.mark.slow
+def test_route_at_the_8m_operating_point_against_the_reference(repo):
+    """The 8 m pyramid of config/config.yaml (16 × 16, 200 KL modes of the ``8m`` modes stage),
+    a round 0.1″ Gaussian (6.6 λ/D), ``pupil_samples`` 2: the route against the brute-force
+    reference (push-pull of every mode, 1581 beam samples per frame; ≈ 20 s).
+
+    Measured, per pupil photon, route / reference, mean over modes 4–200 (s_RON; s_γ):
+    unmodulated D_point, norm gains 0.82; 0.80 (0.81; 0.79 with 4 pupil samples; 0.82; 0.81 at
+    0.2″), projection 0.18 — the unmodulated point source is the worst case of the infinite
+    pupil (its coherence is total), and its convolutional response is too large by ≈ 15 %
+    relative to the diffractive one (with the exact ‖D_point,i‖ as denominator: 0.95); D_point
+    of the 4 λ/D modulated NGS pyramid, calibrated on its ring: norm 0.965; 0.94 (0.98; 0.96 at
+    0.2″), projection 0.93; 0.90 — the ring and the source are then both in the slope regime.
+    The local (geometric) model gives 2.5 here (1.6 at 0.2″)."""
+    import yaml
+
+    from lgswfs.config import telescope_slice, validate_config
+
+    with open(repo / "config" / "config.yaml") as fh:
+        cfg = validate_config(yaml.safe_load(fh))
+    mds = modes.compute(telescope_slice(cfg, "8m"), workers=1, progress=False)
+    pyr = Pyramid(8.0, 16, WL, 0.0, pupil_samples=2)
+    model = pyramid_model(pyr, batch=16, workers=1)
+    phases = mode_phases(mds, pyr)
+    lgs = LaserGuideStar.gaussian_spot(0.1)
+    f0 = reference_frame(model, lgs)
+    a = 0.05
+    D_ref = np.stack(
+        [
+            lgs_signal(model, reference_frame(model, lgs, a * p), f0)
+            - lgs_signal(model, reference_frame(model, lgs, -a * p), f0)
+            for p in phases
+        ],
+        axis=1,
+    ) / (2 * a)
+    i0_ref = pupil_images(f0)[:, model.valid_pixels].ravel()
+    f_ref = i0_ref.sum() / f0.sum()
+    ref_ron, ref_gamma = per_pupil_photon(model, D_ref, i0_ref / i0_ref.sum(), f_ref)
+    src = pc.source_from_image(pyr, pc.full_aperture_image(lgs, 8.0, WL, pyr.n_fft, 2.0))
+    i0, f_src = pc.reference_intensity(model, src)
+    ngs = pyramid_model(
+        Pyramid(8.0, 16, WL, 4.0, pupil_samples=2), workers=1, valid_pixels=model.valid_pixels
+    )
+    D_point, D_ngs = model.jacobian(phases), ngs.jacobian(phases)
+    cases = {
+        ("unmodulated", "norm"): ((0.78, 0.86), (0.76, 0.84)),
+        ("unmodulated", "projection"): ((0.0, 0.3), (0.0, 0.3)),
+        ("ngs", "norm"): ((0.93, 1.0), (0.90, 0.98)),
+        ("ngs", "projection"): ((0.89, 0.96), (0.86, 0.94)),
+    }
+    for (cal, method), (range_ron, range_gamma) in cases.items():
+        m, Dp = (model, D_point) if cal == "unmodulated" else (ngs, D_ngs)
+        D, _ = pc.convolutional_interaction_matrix(m, phases, src, method=method, point_matrix=Dp)
+        ron, gamma = per_pupil_photon(model, D, i0, f_src)
+        r, q = np.mean(ron[3:] / ref_ron[3:]), np.mean(gamma[3:] / ref_gamma[3:])
+        assert range_ron[0] < r < range_ron[1], (cal, method, r)
+        assert range_gamma[0] < q < range_gamma[1], (cal, method, q)

@@ -3,20 +3,25 @@ unmodulated point-source interaction matrix times convolutional optical gains
 (:mod:`lgswfs.pyramid_convolutional`), with the convolutional I_c as I0.
 
 Usage: ``python tools/pwfs_convolutional.py [--config config/config.yaml] [--telescope 8m]
-[--fwhm 0.1 0.2 0.5 1.0] [--pupil-samples N] [--no-local]``.
+[--fwhm 0.1 0.2 0.5 1.0] [--pupil-samples N] [--no-local] [--no-ngs]``.
 
 The modes are those of the ``modes`` stage for the telescope's config slice (computed in memory,
 as :func:`lgswfs.pyramid_lgs.convergence_study` does); the pyramid is the telescope's pyramid
 design (``n_subapertures``, ``padding``, ``valid_pixel_threshold``) without modulation, with
 ``pupil_samples`` large enough that the largest source fits in the focal field, with touching
-pupil images (default), or as given. Prints, per source, the mean s_RON and s_γ over modes 4…n, the valid fraction f_ω
-(N_ph = f_ω × the pupil's photons) and the timings, then the per-mode table; with the local
-(geometric) model of the pipeline for comparison unless ``--no-local``. Nothing is written.
+pupil images (default), or as given. Two calibrations: the unmodulated point source (D_point of the paper's route as the brief
+states it) and, unless ``--no-ngs``, the design's modulated NGS pyramid (its ring as the
+gains' reference; measured closer to the brute-force reference at 8 m, see
+``tests/test_pyramid_convolutional.py``). Prints, per source, the mean s_RON and s_γ over modes
+4…n of each route, the valid fraction f_ω (N_ph = f_ω × the pupil's photons) and the timings,
+then the per-mode tables; with the local (geometric) model of the pipeline for comparison
+unless ``--no-local``. Nothing is written.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -63,6 +68,9 @@ def main() -> None:
     ap.add_argument("--fwhm", type=float, nargs="+", default=[0.1, 0.2, 0.5, 1.0], help="arcsec")
     ap.add_argument("--pupil-samples", type=int, default=None)
     ap.add_argument("--no-local", action="store_true", help="skip the local model")
+    ap.add_argument(
+        "--no-ngs", action="store_true", help="skip the route on the modulated NGS matrix"
+    )
     args = ap.parse_args()
 
     with open(args.config) as fh:
@@ -91,31 +99,41 @@ def main() -> None:
         padding=design.get("padding", 2.0),
         central_obstruction=tel.get("central_obstruction", 0.0),
     )
+    valid_threshold = design.get("valid_pixel_threshold", 0.5)
     t0 = time.perf_counter()
-    model = pyramid_model(pyr, valid_threshold=design.get("valid_pixel_threshold", 0.5), workers=1)
+    model = pyramid_model(pyr, valid_threshold=valid_threshold, workers=1)
     phases = mode_phases(mds, pyr)
     t_setup = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    D_point = model.jacobian(phases)
-    t_point = time.perf_counter() - t0
     print(
         f"{args.telescope}: D = {diameter:g} m, {n_sub} × {n_sub} pixels, {n_modes} modes, "
         f"λ/D = {lod_arcsec:.4f}″, pupil_samples {ps} (n_fft {pyr.n_fft}), "
         f"{model.n_sap} valid pixels per image"
     )
-    print(
-        f"timings: modes {t_modes:.1f} s, point model + mode maps {t_setup:.1f} s, "
-        f"D_point (exact Jacobian, unmodulated) {t_point:.1f} s"
-    )
-    s_pt = sensitivities(D_point, model.i0.astype(float), model.n_sap)
-    print(
-        f"point source (unmodulated, its own I0): mean s_RON {s_pt[0][3:].mean():.4f}, "
-        f"s_γ {s_pt[1][3:].mean():.4f} over modes 4…{n_modes}"
-    )
+    print(f"timings: modes {t_modes:.1f} s, point model + mode maps {t_setup:.1f} s")
+    # the calibrations: the unmodulated point source (the brief's D_point) and the design's
+    # modulated NGS pyramid (same valid pixels), each with its own source as reference
+    calibrations = {"unmodulated": model}
+    if not args.no_ngs and design.get("modulation_lambda_over_d", 0.0) > 0:
+        r = float(design["modulation_lambda_over_d"])
+        calibrations[f"NGS R = {r:g} λ/D"] = pyramid_model(
+            dataclasses.replace(pyr, modulation_lambda_over_d=r),
+            valid_pixels=model.valid_pixels,
+            workers=1,
+        )
+    point_matrices = {}
+    for name, m in calibrations.items():
+        t0 = time.perf_counter()
+        point_matrices[name] = m.jacobian(phases)
+        t = time.perf_counter() - t0
+        s = sensitivities(point_matrices[name], m.i0.astype(float), m.n_sap)
+        print(
+            f"D_point, {name} (exact Jacobian, {m.sensor.n_points} source points): {t:.1f} s; "
+            f"with its own I0, mean s_RON {s[0][3:].mean():.4f}, s_γ {s[1][3:].mean():.4f} "
+            f"over modes 4…{n_modes}"
+        )
 
-    if not args.no_local:
-        dm = modes_stage.mirror(mds)
-    rows = {}
+    dm = None if args.no_local else modes_stage.mirror(mds)
+    rows: dict[str, dict[float, tuple]] = {name: {} for name in calibrations}
     for fwhm in args.fwhm:
         lgs = LaserGuideStar.gaussian_spot(fwhm)
         t0 = time.perf_counter()
@@ -123,51 +141,50 @@ def main() -> None:
             lgs, diameter, wl, pyr.n_fft, pyr.samples_per_lambda_over_d, max_lost_fraction=LOST
         )
         src = pc.source_from_image(pyr, image)
-        t_src = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        D, g = pc.convolutional_interaction_matrix(model, phases, src, point_matrix=D_point)
-        t_gain = time.perf_counter() - t0
         i0, f_src = pc.reference_intensity(model, src)
-        s_ron, s_gamma = sensitivities(D, i0, model.n_sap)
-        line = (
-            f"FWHM {fwhm:g}″ ({fwhm / lod_arcsec:.1f} λ/D): convolutional route mean s_RON "
-            f"{s_ron[3:].mean():.4f}, s_γ {s_gamma[3:].mean():.4f} (modes 4…{n_modes}); "
-            f"tip {s_ron[0]:.4f}/{s_gamma[0]:.4f}, focus {s_ron[2]:.4f}/{s_gamma[2]:.4f}; "
-            f"f_ω {f_src:.4f}; gains {g[3:].min():.4f}…{g[3:].max():.4f}; "
-            f"image + TF {t_src:.2f} s, gains + D {t_gain:.2f} s"
+        t_src = time.perf_counter() - t0
+        print(
+            f"FWHM {fwhm:g}″ ({fwhm / lod_arcsec:.1f} λ/D): f_ω {f_src:.4f}, "
+            f"image + TF {t_src:.2f} s"
         )
-        rows[fwhm] = {"conv": (s_ron, s_gamma, g)}
-        if not args.no_local:
+        for name, m in calibrations.items():
+            t0 = time.perf_counter()
+            D, g = pc.convolutional_interaction_matrix(
+                m, phases, src, point_matrix=point_matrices[name]
+            )
+            t_gain = time.perf_counter() - t0
+            s_ron, s_gamma = sensitivities(D, i0, model.n_sap)
+            rows[name][fwhm] = (s_ron, s_gamma, g)
+            print(
+                f"    route on {name:16s}: mean s_RON {s_ron[3:].mean():.4f}, s_γ "
+                f"{s_gamma[3:].mean():.4f} (modes 4…{n_modes}); tip {s_ron[0]:.4f}/"
+                f"{s_gamma[0]:.4f}, focus {s_ron[2]:.4f}/{s_gamma[2]:.4f}; gains "
+                f"{g[3:].min():.4f}…{g[3:].max():.4f}; gains + D {t_gain:.2f} s"
+            )
+        if dm is not None:
             t0 = time.perf_counter()
             lp = local_pyramid(
-                diameter,
-                n_sub,
-                wl,
-                lgs,
-                pupil_samples=4,
-                valid_threshold=design.get("valid_pixel_threshold", 0.5),
+                diameter, n_sub, wl, lgs, pupil_samples=4, valid_threshold=valid_threshold
             )
             F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
             D_loc = np.asarray((lp.phase_operator() @ F) @ mds["m2c"].values)
             sl = sensitivities(D_loc, lp.reference().ravel(), lp.n_valid)
-            t_loc = time.perf_counter() - t0
-            rows[fwhm]["local"] = sl
-            line += (
-                f"\n    local model: mean s_RON {sl[0][3:].mean():.4f}, s_γ {sl[1][3:].mean():.4f} "
-                f"(convolutional / local: {s_ron[3:].mean() / sl[0][3:].mean():.3f}, "
-                f"{s_gamma[3:].mean() / sl[1][3:].mean():.3f}; {t_loc:.2f} s)"
+            print(
+                f"    local model             : mean s_RON {sl[0][3:].mean():.4f}, s_γ "
+                f"{sl[1][3:].mean():.4f}; {time.perf_counter() - t0:.2f} s"
             )
-        print(line)
 
-    print("\nper mode: s_RON, s_γ of the convolutional route (and gain g) for each FWHM")
-    head = "mode " + " ".join(f"{f'{f:g}″ s_RON':>11s} {'s_γ':>8s} {'g':>7s}" for f in args.fwhm)
-    print(head)
-    for i in range(n_modes):
-        cells = " ".join(
-            f"{rows[f]['conv'][0][i]:11.4f} {rows[f]['conv'][1][i]:8.4f} {rows[f]['conv'][2][i]:7.4f}"
-            for f in args.fwhm
+    for name, table in rows.items():
+        print(f"\nper mode, route on {name}: s_RON, s_γ and gain g for each FWHM")
+        print(
+            "mode " + " ".join(f"{f'{f:g}″ s_RON':>11s} {'s_γ':>8s} {'g':>7s}" for f in args.fwhm)
         )
-        print(f"{i + 1:4d} {cells}")
+        for i in range(n_modes):
+            cells = " ".join(
+                f"{table[f][0][i]:11.4f} {table[f][1][i]:8.4f} {table[f][2][i]:7.4f}"
+                for f in args.fwhm
+            )
+            print(f"{i + 1:4d} {cells}")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,8 @@ Equations
    f the spatial frequency of the phase. On the model's periodic grid (n_fft samples, focal
    samples u at half-integer positions, f integer, u + f taken modulo n_fft) this is the exact
    linearisation of the sensor of :mod:`lgswfs.pyramid` for a pupil field that fills the whole
-   grid (checked to 10⁻⁸ by ``tests/test_pyramid_convolutional.py``). IR_ω and TF_ω are linear in
+   grid (checked to 10⁻⁷ of the largest response by ``tests/test_pyramid_convolutional.py``).
+   IR_ω and TF_ω are linear in
    ω: a source is the ω-weighted sum of the responses of its points.
 3. The pyramid mask of :mod:`lgswfs.pyramid`, m(u) = exp(−2iπ s (|u_x| + |u_y|)/n_fft) (u in
    focal samples, s = n_fft/4): each face moves its light by (±s, ±s) pupil samples, so IR_ω has
@@ -32,7 +33,8 @@ Equations
 4. Modal optical gains (:func:`modal_optical_gains`). With d_ω,i = B(IR_ω ⋆ φ_i) the
    convolutional response of mode i on the valid pixels (B: binning and valid-pixel selection)
    and d_ref,i that of the point source the interaction matrix was computed for (ω = δ at the
-   apex: the four focal samples around it, ¼ each, for the unmodulated pyramid),
+   apex — the four focal samples around it, ¼ each — for the unmodulated pyramid, the
+   modulation ring for a modulated one, :func:`model_source`),
 
        g_i = ‖d_ω,i‖ / ‖d_ref,i‖                              (``method="norm"``, the default)
        g_i = ⟨d_ω,i, d_ref,i⟩ / ‖d_ref,i‖²                  (``method="projection"``)
@@ -87,7 +89,27 @@ Approximations and where they hold
   between pupil position and viewing direction that the local model keeps.
 - A scalar per mode: D_ω has the column shapes of the point source's matrix.
 - The source must fit in the periodic focal field (n_pup λ/D wide): its weight outside is
-  refused above ``max_lost_fraction``, which sets ``pupil_samples`` (1″ at 8 m: 13).
+  refused above ``max_lost_fraction``, which sets ``pupil_samples`` (1″ at 8 m: 13; 14 keeps
+  the pupil images touching, as ``padding`` = 2 does at lower sampling).
+
+Measured accuracy (``tests/test_pyramid_convolutional.py``; sensitivities per photon entering
+the pupil, route / independent diffractive result, mean over modes 4…n)
+-------------------------------------------------------------------------------------------
+- Brute-force LGS reference (:func:`lgswfs.pyramid_lgs.reference_frame`), round Gaussians,
+  calibration on the unmodulated point source, norm gains: 2 m, 8 × 8, 8 modes: 0.90, 0.93,
+  0.96 at 2, 4, 8 λ/D FWHM; 8 m, 16 × 16, 200 modes: 0.82 at 0.1″ (6.6 λ/D) and 0.2″ (13 λ/D);
+  the column norms 0.84–0.86 of the reference from 0.1″ to 0.5″ (every 10th mode). The
+  deficit is the point source's own convolutional response, ≈ 15 % too large against the
+  diffractive one (J ≡ 1, the worst case of the infinite pupil): with ‖D_point,i‖ in the
+  denominator instead, 0.95. Projection gains: 0.1–0.4.
+- Calibrated instead on the modulated NGS pyramid (R = 4 λ/D, the pipeline's NGS design, whose
+  ring is in the slope regime like the LGS): 8 m, 0.96 (0.1″), 0.98 (0.2″); column norms 0.97,
+  0.99, 1.00 at 0.1″, 0.2″, 0.5″; projection gains 0.93–0.95. This is the more accurate form of
+  the paper's route ("the interaction matrix for an NGS", whose pyramid is modulated).
+- Modulated diffractive pyramid (ω = its ring) from the unmodulated matrix: 8 m, 16 × 16,
+  60 modes: 0.88–0.95 at R = 2…6 λ/D, tip and tilt 1.4–2.1 × too sensitive.
+- The I0 choice: the reference's s_γ with I_c instead of its own I0 changes by ≤ 2.6 % per mode
+  (≤ 0.3 % on average at 8 m), although the two I0 differ by 9–33 % RMS.
 
 Sampling conventions: focal samples are the model's, at u_k = (k + ½ − n_fft/2) /
 (samples per λ/D) λ/D, images indexed [y, x]; spatial frequencies in FFT order, integer cycles
@@ -589,8 +611,9 @@ def convolutional_interaction_matrix(
     Parameters
     ----------
     point_model : PyramidModel
-        The diffractive point-source pyramid (unmodulated, ``modulation_lambda_over_d`` = 0, for
-        the paper's route; a modulated one is calibrated on its own ring).
+        The diffractive point-source pyramid: unmodulated (``modulation_lambda_over_d`` = 0,
+        gains relative to δ at the apex), or modulated (gains relative to its ring; measured
+        more accurate for the LGS, module docstring).
     mode_phases : numpy.ndarray
         Mode maps at 1 rad RMS, rad, (n_modes, n_pup, n_pup) on its pupil grid.
     source_image : numpy.ndarray or ConvolutionalSource
