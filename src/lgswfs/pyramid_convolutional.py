@@ -45,7 +45,7 @@ Equations
    the sensor sees ω. It is meaningful when both responses have the same shape (a modulated
    pyramid with and without residual turbulence). An unmodulated point source (the phase regime:
    flat TF) and an extended source (the slope regime: TF ∝ f at low f) answer the same mode with
-   nearly orthogonal patterns: the projections come out 5–10× below the norm ratio and negative
+   nearly orthogonal patterns: the projections come out 2–10× below the norm ratio and negative
    for some modes (measured, 2 m and 8 m), which is no model of the LGS sensor. The noise
    sensitivities depend on the size of the response, ‖D_i‖ for nearly orthogonal columns, which
    the norm ratio carries: it is the default. Both give g = 1 for ω = the reference source.
@@ -78,10 +78,11 @@ Approximations and where they hold
   i Σ_{y,y'} K(x−y) K*(x−y') J(y−y') P(y) P(y') (φ(y) − φ(y')), J = ω̂ the source's mutual
   intensity; the model sets P(y') = 1, i.e. keeps light from outside the pupil to interfere with
   the light of the pupil, and answers to the step of the phase at the pupil edge (a piston of
-  the pupil gives a signal). The error is confined to the pupil edge within the source's
-  coherence length λ/θ — everywhere for a point source (J ≡ 1), hence ``d_ref`` is the least
-  accurate part of the route, and a modulation ring (J a slowly decaying Bessel function) is a
-  hard case. Measured: see ``tests/test_pyramid_convolutional.py``.
+  the pupil gives a signal). The missing partners y' are those within the source's coherence
+  length λ/θ of the edge (through the pyramid's long-tailed kernel K they still reach the whole
+  pupil image): a thin band for an extended source, the whole pupil for a point source (J ≡ 1),
+  hence ``d_ref`` is the least accurate part of the route with the unmodulated calibration, and
+  a modulation ring (J a slowly decaying Bessel function) is a hard case.
 - Linearity around a flat wavefront: no residual turbulence (its PSF could be convolved into ω,
   which is how Chambouleyron et al. track optical gains in closed loop).
 - The 3D LGS is replaced by its 2D full-aperture image (:func:`full_aperture_image`): a slice's
@@ -92,16 +93,18 @@ Approximations and where they hold
   refused above ``max_lost_fraction``, which sets ``pupil_samples`` (1″ at 8 m: 13; 14 keeps
   the pupil images touching, as ``padding`` = 2 does at lower sampling).
 
-Measured accuracy (``tests/test_pyramid_convolutional.py``; sensitivities per photon entering
-the pupil, route / independent diffractive result, mean over modes 4…n)
--------------------------------------------------------------------------------------------
+Measured accuracy (``tests/test_pyramid_convolutional.py``, and off-line runs of the same
+reference for 0.2″ and 0.5″; sensitivities per photon entering the pupil, route / independent
+diffractive result, mean over modes 4…n)
+----------------------------------------------------------------------------------------------
 - Brute-force LGS reference (:func:`lgswfs.pyramid_lgs.reference_frame`), round Gaussians,
   calibration on the unmodulated point source, norm gains: 2 m, 8 × 8, 8 modes: 0.90, 0.93,
   0.96 at 2, 4, 8 λ/D FWHM; 8 m, 16 × 16, 200 modes: 0.82 at 0.1″ (6.6 λ/D) and 0.2″ (13 λ/D);
   the column norms 0.84–0.86 of the reference from 0.1″ to 0.5″ (every 10th mode). The
   deficit is the point source's own convolutional response, ≈ 15 % too large against the
   diffractive one (J ≡ 1, the worst case of the infinite pupil): with ‖D_point,i‖ in the
-  denominator instead, 0.95. Projection gains: 0.1–0.4.
+  denominator instead, 0.95. Projection gains: 0.1–0.4. (The reference's valid fraction is
+  0.94, 0.96 at 0.1″, 0.2″ against the geometric 0.99: the raw sensitivities are 0.77–0.80.)
 - Calibrated instead on the modulated NGS pyramid (R = 4 λ/D, the pipeline's NGS design, whose
   ring is in the slope regime like the LGS): 8 m, 0.96 (0.1″), 0.98 (0.2″); column norms 0.97,
   0.99, 1.00 at 0.1″, 0.2″, 0.5″; projection gains 0.93–0.95. This is the more accurate form of
