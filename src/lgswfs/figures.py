@@ -276,9 +276,12 @@ def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[
     )
 
 
-def plot_pwfs_convergence(ds: xr.Dataset, path: str) -> None:
+def plot_pwfs_convergence(ds: xr.Dataset, path: str, direct: xr.Dataset | None = None) -> None:
     """fig_pwfs_lgs_model_convergence: local − reference pyramid model against the source size,
-    log-log, with the power-law fits extended to the pipeline's LGS (when extrapolated)."""
+    log-log, with direct measurements at the pipeline's sizes from the ``pwfs_source_size``
+    study (``direct``: round sources and the configured LGS, mean over modes ≥ 4, placed at the
+    same source size in λ per pupil pixel), or else the power-law fits extended to the
+    pipeline's LGS."""
     s = ds["source_size"].values
     kinds = ds["mode_kind"].values
     labels = [
@@ -300,12 +303,36 @@ def plot_pwfs_convergence(ds: xr.Dataset, path: str) -> None:
         for j, lab in enumerate(labels):
             c = colours[j % len(colours)]
             ax.loglog(s, 100 * np.abs(ds[name].values[:, j]), "o-", ms=3, color=c, label=lab)
-            if target is not None and f"extrapolated_{name}" in ds:
+            if direct is None and target is not None and f"extrapolated_{name}" in ds:
                 b = ds[f"fit_exponent_{name}"].values[j]
                 x = np.array([ds.attrs["fit_from_lambda_over_d"], target])
                 y = ds[f"extrapolated_{name}"].values[j] * (x / target) ** b
                 ax.loglog(x, 100 * y, ":", color=c, lw=1)
         ax.set_title(title)
+    if direct is not None:
+        n_pix = int(ds.attrs["n_subapertures"])
+        x = direct["fwhm_lambda_over_pixel"].values * n_pix
+        lod = float(direct.attrs["lambda_over_pixel_arcsec"])
+        for ax, q in ((axes[2], "s_ron"), (axes[3], "s_gamma")):
+            err = direct[f"{q}_error_mean_ratio"].sel(model="local").values
+            ax.loglog(
+                x,
+                100 * np.abs(err),
+                "kD",
+                ms=6,
+                label=f"{direct.attrs['design']}: round, mean modes ≥ 4",
+            )
+            if f"{q}_error_mean_ratio_lgs" in direct:
+                xl = float(direct.attrs["lgs_beam_fwhm_arcsec"]) / lod * n_pix
+                e = float(direct[f"{q}_error_mean_ratio_lgs"].sel(model="local"))
+                ax.loglog(
+                    [xl],
+                    [100 * abs(e)],
+                    "k*",
+                    ms=13,
+                    label=f"{direct.attrs['design']}: configured LGS",
+                )
+            ax.legend(fontsize=7)
     axes[1].legend(fontsize=7, ncol=2)
     ticks = [2, 3, 5, 10, 20] + ([round(target)] if target is not None else [])
     for ax in axes:
@@ -327,7 +354,14 @@ def plot_pwfs_convergence(ds: xr.Dataset, path: str) -> None:
             )
     a = ds.attrs
     extra = ""
-    if target is not None:
+    if direct is not None:
+        extra = (
+            f"\nblack: measured directly at the pipeline's sizes on the {direct.attrs['design']} "
+            f"design ({direct.attrs['diameter_m']:g} m, {direct.attrs['n_subapertures']}×"
+            f"{direct.attrs['n_subapertures']}), placed at the same source size in λ/d_pix "
+            "(fig_pwfs_source_size)"
+        )
+    elif target is not None:
         med = 100 * np.median(ds["extrapolated_s_gamma_rel_diff"].values)
         worst = 100 * np.max(ds["extrapolated_s_gamma_rel_diff"].values)
         extra = (

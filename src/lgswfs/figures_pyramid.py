@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import xarray as xr
 
 MODEL_STYLE = {
@@ -49,6 +50,11 @@ def plot_pwfs_source_size(ds: xr.Dataset, path: str) -> None:
         ax.axhspan(0.9, 1.1, color="0.85", zorder=0, label="±10 %")
         ax.axvline(first - 0.5, color="0.5", ls=":", lw=0.8)
         ax.set_xscale("log")
+        ax.set_yscale("log")
+        lo, hi = ax.get_ylim()
+        ticks = [t for t in (0.7, 0.8, 0.9, 1, 1.1, 1.25, 1.5, 2, 3, 4, 5) if lo <= t <= hi]
+        ax.set_yticks(ticks, [f"{t:g}" for t in ticks])
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("mode (1–3: tip, tilt, focus; then KL)")
         ax.set_ylabel(f"{name} model / {name} exact")
         ax.set_title(f"{name}: fast model over exact diffractive, per mode")
@@ -81,6 +87,11 @@ def plot_pwfs_source_size(ds: xr.Dataset, path: str) -> None:
         ax.plot([], [], "ko", ms=10, mfc="none", mew=2, label="configured LGS (at its beam FWHM)")
     ax.axhspan(-3, 3, color="0.85", zorder=0, label="±3 %")
     ax.axhline(0, color="0.3", lw=0.8)
+    ax.set_yscale("symlog", linthresh=3, linscale=0.6)
+    lo, hi = ax.get_ylim()
+    ticks = [t for t in (-30, -10, -3, 0, 3, 10, 30, 100, 300) if lo <= t <= hi]
+    ax.set_yticks(ticks, [f"{t:g}" for t in ticks])
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xscale("log")
     ax.set_xlabel("source FWHM [λ / pupil pixel]")
     ax.set_ylabel(f"error over modes ≥ {first} [%]")

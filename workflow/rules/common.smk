@@ -175,6 +175,7 @@ def source_size_inputs(wildcards):
         )
     if config["pyramid"][PWFS_SOURCE_SIZE]["lgs_model"] == "diffractive":
         out["lgs_sensitivity"] = f"results/sensitivity/pwfs_{PWFS_SOURCE_SIZE}_lgs.nc"
+    out["ngs_sensitivity"] = f"results/sensitivity/pwfs_{PWFS_SOURCE_SIZE}_ngs.nc"
     return out
 
 

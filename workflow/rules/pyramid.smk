@@ -77,6 +77,12 @@ rule fig_SH_HARMONI:
 
 
 rule pwfs_lgs_convergence:
+    input:
+        unpack(
+            lambda wildcards: {"direct": "results/studies/pwfs_source_size.nc"}
+            if PWFS_SOURCE_SIZE
+            else {}
+        ),
     output:
         data="results/studies/pwfs_lgs_model_convergence.nc",
         figure=report(

@@ -1,6 +1,6 @@
 """Rule `pwfs_lgs_convergence`: local vs diffractive reference pyramid model with the LGS."""
 
-from lgswfs.datasets import write_dataset
+from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.figures import plot_pwfs_convergence
 from lgswfs.pyramid_lgs import convergence_study, extrapolate_convergence
 from lgswfs.runtime import logged
@@ -24,4 +24,5 @@ with logged(snakemake.log[0], "pwfs_lgs_convergence"):
         model="pyramid_local_geometric_vs_diffractive_reference",
         title="fig_pwfs_lgs_model_convergence",
     )
-    plot_pwfs_convergence(ds, snakemake.output.figure)
+    direct = snakemake.input.get("direct")
+    plot_pwfs_convergence(ds, snakemake.output.figure, open_dataset(direct) if direct else None)

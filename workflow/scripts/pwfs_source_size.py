@@ -16,6 +16,7 @@ with logged(snakemake.log[0], "pwfs_source_size"):
         workers=snakemake.threads,
         transfer=transfer,
         lgs_sensitivity=open_dataset(stored) if stored else None,
+        ngs_sensitivity=open_dataset(snakemake.input.ngs_sensitivity),
     )
     write_dataset(
         ds,

@@ -37,6 +37,13 @@ import xarray as xr
 from ..control import LGS_NOISELESS_MODES
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
+from ..pyramid import Pyramid, mode_phases, pyramid_model
+from ..pyramid_convolutional import (
+    full_aperture_image,
+    modal_optical_gains,
+    reference_intensity,
+    source_from_image,
+)
 from ..pyramid_correction import fit_correction
 from . import modes as modes_stage
 from .pyramid import (
@@ -61,6 +68,55 @@ def local_response(
     F = modes_stage.mirror(modes_ds).influence_matrix(lp.geometry.pupil_grid.coordinates)
     D = np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values)
     return D, lp.reference()
+
+
+def convolutional_response(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    lgs: LaserGuideStar,
+    ngs: xr.Dataset,
+    pupil_samples: int,
+    workers: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's route (§3.1): the modulated NGS interaction matrix of the pipeline (``ngs``,
+    the design's ``pwfs_sensitivity`` with the NGS) times modal optical gains of the
+    convolutional model (:mod:`lgswfs.pyramid_convolutional`, norm-ratio gains relative to the
+    modulation ring) with the full-aperture image of ``lgs`` as weighting function; I0 is the
+    convolutional model's own zeroth order on the same valid pixels.
+
+    The gains are computed on a pupil grid of ``pupil_samples`` per pixel that holds the image
+    (the exact model's); D_point is the stored NGS matrix, on whatever grid it was computed.
+
+    Returns
+    -------
+    D, I0 : numpy.ndarray
+        (4 N_sap, n_modes) per photon in the valid pixels, and (4, N_sap) summing to 1.
+    """
+    tel = cfg["telescope_config"]
+    D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
+    valid = np.zeros((N, N), dtype=bool)
+    c = (np.arange(N) - (N - 1) / 2) * D_m / N
+    ix = np.rint(ngs["pixel_x"].values / (D_m / N) + (N - 1) / 2).astype(int)
+    iy = np.rint(ngs["pixel_y"].values / (D_m / N) + (N - 1) / 2).astype(int)
+    valid[iy, ix] = True
+    assert np.allclose(c[ix], ngs["pixel_x"].values)
+    pyr = Pyramid(
+        D_m,
+        N,
+        wl,
+        float(ngs.attrs["modulation_lambda_over_d"]),
+        n_modulation_points=int(ngs.attrs["n_modulation_points"]),
+        pupil_samples=pupil_samples,
+    )
+    point = pyramid_model(pyr, valid_pixels=valid, workers=workers)
+    image = full_aperture_image(lgs, D_m, wl, pyr.n_fft, pyr.samples_per_lambda_over_d)
+    src = source_from_image(pyr, image, workers)
+    maps = mode_phases(modes_ds, pyr)
+    gains = modal_optical_gains(point, maps, src, workers=workers)
+    i0, f_src = reference_intensity(point, src)
+    f_point = float(ngs.attrs["photon_fraction"])
+    D = ngs["interaction_matrix"].values * gains[None, :] * (f_point / f_src)
+    return D, i0.reshape(4, -1)
 
 
 def error_summary(s_model: np.ndarray, s_exact: np.ndarray, first: int) -> dict[str, float]:
@@ -121,6 +177,7 @@ def compute(
     progress: bool = True,
     transfer: tuple[Mapping[str, Any], xr.Dataset] | None = None,
     lgs_sensitivity: xr.Dataset | None = None,
+    ngs_sensitivity: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """Run the study.
 
@@ -145,6 +202,9 @@ def compute(
         The pipeline's sensitivity dataset of this design with the LGS when its ``lgs_model`` is
         ``diffractive``: its interaction matrix and I0 are the exact model's for the configured
         LGS, read instead of computed again.
+    ngs_sensitivity : xarray.Dataset, optional
+        The design's sensitivity dataset with the (modulated) NGS: with it, the paper's
+        convolutional route is added (model ``convolutional``, :func:`convolutional_response`).
 
     Returns
     -------
@@ -159,6 +219,8 @@ def compute(
     check = np.unique(np.linspace(first, n_modes - 1, st["convergence_modes"]).round().astype(int))
     srcs = sources(cfg)
     models = MODELS + (("local_corrected",) if transfer is not None else ())
+    if ngs_sensitivity is not None:
+        models += ("convolutional",)
     freq = mode_frequencies(cfg, modes_ds)
     n_src = len(srcs)
     s_ron = np.full((len(models), n_src, n_modes), np.nan)
@@ -193,7 +255,16 @@ def compute(
             D_c = D_loc * corrections[j](freq)[None, :]
             s_ron[2, j], s_gam[2, j] = sensitivities_of(D_c, I0_loc)
             mats.append((D_c, I0_loc))
+        if ngs_sensitivity is not None:
+            m = models.index("convolutional")
+            D_cv, I0_cv = convolutional_response(
+                cfg, modes_ds, src, ngs_sensitivity, exact.pupil_samples, workers
+            )
+            s_ron[m, j], s_gam[m, j] = sensitivities_of(D_cv, I0_cv)
+            mats.append((D_cv, I0_cv) if D_cv.shape == exact.D.shape else (None, None))
         for m, (D, I0) in enumerate(mats):
+            if D is None:  # other valid pixels: no pixel-by-pixel comparison
+                continue
             i0_rel[m, j] = np.linalg.norm(I0 - exact.I0) / np.linalg.norm(exact.I0)
             im_rel[m, j] = np.linalg.norm(D - exact.D, axis=0) / np.linalg.norm(exact.D, axis=0)
         # the exact model's own convergence in pupil sampling, on a subset of modes
