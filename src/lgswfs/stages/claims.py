@@ -437,8 +437,11 @@ def _claims() -> list[Claim]:
         _approx(5.0, 1.0, "up to 5"),
         "1",
         lambda i: _ratio(i, "ratio_s_ron", 40.0),
-        "the pyramid is the local model's (ours) against the paper's NGS matrix × convolutional "
-        "optical gains; " + PROFILE_NOTE,
+        "the pyramid at 40 m is the local model × the correction measured against the exact "
+        "model at 8 m (ours; fig_SH_sRON states its error) against the paper's NGS matrix × "
+        "convolutional optical gains (at 8 m within 3 % of the exact model on average for the "
+        "LGS, up to 22 % on single modes: fig_pwfs_source_size); "
+        + PROFILE_NOTE,
     )
     add(
         "sec2.3.ratio_s_gamma_8m",
