@@ -60,7 +60,7 @@ conclusions_study:
 
 closed_loop:
   systems:
-    4m: {shack_hartmann: 4m, pyramid: 4m}
+    4m: {shack_hartmann: 4m, pyramid: 4m, pwfs_lgs_magnitudes: [8, 10, 12]}   # exact 3D-LGS frames
   fit_alias_runs: 4
   convergence: {max_frames: 400}
 
