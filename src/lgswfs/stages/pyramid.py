@@ -1,12 +1,14 @@
 """Stage ``pwfs_sensitivity``: interaction matrix and sensitivities of a pyramid design.
 
-Models (each dataset records its own in ``lgswfs_model``):
+Models (each dataset records its own in ``lgswfs_model`` and ``lgs_model``):
 
 - NGS (modulated, ``modulation_lambda_over_d``): the diffractive pyramid of
   :mod:`lgswfs.pyramid`, interaction matrix = exact linear response (:meth:`PyramidModel.jacobian`);
-- LGS (unmodulated): the local (geometric) pyramid of :mod:`lgswfs.pyramid_local`, validated
-  against the diffractive LGS reference of :mod:`lgswfs.pyramid_lgs` by the convergence study
-  (``fig_pwfs_lgs_model_convergence``): the brute-force reference does not fit at 8–40 m.
+- LGS (unmodulated), by the design's ``lgs_model``: the exact diffractive 3D-LGS model of
+  :mod:`lgswfs.pyramid_extended` (``diffractive``, where its pupil grid fits: 8 m), or the local
+  geometric model of :mod:`lgswfs.pyramid_local` × the correction measured against the exact
+  model by the ``pwfs_source_size`` study (``local_corrected``, :mod:`lgswfs.pyramid_correction`),
+  or the local model as it is (``local``; it over-estimates the sensitivities, fig_pwfs_source_size).
 """
 
 from __future__ import annotations
