@@ -394,6 +394,7 @@ def pwfs_lgs_worker(diameter: float, n_subapertures: int, modes: int, repeats: i
         "n_fft": ex.model.sensor.n_fft,
         "n_slices": int(np.count_nonzero(lgs.weights)),
         "n_offsets": ex.offsets.n,
+        "stored_fields": ex.stores_fields,
         "reference_propagations": n_propagations(ex.model, lgs),
         "setup_s": round(setup, 2),
         "s_per_frame": round(statistics.median(times), 3),

@@ -61,6 +61,10 @@ from .pyramid_lgs import beam_grid, source_extent
 
 log = logging.getLogger(__name__)
 
+STORE_FIELDS_BYTES = 4e9
+"""Largest memory the stored flat-wavefront f_Δ may take by default (0.5 GB at 8 m, 13 GB at
+16 m)."""
+
 DEFAULT_TOLERANCE = 1e-4
 """Smallest beam coherence factor C(Δ) kept in the sum (|Δ| ≤ 0.195 m for a 1″ beam at 589 nm)."""
 
@@ -237,6 +241,11 @@ class ExtendedSourcePyramid:
         self.valid_flux = float(valid.sum() / self.i0_frame.sum())
         self._valid_norm = 1.0 / float(valid.sum())
         self.i0 = valid * self._valid_norm
+
+    @property
+    def stores_fields(self) -> bool:
+        """Whether the flat-wavefront f_Δ are kept (``store_fields``)."""
+        return self._fields is not None
 
     # -- the pieces of the sum -------------------------------------------------------------
     def _windows(self, i: int) -> tuple[slice, slice, slice, slice]:
@@ -466,7 +475,7 @@ def extended_source_pyramid(
     valid_pixels: np.ndarray | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
     workers: int = 1,
-    store_fields: bool = True,
+    store_fields: bool | None = None,
 ) -> ExtendedSourcePyramid:
     """Build the exact extended-source pyramid for an LGS.
 
@@ -488,12 +497,16 @@ def extended_source_pyramid(
         Smallest coherence factor kept.
     workers : int
         scipy.fft threads.
-    store_fields : bool
-        See :class:`ExtendedSourcePyramid`.
+    store_fields : bool, optional
+        See :class:`ExtendedSourcePyramid`; None: when they take less than
+        :data:`STORE_FIELDS_BYTES`.
     """
     ps = pupil_samples or required_pupil_samples(diameter, n_subapertures, wavelength, lgs)
     pyr = Pyramid(diameter, n_subapertures, wavelength, 0.0, pupil_samples=ps, padding=padding)
     model = pyramid_model(pyr, valid_pixels=valid_pixels, workers=workers)
+    if store_fields is None:
+        n_off = offsets(pyr.pupil_grid.pixel_size, lgs.beam_fwhm_arcsec, wavelength, tolerance).n
+        store_fields = n_off * pyr.n_pupil**2 * 8 <= STORE_FIELDS_BYTES
     return ExtendedSourcePyramid(
         model, lgs, tolerance=tolerance, workers=workers, store_fields=store_fields
     )
