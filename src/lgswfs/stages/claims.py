@@ -440,8 +440,7 @@ def _claims() -> list[Claim]:
         "the pyramid at 40 m is the local model × the correction measured against the exact "
         "model at 8 m (ours; fig_SH_sRON states its error) against the paper's NGS matrix × "
         "convolutional optical gains (at 8 m within 3 % of the exact model on average for the "
-        "LGS, up to 22 % on single modes: fig_pwfs_source_size); "
-        + PROFILE_NOTE,
+        "LGS, up to 22 % on single modes: fig_pwfs_source_size); " + PROFILE_NOTE,
     )
     add(
         "sec2.3.ratio_s_gamma_8m",
