@@ -537,8 +537,7 @@ def round_source_points(
     """
     lod_arcsec = sensor.wavelength / sensor.diameter * RAD_TO_ARCSEC
     beam = beam_grid(fwhm_arcsec * FWHM_TO_SIGMA / lod_arcsec, step_lambda_over_d, extent_sigma)
-    jy, jx = np.nonzero(beam.weights)
-    return np.stack([beam.values[jx], beam.values[jy]], axis=1), beam.weights[jy, jx]
+    return beam.points()
 
 
 def point_sum_pyramid(

@@ -112,6 +112,11 @@ class BeamGrid:
     values: np.ndarray
     weights: np.ndarray
 
+    def points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The samples of non-zero weight: positions (x, y), λ/D, (K, 2), and weights (K,)."""
+        jy, jx = np.nonzero(self.weights)
+        return np.stack([self.values[jx], self.values[jy]], axis=1), self.weights[jy, jx]
+
 
 def beam_grid(
     sigma_lambda_over_d: float, step_lambda_over_d: float = 0.5, extent_sigma: float = 4.0
@@ -238,8 +243,7 @@ def reference_frame(
     if wf.shape != (npup, npup):
         raise ValueError(f"phase must have shape ({npup}, {npup}), got {wf.shape}")
     _check(model, lgs, beam, wf, margin_lambda_over_d)
-    jy, jx = np.nonzero(beam.weights)
-    positions = np.stack([beam.values[jx], beam.values[jy]], axis=1)
+    positions, beam_weights = beam.points()
     acc = np.zeros((2 * nn, 2 * nn))
     for h, wh in tqdm(
         list(zip(lgs.altitudes, lgs.weights, strict=True)), disable=not progress, desc="LGS slices"
@@ -247,7 +251,7 @@ def reference_frame(
         if wh == 0:
             continue
         e = model.pupil_field(wf + slice_phase(model, lgs, float(h)))
-        points = model.source_points(positions, wh * beam.weights[jy, jx])
+        points = model.source_points(positions, wh * beam_weights)
         acc += model.incoherent_frame(e, points)
     return acc * model.normalisation
 
