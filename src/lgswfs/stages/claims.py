@@ -208,8 +208,10 @@ def _loop_tests(inp: Inputs) -> str:
             if kind not in parts:  # the case was not run for this system
                 continue
             d, e = float(row["delta_measured"]), float(row["delta_measured_sem"])
+            mags = str(row["magnitudes_run"].values) if "magnitudes_run" in row else "?"
             parts[kind].append(
-                f"{system} {case} δ = {d:.3f} ± {e:.3f} (frames {row['sensor_model'].values}, "
+                f"{system} {case} δ = {d:.3f} ± {e:.3f} (m = {mags} and noiseless; frames "
+                f"{row['sensor_model'].values}, "
                 f"estimator {row['estimator'].values}, sensitivity from "
                 f"{str(row['sensitivity_model'].values).split(';')[0]})"
             )

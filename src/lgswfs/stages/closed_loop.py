@@ -794,11 +794,13 @@ def noise_propagation_table(
     ds_ = np.full_like(dm, np.nan)
     nm = np.zeros(dm.shape, dtype=np.int32)
     names = {k: np.full(dm.shape, "", dtype=object) for k in NAMING_ATTRS}
+    run = np.full(dm.shape, "", dtype=object)
     delta_model = delta_tf = np.nan
     for (s, c), ds in summaries.items():
         i, j = systems.index(s), cases.index(c)
         for k in NAMING_ATTRS:
             names[k][i, j] = ds.attrs[k]
+        run[i, j] = ", ".join(f"{m:g}" for m in ds["magnitude"].values)
         delta_model, delta_tf = ds.attrs["delta_model"], ds.attrs["delta_transfer_function"]
         noise = delta_model * (ds["model_sigma2_ron"] + ds["model_sigma2_photon"]).values
         d, e = ds["delta_measured"].values, ds["delta_measured_sem"].values
@@ -818,6 +820,11 @@ def noise_propagation_table(
             ),
             "delta_measured_sem": (dims, ds_, {"units": "1", "long_name": "its standard error"}),
             "n_magnitudes": (dims, nm, {"units": "1", "long_name": "magnitudes used"}),
+            "magnitudes_run": (
+                dims,
+                run,
+                {"units": "mag", "long_name": "magnitudes the loops ran at (and noiseless)"},
+            ),
             **{
                 k: (dims, names[k], {"units": "1", "long_name": long_name})
                 for k, long_name in NAMING_ATTRS.items()
