@@ -389,10 +389,11 @@ CL_STYLE = {
 def model_strehl_curve(
     ds: xr.Dataset, magnitudes: np.ndarray, baseline: str, photon_only: bool = False
 ) -> np.ndarray:
-    """The noise model's SR of a closed-loop summary at any magnitude in its range.
+    """The noise model's SR of a closed-loop summary at any magnitude.
 
-    σ²_RON ∝ N_ph⁻² and σ²_γ ∝ N_ph⁻¹ with N_ph ∝ 10^(−0.4 m), so log σ² is linear in m and its
-    linear interpolation between the summary's magnitudes is exact; SR = exp(−σ²_0 − δ σ²_noise)
+    σ²_RON ∝ N_ph⁻² and σ²_γ ∝ N_ph⁻¹ with N_ph ∝ 10^(−0.4 m), so the model at one of the
+    summary's magnitudes gives it exactly at any other (a loop run at a few magnitudes still has
+    its whole model curve); SR = exp(−σ²_0 − δ σ²_noise)
     with σ²_0 the baseline. At the summary's magnitudes this is its ``model_strehl*`` variables.
 
     Parameters
@@ -400,7 +401,7 @@ def model_strehl_curve(
     ds : xarray.Dataset
         A :func:`lgswfs.stages.closed_loop.summary` dataset.
     magnitudes : numpy.ndarray
-        Guide-star magnitudes, mag, (n,), within those of ``ds``.
+        Guide-star magnitudes, mag, (n,).
     baseline : {"fit_alias", "own"}
         σ²_0: σ²_fit+alias (the paper's) or this loop's own noiseless residual.
     photon_only : bool
@@ -411,11 +412,12 @@ def model_strehl_curve(
     numpy.ndarray
         SR at 589 nm, (n,).
     """
-    m = ds["magnitude"].values
+    m0 = float(ds["magnitude"].values[0])
     x = np.asarray(magnitudes, dtype=float)
-    noise = np.exp(np.interp(x, m, np.log(ds["model_sigma2_photon"].values)))
+    # N_ph ∝ 10^(−0.4 m): σ²_γ ∝ 10^(0.4 m), σ²_RON ∝ 10^(0.8 m), exact at any magnitude
+    noise = float(ds["model_sigma2_photon"].values[0]) * 10 ** (0.4 * (x - m0))
     if not photon_only:
-        noise = noise + np.exp(np.interp(x, m, np.log(ds["model_sigma2_ron"].values)))
+        noise = noise + float(ds["model_sigma2_ron"].values[0]) * 10 ** (0.8 * (x - m0))
     base = ds.attrs["fit_alias" if baseline == "fit_alias" else "noiseless_residual"]
     return np.exp(-base - ds.attrs["delta_model"] * noise)
 
@@ -452,11 +454,12 @@ def plot_closed_loop(
         first = present[0][1]
         fa = first.attrs["fit_alias"]
         diverged = any((ds["e2e_status"].values == "diverged").any() for _, ds in present)
+        span = np.concatenate([ds["magnitude"].values for _, ds in present])
+        fine = np.linspace(span.min(), span.max(), 300)
         for ax, (baseline, (styles, title)) in zip(row, CL_BASELINES.items(), strict=True):
             for case, ds in present:
                 colour, label = CL_STYLE[case]
                 m = ds["magnitude"].values
-                fine = np.linspace(m.min(), m.max(), 300)
                 for style, photon_only in zip(styles, (False, True), strict=True):
                     sr = model_strehl_curve(ds, fine, baseline, photon_only)
                     ax.plot(fine, sr, style, color=colour, lw=1.3)
