@@ -45,11 +45,10 @@ from ..pyramid_convolutional import (
     source_from_image,
 )
 from ..pyramid_correction import fit_correction
-from . import modes as modes_stage
 from .pyramid import (
     ExactLGSResponse,
     exact_lgs_response,
-    local_model,
+    local_response,
     mode_frequencies,
     sensitivities_of,
 )
@@ -58,16 +57,6 @@ log = logging.getLogger(__name__)
 
 MODELS = ("diffractive", "local")
 MODEL = "pyramid_exact_diffractive_vs_fast_models"
-
-
-def local_response(
-    cfg: Mapping[str, Any], modes_ds: xr.Dataset, lgs: LaserGuideStar
-) -> tuple[np.ndarray, np.ndarray]:
-    """Interaction matrix (4 N_sap, n_modes) and I0 (4, N_sap) of the local model with ``lgs``."""
-    lp = local_model(cfg, lgs)
-    F = modes_stage.mirror(modes_ds).influence_matrix(lp.geometry.pupil_grid.coordinates)
-    D = np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values)
-    return D, lp.reference()
 
 
 def convolutional_response(

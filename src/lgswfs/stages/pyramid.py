@@ -88,10 +88,8 @@ def sensitivity(
             "sampling convergence is in results/studies/pwfs_source_size.nc"
         )
     else:
-        dm = modes_stage.mirror(modes_ds)
-        F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
-        D = np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values)
-        I0, fraction = lp.reference(), lp.photon_fraction
+        D, I0 = local_response(cfg, modes_ds, model=lp)
+        fraction = lp.photon_fraction
         if kind == "local_corrected":
             if correction_ds is None or "correction_lgs" not in correction_ds:
                 raise ValueError(
@@ -105,7 +103,6 @@ def sensitivity(
             )
             factor = fit(mode_frequencies(cfg, modes_ds))
             D = D * factor[None, :]
-            correction = factor
             attrs.update(_corrected_error_attrs(c))
             attrs["correction_from"] = str(c.attrs["design"])
             log.info(
@@ -120,7 +117,7 @@ def sensitivity(
     if kind == "local_corrected":
         ds["correction_factor"] = (
             "mode",
-            correction,
+            factor,
             {
                 "units": "1",
                 "long_name": "factor c(f) applied to the local model's IM column (and s) of each mode",
@@ -202,6 +199,25 @@ def _corrected_error_attrs(study: xr.Dataset) -> dict[str, Any]:
     return out
 
 
+def local_response(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    lgs: LaserGuideStar | None = None,
+    model: LocalPyramid | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Interaction matrix (4 N_sap, n_modes) and I0 (4, N_sap) of the local model of a design
+    with its LGS (or ``lgs``; or the already built ``model``): D = J · G · F · M2C."""
+    lp = local_model(cfg, lgs) if model is None else model
+    F = modes_stage.mirror(modes_ds).influence_matrix(lp.geometry.pupil_grid.coordinates)
+    return np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values), lp.reference()
+
+
+def local_valid_pixels(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> np.ndarray:
+    """The local model's valid pixel positions, boolean (N, N): the exact models use them too."""
+    N = cfg["n_subapertures"]
+    return local_model(cfg, lgs).geometry.valid().reshape(N, N)
+
+
 def local_model(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> LocalPyramid:
     """The local (geometric) pyramid of a design's config slice with its LGS (or ``lgs``)."""
     D_m = cfg["telescope_config"]["diameter_m"]
@@ -281,7 +297,6 @@ def exact_lgs_response(
     D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
     src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
     opts = cfg["diffractive"]
-    valid = local_model(cfg, src).geometry.valid().reshape(N, N)
     ps = pupil_samples or max(
         required_pupil_samples(D_m, N, wl, src), int(opts["min_pupil_samples"])
     )
@@ -295,7 +310,9 @@ def exact_lgs_response(
         fraction = model.detector_fraction * sensor.valid_flux
         i0 = sensor.i0
     else:
-        sensor = point_sum_pyramid(pyr, src.beam_fwhm_arcsec, valid_pixels=valid, workers=workers)
+        sensor = point_sum_pyramid(
+            pyr, src.beam_fwhm_arcsec, valid_pixels=local_valid_pixels(cfg, src), workers=workers
+        )
         model, n_terms = sensor, int(sensor.source_positions.shape[0])
         fraction = model.detector_fraction * (1 - model.outside_valid_fraction)
         i0 = sensor.i0
@@ -331,7 +348,7 @@ def exact_lgs_sensor(
     tel = cfg["telescope_config"]
     D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
     src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
-    valid = local_model(cfg, src).geometry.valid().reshape(N, N)
+    valid = local_valid_pixels(cfg, src)
     pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=pupil_samples)
     tol = float(cfg["diffractive"]["coherence_tolerance"])
     return ExtendedSourcePyramid(
