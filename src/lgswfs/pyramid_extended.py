@@ -210,7 +210,7 @@ class ExtendedSourcePyramid:
         w = self.lgs.weights
         keep = w > 0
         self._g, self._w = g[keep], w[keep]
-        self._round = bool(np.all(np.abs(self._g) * pyr.diameter**2 * k < 1e-9))
+        self._round = is_round(self.lgs)
         c = pyr.pupil_grid.coordinates
         X = c - self.lgs.launch_position[0]
         Y = c - self.lgs.launch_position[1]
@@ -446,23 +446,15 @@ def required_pupil_samples(
     """
     lod_arcsec = wavelength / diameter * RAD_TO_ARCSEC
     sigma = lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA / lod_arcsec
+    beam = beam_grid(sigma, step_lambda_over_d=max(sigma / 4, 0.5), extent_sigma=extent_sigma)
     for ps in range(minimum, 400):
         if (n_subapertures * ps) % 2:
             continue
         pyr = Pyramid(diameter, n_subapertures, wavelength, 0.0, pupil_samples=ps)
-        # source_extent only needs the sensor's grid: a model is not built
-        beam = beam_grid(sigma, step_lambda_over_d=max(sigma / 4, 0.5), extent_sigma=extent_sigma)
-        ex, ey = source_extent(_GridOnly(pyr), lgs, beam)
+        ex, ey = source_extent(pyr, lgs, beam)
         if max(ex, ey) <= pyr.n_pupil / 2 - margin_lambda_over_d:
             return ps
     raise ValueError("the source does not fit in any pupil sampling below 400 samples per pixel")
-
-
-@dataclass(frozen=True)
-class _GridOnly:
-    """Stand-in for a PyramidModel where only ``sensor`` is read."""
-
-    sensor: Pyramid
 
 
 def extended_source_pyramid(

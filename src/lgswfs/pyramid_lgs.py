@@ -146,9 +146,9 @@ def beam_grid(
     return BeamGrid(v, w / w.sum())
 
 
-def source_extent(model: PyramidModel, lgs: LaserGuideStar, beam: BeamGrid) -> tuple[float, float]:
-    """Largest |θ_x| + |β_x| and |θ_y| + |β_y| over pupil points, slices and beam samples, λ/D."""
-    pyr = model.sensor
+def source_extent(pyr: Pyramid, lgs: LaserGuideStar, beam: BeamGrid) -> tuple[float, float]:
+    """Largest |θ_x| + |β_x| and |θ_y| + |β_y| over the pupil points of sensor ``pyr``, slices
+    and beam samples, λ/D."""
     x, y = pyr.pupil_grid.meshgrid()
     m = pyr.pupil_mask()
     lod = pyr.wavelength / pyr.diameter
@@ -167,7 +167,7 @@ def _check(
     if pyr.modulation_lambda_over_d != 0:
         raise ValueError("the reference LGS model needs an unmodulated Pyramid (modulation 0)")
     half = pyr.n_pupil / 2
-    ex, ey = source_extent(model, lgs, beam)
+    ex, ey = source_extent(pyr, lgs, beam)
     if max(ex, ey) > half - margin:
         need = int(np.ceil(2 * (max(ex, ey) + margin) / pyr.n_subapertures))
         raise ValueError(
