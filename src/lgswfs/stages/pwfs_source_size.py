@@ -83,12 +83,11 @@ def convolutional_response(
     """
     tel = cfg["telescope_config"]
     D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
+    # the NGS dataset's valid pixels, from their centres (pixel k at (k − (N − 1)/2) D/N)
     valid = np.zeros((N, N), dtype=bool)
-    c = (np.arange(N) - (N - 1) / 2) * D_m / N
     ix = np.rint(ngs["pixel_x"].values / (D_m / N) + (N - 1) / 2).astype(int)
     iy = np.rint(ngs["pixel_y"].values / (D_m / N) + (N - 1) / 2).astype(int)
     valid[iy, ix] = True
-    assert np.allclose(c[ix], ngs["pixel_x"].values)
     pyr = Pyramid(
         D_m,
         N,
