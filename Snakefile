@@ -30,6 +30,26 @@ include: "workflow/rules/ltao.smk"
 include: "workflow/rules/claims.smk"
 
 
+# Rules that only draw (or collect) run on the submitting node on a cluster.
+localrules:
+    all,
+    plot_modes,
+    plot_sh_spots,
+    plot_sh_sensitivity,
+    plot_single_spot,
+    fig_LGS_Centroiding,
+    fig_SH_OL_16m,
+    fig_SH_sRON,
+    fig_SH_HARMONI,
+    fig_pwfs_lgs_model_convergence,
+    fig_pwfs_source_size,
+    fig_CL,
+    fig_CL_prediction,
+    fig_GLS,
+    fig_CL_LTAO,
+    fig_conclusions_study,
+
+
 rule all:
     default_target: True
     input:

@@ -350,11 +350,12 @@ PHOTOMETRY = {
 def synthetic_summary(case: str, magnitudes: list[float], sums=(3e3, 40.0, 1.0)) -> xr.Dataset:
     """A summary dataset of the 4 m system whose model noise is σ²_RON = V_RON RON²/N²,
     σ²_γ = V_γ/N (``sums``) at ``magnitudes``; E2E = model on its noiseless residual."""
-    from lgswfs.stages import closed_loop as cl
+    from lgswfs.performance import noise_variances
+    from lgswfs.photometry import photons
 
     m = np.asarray(magnitudes, dtype=float)
-    n = cl.photons(PHOTOMETRY, m, 4.0)
-    s_ron, s_ph = cl.noise_variances(sums, n, 2.0)
+    n = photons(PHOTOMETRY["photometry"], m, 4.0)
+    s_ron, s_ph = noise_variances(sums, n, 2.0)
     base, fa, delta = 1.7, 2.2, 0.242
     dims = ("magnitude",)
     unit = {"units": "1", "long_name": "-"}
@@ -389,7 +390,9 @@ def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
     """Between the summary's magnitudes the drawn model is exp(−σ²_0 − δ(σ²_RON + σ²_γ)) of the
     photometry (σ²_RON ∝ N⁻², σ²_γ ∝ N⁻¹), on either baseline; at them it is the stored curves."""
     from lgswfs import figures
-    from lgswfs.stages import closed_loop as cl
+    from lgswfs.performance import noise_variances
+    from lgswfs.photometry import photons
+    from lgswfs.stages.closed_loop import CASES
 
     ds = synthetic_summary("sh_lgs", [6.0, 10.0, 14.0])
     for baseline, var in (("fit_alias", "model_strehl"), ("own", "model_strehl_own_noiseless")):
@@ -398,7 +401,9 @@ def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
             figures.model_strehl_curve(ds, ds["magnitude"].values, baseline), stored, rtol=1e-12
         )
     mid = np.array([7.3, 12.6])
-    s_ron, s_ph = cl.noise_variances((3e3, 40.0, 1.0), cl.photons(PHOTOMETRY, mid, 4.0), 2.0)
+    s_ron, s_ph = noise_variances(
+        (3e3, 40.0, 1.0), photons(PHOTOMETRY["photometry"], mid, 4.0), 2.0
+    )
     np.testing.assert_allclose(
         figures.model_strehl_curve(ds, mid, "own"), np.exp(-1.7 - 0.242 * (s_ron + s_ph)), 1e-10
     )
@@ -407,7 +412,7 @@ def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
         np.exp(-2.2 - 0.242 * s_ph),
         rtol=1e-10,
     )
-    summaries = {("4m", c): synthetic_summary(c, [6.0, 10.0, 14.0]) for c in cl.CASES}
+    summaries = {("4m", c): synthetic_summary(c, [6.0, 10.0, 14.0]) for c in CASES}
     figures.plot_closed_loop(summaries, ["4m"], tmp_path / "fig_CL.png")
     assert (tmp_path / "fig_CL.png").stat().st_size > 10_000
 
@@ -418,10 +423,10 @@ def test_linearised_local_pyramid_is_the_first_order_of_the_local_model():
     it refuses noisy frames."""
     from lgswfs.closed_loop import LinearisedLocalPyramidSensor, LocalPyramidSensor
     from lgswfs.config import pyramid_slice
-    from lgswfs.stages import pyramid as pyramid_stage
+    from lgswfs.pyramid_design import local_model
 
     cfg = small_config(lgs={"n_samples": 200})
-    model = pyramid_stage.local_model(pyramid_slice(cfg, "4m"))
+    model = local_model(pyramid_slice(cfg, "4m"))
     full, lin = LocalPyramidSensor(model), LinearisedLocalPyramidSensor(model)
     n = model.geometry.pupil_grid.n_pixels
     y, x = (np.mgrid[:n, :n] - (n - 1) / 2) / n

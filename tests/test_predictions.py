@@ -4,7 +4,7 @@ CI's small-profile pipeline)."""
 import numpy as np
 import pytest
 
-from lgswfs.stages.predictions import limiting_magnitude
+from lgswfs.performance import limiting_magnitude
 
 
 def test_limiting_magnitude_of_an_analytic_curve():

@@ -45,7 +45,7 @@ def modes_8m():
 
 @pytest.fixture(scope="module")
 def modes_2m():
-    """2 m, 8 × 8 pixels, tip, tilt, focus and 5 KL modes (as pyramid_lgs.convergence_study)."""
+    """2 m, 8 × 8 pixels, tip, tilt, focus and 5 KL modes (as stages.pwfs_lgs_convergence.convergence_study)."""
     return modes.compute(modes_config(2.0, 8, 8), progress=False)
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from lgswfs.pupil import PupilGrid
 from lgswfs.pyramid_correction import LocalModelCorrection, fit_correction, spatial_frequency
-from lgswfs.stages.pyramid import sensitivities_of
+from lgswfs.pyramid_design import sensitivities_of
 
 
 def test_spatial_frequency_of_a_cosine():
@@ -100,12 +100,15 @@ def test_exact_loop_sensor_reads_the_residual_on_its_finer_grid(small_study):
     """The E2E sensor interpolates the loop's phase onto the exact model's grid: a tilt stays the
     same tilt inside the pupil, and its noiseless measurement is the exact model's signal of it
     to ≤ 2 % of the signal."""
+    from lgswfs import pyramid_design
     from lgswfs.closed_loop import ExactLGSPyramidSensor
-    from lgswfs.stages import pyramid as pyramid_stage
+    from lgswfs.kl_basis import ModalBasis
 
     _, c, modes, _ = small_study
-    exact = pyramid_stage.exact_lgs_response(c, modes, modes=np.arange(2), progress=False)
-    model = pyramid_stage.exact_lgs_sensor(c, exact.pupil_samples)
+    exact = pyramid_design.exact_lgs_response(
+        c, ModalBasis.from_dataset(modes), modes=np.arange(2), progress=False
+    )
+    model = pyramid_design.exact_lgs_sensor(c, exact.pupil_samples)
     sensor = ExactLGSPyramidSensor(model, samples=8)
     coarse = PupilGrid(4.0, 8 * 8)
     x, _ = coarse.meshgrid()

@@ -118,7 +118,7 @@ def test_extrapolation_recovers_a_power_law():
     """Differences that fall exactly as a s^b are extrapolated to a target without error."""
     import xarray as xr
 
-    from lgswfs.pyramid_lgs import extrapolate_convergence
+    from lgswfs.stages.pwfs_lgs_convergence import extrapolate_convergence
 
     s = np.array([2.0, 4.0, 6.0, 10.0])
     b = np.array([-1.0, -0.5])

@@ -430,15 +430,17 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
         1-min load average.
     """
     import numpy as np
+    from _results import closed_loop_inputs
 
     from lgswfs.closed_loop import Convergence
     from lgswfs.config import closed_loop_slice
     from lgswfs.datasets import open_dataset
-    from lgswfs.stages.closed_loop import build_loop, input_paths, photons
+    from lgswfs.photometry import photons
+    from lgswfs.stages.closed_loop import build_loop
 
     full = load_config()
     cfg = closed_loop_slice(full, system)
-    paths = {k: ROOT / v for k, v in input_paths(full, system, case).items()}
+    paths = {k: ROOT / v for k, v in closed_loop_inputs(full, system, case).items()}
     modes_ds = open_dataset(paths.pop("modes"))
     sensor_ds = {k: open_dataset(p) for k, p in paths.items()}
     t0 = time.perf_counter()
@@ -446,7 +448,7 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
     setup = time.perf_counter() - t0
     loop.bootstrap_frames = 0  # time the WFS frames, not the ideal start-up sensor
     diameter = float(modes_ds.attrs["diameter_m"])
-    n_ph = float(photons(cfg, [magnitude], diameter)[0])
+    n_ph = float(photons(cfg["photometry"], [magnitude], diameter)[0])
     ron = cfg["ron_electrons"]
     rng = np.random.default_rng(0)
     loop.run(n_ph, ron, rng, Convergence(settle=2, max_frames=2), progress=False)  # warm-up

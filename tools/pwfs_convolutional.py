@@ -6,7 +6,7 @@ Usage: ``python tools/pwfs_convolutional.py [--config config/config.yaml] [--tel
 [--fwhm 0.1 0.2 0.5 1.0] [--pupil-samples N] [--no-local] [--no-ngs]``.
 
 The modes are those of the ``modes`` stage for the telescope's config slice (computed in memory,
-as :func:`lgswfs.pyramid_lgs.convergence_study` does); the pyramid is the telescope's pyramid
+as :func:`lgswfs.stages.pwfs_lgs_convergence.convergence_study` does); the pyramid is the telescope's pyramid
 design (``n_subapertures``, ``padding``, ``valid_pixel_threshold``) without modulation, with
 ``pupil_samples`` large enough that the largest source fits in the focal field, with touching
 pupil images (default), or as given. Two calibrations: the unmodulated point source (D_point of the paper's route as the brief

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from lgswfs.figures import plot_pwfs_convergence as plot
-from lgswfs.pyramid_lgs import convergence_study
+from lgswfs.stages.pwfs_lgs_convergence import convergence_study
 
 
 def main() -> None:

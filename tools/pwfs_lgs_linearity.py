@@ -30,6 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 import xarray as xr
 import yaml
+from _results import closed_loop_inputs
 
 from lgswfs.closed_loop import LinearisedLocalPyramidSensor
 from lgswfs.config import closed_loop_slice, validate_config
@@ -134,7 +135,7 @@ def main() -> None:
     systems += [d for d in args.pyramid if d not in systems]
     for system in systems:
         cfg = closed_loop_slice(full, system)
-        paths = cl.input_paths(full, system, "pwfs_lgs")
+        paths = closed_loop_inputs(full, system, "pwfs_lgs")
         modes = open_dataset(args.results / paths["modes"])
         sens = open_dataset(args.results / paths["sensitivity"])
         r = noiseless_residuals(cfg, modes, sens)

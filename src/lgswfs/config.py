@@ -270,6 +270,103 @@ def check_consistency(cfg: Mapping) -> None:
             )
 
 
+def with_override(cfg: Mapping, override: Mapping) -> dict:
+    """A deep copy of ``cfg`` with a variant's ``override`` merged into it.
+
+    Mappings are merged key by key, other values replaced. A mapping of the override that has a
+    ``kind`` (a sodium profile, a weighting) replaces the whole mapping it overrides when its kind
+    differs, since the keys it may hold depend on the kind.
+    """
+    out = copy.deepcopy(dict(cfg))
+    for key, value in override.items():
+        base = out.get(key)
+        if (
+            isinstance(value, Mapping)
+            and isinstance(base, Mapping)
+            and value.get("kind", base.get("kind")) == base.get("kind")
+        ):
+            out[key] = with_override(base, value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def variant_overrides(cfg: Mapping) -> dict[str, dict]:
+    """Variant name → its override of the configuration.
+
+    The ``conclusions_study`` section names its variants ``na_<profile>`` (``lgs.sodium_profile``
+    replaced) and ``w<fwhm>`` (the FWHM of the LTAO SH design's weighting Gaussian, e.g.
+    ``w0.25``); the ``variants`` section adds any named override.
+
+    Raises
+    ------
+    ConfigError
+        A weighting width for a weighting without a Gaussian, or a ``variants`` name that the
+        conclusions study already uses.
+    """
+    study = cfg.get("conclusions_study", {})
+    out: dict[str, dict] = {}
+    for name, profile in study.get("sodium_profiles", {}).items():
+        out[f"na_{name}"] = {"lgs": {"sodium_profile": dict(profile)}}
+    widths = study.get("weighting_fwhm_arcsec", [])
+    if widths:
+        design = cfg["ltao"]["shack_hartmann"]
+        kind = cfg["shack_hartmann"][design]["weighting"].get("kind")
+        if kind != "image_gaussian":
+            raise ConfigError(
+                "conclusions_study.weighting_fwhm_arcsec",
+                f"shack_hartmann.{design}.weighting is '{kind}'; "
+                "a width can only be varied for kind image_gaussian",
+            )
+        for w in widths:
+            out[f"w{float(w):g}"] = {
+                "shack_hartmann": {design: {"weighting": {"fwhm_arcsec": float(w)}}}
+            }
+    for name, override in cfg.get("variants", {}).items():
+        if name in out:
+            raise ConfigError(f"variants.{name}", "the conclusions study already has this name")
+        out[name] = dict(override)
+    return out
+
+
+VARIANT_FIXED = ("telescopes", "shack_hartmann", "pyramid", "closed_loop")
+"""Sections whose keys (the telescopes and designs) a variant may not add or remove."""
+
+
+def variant_configs(cfg: Mapping, schema_path: str | Path | None = None) -> dict[str, dict]:
+    """Variant name → the validated configuration of that variant.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``variants.<name>.<key>`` when the changed configuration is invalid, or when the
+        variant adds or removes a telescope or a design, or changes what the baseline's
+        fit + alias loops depend on (the atmosphere, the closed-loop section).
+    """
+    out = {}
+    for name, override in variant_overrides(cfg).items():
+        merged = with_override({k: v for k, v in cfg.items() if k != "variants"}, override)
+        try:
+            vcfg = validate_config(merged, schema_path)
+        except ConfigError as err:
+            raise ConfigError(f"variants.{name}.{err.key}", str(err).split(": ", 1)[1]) from None
+        for section in VARIANT_FIXED:
+            if isinstance(cfg[section], Mapping) and set(vcfg[section]) != set(cfg[section]):
+                raise ConfigError(
+                    f"variants.{name}.{section}",
+                    "a variant may change designs, not add or remove them",
+                )
+        for system in cfg["closed_loop"]["systems"]:
+            if fit_alias_slice(vcfg, system) != fit_alias_slice(cfg, system):
+                raise ConfigError(
+                    f"variants.{name}",
+                    f"it changes the fit + alias loops of closed_loop.systems.{system}, "
+                    "which variants read from the baseline",
+                )
+        out[name] = vcfg
+    return out
+
+
 def lgs_model_slice(cfg: Mapping) -> dict:
     """The LGS section without its magnitudes (which change noise levels, not the sensor models)."""
     return {k: v for k, v in cfg["lgs"].items() if k != "magnitudes"}
@@ -330,6 +427,14 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
         "loop": cfg["loop"],
         "seed": cfg["seed"],
     }
+
+
+def fit_alias_slice(cfg: Mapping, system: str) -> dict:
+    """What the fit + alias loops of a closed-loop system depend on: its slice without the SH
+    and without the LGS (they run the pyramid with the NGS, without noise)."""
+    out = {k: v for k, v in closed_loop_slice(cfg, system).items() if k != "shack_hartmann"}
+    out["pyramid"] = {k: v for k, v in out["pyramid"].items() if k != "lgs"}
+    return out
 
 
 def prediction_slice(cfg: Mapping, name: str) -> dict:

@@ -21,7 +21,9 @@ C, because orthonormality comes from G. Phase in rad at the wavelength of r0 pas
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.fft
@@ -31,30 +33,13 @@ from tqdm.auto import tqdm
 
 from .deformable_mirror import DeformableMirror
 from .pupil import PupilGrid
-from .turbulence import phase_covariance, phase_variance
+from .turbulence import phase_covariance, phase_variance, r0_at_wavelength
 from .zernike import zernike
 
+if TYPE_CHECKING:
+    import xarray as xr
+
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class ModalBasis:
-    """A modal basis expressed as DM commands.
-
-    Attributes
-    ----------
-    m2c : numpy.ndarray
-        Modal-to-command matrix, shape (n_actuators, n_modes): commands (rad of peak influence)
-        producing each mode at 1 rad RMS on the pupil.
-    variance : numpy.ndarray
-        Turbulence variance of each mode's coefficient, rad², shape (n_modes,).
-    kind : list of str
-        "tip", "tilt", "focus" then "KL" for every other mode.
-    """
-
-    m2c: np.ndarray
-    variance: np.ndarray
-    kind: list[str]
 
 
 def influence_covariance(
@@ -198,7 +183,14 @@ def kl_basis(
     m2c[:, 3:] *= np.sign(m2c[big, np.arange(3, n_modes)])
     variance = np.concatenate([np.einsum("ik,ij,jk->k", ttf, Cb, ttf), lam])
     kind = ["tip", "tilt", "focus"] + ["KL"] * n_kl
-    return ModalBasis(m2c=m2c, variance=variance, kind=kind)
+    return ModalBasis(
+        m2c=m2c,
+        mirror=dm,
+        central_obstruction=grid.central_obstruction,
+        pixels_per_subaperture=grid.n_pixels // dm.n_subapertures,
+        variance=variance,
+        kind=kind,
+    )
 
 
 def evaluate_modes(
@@ -228,3 +220,104 @@ def evaluate_modes(
     out = np.zeros((phase_pupil.shape[1], grid.n_pixels, grid.n_pixels))
     out[:, mask] = phase_pupil.T
     return out
+
+
+@dataclass(frozen=True)
+class ModalBasis:
+    """A modal basis as the sensors use it: the commands of each mode on its mirror, and the
+    pupil it is orthonormal on.
+
+    The physics reads a basis through this object (:meth:`maps`, :attr:`mirror`,
+    :meth:`pupil_grid`); the ``modes`` dataset is its stored form (:meth:`from_dataset`).
+
+    Attributes
+    ----------
+    m2c : numpy.ndarray
+        Modal-to-command matrix, shape (n_actuators, n_modes): commands (rad of peak influence)
+        producing each mode at 1 rad RMS on the pupil.
+    mirror : DeformableMirror
+        The mirror the commands drive.
+    central_obstruction : float
+        Of the pupil, fraction of the diameter.
+    pixels_per_subaperture : int
+        Sampling of the pupil the basis is orthonormal on.
+    variance : numpy.ndarray
+        Turbulence variance of each mode's coefficient, rad², shape (n_modes,).
+    kind : list of str
+        "tip", "tilt", "focus" then "KL" for every other mode.
+    """
+
+    m2c: np.ndarray
+    mirror: DeformableMirror
+    central_obstruction: float
+    pixels_per_subaperture: int
+    variance: np.ndarray
+    kind: list[str]
+
+    @classmethod
+    def from_dataset(cls, ds: xr.Dataset) -> ModalBasis:
+        """The basis of a ``modes`` dataset (:func:`lgswfs.stages.modes.compute`)."""
+        a = ds.attrs
+        return cls(
+            m2c=ds["m2c"].values,
+            mirror=DeformableMirror(
+                float(a["diameter_m"]),
+                int(a["n_subapertures"]),
+                float(a["mechanical_coupling"]),
+                float(a["valid_actuator_margin"]),
+                float(a["influence_threshold"]),
+            ),
+            central_obstruction=float(a["central_obstruction"]),
+            pixels_per_subaperture=int(a["pixels_per_subaperture"]),
+            variance=ds["turbulence_variance"].values,
+            kind=[str(k) for k in ds["mode_kind"].values],
+        )
+
+    @property
+    def n_modes(self) -> int:
+        """Number of modes."""
+        return int(self.m2c.shape[1])
+
+    @property
+    def diameter(self) -> float:
+        """Pupil diameter, m."""
+        return float(self.mirror.diameter)
+
+    @property
+    def n_subapertures(self) -> int:
+        """Actuator pitches across the pupil."""
+        return int(self.mirror.n_subapertures)
+
+    def pupil_grid(self, pixels_per_subaperture: int | None = None) -> PupilGrid:
+        """A pupil grid of the basis's telescope (by default the one it is orthonormal on)."""
+        p = int(pixels_per_subaperture or self.pixels_per_subaperture)
+        return PupilGrid(self.diameter, self.n_subapertures * p, self.central_obstruction)
+
+    def maps(
+        self, modes: slice | np.ndarray = slice(None), pixels_per_subaperture: int | None = None
+    ) -> np.ndarray:
+        """Phase maps of selected modes, rad, (n_selected, n, n) indexed [mode, y, x]."""
+        return evaluate_modes(self.m2c, self.mirror, self.pupil_grid(pixels_per_subaperture), modes)
+
+
+def from_config(
+    cfg: Mapping[str, Any], workers: int | None = None, progress: bool = True
+) -> ModalBasis:
+    """The basis of a telescope's config slice (:func:`lgswfs.config.telescope_slice`: diameter_m,
+    central_obstruction, n_subapertures, mechanical_coupling, valid_actuator_margin, n_modes,
+    pixels_per_subaperture, atmosphere {r0_m, r0_wavelength_m, L0_m}, wavelength_sensing_m):
+    :func:`kl_basis` on its mirror and pupil, r0 scaled to the sensing wavelength."""
+    dm = DeformableMirror(
+        cfg["diameter_m"],
+        cfg["n_subapertures"],
+        cfg["mechanical_coupling"],
+        cfg["valid_actuator_margin"],
+    )
+    grid = PupilGrid(
+        cfg["diameter_m"],
+        cfg["n_subapertures"] * cfg["pixels_per_subaperture"],
+        cfg["central_obstruction"],
+    )
+    atm = cfg["atmosphere"]
+    r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], cfg["wavelength_sensing_m"])
+    return kl_basis(dm, grid, r0, atm["L0_m"], cfg["n_modes"], workers=workers, progress=progress)

@@ -6,6 +6,9 @@ ZP = 3.3e12 / 368 ≈ 8.96e9 photons/s/m² (paper Table 1).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -80,3 +83,23 @@ def magnitude_from_photons(
     """Inverse of :func:`photons_per_frame`: magnitude giving ``n_photons`` per frame."""
     n = np.asarray(n_photons, dtype=float)
     return -2.5 * np.log10(n * frame_rate_hz / (zero_point * area_m2 * throughput))
+
+
+def photons(
+    photometry: Mapping[str, Any], magnitudes: Sequence[float] | np.ndarray, diameter: float
+) -> np.ndarray:
+    """Photons per frame on the pupil of a ``diameter`` (m) telescope for the ``photometry``
+    config section (``frame_rate_hz``, ``zero_point_photons_per_s_per_m2``, ``throughput``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Photons per frame, one per magnitude.
+    """
+    return photons_per_frame(
+        np.asarray(magnitudes, dtype=float),
+        collecting_area(diameter),
+        photometry["frame_rate_hz"],
+        photometry["zero_point_photons_per_s_per_m2"],
+        photometry["throughput"],
+    )

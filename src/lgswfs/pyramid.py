@@ -74,6 +74,8 @@ Tip sensitivity against modulation: s_γ(tip) = 1.44 (R = 0), 0.134 (3 λ/D), 0.
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -83,6 +85,7 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from . import sensitivity as _sensitivity
+from .kl_basis import ModalBasis
 from .pupil import PupilGrid
 
 if TYPE_CHECKING:
@@ -341,7 +344,7 @@ class PyramidModel:
     batch : int
         Modulation points per batched FFT call (memory: batch × n_fft² × 8 bytes).
     workers : int
-        Threads for scipy.fft (−1: all cores).
+        Threads: of scipy.fft in frames, and sharing the modes in :meth:`jacobian`.
     source_positions : numpy.ndarray, optional
         An incoherent source of point samples instead of the modulation ring (unmodulated
         sensor only): positions (x, y) on the pyramid, λ/D, shape (K, 2) …
@@ -374,7 +377,7 @@ class PyramidModel:
     flux_threshold: float = 0.1
     valid_pixels: np.ndarray | None = field(default=None, repr=False)
     batch: int = 4
-    workers: int = -1
+    workers: int = 1
     source_positions: np.ndarray | None = field(default=None, repr=False)
     source_weights: np.ndarray | None = field(default=None, repr=False)
 
@@ -507,23 +510,31 @@ class PyramidModel:
         e *= self._field0
         return e
 
-    def _buffer(self, shape: tuple[int, ...]) -> np.ndarray:
-        buf = self._buffers.get(shape)
+    def _buffer(self, shape: tuple[int, ...], buffers: dict | None = None) -> np.ndarray:
+        buffers = self._buffers if buffers is None else buffers
+        buf = buffers.get(shape)
         if buf is None:
-            buf = self._buffers[shape] = np.empty(shape, dtype=np.complex64)
+            buf = buffers[shape] = np.empty(shape, dtype=np.complex64)
         return buf
 
-    def _output_fields(self, e: np.ndarray, points: SourcePoints):
+    def _output_fields(
+        self,
+        e: np.ndarray,
+        points: SourcePoints,
+        buffers: dict | None = None,
+        workers: int | None = None,
+    ):
         """Yield (slice of points, output-plane fields) in batches, for a pupil field ``e``.
 
-        The fields, complex64 (b, n_fft, n_fft), live in a reused buffer: consume (or copy) each
-        batch before asking for the next.
+        The fields, complex64 (b, n_fft, n_fft), live in a reused buffer (of ``buffers``, the
+        model's own by default): consume (or copy) each batch before asking for the next.
+        ``workers``: threads of the FFTs (default: the model's).
         """
         pyr = self.sensor
         n, npup = pyr.n_fft, pyr.n_pupil
-        w, face = self.workers, self._face
+        w, face = (self.workers if workers is None else workers), self._face
         # y part, once per distinct t_y, on the n_pup pupil columns: (n_ty, n, n_pup)
-        cy = self._buffer((points.tilt_y.shape[0], n, npup))
+        cy = self._buffer((points.tilt_y.shape[0], n, npup), buffers)
         np.multiply(e[None], points.tilt_y[:, :, None], out=cy[:, :npup])
         cy[:, npup:] = 0
         cy = scipy.fft.fft(cy, axis=1, workers=w, overwrite_x=True)
@@ -531,7 +542,7 @@ class PyramidModel:
         cy = scipy.fft.ifft(cy, axis=1, workers=w, overwrite_x=True)
         # x part, for every point, batched along the contiguous axis (padded buffer reused)
         k_all = points.n_points
-        xbuf = self._buffer((min(self.batch, k_all), n, n))
+        xbuf = self._buffer((min(self.batch, k_all), n, n), buffers)
         for s0 in range(0, k_all, xbuf.shape[0]):
             idx = slice(s0, min(s0 + xbuf.shape[0], k_all))
             g = xbuf[: idx.stop - s0]
@@ -695,18 +706,57 @@ class PyramidModel:
             for idx, g in self._output_fields(self._field0, pts):
                 reference[idx] = g * pts.weights[idx, None, None]
             self._reference_fields = reference
-        ref = self._reference_fields.view(np.float32)
         phases = np.asarray(mode_phases)
         D = np.empty((self.n_valid, phases.shape[0]))
+        bar = tqdm(total=phases.shape[0], disable=not progress, desc="PWFS Jacobian")
+        n_threads = max(1, min(self.workers, phases.shape[0]))
+        if n_threads == 1:
+            self._jacobian_columns(phases, D, range(phases.shape[0]), self._buffers, bar)
+        else:
+            # the modes are shared between threads, each with its own buffers and one-thread
+            # FFTs: numpy and scipy.fft release the GIL, so the cores stay busy (threaded FFTs
+            # of one field at a time leave most of a frame's work on one core)
+            with ThreadPoolExecutor(max_workers=n_threads) as pool:
+                jobs = [
+                    pool.submit(
+                        self._jacobian_columns,
+                        phases,
+                        D,
+                        range(t, phases.shape[0], n_threads),
+                        {},
+                        bar,
+                        1,
+                    )
+                    for t in range(n_threads)
+                ]
+                for job in jobs:
+                    job.result()
+        bar.close()
+        return D
+
+    def _jacobian_columns(
+        self,
+        phases: np.ndarray,
+        D: np.ndarray,
+        columns: Iterable[int],
+        buffers: dict,
+        bar: tqdm,
+        workers: int | None = None,
+    ) -> None:
+        """Fill the columns ``columns`` of D (:meth:`jacobian`) with the model's reference
+        fields, using ``buffers`` for the work arrays."""
+        pts = self._modulation
+        n = self.sensor.n_fft
+        ref = self._reference_fields.view(np.float32)
         scale = np.float32(2 * self._norm * self._valid_norm)
-        for i in tqdm(range(phases.shape[0]), disable=not progress, desc="PWFS Jacobian"):
+        for i in columns:
             e1 = (1j * phases[i].astype(np.float32) * self._field0).astype(np.complex64)
             acc = np.zeros((n, 2 * n), dtype=np.float32)
-            for idx, g in self._output_fields(e1, pts):
+            for idx, g in self._output_fields(e1, pts, buffers, workers):
                 acc += np.einsum("kij,kij->ij", ref[idx], g.view(np.float32))
             d = self._to_detector(acc[:, 0::2] + acc[:, 1::2])
             D[:, i] = pupil_images(d)[:, self.valid_pixels].ravel() * scale
-        return D
+            bar.update()
 
     def interaction_matrix(
         self,
@@ -789,7 +839,7 @@ def pyramid_model(
     flux_threshold: float = 0.1,
     valid_pixels: np.ndarray | None = None,
     batch: int = 4,
-    workers: int = -1,
+    workers: int = 1,
     source_positions: np.ndarray | None = None,
     source_weights: np.ndarray | None = None,
 ) -> PyramidModel:
@@ -809,7 +859,7 @@ def pyramid_model(
     batch : int
         Modulation points per batched FFT.
     workers : int
-        scipy.fft threads (−1: all cores).
+        Threads (scipy.fft, and the modes shared in :meth:`PyramidModel.jacobian`).
     source_positions, source_weights : numpy.ndarray, optional
         Point samples (λ/D, (K, 2)) and weights ((K,)) of an extended incoherent source seen by
         an unmodulated sensor, instead of the modulation ring (:class:`PyramidModel`).
@@ -831,15 +881,15 @@ def pyramid_model(
 
 
 def mode_phases(
-    ds: xr.Dataset, sensor: Pyramid, modes: slice | np.ndarray = slice(None)
+    basis: ModalBasis | xr.Dataset, sensor: Pyramid, modes: slice | np.ndarray = slice(None)
 ) -> np.ndarray:
-    """Mode phase maps of a modes dataset on the sensor's pupil grid.
+    """Mode phase maps of a modal basis on the sensor's pupil grid.
 
     Parameters
     ----------
-    ds : xarray.Dataset
-        A dataset of the ``modes`` stage (:func:`lgswfs.stages.modes.compute`) with the sensor's
-        diameter and number of subapertures.
+    basis : ModalBasis or xarray.Dataset
+        The basis (or the ``modes`` dataset it is stored in: :meth:`ModalBasis.from_dataset`),
+        with the sensor's diameter and number of subapertures.
     sensor : Pyramid
         The sensor (its ``pupil_samples`` sets the sampling).
     modes : slice or index array
@@ -850,11 +900,10 @@ def mode_phases(
     numpy.ndarray
         Phase, rad (1 rad RMS per mode), shape (n_selected, n_pup, n_pup), indexed [mode, y, x].
     """
-    from .stages.modes import mode_maps
-
-    a = ds.attrs
-    if int(a["n_subapertures"]) != sensor.n_subapertures or not np.isclose(
-        float(a["diameter_m"]), sensor.diameter
+    if not isinstance(basis, ModalBasis):
+        basis = ModalBasis.from_dataset(basis)
+    if basis.n_subapertures != sensor.n_subapertures or not np.isclose(
+        basis.diameter, sensor.diameter
     ):
         raise ValueError("the modes dataset is for another telescope or number of subapertures")
-    return mode_maps(ds, modes, sensor.pupil_samples)
+    return basis.maps(modes, sensor.pupil_samples)

@@ -38,7 +38,7 @@ changes the frame by 5·10⁻⁴ of its largest pixel (s = 2 and 6 λ/D); trunca
 instead of 4σ by 0.3–0.6 % (hence 4σ); 4 → 6 pupil samples per pixel (s = 4 λ/D) changes I0 by
 1.3 %, the IM columns by 1 %, s_RON and s_γ by < 0.6 %.
 
-Convergence study (:func:`convergence_study`, tip, tilt, focus and 5 KL modes; local minus
+Convergence study (:func:`lgswfs.stages.pwfs_lgs_convergence.convergence_study`, tip, tilt, focus and 5 KL modes; local minus
 reference over reference): see ``tools/pwfs_lgs_convergence.py``. The local model over-estimates
 the sensitivities of the higher modes, by 30–75 % at s = 2 λ/D and ≈ 7–12 % at 10 λ/D with the
 touching pupil images of ``padding`` = 2 (tip/tilt: 6–10 % → 1 %); with a gap between the images
@@ -53,16 +53,13 @@ the unmodulated pyramid (the flat-wavefront x and y signals reach ±0.2 at the p
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-import xarray as xr
 from tqdm.auto import tqdm
 
 from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from .pyramid import Pyramid, PyramidModel, pupil_images, pyramid_model
+from .pyramid import Pyramid, PyramidModel, pupil_images
 
 log = logging.getLogger(__name__)
 
@@ -160,9 +157,12 @@ def source_extent(pyr: Pyramid, lgs: LaserGuideStar, beam: BeamGrid) -> tuple[fl
     return float(ex), float(ey)
 
 
-def _check(
+def check_sampling(
     model: PyramidModel, lgs: LaserGuideStar, beam: BeamGrid, phase: np.ndarray, margin: float
 ) -> None:
+    """Refuse a sampling that cannot hold the source: raise ValueError if the source reaches
+    farther than ``margin`` (λ/D) from the edge of the periodic focal field, or if the slices'
+    defocus plus ``phase`` and the beam tilt alias on the pupil grid (> π between samples)."""
     pyr = model.sensor
     if pyr.modulation_lambda_over_d != 0:
         raise ValueError("the reference LGS model needs an unmodulated Pyramid (modulation 0)")
@@ -242,7 +242,7 @@ def reference_frame(
     wf = np.zeros((npup, npup)) if phase is None else np.asarray(phase, dtype=float)
     if wf.shape != (npup, npup):
         raise ValueError(f"phase must have shape ({npup}, {npup}), got {wf.shape}")
-    _check(model, lgs, beam, wf, margin_lambda_over_d)
+    check_sampling(model, lgs, beam, wf, margin_lambda_over_d)
     positions, beam_weights = beam.points()
     acc = np.zeros((2 * nn, 2 * nn))
     for h, wh in tqdm(
@@ -325,238 +325,3 @@ def scaled_lgs(
         launch_position=(0.0, -diameter / 2),
         beam_fwhm_arcsec=s * lod * RAD_TO_ARCSEC,
     )
-
-
-def convergence_study(
-    sizes_lambda_over_d: tuple[float, ...] = (2.0, 4.0, 6.0, 8.0, 10.0),
-    diameter: float = 2.0,
-    n_subapertures: int = 8,
-    wavelength: float = 589e-9,
-    n_kl: int = 5,
-    amplitude: float = 0.05,
-    beam_step_lambda_over_d: float = 0.5,
-    padding: float = 2.0,
-    progress: bool = True,
-) -> xr.Dataset:
-    """Reference (diffractive) vs local (geometric) pyramid with a scaled LGS, vs source size.
-
-    For each size s (λ/D) the source is :func:`scaled_lgs`; the reference uses an unmodulated
-    :class:`~lgswfs.pyramid.Pyramid` with ``pupil_samples`` just large enough for the field (and
-    ≥ 4), the local model the same valid pixels and 4 phase samples per pixel. Modes: tip, tilt,
-    focus and ``n_kl`` KL modes (:func:`lgswfs.stages.modes.compute`, 8 m-like atmosphere), push-
-    pull of ± ``amplitude`` rad RMS for the reference, the analytic Jacobian for the local model.
-    Sensitivities over those 3 + n_kl modes (:func:`lgswfs.sensitivity.sensitivities`).
-    ``padding`` (focal samples per λ/D, :class:`~lgswfs.pyramid.Pyramid`) sets the gap between
-    the reference's pupil images: 2, they touch (light diffracted out of one image lands on its
-    neighbours); 4, a gap of n_pup/2 pupil pixels.
-
-    Returns
-    -------
-    xarray.Dataset
-        Coordinates ``source_size`` (λ/D) and ``mode``; relative differences (local − reference)
-        of I0 (RMS over the valid pixels), of each IM column (norm of the difference / norm of
-        the reference column) and of s_RON, s_γ, plus the raw values and runtimes.
-    """
-    from . import sensitivity as sens
-    from .pyramid_local import local_pyramid
-    from .stages import modes as modes_stage
-
-    cfg = {
-        "telescope": f"{diameter:g}m",
-        "diameter_m": diameter,
-        "central_obstruction": 0.0,
-        "n_subapertures": n_subapertures,
-        "mechanical_coupling": 0.35,
-        "valid_actuator_margin": 0.3,
-        "n_modes": 3 + n_kl,
-        "pixels_per_subaperture": 4,
-        "atmosphere": {"r0_m": 0.15, "r0_wavelength_m": 5e-7, "L0_m": 25.0},
-        "wavelength_sensing_m": wavelength,
-    }
-    mds = modes_stage.compute(cfg, progress=False)
-    n_modes = 3 + n_kl
-    dm = modes_stage.mirror(mds)
-    sizes = np.asarray(sizes_lambda_over_d, dtype=float)
-    out = {
-        k: np.full((sizes.size, n_modes), np.nan)
-        for k in ("im_rel", "sron_ref", "sron_loc", "sg_ref", "sg_loc")
-    }
-    i0_rel = np.full(sizes.size, np.nan)
-    i0_max = np.full(sizes.size, np.nan)
-    t_ref = np.full(sizes.size, np.nan)
-    n_prop = np.zeros(sizes.size, dtype=np.int64)
-    samples = np.zeros(sizes.size, dtype=np.int64)
-    for a, s in enumerate(sizes):
-        lgs = scaled_lgs(diameter, wavelength, s)
-        lp = local_pyramid(diameter, n_subapertures, wavelength, lgs, pupil_samples=4)
-        valid = lp.geometry.valid().reshape(n_subapertures, n_subapertures)
-        # pupil samples: the field must hold the source (extent ≈ s/2 + 3σ√… + margin)
-        for ps in range(4, 64, 2 if n_subapertures % 2 else 1):
-            if (n_subapertures * ps) % 2:
-                continue
-            pyr = Pyramid(
-                diameter, n_subapertures, wavelength, 0.0, pupil_samples=ps, padding=padding
-            )
-            m = pyramid_model(pyr, valid_pixels=valid, batch=16)
-            beam = beam_grid(
-                lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA / (wavelength / diameter * RAD_TO_ARCSEC),
-                beam_step_lambda_over_d,
-            )
-            try:
-                _check(m, lgs, beam, np.zeros((pyr.n_pupil,) * 2), 2.0)
-                break
-            except ValueError:
-                continue
-        else:
-            raise ValueError(f"source size {s} λ/D needs more than 63 pupil samples per pixel")
-        samples[a] = ps
-        n_prop[a] = n_propagations(m, lgs, beam_step_lambda_over_d)
-        phases = modes_stage.mode_maps(mds, np.arange(n_modes), ps)
-        t0 = time.perf_counter()
-
-        def frame(ph, m=m, lgs=lgs):
-            return reference_frame(m, lgs, ph, beam_step_lambda_over_d)
-
-        f0 = frame(None)
-        D_ref = np.empty((m.n_valid, n_modes))
-        for i in tqdm(range(n_modes), disable=not progress, desc=f"reference IM, s = {s:g}"):
-            plus = lgs_signal(m, frame(amplitude * phases[i]), f0)
-            minus = lgs_signal(m, frame(-amplitude * phases[i]), f0)
-            D_ref[:, i] = (plus - minus) / (2 * amplitude)
-        t_ref[a] = time.perf_counter() - t0
-        v = m.valid_pixels
-        i0_ref = pupil_images(f0)[:, v]
-        i0_ref = i0_ref / i0_ref.sum()
-        i0_loc = lp.reference()
-        F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
-        D_loc = np.asarray((lp.phase_operator() @ F) @ mds["m2c"].values[:, :n_modes])
-        i0_rel[a] = np.linalg.norm(i0_loc - i0_ref) / np.linalg.norm(i0_ref)
-        i0_max[a] = np.abs(i0_loc - i0_ref).max() / i0_ref.max()
-        out["im_rel"][a] = np.linalg.norm(D_loc - D_ref, axis=0) / np.linalg.norm(D_ref, axis=0)
-        n_sap = int(v.sum())
-        eye = sp.identity(4 * n_sap, format="csr")
-        out["sron_ref"][a], out["sg_ref"][a] = sens.sensitivities(
-            np.linalg.pinv(D_ref), eye, sp.diags(i0_ref.ravel(), format="csr"), n_sap
-        )
-        out["sron_loc"][a], out["sg_loc"][a] = sens.sensitivities(
-            np.linalg.pinv(D_loc), eye, sp.diags(i0_loc.ravel(), format="csr"), n_sap
-        )
-        log.info("size %g λ/D: %d propagations per frame, %.1f s", s, n_prop[a], t_ref[a])
-    kinds = [str(k) for k in mds["mode_kind"].values[:n_modes]]
-
-    def var(dims, data, units, long_name):
-        return (dims, data, {"units": units, "long_name": long_name})
-
-    sm = ("source_size", "mode")
-    return xr.Dataset(
-        {
-            "i0_rel_diff": var(
-                "source_size", i0_rel, "1", "‖I0_local − I0_reference‖ / ‖I0_reference‖"
-            ),
-            "i0_max_rel_diff": var(
-                "source_size", i0_max, "1", "max |I0_local − I0_reference| / max I0_reference"
-            ),
-            "im_rel_diff": var(
-                sm, out["im_rel"], "1", "‖D_local − D_reference‖ / ‖D_reference‖ per IM column"
-            ),
-            "s_ron_rel_diff": var(
-                sm, out["sron_loc"] / out["sron_ref"] - 1, "1", "s_RON local / reference − 1"
-            ),
-            "s_gamma_rel_diff": var(
-                sm, out["sg_loc"] / out["sg_ref"] - 1, "1", "s_γ local / reference − 1"
-            ),
-            "s_ron_reference": var(sm, out["sron_ref"], "1", "s_RON, diffractive reference"),
-            "s_ron_local": var(sm, out["sron_loc"], "1", "s_RON, local geometric model"),
-            "s_gamma_reference": var(sm, out["sg_ref"], "1", "s_γ, diffractive reference"),
-            "s_gamma_local": var(sm, out["sg_loc"], "1", "s_γ, local geometric model"),
-            "runtime_reference": var(
-                "source_size", t_ref, "s", "wall time of the reference I0 and push-pull IM"
-            ),
-            "n_propagations": var(
-                "source_size", n_prop, "1", "point-source propagations per reference frame"
-            ),
-            "pupil_samples": var(
-                "source_size", samples, "1", "pupil samples per detector pixel (reference)"
-            ),
-        },
-        coords={
-            "source_size": (
-                "source_size",
-                sizes,
-                {"units": "lambda/D", "long_name": "beam FWHM = elongation at ρ = D"},
-            ),
-            "mode": ("mode", np.arange(1, n_modes + 1), {"units": "1", "long_name": "mode"}),
-            "mode_kind": ("mode", kinds, {"units": "1", "long_name": "mode kind"}),
-        },
-        attrs={
-            "diameter_m": diameter,
-            "n_subapertures": n_subapertures,
-            "wavelength_m": wavelength,
-            "push_pull_amplitude_rad": amplitude,
-            "beam_step_lambda_over_d": beam_step_lambda_over_d,
-            "padding": padding,
-            "reference_model": "pyramid_lgs.reference_frame (diffractive, incoherent sum)",
-            "local_model": "pyramid_local.local_pyramid (geometric)",
-        },
-    )
-
-
-def extrapolate_convergence(
-    ds: xr.Dataset, target_lambda_over_pixel: float, fit_from: float = 4.0
-) -> xr.Dataset:
-    """Extrapolate the local − reference differences of :func:`convergence_study` to a real LGS.
-
-    The local model's premise is a source coherence length λ/θ below the pupil pixel, i.e. a
-    source of many λ/d_pix; the study's source of s λ/D on N pupil pixels is s / N λ/d_pix. Each
-    |difference| (s_RON, s_γ, IM columns per mode) is fitted by a power law a s^b over
-    s ≥ ``fit_from`` (or the two largest sizes, if fewer are there) and evaluated at
-    s* = ``target_lambda_over_pixel`` × N.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        Output of :func:`convergence_study`.
-    target_lambda_over_pixel : float
-        Size of the pipeline's LGS in λ/d_pix (beam FWHM / (λ / pupil pixel)).
-    fit_from : float
-        Smallest source size of the fit, λ/D.
-
-    Returns
-    -------
-    xarray.Dataset
-        ``ds`` with ``fit_exponent_*`` and ``extrapolated_*`` (per mode) and the attribute
-        ``target_source_size`` (λ/D).
-    """
-    s = ds["source_size"].values
-    if s.size < 2:
-        raise ValueError("at least two source sizes are needed to fit a power law")
-    use = s >= fit_from
-    if use.sum() < 2:  # a short study: fit its two largest sizes
-        use = s >= np.sort(s)[-2]
-        fit_from = float(np.sort(s)[-2])
-    target = target_lambda_over_pixel * int(ds.attrs["n_subapertures"])
-    out = ds.copy()
-    for name, long in (
-        ("s_ron_rel_diff", "s_RON local / reference - 1"),
-        ("s_gamma_rel_diff", "s_gamma local / reference - 1"),
-        ("im_rel_diff", "relative difference of the IM columns"),
-    ):
-        v = np.abs(ds[name].values[use])  # (n_sizes, n_modes)
-        b, loga = np.polyfit(np.log(s[use]), np.log(np.maximum(v, 1e-12)), 1)
-        out[f"fit_exponent_{name}"] = (
-            "mode",
-            b,
-            {
-                "units": "1",
-                "long_name": f"exponent b of |{long}| = a s^b (s >= {fit_from:g} lambda/D)",
-            },
-        )
-        out[f"extrapolated_{name}"] = (
-            "mode",
-            np.exp(loga) * target**b,
-            {"units": "1", "long_name": f"|{long}| extrapolated to the pipeline's LGS"},
-        )
-    out.attrs["target_source_size"] = target
-    out.attrs["target_lambda_over_pixel"] = target_lambda_over_pixel
-    out.attrs["fit_from_lambda_over_d"] = fit_from
-    return out

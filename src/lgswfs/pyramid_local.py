@@ -137,25 +137,28 @@ class LocalPyramid:
             shape=(4 * n, 2 * n),
         )
 
-    def slopes_operator(self) -> sp.csr_matrix:
+    def slopes_coefficients(self) -> np.ndarray:
         """Linear slopes of every pupil pixel from the face intensities, in arcsec.
 
         s_x = g_x (I_+x − I_−x) / T, s_y = g_y (I_+y − I_−y) / T, with T the pixel's flat-wavefront
         total (frozen, as the SH's WCoG denominator) and g the gains making the response to the
-        pixel's own tilt unitary. Shape (2 n_valid, 4 n_valid), x-slopes then y-slopes.
+        pixel's own tilt unitary.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (2, 4, n_valid): coefficient of face q's intensity in the x (0) and y (1)
+            slope of each pixel, arcsec (:func:`slopes_matrix` makes the sparse operator).
         """
-        n = self.n_valid
-        k = np.arange(n)
         total = self.reference().sum(axis=0)
-        sx = FACES[:, 0][:, None] / total  # (4, n)
-        sy = FACES[:, 1][:, None] / total
-        rows = np.concatenate([np.tile(k, 4), np.tile(k, 4) + n])
-        cols = np.concatenate([(np.arange(4)[:, None] * n + k).ravel()] * 2)
-        S = sp.csr_matrix(
-            (np.concatenate([sx.ravel(), sy.ravel()]), (rows, cols)), shape=(2 * n, 4 * n)
-        )
-        response = (S @ self.tilt_jacobian()).diagonal()
-        return (sp.diags(1.0 / response) @ S).tocsr()
+        c = np.stack([FACES[:, 0][:, None] / total, FACES[:, 1][:, None] / total])
+        response = (slopes_matrix(c) @ self.tilt_jacobian()).diagonal()
+        return c * (1.0 / response).reshape(2, 1, -1)
+
+    def slopes_operator(self) -> sp.csr_matrix:
+        """The slopes of :meth:`slopes_coefficients` as a sparse operator, shape
+        (2 n_valid, 4 n_valid), x-slopes then y-slopes."""
+        return slopes_matrix(self.slopes_coefficients())
 
     def slope_covariances(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-pixel 2 × 2 covariances of the slopes (arcsec²) for read-out noise (Σ_RON = 1 e⁻,
@@ -176,6 +179,18 @@ class LocalPyramid:
         """Linear map from a pupil phase (rad, on the geometry's grid, C order) to the reduced
         intensity (4 n_valid): J · G."""
         return (self.tilt_jacobian() @ gradient_operator(self.geometry)).tocsr()
+
+
+def slopes_matrix(coefficients: np.ndarray) -> sp.csr_matrix:
+    """Sparse slopes operator (2 n, 4 n) from per-pixel coefficients (2, 4, n): row a·n + k holds
+    coefficient [a, q, k] at column q·n + k (reduced intensities ordered face by face)."""
+    _, n_faces, n = coefficients.shape
+    k = np.arange(n)
+    rows = np.repeat(np.arange(2 * n).reshape(2, 1, n), n_faces, axis=1)
+    cols = np.broadcast_to(np.arange(n_faces)[:, None] * n + k, (2, n_faces, n))
+    return sp.csr_matrix(
+        (coefficients.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * n, n_faces * n)
+    )
 
 
 def local_pyramid(

@@ -9,10 +9,15 @@ import sys
 import time
 from collections.abc import Iterator
 
+from threadpoolctl import threadpool_limits
+
 
 @contextlib.contextmanager
-def logged(log_path: str | os.PathLike | None, name: str) -> Iterator[logging.Logger]:
-    """Send logging and stderr (tqdm progress bars) to ``log_path`` for the duration of a stage.
+def logged(
+    log_path: str | os.PathLike | None, name: str, threads: int | None = None
+) -> Iterator[logging.Logger]:
+    """Send logging and stderr (tqdm progress bars) to ``log_path`` for the duration of a stage,
+    with the BLAS and OpenMP pools limited to the rule's threads.
 
     Parameters
     ----------
@@ -20,6 +25,10 @@ def logged(log_path: str | os.PathLike | None, name: str) -> Iterator[logging.Lo
         The rule's log file; None logs to stderr.
     name : str
         Name of the stage, for the log lines.
+    threads : int, optional
+        Threads the rule declares (``snakemake.threads``): the BLAS/OpenMP pools use at most
+        as many, so a job does not use more cores than the scheduler gave it (the stages pass the
+        same number to their FFTs as ``workers``). None leaves the pools as they are.
 
     Yields
     ------
@@ -36,9 +45,11 @@ def logged(log_path: str | os.PathLike | None, name: str) -> Iterator[logging.Lo
     root.setLevel(logging.INFO)
     logger = logging.getLogger(f"lgswfs.{name}")
     t0 = time.perf_counter()
-    logger.info("start")
+    limits = threadpool_limits(threads) if threads else contextlib.nullcontext()
+    logger.info("start" + (f" ({threads} threads)" if threads else ""))
     try:
-        yield logger
+        with limits:
+            yield logger
         logger.info("done in %.1f s", time.perf_counter() - t0)
     except BaseException:
         logger.exception("failed after %.1f s", time.perf_counter() - t0)

@@ -11,6 +11,7 @@ dependencies:
   - tqdm
   - pyyaml
   - jsonschema
+  - threadpoolctl
   - pip
   - pip:
       - -e ../..

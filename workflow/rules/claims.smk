@@ -2,56 +2,53 @@
 # and the claims table (every headline number of the paper next to what the pipeline computed).
 
 
-rule conclusions_variant:
+rule conclusions:
     input:
-        unpack(conclusion_variant_inputs),
+        unpack(conclusions_inputs),
     output:
-        "results/studies/conclusions/{variant}.nc",
-    wildcard_constraints:
-        variant=_alternatives(CONCLUSION_VARIANTS) if CONCLUSION_VARIANTS else "(?!)",
-    params:
-        cfg=lambda wildcards: conclusions_stage.variant_slice(config, wildcards.variant),
-    log:
-        "logs/studies/conclusions_{variant}.log",
-    benchmark:
-        "benchmarks/studies/conclusions_{variant}.tsv"
-    threads: 2
-    resources:
-        mem_mb=12000,
-        runtime=60,
-    conda:
-        "../envs/lgswfs.yaml"
-    script:
-        "../scripts/conclusions_variant.py"
-
-
-rule fig_conclusions_study:
-    input:
-        variants=expand("results/studies/conclusions/{v}.nc", v=CONCLUSION_VARIANTS),
-        prediction=f"results/predictions/{config['ltao'].get('prediction')}.nc",
-        ltao="results/predictions/ltao.nc",
-        table="results/tables/tab_SignalVariances.nc",
-    output:
-        data="results/studies/conclusions.nc",
-        figure=report(
-            "results/figures/fig_conclusions_study.png",
-            caption="../report/fig_conclusions_study.rst",
-            category="Claims",
-            labels={"figure": "fig_conclusions_study"},
-        ),
+        "results/studies/conclusions.nc",
     params:
         variants=CONCLUSION_VARIANTS,
+        overrides={v: o for v, o in variant_overrides(config).items() if v in CONCLUSION_VARIANTS},
         baseline={
             "sodium_profile": config["lgs"]["sodium_profile"],
             "weighting": config["shack_hartmann"].get(config["ltao"].get("shack_hartmann"), {}).get(
                 "weighting"
             ),
         },
-        profiles=config["conclusions_study"]["sodium_profiles"],
     log:
-        "logs/studies/fig_conclusions_study.log",
+        "logs/studies/conclusions.log",
     benchmark:
-        "benchmarks/studies/fig_conclusions_study.tsv"
+        "benchmarks/studies/conclusions.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/conclusions.py"
+
+
+rule fig_conclusions_study:
+    input:
+        "results/studies/conclusions.nc",
+    output:
+        report(
+            "results/figures/fig_conclusions_study.png",
+            caption="../report/fig_conclusions_study.rst",
+            category="Claims",
+            labels={"figure": "fig_conclusions_study"},
+        ),
+    params:
+        profiles={
+            "baseline": config["lgs"]["sodium_profile"],
+            **config["conclusions_study"]["sodium_profiles"],
+        },
+    log:
+        "logs/figures/fig_conclusions_study.log",
+    benchmark:
+        "benchmarks/figures/fig_conclusions_study.tsv"
     threads: 1
     resources:
         mem_mb=2000,

@@ -93,6 +93,28 @@ rule closed_loop_summary:
         "../scripts/closed_loop_summary.py"
 
 
+rule noise_propagation:
+    input:
+        expand("results/closed_loop/{system}/{case}.nc", system=CL_SYSTEMS, case=CL_CASES),
+    output:
+        "results/closed_loop/noise_propagation.nc",
+    params:
+        systems=CL_SYSTEMS,
+        cases=CL_CASES,
+    log:
+        "logs/closed_loop/noise_propagation.log",
+    benchmark:
+        "benchmarks/closed_loop/noise_propagation.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/noise_propagation.py"
+
+
 rule fig_CL:
     input:
         expand("results/closed_loop/{system}/{case}.nc", system=CL_SYSTEMS, case=CL_CASES),
@@ -109,7 +131,6 @@ rule fig_CL:
             category="Closed loop",
             labels={"figure": "fig_CL_noise_validation"},
         ),
-        delta="results/closed_loop/noise_propagation.nc",
     params:
         systems=CL_SYSTEMS,
         cases=CL_CASES,

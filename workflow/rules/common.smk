@@ -4,8 +4,6 @@ import re
 
 from snakemake.exceptions import WorkflowError
 
-from lgswfs.stages.closed_loop import input_paths as closed_loop_input_paths
-from lgswfs.stages import conclusions as conclusions_stage
 from lgswfs.config import (
     claims_slice,
     closed_loop_slice,
@@ -17,12 +15,16 @@ from lgswfs.config import (
     study_slice,
     telescope_slice,
     validate_config,
+    variant_configs,
+    variant_overrides,
 )
 
+_SCHEMA = f"{workflow.basedir}/workflow/schemas/config.schema.yaml"
 try:
-    _validated = validate_config(
-        config, schema_path=f"{workflow.basedir}/workflow/schemas/config.schema.yaml"
-    )
+    _validated = validate_config(config, schema_path=_SCHEMA)
+    # name → the configuration with that variant's override (config `variants`,
+    # `conclusions_study`); its datasets are under results/variants/<name>/
+    VARIANTS = variant_configs(_validated, schema_path=_SCHEMA)
 except ConfigError as err:
     raise WorkflowError(f"invalid configuration: {err}") from None
 config.clear()
@@ -48,6 +50,7 @@ def _alternatives(names):
 
 
 wildcard_constraints:
+    vdir=rf"(variants/({_alternatives(VARIANTS)})/)?" if VARIANTS else "",
     telescope=_alternatives(TELESCOPES),
     sh=_alternatives(SH_DESIGNS),
     pwfs=_alternatives(PWFS_DESIGNS),
@@ -55,20 +58,108 @@ wildcard_constraints:
     single_spot="fig_SH_DL_test|fig_SH_gauss_test|fig_SH_DL_conv_gauss_test",
 
 
-def modes_of_sh(design):
+# ----------------------------------------------------------------------------------------------
+# Variants. The stages of the prediction chain (modes → SH spots → calibration → sensitivity,
+# pyramid sensitivity, asterisms, predictions, LTAO) write to results/{vdir}..., with vdir empty
+# for the baseline and "variants/<name>/" for a variant. A dataset of a variant is placed in the
+# variant's folder when the variant changes the stage's config slice or one of its inputs is the
+# variant's; otherwise it is the baseline's dataset, which is read, not computed again.
+
+
+def cfg_of(wildcards):
+    """The configuration a job belongs to: the baseline's, or its variant's."""
+    vdir = wildcards.get("vdir", "")
+    return VARIANTS[vdir.split("/")[1]] if vdir else config
+
+
+def _placed(vdir, relpath, stage_slice, upstream=()):
+    """results/<vdir><relpath> if the variant changes ``stage_slice(cfg)`` or any ``upstream``
+    path is the variant's; results/<relpath> (the baseline's dataset) otherwise."""
+    if vdir:
+        changed = stage_slice(VARIANTS[vdir.split("/")[1]]) != stage_slice(config)
+        if changed or any(p.startswith("results/variants/") for p in upstream):
+            return f"results/{vdir}{relpath}"
+    return f"results/{relpath}"
+
+
+def _without_lgs(cfg_slice, source):
+    """A design's slice as an NGS stage depends on it (the LGS section dropped)."""
+    return cfg_slice if source == "lgs" else {k: v for k, v in cfg_slice.items() if k != "lgs"}
+
+
+def modes_path(vdir, telescope):
+    return _placed(vdir, f"modes/{telescope}.nc", lambda c: telescope_slice(c, telescope))
+
+
+def _sh_slice(sh, source):
+    return lambda c: _without_lgs(shack_hartmann_slice(c, sh), source)
+
+
+def sh_spots_path(vdir, sh, source="lgs"):
+    return _placed(vdir, f"spots/sh_{sh}_{source}.nc", _sh_slice(sh, source))
+
+
+def sh_calibration_path(vdir, sh, source="lgs"):
+    up = [sh_spots_path(vdir, sh, source), modes_of_sh(vdir, sh)]
+    return _placed(vdir, f"calibration/sh_{sh}_{source}.nc", _sh_slice(sh, source), up)
+
+
+def sh_sensitivity_path(vdir, sh, source="lgs"):
+    up = [sh_spots_path(vdir, sh, source), sh_calibration_path(vdir, sh, source)]
+    return _placed(vdir, f"sensitivity/sh_{sh}_{source}.nc", lambda c: None, up)
+
+
+def modes_of_sh(vdir, design):
     """The modes dataset of the telescope a Shack-Hartmann design sits on."""
-    return f"results/modes/{config['shack_hartmann'][design]['telescope']}.nc"
+    return modes_path(vdir, config["shack_hartmann"][design]["telescope"])
+
+
+def modes_of_pwfs(vdir, design):
+    """The modes dataset of the telescope a pyramid design sits on."""
+    return modes_path(vdir, config["pyramid"][design]["telescope"])
+
+
+def correction_path(vdir):
+    """The pwfs_source_size study: always the baseline's. Its correction of the local model is
+    set by the beam's coherence (nearly the same for a 1″ round spot and the elongated LGS: 15.8 %
+    and 14.4 % at 8 m), so a variant's local model is corrected by it as it is."""
+    return "results/studies/pwfs_source_size.nc"
+
+
+def pwfs_sensitivity_inputs_of(vdir, pwfs, source):
+    """Modes of the design's telescope; with the LGS and the corrected local model, the study
+    that measured the correction."""
+    out = {"modes": modes_of_pwfs(vdir, pwfs)}
+    if source == "lgs" and cfg_of({"vdir": vdir})["pyramid"][pwfs]["lgs_model"] == "local_corrected":
+        out["correction"] = correction_path(vdir)
+    return out
+
+
+def pwfs_sensitivity_path(vdir, pwfs, source="lgs"):
+    up = list(pwfs_sensitivity_inputs_of(vdir, pwfs, source).values())
+    return _placed(
+        vdir,
+        f"sensitivity/pwfs_{pwfs}_{source}.nc",
+        lambda c: _without_lgs(pyramid_slice(c, pwfs), source),
+        up,
+    )
+
+
+def pwfs_sensitivity_inputs(wildcards):
+    return pwfs_sensitivity_inputs_of(wildcards.vdir, wildcards.pwfs, wildcards.source)
 
 
 def sh_output(kind, study):
-    """A study's Shack-Hartmann dataset (spots or calibration), with the LGS."""
-    return f"results/{kind}/sh_{study['shack_hartmann']}_lgs.nc"
+    """A study's Shack-Hartmann dataset (``spots`` or ``calibration``), with the LGS."""
+    path = {"spots": sh_spots_path, "calibration": sh_calibration_path}[kind]
+    return path("", study["shack_hartmann"])
 
 
 def sh_mem_mb(wildcards):
     """Memory of the SH stages: images, kernels, M and the interaction matrix (and its SVD)."""
-    sh = config["shack_hartmann"][wildcards.sh]
-    tel = config["telescopes"][sh["telescope"]]
+    cfg = cfg_of(wildcards)
+    sh = cfg["shack_hartmann"][wildcards.sh]
+    tel = cfg["telescopes"][sh["telescope"]]
     n_sub = 0.8 * sh["n_subapertures"] ** 2
     n_pix = (sh["fov_arcsec"] / sh["pixel_scale_arcsec"]) ** 2
     d = 2 * n_sub * tel["n_modes"] * 8
@@ -77,7 +168,7 @@ def sh_mem_mb(wildcards):
 
 def modes_mem_mb(wildcards):
     """Memory of the modes stage: a few dense actuators² matrices plus one FFT batch."""
-    tel = config["telescopes"][wildcards.telescope]
+    tel = cfg_of(wildcards)["telescopes"][wildcards.telescope]
     n_act = (tel["n_subapertures"] + 1) ** 2
     n_pix = tel["n_subapertures"] * tel["pixels_per_subaperture"]
     fft_batch = 32 * (2 * n_pix) ** 2 * 8 * 3
@@ -86,7 +177,7 @@ def modes_mem_mb(wildcards):
 
 def modes_runtime_min(wildcards):
     """Wall-clock budget of the modes stage, minutes (about 2 min at 40 m, 4 px/subaperture)."""
-    tel = config["telescopes"][wildcards.telescope]
+    tel = cfg_of(wildcards)["telescopes"][wildcards.telescope]
     n_act = (tel["n_subapertures"] + 1) ** 2
     return int(10 + 60 * (n_act / 6561) ** 1.5 * (tel["pixels_per_subaperture"] / 4) ** 2)
 
@@ -124,8 +215,19 @@ def cl_threads(wildcards):
 
 
 def cl_inputs(system, case):
-    """Modes and the calibrated sensor datasets a case of a system reads."""
-    return closed_loop_input_paths(config, system, case)
+    """Datasets a case of a system reads: ``modes`` and the SH ``spots`` (the weighting masks
+    and reference images of its WCoG) + ``calibration`` + ``sensitivity``, or the pyramid
+    ``sensitivity``."""
+    names = config["closed_loop"]["systems"][system]
+    sh, pw = names["shack_hartmann"], names["pyramid"]
+    paths = {"modes": modes_of_pwfs("", pw)}
+    if case == "sh_lgs":
+        paths["spots"] = sh_spots_path("", sh)
+        paths["calibration"] = sh_calibration_path("", sh)
+        paths["sensitivity"] = sh_sensitivity_path("", sh)
+    else:
+        paths["sensitivity"] = pwfs_sensitivity_path("", pw, case.rsplit("_", 1)[1])
+    return paths
 
 
 def cl_sensor_inputs(wildcards):
@@ -168,23 +270,12 @@ def source_size_slice(design):
 def source_size_inputs(wildcards):
     """Modes of the studied design's telescope and of the transfer design's, and the design's
     exact LGS sensitivity when the pipeline computes it (read, not computed again)."""
-    out = {"modes": f"results/modes/{config['pyramid'][PWFS_SOURCE_SIZE]['telescope']}.nc"}
+    out = {"modes": modes_of_pwfs("", PWFS_SOURCE_SIZE)}
     if PWFS_SOURCE_TRANSFER:
-        out["transfer_modes"] = (
-            f"results/modes/{config['pyramid'][PWFS_SOURCE_TRANSFER]['telescope']}.nc"
-        )
+        out["transfer_modes"] = modes_of_pwfs("", PWFS_SOURCE_TRANSFER)
     if config["pyramid"][PWFS_SOURCE_SIZE]["lgs_model"] == "diffractive":
-        out["lgs_sensitivity"] = f"results/sensitivity/pwfs_{PWFS_SOURCE_SIZE}_lgs.nc"
-    out["ngs_sensitivity"] = f"results/sensitivity/pwfs_{PWFS_SOURCE_SIZE}_ngs.nc"
-    return out
-
-
-def pwfs_sensitivity_inputs(wildcards):
-    """Modes of the design's telescope; with the LGS and the corrected local model, the study
-    that measured the correction."""
-    out = {"modes": f"results/modes/{config['pyramid'][wildcards.pwfs]['telescope']}.nc"}
-    if wildcards.source == "lgs" and config["pyramid"][wildcards.pwfs]["lgs_model"] == "local_corrected":
-        out["correction"] = "results/studies/pwfs_source_size.nc"
+        out["lgs_sensitivity"] = pwfs_sensitivity_path("", PWFS_SOURCE_SIZE, "lgs")
+    out["ngs_sensitivity"] = pwfs_sensitivity_path("", PWFS_SOURCE_SIZE, "ngs")
     return out
 
 
@@ -193,68 +284,117 @@ LTAO = {k: config["ltao"].get(k) for k in ("shack_hartmann", "pyramid")}
 ASTERISM_DESIGNS = [d for d in LTAO.values() if d is not None] or ["(?!)"]
 
 
-def asterism_slice(wildcards):
+def asterism_slice_of(cfg, family, design):
     """Config slice of an asterism job: the design's slice and the number of LGS."""
-    if wildcards.family == "sh":
-        cfg = shack_hartmann_slice(config, wildcards.design)
+    if family == "sh":
+        cfg_slice = shack_hartmann_slice(cfg, design)
     else:
-        cfg = pyramid_slice(config, wildcards.design)
-    return {**cfg, "n_lgs": config["ltao"]["n_lgs"]}
+        cfg_slice = pyramid_slice(cfg, design)
+    return {**cfg_slice, "n_lgs": cfg["ltao"]["n_lgs"]}
+
+
+def asterism_slice(wildcards):
+    return asterism_slice_of(cfg_of(wildcards), wildcards.family, wildcards.design)
+
+
+def asterism_inputs_of(vdir, family, design):
+    """The design's LGS sensitivity: the covariances of the asterism's first launcher."""
+    if family == "sh":
+        return {"sensitivity": sh_sensitivity_path(vdir, design)}
+    return {"sensitivity": pwfs_sensitivity_path(vdir, design)}
+
+
+def asterism_path(vdir, family, design):
+    return _placed(
+        vdir,
+        f"asterism/{family}_{design}.nc",
+        lambda c: asterism_slice_of(c, family, design),
+        asterism_inputs_of(vdir, family, design).values(),
+    )
+
+
+def table_path(vdir):
+    """tab_SignalVariances of the two LTAO designs."""
+    up = [asterism_path(vdir, "sh", LTAO["shack_hartmann"]), asterism_path(vdir, "pwfs", LTAO["pyramid"])]
+    return _placed(vdir, "tables/tab_SignalVariances.nc", lambda c: None, up)
 
 
 # Predictions: model curves of the systems without loops
 PREDICTIONS = list(config["predictions"]["systems"])
 
 
-def prediction_inputs(wildcards):
+def fit_alias_path(system):
+    """fit + alias of a closed-loop system: the baseline's (variants may not change it)."""
+    return f"results/closed_loop/{system}/fit_alias.nc"
+
+
+def prediction_inputs_of(vdir, prediction):
     """Datasets of the model curves of a prediction system: per case, as the loops read them."""
-    system = config["predictions"]["systems"][wildcards.prediction]
+    system = config["predictions"]["systems"][prediction]
     sh, pw = system["shack_hartmann"], system["pyramid"]
     return {
-        "sh_calibration": f"results/calibration/sh_{sh}_lgs.nc",
-        "sh_sensitivity": f"results/sensitivity/sh_{sh}_lgs.nc",
-        "pwfs_lgs": f"results/sensitivity/pwfs_{pw}_lgs.nc",
-        "pwfs_ngs": f"results/sensitivity/pwfs_{pw}_ngs.nc",
-        "fit_alias": f"results/closed_loop/{system['fit_alias_from']}/fit_alias.nc",
+        "sh_calibration": sh_calibration_path(vdir, sh),
+        "sh_sensitivity": sh_sensitivity_path(vdir, sh),
+        "pwfs_lgs": pwfs_sensitivity_path(vdir, pw, "lgs"),
+        "pwfs_ngs": pwfs_sensitivity_path(vdir, pw, "ngs"),
+        "fit_alias": fit_alias_path(system["fit_alias_from"]),
+    }
+
+
+def prediction_inputs(wildcards):
+    return prediction_inputs_of(wildcards.vdir, wildcards.prediction)
+
+
+def prediction_path(vdir, prediction):
+    return _placed(
+        vdir,
+        f"predictions/{prediction}.nc",
+        lambda c: prediction_slice(c, prediction),
+        prediction_inputs_of(vdir, prediction).values(),
+    )
+
+
+# LTAO: the designs whose asterism of LGS is combined by GLS
+def ltao_inputs_of(vdir):
+    """Datasets of the LTAO curves: the prediction (single-sensor noise), the interaction
+    matrices, both asterisms and fit + alias."""
+    lt = config["ltao"]
+    sh, pw = lt["shack_hartmann"], lt["pyramid"]
+    return {
+        "prediction": prediction_path(vdir, lt["prediction"]),
+        "sh_calibration": sh_calibration_path(vdir, sh),
+        "pw_sensitivity": pwfs_sensitivity_path(vdir, pw),
+        "sh_asterism": asterism_path(vdir, "sh", sh),
+        "pw_asterism": asterism_path(vdir, "pwfs", pw),
+        "fit_alias": fit_alias_path(config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]),
     }
 
 
 def ltao_inputs(wildcards):
-    """Datasets of fig_CL_LTAO: the prediction (single-sensor noise), the interaction matrices,
-    both asterisms and fit + alias."""
-    lt = config["ltao"]
-    sh, pw = lt["shack_hartmann"], lt["pyramid"]
-    fa = config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]
-    return {
-        "prediction": f"results/predictions/{lt['prediction']}.nc",
-        "sh_calibration": f"results/calibration/sh_{sh}_lgs.nc",
-        "pw_sensitivity": f"results/sensitivity/pwfs_{pw}_lgs.nc",
-        "sh_asterism": f"results/asterism/sh_{sh}.nc",
-        "pw_asterism": f"results/asterism/pwfs_{pw}.nc",
-        "fit_alias": f"results/closed_loop/{fa}/fit_alias.nc",
-    }
+    return ltao_inputs_of(wildcards.vdir)
+
+
+def ltao_path(vdir):
+    return _placed(vdir, "predictions/ltao.nc", ltao_slice, ltao_inputs_of(vdir).values())
 
 
 # The conclusions study and the claims table: they need the LTAO systems
 HAS_LTAO = None not in LTAO.values() and "prediction" in config["ltao"]
-CONCLUSION_VARIANTS = (
-    list(conclusions_stage.variants(config["conclusions_study"])) if HAS_LTAO else []
-)
+CONCLUSION_VARIANTS = list(VARIANTS) if HAS_LTAO else []
 
 
-def conclusion_variant_inputs(wildcards):
-    """Datasets of one variant job: the modes, fit + alias, and the pipeline's pyramid datasets
-    when the variant leaves the pyramid unchanged (a weighting width)."""
+def conclusions_inputs(wildcards):
+    """The baseline's prediction, LTAO and tab_SignalVariances datasets, and each variant's
+    LTAO and tab_SignalVariances (the baseline's when the variant does not change them)."""
     lt = config["ltao"]
-    tel = config["shack_hartmann"][lt["shack_hartmann"]]["telescope"]
-    fa = config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]
-    out = {"modes": f"results/modes/{tel}.nc", "fit_alias": f"results/closed_loop/{fa}/fit_alias.nc"}
-    change = conclusions_stage.variants(config["conclusions_study"])[wildcards.variant]
-    if "sodium_profile" not in change:
-        out["pw_sensitivity"] = f"results/sensitivity/pwfs_{lt['pyramid']}_lgs.nc"
-        out["pw_asterism"] = f"results/asterism/pwfs_{lt['pyramid']}.nc"
-    elif config["pyramid"][lt["pyramid"]]["lgs_model"] == "local_corrected":
-        out["correction"] = "results/studies/pwfs_source_size.nc"
+    out = {
+        "prediction": prediction_path("", lt["prediction"]),
+        "ltao": ltao_path(""),
+        "table": table_path(""),
+    }
+    for v in CONCLUSION_VARIANTS:
+        out[f"ltao__{v}"] = ltao_path(f"variants/{v}/")
+        out[f"table__{v}"] = table_path(f"variants/{v}/")
     return out
 
 
@@ -267,25 +407,25 @@ def claims_inputs(wildcards):
     if SRON_DESIGNS:
         out["ratios"] = "results/sensitivity/ratios.nc"
         for d in SRON_DESIGNS:
-            out[f"sensitivity__sh__{d}"] = f"results/sensitivity/sh_{d}_lgs.nc"
-            out[f"sensitivity__pwfs__{d}"] = f"results/sensitivity/pwfs_{d}_lgs.nc"
+            out[f"sensitivity__sh__{d}"] = sh_sensitivity_path("", d)
+            out[f"sensitivity__pwfs__{d}"] = pwfs_sensitivity_path("", d)
     if {"40m", "harmoni"} <= set(SH_DESIGNS):  # the designs of fig_SH_HARMONI
-        out["sensitivity__sh__harmoni"] = "results/sensitivity/sh_harmoni_lgs.nc"
-        out["sensitivity__sh__harmoni_reference"] = "results/sensitivity/sh_40m_lgs.nc"
+        out["sensitivity__sh__harmoni"] = sh_sensitivity_path("", "harmoni")
+        out["sensitivity__sh__harmoni_reference"] = sh_sensitivity_path("", "40m")
     for s in CL_SYSTEMS:
-        out[f"fit_alias__{s}"] = f"results/closed_loop/{s}/fit_alias.nc"
+        out[f"fit_alias__{s}"] = fit_alias_path(s)
         out[f"fitting__{s}"] = f"results/closed_loop/{s}/fitting.nc"
         for c in CL_CASES:
             out[f"closed_loop__{s}__{c}"] = f"results/closed_loop/{s}/{c}.nc"
     if CL_SYSTEMS:
         out["noise_propagation"] = "results/closed_loop/noise_propagation.nc"
     for p in PREDICTIONS:
-        out[f"prediction__{p}"] = f"results/predictions/{p}.nc"
+        out[f"prediction__{p}"] = prediction_path("", p)
     if None not in LTAO.values():
-        out["asterism__sh"] = f"results/asterism/sh_{LTAO['shack_hartmann']}.nc"
-        out["asterism__pwfs"] = f"results/asterism/pwfs_{LTAO['pyramid']}.nc"
+        out["asterism__sh"] = asterism_path("", "sh", LTAO["shack_hartmann"])
+        out["asterism__pwfs"] = asterism_path("", "pwfs", LTAO["pyramid"])
     if HAS_LTAO:
-        out["ltao"] = "results/predictions/ltao.nc"
+        out["ltao"] = ltao_path("")
         if CONCLUSION_VARIANTS:
             out["conclusions"] = "results/studies/conclusions.nc"
     return out

@@ -1,19 +1,23 @@
-# LTAO: several LGS around the pupil, combined by GLS; their maps and tab_SignalVariances.
+# LTAO: several LGS around the pupil, combined by GLS; their maps and tab_SignalVariances; the
+# model curves of the single sensors (predictions) and of the LTAO systems. These stages, like
+# the SH and pyramid ones, also run for each variant (results/variants/<name>/).
 
 
 rule asterism:
+    input:
+        unpack(lambda wildcards: asterism_inputs_of(wildcards.vdir, wildcards.family, wildcards.design)),
     output:
-        "results/asterism/{family}_{design}.nc",
+        "results/{vdir}asterism/{family}_{design}.nc",
     wildcard_constraints:
         family="sh|pwfs",
         design=_alternatives(ASTERISM_DESIGNS),
     params:
         cfg=asterism_slice,
     log:
-        "logs/asterism/{family}_{design}.log",
+        "logs/{vdir}asterism/{family}_{design}.log",
     benchmark:
-        "benchmarks/asterism/{family}_{design}.tsv"
-    threads: 2
+        "benchmarks/{vdir}asterism/{family}_{design}.tsv"
+    threads: 1
     resources:
         mem_mb=8000,
         runtime=30,
@@ -23,10 +27,31 @@ rule asterism:
         "../scripts/asterism.py"
 
 
+rule signal_variances:
+    input:
+        sh=lambda wildcards: asterism_path(wildcards.vdir, "sh", LTAO["shack_hartmann"]),
+        pw=lambda wildcards: asterism_path(wildcards.vdir, "pwfs", LTAO["pyramid"]),
+    output:
+        "results/{vdir}tables/tab_SignalVariances.nc",
+    log:
+        "logs/{vdir}asterism/tab_SignalVariances.log",
+    benchmark:
+        "benchmarks/{vdir}asterism/tab_SignalVariances.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/signal_variances.py"
+
+
 rule fig_GLS:
     input:
-        sh=f"results/asterism/sh_{LTAO['shack_hartmann']}.nc",
-        pw=f"results/asterism/pwfs_{LTAO['pyramid']}.nc",
+        sh=asterism_path("", "sh", LTAO["shack_hartmann"]) if None not in LTAO.values() else [],
+        pw=asterism_path("", "pwfs", LTAO["pyramid"]) if None not in LTAO.values() else [],
+        table="results/tables/tab_SignalVariances.nc",
     output:
         sh=report(
             "results/figures/fig_GLSCentroidingVarianceSH.png",
@@ -46,7 +71,6 @@ rule fig_GLS:
             category="LTAO",
             labels={"table": "tab_SignalVariances"},
         ),
-        nc="results/tables/tab_SignalVariances.nc",
     log:
         "logs/figures/fig_GLS.log",
     benchmark:
@@ -65,21 +89,15 @@ rule prediction:
     input:
         unpack(prediction_inputs),
     output:
-        data="results/predictions/{prediction}.nc",
-        figure=report(
-            "results/figures/fig_CL_{prediction}.png",
-            caption="../report/fig_CL_prediction.rst",
-            category="Predictions",
-            labels={"figure": "fig_CL_{prediction}"},
-        ),
+        "results/{vdir}predictions/{prediction}.nc",
     wildcard_constraints:
         prediction=_alternatives(PREDICTIONS) if PREDICTIONS else "(?!)",
     params:
-        cfg=lambda wildcards: prediction_slice(config, wildcards.prediction),
+        cfg=lambda wildcards: prediction_slice(cfg_of(wildcards), wildcards.prediction),
     log:
-        "logs/predictions/{prediction}.log",
+        "logs/{vdir}predictions/{prediction}.log",
     benchmark:
-        "benchmarks/predictions/{prediction}.tsv"
+        "benchmarks/{vdir}predictions/{prediction}.tsv"
     threads: 2
     resources:
         mem_mb=8000,
@@ -90,27 +108,76 @@ rule prediction:
         "../scripts/prediction.py"
 
 
-rule fig_CL_LTAO:
+rule fig_CL_prediction:
+    input:
+        prediction="results/predictions/{prediction}.nc",
+        pwfs_lgs=lambda wildcards: prediction_inputs_of("", wildcards.prediction)["pwfs_lgs"],
+    output:
+        report(
+            "results/figures/fig_CL_{prediction}.png",
+            caption="../report/fig_CL_prediction.rst",
+            category="Predictions",
+            labels={"figure": "fig_CL_{prediction}"},
+        ),
+    wildcard_constraints:
+        prediction=_alternatives(PREDICTIONS) if PREDICTIONS else "(?!)",
+    params:
+        cfg=lambda wildcards: prediction_slice(config, wildcards.prediction),
+    log:
+        "logs/figures/fig_CL_{prediction}.log",
+    benchmark:
+        "benchmarks/figures/fig_CL_{prediction}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_CL_prediction.py"
+
+
+rule ltao:
     input:
         unpack(ltao_inputs),
     output:
-        data="results/predictions/ltao.nc",
-        figure=report(
+        "results/{vdir}predictions/ltao.nc",
+    params:
+        cfg=lambda wildcards: ltao_slice(cfg_of(wildcards)),
+    log:
+        "logs/{vdir}predictions/ltao.log",
+    benchmark:
+        "benchmarks/{vdir}predictions/ltao.tsv"
+    threads: 2
+    resources:
+        mem_mb=10000,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/ltao.py"
+
+
+rule fig_CL_LTAO:
+    input:
+        "results/predictions/ltao.nc",
+    output:
+        report(
             "results/figures/fig_CL_LTAO.png",
             caption="../report/fig_CL_LTAO.rst",
             category="LTAO",
             labels={"figure": "fig_CL_LTAO"},
         ),
     params:
-        cfg=lambda wildcards: ltao_slice(config),
+        shade=lambda wildcards: tuple(ltao_slice(config)["lgs_return_magnitudes"]),
     log:
-        "logs/predictions/ltao.log",
+        "logs/figures/fig_CL_LTAO.log",
     benchmark:
-        "benchmarks/predictions/ltao.tsv"
-    threads: 2
+        "benchmarks/figures/fig_CL_LTAO.tsv"
+    threads: 1
     resources:
-        mem_mb=10000,
-        runtime=30,
+        mem_mb=2000,
+        runtime=10,
     conda:
         "../envs/lgswfs.yaml"
     script:

@@ -3,13 +3,13 @@
 
 rule modes:
     output:
-        "results/modes/{telescope}.nc",
+        "results/{vdir}modes/{telescope}.nc",
     params:
-        cfg=lambda wildcards: telescope_slice(config, wildcards.telescope),
+        cfg=lambda wildcards: telescope_slice(cfg_of(wildcards), wildcards.telescope),
     log:
-        "logs/modes/{telescope}.log",
+        "logs/{vdir}modes/{telescope}.log",
     benchmark:
-        "benchmarks/modes/{telescope}.tsv"
+        "benchmarks/{vdir}modes/{telescope}.tsv"
     threads: 2
     resources:
         mem_mb=modes_mem_mb,

@@ -5,13 +5,13 @@ rule pwfs_sensitivity:
     input:
         unpack(pwfs_sensitivity_inputs),
     output:
-        "results/sensitivity/pwfs_{pwfs}_{source}.nc",
+        "results/{vdir}sensitivity/pwfs_{pwfs}_{source}.nc",
     params:
-        cfg=lambda wildcards: pyramid_slice(config, wildcards.pwfs),
+        cfg=lambda wildcards: pyramid_slice(cfg_of(wildcards), wildcards.pwfs),
     log:
-        "logs/pwfs_sensitivity/{pwfs}_{source}.log",
+        "logs/{vdir}pwfs_sensitivity/{pwfs}_{source}.log",
     benchmark:
-        "benchmarks/pwfs_sensitivity/{pwfs}_{source}.tsv"
+        "benchmarks/{vdir}pwfs_sensitivity/{pwfs}_{source}.tsv"
     threads: 2
     resources:
         mem_mb=8000,
@@ -22,18 +22,39 @@ rule pwfs_sensitivity:
         "../scripts/pwfs_sensitivity.py"
 
 
+rule sensitivity_ratios:
+    input:
+        sh=expand("results/sensitivity/sh_{d}_lgs.nc", d=SRON_DESIGNS),
+        pw=expand("results/sensitivity/pwfs_{d}_lgs.nc", d=SRON_DESIGNS),
+    output:
+        "results/sensitivity/ratios.nc",
+    params:
+        labels=SRON_DESIGNS,
+    log:
+        "logs/sensitivity/ratios.log",
+    benchmark:
+        "benchmarks/sensitivity/ratios.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/sensitivity_ratios.py"
+
+
 rule fig_SH_sRON:
     input:
         sh=expand("results/sensitivity/sh_{d}_lgs.nc", d=SRON_DESIGNS),
         pw=expand("results/sensitivity/pwfs_{d}_lgs.nc", d=SRON_DESIGNS),
     output:
-        figure=report(
+        report(
             "results/figures/fig_SH_sRON.png",
             caption="../report/fig_SH_sRON.rst",
             category="Sensitivity",
             labels={"figure": "fig_SH_sRON"},
         ),
-        ratios="results/sensitivity/ratios.nc",
     params:
         labels=SRON_DESIGNS,
     log:
@@ -77,20 +98,8 @@ rule fig_SH_HARMONI:
 
 
 rule pwfs_lgs_convergence:
-    input:
-        unpack(
-            lambda wildcards: {"direct": "results/studies/pwfs_source_size.nc"}
-            if PWFS_SOURCE_SIZE
-            else {}
-        ),
     output:
-        data="results/studies/pwfs_lgs_model_convergence.nc",
-        figure=report(
-            "results/figures/fig_pwfs_lgs_model_convergence.png",
-            caption="../report/fig_pwfs_lgs_model_convergence.rst",
-            category="Pyramid",
-            labels={"figure": "fig_pwfs_lgs_model_convergence"},
-        ),
+        "results/studies/pwfs_lgs_model_convergence.nc",
     params:
         cfg=lambda wildcards: {
             **config["studies"]["pwfs_lgs_convergence"],
@@ -109,6 +118,31 @@ rule pwfs_lgs_convergence:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/pwfs_lgs_convergence.py"
+
+
+rule fig_pwfs_lgs_model_convergence:
+    input:
+        study="results/studies/pwfs_lgs_model_convergence.nc",
+        **({"direct": "results/studies/pwfs_source_size.nc"} if PWFS_SOURCE_SIZE else {}),
+    output:
+        report(
+            "results/figures/fig_pwfs_lgs_model_convergence.png",
+            caption="../report/fig_pwfs_lgs_model_convergence.rst",
+            category="Pyramid",
+            labels={"figure": "fig_pwfs_lgs_model_convergence"},
+        ),
+    log:
+        "logs/figures/fig_pwfs_lgs_model_convergence.log",
+    benchmark:
+        "benchmarks/figures/fig_pwfs_lgs_model_convergence.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_pwfs_lgs_model_convergence.py"
 
 
 rule pwfs_source_size:

@@ -3,13 +3,13 @@
 
 rule sh_spots:
     output:
-        "results/spots/sh_{sh}_{source}.nc",
+        "results/{vdir}spots/sh_{sh}_{source}.nc",
     params:
-        cfg=lambda wildcards: shack_hartmann_slice(config, wildcards.sh),
+        cfg=lambda wildcards: shack_hartmann_slice(cfg_of(wildcards), wildcards.sh),
     log:
-        "logs/sh_spots/{sh}_{source}.log",
+        "logs/{vdir}sh_spots/{sh}_{source}.log",
     benchmark:
-        "benchmarks/sh_spots/{sh}_{source}.tsv"
+        "benchmarks/{vdir}sh_spots/{sh}_{source}.tsv"
     threads: 2
     resources:
         mem_mb=sh_mem_mb,
@@ -22,16 +22,16 @@ rule sh_spots:
 
 rule sh_calibration:
     input:
-        spots="results/spots/sh_{sh}_{source}.nc",
-        modes=lambda wildcards: modes_of_sh(wildcards.sh),
+        spots=lambda wildcards: sh_spots_path(wildcards.vdir, wildcards.sh, wildcards.source),
+        modes=lambda wildcards: modes_of_sh(wildcards.vdir, wildcards.sh),
     output:
-        "results/calibration/sh_{sh}_{source}.nc",
+        "results/{vdir}calibration/sh_{sh}_{source}.nc",
     params:
-        cfg=lambda wildcards: shack_hartmann_slice(config, wildcards.sh),
+        cfg=lambda wildcards: shack_hartmann_slice(cfg_of(wildcards), wildcards.sh),
     log:
-        "logs/sh_calibration/{sh}_{source}.log",
+        "logs/{vdir}sh_calibration/{sh}_{source}.log",
     benchmark:
-        "benchmarks/sh_calibration/{sh}_{source}.tsv"
+        "benchmarks/{vdir}sh_calibration/{sh}_{source}.tsv"
     threads: 2
     resources:
         mem_mb=sh_mem_mb,
@@ -44,14 +44,16 @@ rule sh_calibration:
 
 rule sh_sensitivity:
     input:
-        spots="results/spots/sh_{sh}_{source}.nc",
-        calibration="results/calibration/sh_{sh}_{source}.nc",
+        spots=lambda wildcards: sh_spots_path(wildcards.vdir, wildcards.sh, wildcards.source),
+        calibration=lambda wildcards: sh_calibration_path(
+            wildcards.vdir, wildcards.sh, wildcards.source
+        ),
     output:
-        "results/sensitivity/sh_{sh}_{source}.nc",
+        "results/{vdir}sensitivity/sh_{sh}_{source}.nc",
     log:
-        "logs/sh_sensitivity/{sh}_{source}.log",
+        "logs/{vdir}sh_sensitivity/{sh}_{source}.log",
     benchmark:
-        "benchmarks/sh_sensitivity/{sh}_{source}.tsv"
+        "benchmarks/{vdir}sh_sensitivity/{sh}_{source}.tsv"
     threads: 2
     resources:
         mem_mb=sh_mem_mb,

@@ -254,6 +254,12 @@ properties:
         default: []
         description: "FWHMs (arcsec) replacing shack_hartmann.<ltao.shack_hartmann>.weighting.fwhm_arcsec (SH only)"
         items: {type: number, exclusiveMinimum: 0, maximum: 10}
+  variants:
+    type: object
+    default: {}
+    description: "name → a named override of this configuration (nested keys merged into it; a mapping with a different 'kind' replaces the one it overrides). Each variant's datasets are under results/variants/<name>/, made by the same rules; only the stages its override changes, and those downstream, run again. The conclusions study shows every variant."
+    propertyNames: {$ref: "#/$defs/name"}
+    additionalProperties: {type: object}
   loop:
     type: object
     additionalProperties: false

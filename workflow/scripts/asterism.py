@@ -1,13 +1,13 @@
 """Rule `asterism`: per-subaperture covariances of each LGS of the asterism and their GLS."""
 
-from lgswfs.datasets import write_dataset
+from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import asterism
 
-with logged(snakemake.log[0], "asterism"):
+with logged(snakemake.log[0], "asterism", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     sensor = "shack_hartmann" if snakemake.wildcards.family == "sh" else "pyramid"
-    ds = asterism.dataset(sensor, cfg, cfg["n_lgs"])
+    ds = asterism.dataset(sensor, cfg, cfg["n_lgs"], open_dataset(snakemake.input.sensitivity))
     write_dataset(
         ds,
         snakemake.output[0],

@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import claims
 
-with logged(snakemake.log[0], "claims") as log:
+with logged(snakemake.log[0], "claims", threads=snakemake.threads) as log:
     cfg = snakemake.params.cfg
     datasets = {k.replace("__", "/"): open_dataset(p) for k, p in snakemake.input.items()}
     ds = claims.table(cfg, datasets)

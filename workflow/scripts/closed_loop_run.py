@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import closed_loop
 
-with logged(snakemake.log[0], "closed_loop_run"):
+with logged(snakemake.log[0], "closed_loop_run", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     case, label = snakemake.wildcards.case, snakemake.wildcards.magnitude
     magnitude = None if label == "noiseless" else float(label[1:])

@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import closed_loop
 
-with logged(snakemake.log[0], "closed_loop_summary"):
+with logged(snakemake.log[0], "closed_loop_summary", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     case = snakemake.wildcards.case
     sensors = {

@@ -1,22 +1,12 @@
-"""Rule `fig_CL`: Strehl against magnitude, model curves and E2E markers; δ measured."""
+"""Rule `fig_CL`: Strehl against magnitude, model curves and E2E markers; the noise validation."""
 
 from lgswfs import figures
-from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.datasets import open_dataset
 from lgswfs.runtime import logged
-from lgswfs.stages import closed_loop
 
-with logged(snakemake.log[0], "fig_CL"):
+with logged(snakemake.log[0], "fig_CL", threads=snakemake.threads):
     systems, cases = list(snakemake.params.systems), list(snakemake.params.cases)
     keys = [(s, c) for s in systems for c in cases]
     summaries = {k: open_dataset(p) for k, p in zip(keys, snakemake.input, strict=True)}
     figures.plot_closed_loop(summaries, systems, snakemake.output.figure)
     figures.plot_noise_validation(summaries, systems, snakemake.output.validation)
-    table = closed_loop.noise_propagation_table(summaries)
-    write_dataset(
-        table,
-        snakemake.output.delta,
-        stage="closed_loop",
-        config_slice={"systems": systems, "cases": cases},
-        model=closed_loop.MODEL,
-        title="noise propagation factor measured in the E2E loops",
-    )

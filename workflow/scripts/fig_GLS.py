@@ -1,21 +1,10 @@
-"""Rule `fig_GLS`: GLS variance maps of both sensors and tab_SignalVariances."""
+"""Rule `fig_GLS`: GLS variance maps of both sensors and tab_SignalVariances as a table."""
 
 from lgswfs import figures
-from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.datasets import open_dataset
 from lgswfs.runtime import logged
-from lgswfs.stages import asterism
 
-with logged(snakemake.log[0], "fig_GLS"):
-    sh, pw = open_dataset(snakemake.input.sh), open_dataset(snakemake.input.pw)
-    figures.plot_gls_maps(sh, snakemake.output.sh)
-    figures.plot_gls_maps(pw, snakemake.output.pw)
-    table = asterism.signal_variances_table([sh, pw])
-    table.to_dataframe().to_csv(snakemake.output.table)
-    write_dataset(
-        table,
-        snakemake.output.nc,
-        stage="asterism",
-        config_slice={"designs": [sh.attrs["design"], pw.attrs["design"]]},
-        model="gls_normalised_average_variances",
-        title="tab_SignalVariances",
-    )
+with logged(snakemake.log[0], "fig_GLS", threads=snakemake.threads):
+    figures.plot_gls_maps(open_dataset(snakemake.input.sh), snakemake.output.sh)
+    figures.plot_gls_maps(open_dataset(snakemake.input.pw), snakemake.output.pw)
+    open_dataset(snakemake.input.table).to_dataframe().to_csv(snakemake.output.table)

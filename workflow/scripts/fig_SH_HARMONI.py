@@ -4,7 +4,7 @@ from lgswfs import figures
 from lgswfs.datasets import open_dataset
 from lgswfs.runtime import logged
 
-with logged(snakemake.log[0], "fig_SH_HARMONI"):
+with logged(snakemake.log[0], "fig_SH_HARMONI", threads=snakemake.threads):
     ds = [open_dataset(snakemake.input[k]) for k in ("pw", "sh", "harmoni")]
     labels = ["PWFS 80×80", "SH 80×80, 0.5″/pix", "SH 68×68, 1.15″/pix (HARMONI)"]
     figures.plot_harmoni(ds, labels, snakemake.output[0])

@@ -1,20 +1,10 @@
-"""Rule `fig_SH_sRON`: SH and PWFS sensitivities per telescope, and their mean ratios."""
+"""Rule `fig_SH_sRON`: SH and PWFS sensitivities per telescope."""
 
 from lgswfs import figures
-from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.datasets import open_dataset
 from lgswfs.runtime import logged
 
-with logged(snakemake.log[0], "fig_SH_sRON"):
+with logged(snakemake.log[0], "fig_SH_sRON", threads=snakemake.threads):
     sh = [open_dataset(f) for f in snakemake.input.sh]
     pw = [open_dataset(f) for f in snakemake.input.pw]
-    labels = list(snakemake.params.labels)
-    figures.plot_sron(sh, pw, labels, snakemake.output.figure)
-    ratios = figures.sensitivity_ratios(sh, pw, labels)
-    write_dataset(
-        ratios,
-        snakemake.output.ratios,
-        stage="sensitivity",
-        config_slice={"designs": labels},
-        model=ratios.attrs["pwfs_model"],
-        title="PWFS / SH sensitivity ratios",
-    )
+    figures.plot_sron(sh, pw, list(snakemake.params.labels), snakemake.output[0])

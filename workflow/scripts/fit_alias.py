@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import closed_loop
 
-with logged(snakemake.log[0], "fit_alias"):
+with logged(snakemake.log[0], "fit_alias", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     ds = closed_loop.fit_alias(
         cfg, open_dataset(snakemake.input.modes), open_dataset(snakemake.input.sensitivity)

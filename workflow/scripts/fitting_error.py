@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import closed_loop
 
-with logged(snakemake.log[0], "fitting_error"):
+with logged(snakemake.log[0], "fitting_error", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     ds = closed_loop.fitting_error(cfg, open_dataset(snakemake.input.modes))
     write_dataset(

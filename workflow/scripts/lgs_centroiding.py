@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import sh_studies
 
-with logged(snakemake.log[0], "lgs_centroiding"):
+with logged(snakemake.log[0], "lgs_centroiding", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     ds = sh_studies.lgs_centroiding(
         open_dataset(snakemake.input.spots),

@@ -4,7 +4,7 @@ from lgswfs.datasets import write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import modes
 
-with logged(snakemake.log[0], "modes"):
+with logged(snakemake.log[0], "modes", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     ds = modes.compute(cfg, workers=snakemake.threads)
     write_dataset(

@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset
 from lgswfs.figures import plot_sensitivity
 from lgswfs.runtime import logged
 
-with logged(snakemake.log[0], "plot_sh_sensitivity"):
+with logged(snakemake.log[0], "plot_sh_sensitivity", threads=snakemake.threads):
     plot_sensitivity(
         [open_dataset(f) for f in snakemake.input],
         list(snakemake.params.labels),

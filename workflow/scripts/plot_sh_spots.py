@@ -4,5 +4,5 @@ from lgswfs.datasets import open_dataset
 from lgswfs.figures import plot_spots
 from lgswfs.runtime import logged
 
-with logged(snakemake.log[0], "plot_sh_spots"):
+with logged(snakemake.log[0], "plot_sh_spots", threads=snakemake.threads):
     plot_spots(open_dataset(snakemake.input[0]), snakemake.output[0])

@@ -10,6 +10,6 @@ TITLES = {
     "fig_SH_DL_conv_gauss_test": "CoG, diffraction-limited spot ⊗ Gaussian: photon noise vs FWHM",
 }
 
-with logged(snakemake.log[0], "plot_single_spot"):
+with logged(snakemake.log[0], "plot_single_spot", threads=snakemake.threads):
     name = snakemake.wildcards.single_spot
     appendix_a.plot_single_spot(open_dataset(snakemake.input[0]), snakemake.output[0], TITLES[name])

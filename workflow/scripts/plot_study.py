@@ -9,5 +9,5 @@ PLOTS = {
     "fig_SH_OL_16m": figures.plot_open_loop,
 }
 
-with logged(snakemake.log[0], snakemake.rule):
+with logged(snakemake.log[0], snakemake.rule, threads=snakemake.threads):
     PLOTS[snakemake.rule](open_dataset(snakemake.input[0]), snakemake.output[0])

@@ -1,11 +1,10 @@
 """Rule `prediction`: model SR curves and limiting magnitudes of a system (fig_CL_40m)."""
 
-from lgswfs import figures
 from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import predictions
 
-with logged(snakemake.log[0], "prediction"):
+with logged(snakemake.log[0], "prediction", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     i = snakemake.input
     sensors = {
@@ -19,17 +18,9 @@ with logged(snakemake.log[0], "prediction"):
     ds = predictions.curves(cfg, sensors, open_dataset(i.fit_alias))
     write_dataset(
         ds,
-        snakemake.output.data,
+        snakemake.output[0],
         stage="prediction",
         config_slice=cfg,
         model="sensitivity_model_strehl",
         title=f"model SR curves, {cfg['system']}",
-    )
-
-    figures.plot_prediction(
-        ds,
-        snakemake.output.figure,
-        f"{cfg['system']}: {cfg['diameter_m']:g} m, model (δ = {ds.attrs['delta']:.3f}, fit + alias from {cfg['fit_alias_from']})",
-        tuple(cfg["lgs_return_magnitudes"]),
-        note="PWFS LGS: " + figures.pwfs_lgs_model_note(sensors["pwfs_lgs"]["sensitivity"]),
     )

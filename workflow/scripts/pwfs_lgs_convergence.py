@@ -1,11 +1,10 @@
 """Rule `pwfs_lgs_convergence`: local vs diffractive reference pyramid model with the LGS."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.figures import plot_pwfs_convergence
-from lgswfs.pyramid_lgs import convergence_study, extrapolate_convergence
+from lgswfs.datasets import write_dataset
 from lgswfs.runtime import logged
+from lgswfs.stages.pwfs_lgs_convergence import convergence_study, extrapolate_convergence
 
-with logged(snakemake.log[0], "pwfs_lgs_convergence"):
+with logged(snakemake.log[0], "pwfs_lgs_convergence", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     ds = convergence_study(
         tuple(cfg["sizes_lambda_over_d"]),
@@ -18,11 +17,9 @@ with logged(snakemake.log[0], "pwfs_lgs_convergence"):
     ds = extrapolate_convergence(ds, cfg["target_lambda_over_pixel"])
     write_dataset(
         ds,
-        snakemake.output.data,
+        snakemake.output[0],
         stage="study",
         config_slice=cfg,
         model="pyramid_local_geometric_vs_diffractive_reference",
         title="fig_pwfs_lgs_model_convergence",
     )
-    direct = snakemake.input.get("direct")
-    plot_pwfs_convergence(ds, snakemake.output.figure, open_dataset(direct) if direct else None)

@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import pyramid
 
-with logged(snakemake.log[0], "pwfs_sensitivity"):
+with logged(snakemake.log[0], "pwfs_sensitivity", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     source = snakemake.wildcards.source
     correction = snakemake.input.get("correction")

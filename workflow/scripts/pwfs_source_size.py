@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import pwfs_source_size
 
-with logged(snakemake.log[0], "pwfs_source_size"):
+with logged(snakemake.log[0], "pwfs_source_size", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     transfer = None
     if snakemake.params.transfer is not None:

@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import shack_hartmann as sh
 
-with logged(snakemake.log[0], "sh_calibration"):
+with logged(snakemake.log[0], "sh_calibration", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     spots = open_dataset(snakemake.input.spots)
     ds = sh.calibration(cfg, spots, open_dataset(snakemake.input.modes))

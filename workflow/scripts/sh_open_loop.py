@@ -4,7 +4,7 @@ from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import sh_studies
 
-with logged(snakemake.log[0], "sh_open_loop"):
+with logged(snakemake.log[0], "sh_open_loop", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     ds = sh_studies.open_loop(
         open_dataset(snakemake.input.spots),

@@ -4,7 +4,7 @@ from lgswfs.datasets import dataset_config, open_dataset, write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import shack_hartmann as sh
 
-with logged(snakemake.log[0], "sh_sensitivity"):
+with logged(snakemake.log[0], "sh_sensitivity", threads=snakemake.threads):
     calib = open_dataset(snakemake.input.calibration)
     ds = sh.sensitivity(open_dataset(snakemake.input.spots), calib)
     write_dataset(

@@ -4,7 +4,7 @@ from lgswfs.datasets import write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import shack_hartmann as sh
 
-with logged(snakemake.log[0], "sh_spots"):
+with logged(snakemake.log[0], "sh_spots", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     source = snakemake.wildcards.source
     ds = sh.spots(cfg, source)

@@ -4,7 +4,7 @@ from lgswfs.datasets import write_dataset
 from lgswfs.runtime import logged
 from lgswfs.stages import appendix_a
 
-with logged(snakemake.log[0], "single_spot"):
+with logged(snakemake.log[0], "single_spot", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     name = snakemake.wildcards.single_spot
     common = {"n_photons": cfg["n_photons"], "n_draws": cfg["n_draws"], "seed": cfg["seed"]}

@@ -24,10 +24,10 @@ from ..centroiding import centroider, covariance_blocks, weighting
 from ..gls import gls_covariance
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
+from ..pyramid_design import local_model
 from ..sh_calibration import optical_gains
+from ..sh_design import sensor as sh_sensor
 from ..shack_hartmann import spot_model
-from . import pyramid as pyramid_stage
-from . import shack_hartmann as sh_stage
 
 
 def launch_angles(first_deg: float, n_lgs: int) -> np.ndarray:
@@ -57,12 +57,13 @@ def sh_covariances(cfg: Mapping[str, Any], lgs: LaserGuideStar) -> tuple[np.ndar
     ron, photon : numpy.ndarray
         (n_subapertures, 2, 2) for Σ_RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1.
     """
-    model = spot_model(sh_stage.sensor(cfg), lgs)
+    model = spot_model(sh_sensor(cfg), lgs)
     sh = model.sensor
     ref = model.images().astype(float)
     w = weighting(
         ref, cfg["weighting"]["kind"], sh.pixel_scale_arcsec, cfg["weighting"].get("fwhm_arcsec")
     )
+    w = w.astype(np.float32).astype(float)  # as the spots stage stores it for the first launcher
     cent = centroider(ref, w, sh.pixel_scale_arcsec)
     cent = cent.with_gains(optical_gains(model, cent))
     return covariance_blocks(cent), covariance_blocks(cent, ref)
@@ -72,11 +73,14 @@ def pyramid_covariances(
     cfg: Mapping[str, Any], lgs: LaserGuideStar
 ) -> tuple[np.ndarray, np.ndarray]:
     """Slopes covariance blocks of a pyramid design (local model) with a given LGS, arcsec²."""
-    return pyramid_stage.local_model(cfg, lgs).slope_covariances()
+    return local_model(cfg, lgs).slope_covariances()
 
 
 def combined_variances(
-    sensor: str, cfg: Mapping[str, Any], n_lgs: int
+    sensor: str,
+    cfg: Mapping[str, Any],
+    n_lgs: int,
+    first: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, np.ndarray | float]:
     """GLS-combined covariances of ``n_lgs`` launchers and the normalisation by a 1″ round spot.
 
@@ -88,20 +92,27 @@ def combined_variances(
         :func:`lgswfs.config.pyramid_slice`).
     n_lgs : int
         Launchers around the pupil.
+    first : (numpy.ndarray, numpy.ndarray), optional
+        The RON and photon covariance blocks (n_sub, 2, 2) of the configured launcher (the
+        first of the asterism), as the sensitivity stage stored them (the pipeline reads them);
+        computed here if None, like the other launchers and the round spot.
 
     Returns
     -------
     dict
         ``angles_deg`` (n_lgs,), ``single_ron``/``single_photon`` (n_lgs, n_sub, 2, 2),
         ``gls_ron``/``gls_photon`` (n_sub, 2, 2), ``round_ron``/``round_photon`` (the round spot's
-        mean x/y variance, arcsec²), and the normalised mean variances ``ratio_ron`` and
+        mean x/y variance, arcsec²), ``round_blocks_ron``/``round_blocks_photon`` (its
+        covariance blocks, n_sub × 2 × 2), and the normalised mean variances ``ratio_ron`` and
         ``ratio_photon`` (mean over subapertures and axes of GLS / round; paper Table 2).
     """
     covariances = {"shack_hartmann": sh_covariances, "pyramid": pyramid_covariances}[sensor]
     D = cfg["telescope_config"]["diameter_m"]
     angles = launch_angles(cfg["lgs"].get("launch", {}).get("position_angle_deg", -90.0), n_lgs)
-    ron, ph = [], []
-    for a in angles:
+    if first is None:
+        first = covariances(cfg, lgs_from_config(with_launch_angle(cfg["lgs"], angles[0]), D))
+    ron, ph = [np.asarray(first[0])], [np.asarray(first[1])]
+    for a in angles[1:]:
         r, p = covariances(cfg, lgs_from_config(with_launch_angle(cfg["lgs"], a), D))
         ron.append(r)
         ph.append(p)
@@ -118,21 +129,33 @@ def combined_variances(
         "gls_photon": g_ph,
         "round_ron": ref_ron,
         "round_photon": ref_ph,
+        "round_blocks_ron": r0,
+        "round_blocks_photon": p0,
         "ratio_ron": float(np.mean(np.diagonal(g_ron, axis1=1, axis2=2)) / ref_ron),
         "ratio_photon": float(np.mean(np.diagonal(g_ph, axis1=1, axis2=2)) / ref_ph),
     }
 
 
-def dataset(sensor: str, cfg: Mapping[str, Any], n_lgs: int) -> xr.Dataset:
-    """:func:`combined_variances` as a dataset, with the subaperture positions."""
-    r = combined_variances(sensor, cfg, n_lgs)
-    geom = (
-        sh_stage.sensor(cfg)
-        if sensor == "shack_hartmann"
-        else pyramid_stage.local_model(cfg).geometry
-    )
-    xs, ys = geom.subaperture_centres()
-    v = geom.valid()
+def dataset(
+    sensor: str, cfg: Mapping[str, Any], n_lgs: int, sensitivity: xr.Dataset | None = None
+) -> xr.Dataset:
+    """:func:`combined_variances` as a dataset, with the subaperture positions.
+
+    ``sensitivity`` is the design's LGS sensitivity dataset (the pipeline's): its covariance
+    blocks (``centroid_cov_*`` of the SH, ``slope_cov_*`` of the pyramid's local model) and
+    positions are those of the asterism's first launcher. None: computed.
+    """
+    if sensitivity is None:
+        r = combined_variances(sensor, cfg, n_lgs)
+        geom = sh_sensor(cfg) if sensor == "shack_hartmann" else local_model(cfg).geometry
+        v = geom.valid()
+        xs, ys = (c[v] for c in geom.subaperture_centres())
+    else:
+        what = "centroid" if sensor == "shack_hartmann" else "slope"
+        first = (sensitivity[f"{what}_cov_ron"].values, sensitivity[f"{what}_cov_photon"].values)
+        r = combined_variances(sensor, cfg, n_lgs, first)
+        where = "subaperture" if sensor == "shack_hartmann" else "pixel"
+        xs, ys = (sensitivity[f"{where}_{ax}"].values for ax in "xy")
     dims4 = ("lgs", "subaperture", "axis", "axis2")
     dims3 = ("subaperture", "axis", "axis2")
     unit = "arcsec2"
@@ -159,6 +182,16 @@ def dataset(sensor: str, cfg: Mapping[str, Any], n_lgs: int) -> xr.Dataset:
             dims3,
             r["gls_photon"],
             {"units": unit, "long_name": f"GLS-combined {what} covariance {ph_note}"},
+        ),
+        "round_cov_ron": (
+            dims3,
+            r["round_blocks_ron"],
+            {"units": unit, "long_name": f"{what} covariance of the round 1″ spot {ron_note}"},
+        ),
+        "round_cov_photon": (
+            dims3,
+            r["round_blocks_photon"],
+            {"units": unit, "long_name": f"{what} covariance of the round 1″ spot {ph_note}"},
         ),
     }
     for noise in ("ron", "photon"):
@@ -187,17 +220,17 @@ def dataset(sensor: str, cfg: Mapping[str, Any], n_lgs: int) -> xr.Dataset:
             ),
             "subaperture": (
                 "subaperture",
-                np.arange(int(v.sum()), dtype=np.int32),
+                np.arange(xs.size, dtype=np.int32),
                 {"units": "1", "long_name": "valid subaperture (pupil pixel for the pyramid)"},
             ),
             "subaperture_x": (
                 "subaperture",
-                xs[v],
+                xs,
                 {"units": "m", "long_name": "subaperture centre x"},
             ),
             "subaperture_y": (
                 "subaperture",
-                ys[v],
+                ys,
                 {"units": "m", "long_name": "subaperture centre y"},
             ),
             "axis": (

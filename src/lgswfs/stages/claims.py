@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ..performance import limiting_magnitude
+from ..photometry import photons
 from . import asterism
-from .closed_loop import photons
-from .predictions import limiting_magnitude
 
 INF = float("inf")
 FAMILY_SENSOR = {"sh": "shack_hartmann", "pwfs": "pyramid"}
@@ -418,7 +418,11 @@ def _claims() -> list[Claim]:
         "1.8e5",
         (1.75e5, 1.85e5, "quoted plainly: ± half a unit of the last digit (0.05e5)"),
         "photon",
-        lambda i: (float(photons(i.cfg, [10.0], 16.0)[0]), 0.0, "zero point × area × 1 ms"),
+        lambda i: (
+            float(photons(i.cfg["photometry"], [10.0], 16.0)[0]),
+            0.0,
+            "zero point × area × 1 ms",
+        ),
     )
 
     # §2.3 sensitivities

@@ -25,7 +25,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 import xarray as xr
 
 from ..closed_loop import (
@@ -45,20 +44,29 @@ from ..control import (
     noise_propagation_factor,
 )
 from ..datasets import inherited_attrs
+from ..kl_basis import ModalBasis
+from ..performance import (
+    controlled_modes,
+    noise_variances,
+)
 from ..phase_screens import phase_screens
-from ..photometry import collecting_area, photons_per_frame
+from ..photometry import photons
 from ..pupil import PupilGrid
-from ..sensitivity import block_diagonal, least_squares_variances
+from ..pyramid_design import diffractive_model, exact_lgs_sensor, local_model
+from ..sh_design import model_of
 from ..turbulence import r0_at_wavelength
-from . import modes as modes_stage
-from . import pyramid as pyramid_stage
-from . import shack_hartmann as sh_stage
+from .common import (
+    CASES,
+    centroider_from,
+    centroider_from_calibration,
+    loop_matrix,
+    noise_sums,
+    source_of,
+)
 
 log = logging.getLogger(__name__)
 
-CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 MODEL = "end_to_end_static_screen_integrator"
-FIRST_LGS_MODE = LGS_NOISELESS_MODES  # zero-based: tip, tilt, focus go to the noiseless loop
 NAMING_ATTRS = {
     "sensor_model": "frame model of the loop's sensor",
     "estimator": "estimator the loop applies to each frame",
@@ -74,32 +82,9 @@ def _stream(*parts: Any) -> list[int]:
     return [int.from_bytes(h[i : i + 4], "little") for i in range(0, 16, 4)]
 
 
-def input_paths(cfg: Mapping[str, Any], system: str, case: str) -> dict[str, str]:
-    """Datasets a case of a system reads, relative to the working directory: ``modes`` and the
-    SH ``spots`` (the weighting masks and reference images of its WCoG) + ``calibration`` +
-    ``sensitivity``, or the pyramid ``sensitivity`` (the full config)."""
-    names = cfg["closed_loop"]["systems"][system]
-    sh, pw = names["shack_hartmann"], names["pyramid"]
-    paths = {"modes": f"results/modes/{cfg['pyramid'][pw]['telescope']}.nc"}
-    if case == "sh_lgs":
-        paths["spots"] = f"results/spots/sh_{sh}_lgs.nc"
-        paths["calibration"] = f"results/calibration/sh_{sh}_lgs.nc"
-        paths["sensitivity"] = f"results/sensitivity/sh_{sh}_lgs.nc"
-    else:
-        paths["sensitivity"] = f"results/sensitivity/pwfs_{pw}_{source_of(case)}.nc"
-    return paths
-
-
-def source_of(case: str) -> str:
-    """Guide star of a case: ``lgs`` or ``ngs``."""
-    if case not in CASES:
-        raise ValueError(f"unknown case {case!r}: one of {CASES}")
-    return case.rsplit("_", 1)[1]
-
-
 def science_grid(modes_ds: xr.Dataset, samples: int) -> PupilGrid:
     """The science grid of a telescope: ``samples`` phase samples per subaperture."""
-    return modes_stage.pupil_grid(modes_ds, samples)
+    return ModalBasis.from_dataset(modes_ds).pupil_grid(samples)
 
 
 def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarray:
@@ -111,34 +96,6 @@ def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarra
     rng = np.random.default_rng(_stream(cfg["seed"], "screen", cfg["system"], index))
     phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], 1, rng)[0]
     return phi * grid.mask()
-
-
-def photons(cfg: Mapping[str, Any], magnitudes: Sequence[float], diameter: float) -> np.ndarray:
-    """Photons per frame on the pupil."""
-    ph = cfg["photometry"]
-    return photons_per_frame(
-        np.asarray(magnitudes, dtype=float),
-        collecting_area(diameter),
-        ph["frame_rate_hz"],
-        ph["zero_point_photons_per_s_per_m2"],
-        ph["throughput"],
-    )
-
-
-def controlled_modes(case: str, n_modes: int) -> np.ndarray:
-    """Modes the WFS reconstructor controls: all for the NGS, all but tip/tilt/focus for the LGS."""
-    first = FIRST_LGS_MODE if source_of(case) == "lgs" else 0
-    return np.arange(first, n_modes)
-
-
-def loop_matrix(ds: xr.Dataset) -> np.ndarray:
-    """The interaction matrix a loop sensing with the dataset's own frame model calibrates with:
-    the stored one, or for a corrected local pyramid model (``correction_factor``) the local
-    model's own, D / c (its loop senses local-model frames: a consistency check)."""
-    D = ds["interaction_matrix"].values
-    if "correction_factor" in ds:
-        return D / ds["correction_factor"].values[None, :]
-    return D
 
 
 def sensor_and_matrix(
@@ -171,11 +128,11 @@ def sensor_and_matrix(
     """
     if case == "sh_lgs":
         calib, spots = sensor_ds["calibration"], sensor_ds["spots"]
-        model = sh_stage.model_of(cfg["shack_hartmann"], "lgs")
-        cent = sh_stage.centroider_from_calibration(calib)
+        model = model_of(cfg["shack_hartmann"], "lgs")
+        cent = centroider_from_calibration(calib)
         weights = spots["weight"].values.astype(np.float64)
         reference = spots["reference_image"].values.astype(np.float64)
-        own = sh_stage.centroider_from(spots).reference_centroid
+        own = centroider_from(spots).reference_centroid
         if not np.allclose(own, cent.reference_centroid, rtol=0, atol=1e-9):
             raise ValueError(
                 "the SH calibration was not made from these spots (reference centroids differ)"
@@ -189,16 +146,16 @@ def sensor_and_matrix(
         return sensor, calib["interaction_matrix"].values
     ds = sensor_ds["sensitivity"]
     if case == "pwfs_lgs" and ds.attrs.get("lgs_model") == "diffractive":
-        exact = pyramid_stage.exact_lgs_sensor(
+        exact = exact_lgs_sensor(
             cfg["pyramid"], int(ds.attrs["exact_pupil_samples"]), workers=threads
         )
         sensor = ExactLGSPyramidSensor(exact, cfg["science_samples"])
         i0 = exact.i0.reshape(4, -1)
     elif case == "pwfs_lgs":
-        sensor = LocalPyramidSensor(pyramid_stage.local_model(cfg["pyramid"]))
+        sensor = LocalPyramidSensor(local_model(cfg["pyramid"]))
         i0 = sensor.model.reference()
     else:
-        sensor = DiffractivePyramidSensor(pyramid_stage.diffractive_model(cfg["pyramid"]))
+        sensor = DiffractivePyramidSensor(diffractive_model(cfg["pyramid"]))
         i0 = sensor.model.i0.reshape(4, -1)
     stored = ds["reference_intensity"].values
     if stored.shape != i0.shape or not np.allclose(stored, i0, rtol=1e-4, atol=1e-7):
@@ -260,9 +217,9 @@ def build_loop(
     mask = grid.mask()
     sensor, D = sensor_and_matrix(case, cfg, sensor_ds, threads=threads)
     n_modes = D.shape[1]
-    ctrl = controlled_modes(case, n_modes)
+    ctrl = controlled_modes(source_of(case), n_modes)
     R = np.linalg.pinv(D[:, ctrl])
-    F = modes_stage.mirror(modes_ds).influence_matrix(grid.coordinates, mask).tocsr()
+    F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
 
     def mirror_phase(u: np.ndarray) -> np.ndarray:
@@ -280,7 +237,7 @@ def build_loop(
     noiseless = None
     maps = None
     if source_of(case) == "lgs":
-        noiseless = np.arange(FIRST_LGS_MODE)
+        noiseless = np.arange(LGS_NOISELESS_MODES)
         maps = np.asarray(F @ m2c[:, noiseless])
     lp = cfg["loop"]
     controller = Integrator(lp["gain"], lp["delay_frames"])
@@ -380,7 +337,7 @@ def run(
     """One E2E loop of a case at one magnitude (None: noiseless)."""
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, threads=threads)
     D_m = float(modes_ds.attrs["diameter_m"])
-    n_ph = None if magnitude is None else float(photons(cfg, [magnitude], D_m)[0])
+    n_ph = None if magnitude is None else float(photons(cfg["photometry"], [magnitude], D_m)[0])
     ron = cfg["ron_electrons"]
     rng = np.random.default_rng(_stream(cfg["seed"], "noise", cfg["system"], case, magnitude))
     cv = convergence(cfg)
@@ -502,54 +459,6 @@ def fit_alias(
             **sensor_attrs(loop.sensor),
         },
     )
-
-
-def modal_noise_sums(D: np.ndarray, covariances: Sequence[sp.spmatrix]) -> tuple[float, ...]:
-    """Σ_i (D⁺ C D⁺ᵀ)_ii for each covariance C: the summed modal noise of the reconstructor D⁺."""
-    return tuple(float(v.sum()) for v in least_squares_variances(D, list(covariances)))
-
-
-def block_noise_sums(
-    D: np.ndarray, ron_blocks: np.ndarray, photon_blocks: np.ndarray, case: str = "sh_lgs"
-) -> tuple[float, float]:
-    """V_RON, V_γ of D⁺ on the case's controlled modes for 2 × 2 slope covariance blocks."""
-    ctrl = controlled_modes(case, D.shape[1])
-    return modal_noise_sums(D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)])
-
-
-def noise_sums(
-    case: str, sensor_ds: Mapping[str, xr.Dataset], loop: bool = False
-) -> tuple[float, float, float]:
-    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of D⁺ for
-    RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1, and the share of the pupil's
-    photons its measurement pixels receive (1 for the SH, whose images are I/N_ph of the pupil).
-
-    ``loop``: the D of the E2E loop's own sensor (:func:`loop_matrix`) instead of the
-    sensitivity's (they differ for a corrected local pyramid model, whose loop senses with the
-    local model itself).
-    """
-    if case == "sh_lgs":
-        s = sensor_ds["sensitivity"]
-        D = sensor_ds["calibration"]["interaction_matrix"].values
-        return (
-            *block_noise_sums(D, s["centroid_cov_ron"].values, s["centroid_cov_photon"].values),
-            1.0,
-        )
-    s = sensor_ds["sensitivity"]
-    D = loop_matrix(s) if loop else s["interaction_matrix"].values
-    i0 = s["reference_intensity"].values.ravel()
-    ctrl = controlled_modes(case, D.shape[1])
-    covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
-    return (*modal_noise_sums(D[:, ctrl], covs), float(s.attrs["photon_fraction"]))
-
-
-def noise_variances(
-    sums: tuple[float, float, float], n_photons: np.ndarray, ron: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """σ²_RON = V_RON σ²/N², σ²_γ = V_γ/N per frame, rad², with N = N_ph × photon fraction."""
-    v_ron, v_ph, fraction = sums
-    n = np.asarray(n_photons, dtype=float) * fraction
-    return v_ron * ron**2 / n**2, v_ph / n
 
 
 def noise_model(
@@ -740,7 +649,7 @@ def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
     grid = science_grid(modes_ds, cfg["science_samples"])
     mask = grid.mask()
     n_modes = modes_ds.sizes["mode"]
-    F = modes_stage.mirror(modes_ds).influence_matrix(grid.coordinates, mask).tocsr()
+    F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
     n_px = F.shape[0]
     mean_map = m2c.T @ np.asarray(F.sum(axis=0)).ravel() / n_px  # pupil mean of each mode map

@@ -6,33 +6,26 @@ LTAO system's telescope (40 m in the paper's configuration):
 - ``scao_pwfs_minus_sh``: a single pyramid against a single SH, both with the LGS (paper: ≈ +1);
 - ``ltao_sh_minus_pwfs``: 6 SH against 6 pyramids combined by GLS (paper: +0.3).
 
-A *variant* replaces one input of the pipeline's configuration: the sodium profile
-(``lgs.sodium_profile``, both sensors) or the FWHM of the Gaussian the SH weighting is convolved
-with (``shack_hartmann.<ltao design>.weighting.fwhm_arcsec``, the SH only). :func:`run` then
-chains the same stage functions the rules call — SH spots → calibration → sensitivity, pyramid
-sensitivity, prediction curves, both asterisms, LTAO curves — on the changed configuration, in
-memory. A weighting variant leaves the pyramid unchanged, so it reads the pipeline's pyramid
-datasets instead of recomputing them. The baseline is the pipeline's own fig_CL_40m and
-fig_CL_LTAO datasets.
+A *variant* is a named override of the configuration (:func:`lgswfs.config.variant_overrides`):
+the ``conclusions_study`` section makes one per sodium profile (``lgs.sodium_profile``, both
+sensors) and per FWHM of the Gaussian the SH weighting is convolved with
+(``shack_hartmann.<ltao design>.weighting.fwhm_arcsec``, the SH only); the ``variants`` section
+adds any other. The pipeline's own rules compute each variant's datasets under
+``results/variants/<name>/`` — only the stages the override changes and those downstream of them;
+the others are the baseline's — and this stage only reads the variants' LTAO and
+tab_SignalVariances datasets. The baseline is the pipeline's own fig_CL_40m and fig_CL_LTAO
+datasets.
 """
 
 from __future__ import annotations
 
-import copy
-import logging
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from ..config import ConfigError, ltao_slice, prediction_slice, shack_hartmann_slice
 from ..lgs import profile_extent_km, sodium_density
-from . import asterism, ltao, predictions
-from . import pyramid as pyramid_stage
-from . import shack_hartmann as sh_stage
-
-log = logging.getLogger(__name__)
 
 SYSTEMS = (
     "sh_single",
@@ -55,121 +48,62 @@ CONCLUSIONS = {
 """Conclusion → (minuend system, subtrahend system, paper value in mag, label)."""
 
 
-def variants(study: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Variant name → the change it makes, from the ``conclusions_study`` config section.
-
-    Sodium profiles become ``na_<name>``, weighting widths ``w<fwhm>`` (e.g. ``w0.25``).
-    """
-    out: dict[str, dict[str, Any]] = {}
-    for name, profile in study.get("sodium_profiles", {}).items():
-        out[f"na_{name}"] = {"sodium_profile": dict(profile)}
-    for w in study.get("weighting_fwhm_arcsec", []):
-        out[f"w{float(w):g}"] = {"weighting_fwhm_arcsec": float(w)}
-    return out
-
-
-def variant_config(config: Mapping[str, Any], change: Mapping[str, Any]) -> dict:
-    """A deep copy of the full configuration with one variant's change applied.
-
-    Raises
-    ------
-    ConfigError
-        If a weighting width is asked for an SH design whose weighting has no Gaussian.
-    """
-    cfg = copy.deepcopy(dict(config))
-    if "sodium_profile" in change:
-        cfg["lgs"]["sodium_profile"] = dict(change["sodium_profile"])
-    if "weighting_fwhm_arcsec" in change:
-        design = cfg["ltao"]["shack_hartmann"]
-        weighting = cfg["shack_hartmann"][design]["weighting"]
-        if weighting.get("kind") != "image_gaussian":
-            raise ConfigError(
-                "conclusions_study.weighting_fwhm_arcsec",
-                f"shack_hartmann.{design}.weighting is '{weighting.get('kind')}'; "
-                "a width can only be varied for kind image_gaussian",
-            )
-        weighting["fwhm_arcsec"] = float(change["weighting_fwhm_arcsec"])
-    return cfg
+def variant_kind(override: Mapping[str, Any]) -> str:
+    """What an override changes: ``sodium_profile`` (``lgs.sodium_profile`` only), ``weighting``
+    (the FWHM of one SH design's weighting Gaussian only) or ``override`` (anything else)."""
+    if set(override) == {"lgs"} and set(override["lgs"]) == {"sodium_profile"}:
+        return "sodium_profile"
+    sh = override.get("shack_hartmann", {})
+    if (
+        set(override) == {"shack_hartmann"}
+        and len(sh) == 1
+        and list(next(iter(sh.values()))) == ["weighting"]
+        and list(next(iter(sh.values()))["weighting"]) == ["fwhm_arcsec"]
+    ):
+        return "weighting"
+    return "override"
 
 
-def variant_slice(config: Mapping[str, Any], name: str) -> dict:
-    """The config slice of one variant job: the change, and the LTAO, prediction and SH slices
-    of the changed configuration."""
-    change = variants(config["conclusions_study"])[name]
-    cfg = variant_config(config, change)
-    lt = cfg["ltao"]
-    return {
-        "variant": name,
-        "change": change,
-        "ltao": ltao_slice(cfg),
-        "prediction": prediction_slice(cfg, lt["prediction"]),
-        "shack_hartmann": shack_hartmann_slice(cfg, lt["shack_hartmann"]),
-    }
+def weighting_fwhm(override: Mapping[str, Any]) -> float:
+    """The SH weighting FWHM (arcsec) a ``weighting`` override sets; NaN for other kinds."""
+    if variant_kind(override) != "weighting":
+        return float("nan")
+    return float(next(iter(override["shack_hartmann"].values()))["weighting"]["fwhm_arcsec"])
 
 
-def run(
-    cfg: Mapping[str, Any],
-    modes_ds: xr.Dataset,
-    fit_alias_ds: xr.Dataset,
-    pyramid: tuple[xr.Dataset, xr.Dataset] | None = None,
-    correction_ds: xr.Dataset | None = None,
+def describe(override: Mapping[str, Any]) -> str:
+    """One line saying what an override changes."""
+    kind = variant_kind(override)
+    if kind == "weighting":
+        return f"SH weighting = noiseless image ⊗ {weighting_fwhm(override):g}″ Gaussian"
+    if kind == "sodium_profile":
+        p = override["lgs"]["sodium_profile"]
+        return "sodium profile " + ", ".join(f"{k}={v}" for k, v in p.items() if k != "n_altitudes")
+
+    def flat(m: Mapping[str, Any], prefix: str = "") -> list[str]:
+        out = []
+        for k, v in m.items():
+            if isinstance(v, Mapping) and "kind" not in v:
+                out += flat(v, f"{prefix}{k}.")
+            else:
+                out.append(f"{prefix}{k}={v}")
+        return out
+
+    return ", ".join(flat(override))
+
+
+def variant(
+    name: str, override: Mapping[str, Any], ltao_ds: xr.Dataset, table: xr.Dataset
 ) -> xr.Dataset:
-    """Limiting magnitudes of the fig_CL_LTAO systems for one variant.
-
-    Parameters
-    ----------
-    cfg : mapping
-        :func:`variant_slice`.
-    modes_ds : xarray.Dataset
-        The telescope's modal basis.
-    fit_alias_ds : xarray.Dataset
-        The ``fit_alias`` dataset the prediction uses.
-    pyramid : (xarray.Dataset, xarray.Dataset), optional
-        The pyramid's LGS sensitivity and asterism datasets, when the variant does not change
-        them (a weighting variant); computed otherwise.
-    correction_ds : xarray.Dataset, optional
-        The ``pwfs_source_size`` study, for a pyramid computed with the corrected local model:
-        its correction was measured with the baseline's sodium profile (the local model's error
-        is set by the beam's coherence, nearly the same for a 1″ round spot and the elongated
-        LGS: 15.8 % and 14.4 % at 8 m), and is applied to the variant's local model as it is.
-    """
-    sh_cfg, lt = cfg["shack_hartmann"], cfg["ltao"]
-    n_lgs = lt["n_lgs"]
-    log.info("variant %s: %s", cfg["variant"], cfg["change"])
-    log.info("SH spots, calibration, sensitivity")
-    spots = sh_stage.spots(sh_cfg, "lgs")
-    calib = sh_stage.calibration(sh_cfg, spots, modes_ds)
-    sens = sh_stage.sensitivity(spots, calib)
-    if pyramid is None:
-        log.info("pyramid LGS sensitivity and asterism")
-        pw_sens = pyramid_stage.sensitivity(
-            lt["pyramid"], modes_ds, "lgs", correction_ds=correction_ds
-        )
-        pw_ast = asterism.dataset("pyramid", lt["pyramid"], n_lgs)
-    else:
-        pw_sens, pw_ast = pyramid
-    log.info("single-sensor prediction")
-    pred = predictions.curves(
-        cfg["prediction"],
-        {
-            "sh_lgs": {"calibration": calib, "sensitivity": sens},
-            "pwfs_lgs": {"sensitivity": pw_sens},
-        },
-        fit_alias_ds,
-    )
-    log.info("SH asterism and LTAO curves")
-    sh_ast = asterism.dataset("shack_hartmann", sh_cfg, n_lgs)
-    sums = ltao.systems(lt, pred, calib, pw_sens, sh_ast, pw_ast)
-    lt_ds = ltao.curves(lt, sums, float(fit_alias_ds["fit_alias"]))
-    table = asterism.signal_variances_table([sh_ast, pw_ast])
-    change = cfg["change"]
+    """One variant's limiting magnitudes, noise sums and tab_SignalVariances, from the LTAO and
+    tab_SignalVariances datasets the pipeline computed for it (``results/variants/<name>/``)."""
     return _variant_dataset(
-        lt_ds,
+        ltao_ds,
         table,
-        variant=cfg["variant"],
-        variant_kind="weighting" if "weighting_fwhm_arcsec" in change else "sodium_profile",
-        weighting_fwhm_arcsec=float(change.get("weighting_fwhm_arcsec", np.nan)),
-        change=_describe(change),
+        variant=name,
+        variant_kind=variant_kind(override),
+        weighting_fwhm_arcsec=weighting_fwhm(override),
+        change=describe(override),
     )
 
 
@@ -213,13 +147,6 @@ def _variant_dataset(lt_ds: xr.Dataset, table: xr.Dataset, **attrs: Any) -> xr.D
     )
 
 
-def _describe(change: Mapping[str, Any]) -> str:
-    if "weighting_fwhm_arcsec" in change:
-        return f"SH weighting = noiseless image ⊗ {change['weighting_fwhm_arcsec']:g}″ Gaussian"
-    p = change["sodium_profile"]
-    return "sodium profile " + ", ".join(f"{k}={v}" for k, v in p.items() if k != "n_altitudes")
-
-
 def study(
     baseline_prediction: xr.Dataset,
     baseline_ltao: xr.Dataset,
@@ -235,7 +162,7 @@ def study(
     baseline_prediction, baseline_ltao, baseline_table : xarray.Dataset
         The prediction (fig_CL_40m), LTAO (fig_CL_LTAO) and tab_SignalVariances datasets.
     runs : mapping
-        Variant name → :func:`run` dataset.
+        Variant name → :func:`variant` dataset.
     baseline_label : str
         What the baseline is (its sodium profile and weighting).
     baseline_fwhm : float or None

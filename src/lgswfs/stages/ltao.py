@@ -27,11 +27,9 @@ import numpy as np
 import xarray as xr
 
 from ..control import noise_propagation_factor
-from ..lgs import from_config as lgs_from_config
-from . import asterism
-from . import pyramid as pyramid_stage
-from .closed_loop import block_noise_sums, photons
-from .predictions import limiting_magnitude
+from ..performance import block_noise_sums, limiting_magnitude
+from ..photometry import photons
+from ..pyramid_local import slopes_matrix
 
 
 def systems(
@@ -49,10 +47,9 @@ def systems(
         for c in ("sh_lgs", "pwfs_lgs")
     }
     D_sh = sh_calibration["interaction_matrix"].values
-    lp = pyramid_stage.local_model(cfg["pyramid"])
-    D_pw = np.asarray(lp.slopes_operator() @ pw_sensitivity["interaction_matrix"].values)
-    round_lgs = asterism.round_spot(lgs_from_config(cfg["pyramid"]["lgs"], cfg["diameter_m"]))
-    r_ron, r_ph = asterism.pyramid_covariances(cfg["pyramid"], round_lgs)
+    S = slopes_matrix(pw_sensitivity["slopes_coefficient"].values)
+    D_pw = np.asarray(S @ pw_sensitivity["interaction_matrix"].values)
+    r_ron, r_ph = pw_asterism["round_cov_ron"].values, pw_asterism["round_cov_photon"].values
     n = pw_asterism.sizes["lgs"]
     fraction = single["pwfs_lgs"][2]  # the slopes are formed from the same pixels
 
@@ -82,7 +79,7 @@ def curves(
     """SR curves of the systems at the configured RON (and the sub-electron pyramid), limiting
     magnitudes, and the limiting magnitudes of the LTAO systems against RON."""
     mags = np.asarray(cfg["magnitudes"], dtype=float)
-    n_ph = photons(cfg, mags, cfg["diameter_m"])
+    n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     thr = cfg["limiting_fraction"] * np.exp(-fit_alias)

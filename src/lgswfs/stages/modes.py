@@ -16,7 +16,8 @@ import numpy as np
 import xarray as xr
 
 from ..deformable_mirror import DeformableMirror
-from ..kl_basis import evaluate_modes, kl_basis
+from ..kl_basis import ModalBasis
+from ..kl_basis import from_config as basis_from_config
 from ..pupil import PupilGrid
 from ..turbulence import r0_at_wavelength
 
@@ -46,32 +47,22 @@ def compute(
     xarray.Dataset
         Dimensions ``y``, ``x`` (pupil grid), ``actuator``, ``mode``.
     """
-    dm = DeformableMirror(
-        cfg["diameter_m"],
-        cfg["n_subapertures"],
-        cfg["mechanical_coupling"],
-        cfg["valid_actuator_margin"],
-    )
-    grid = PupilGrid(
-        cfg["diameter_m"],
-        cfg["n_subapertures"] * cfg["pixels_per_subaperture"],
-        cfg["central_obstruction"],
-    )
     atm = cfg["atmosphere"]
     wl = cfg["wavelength_sensing_m"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
     log.info(
-        "telescope %s: D = %.1f m, %d×%d DM, %d valid actuators, %d modes, r0(%.0f nm) = %.3f m",
+        "telescope %s: D = %.1f m, %d×%d subapertures, %d modes, r0(%.0f nm) = %.3f m",
         cfg.get("telescope", "?"),
-        dm.diameter,
-        dm.n_actuators_across,
-        dm.n_actuators_across,
-        dm.n_valid,
+        cfg["diameter_m"],
+        cfg["n_subapertures"],
+        cfg["n_subapertures"],
         cfg["n_modes"],
         wl * 1e9,
         r0,
     )
-    basis = kl_basis(dm, grid, r0, atm["L0_m"], cfg["n_modes"], workers=workers, progress=progress)
+    basis = basis_from_config(cfg, workers=workers, progress=progress)
+    dm, grid = basis.mirror, basis.pupil_grid()
+    log.info("%d valid actuators", dm.n_valid)
 
     xa, ya = dm.actuator_positions()
     ia, ja = dm.lattice_indices()
@@ -162,23 +153,12 @@ def compute(
 
 def mirror(ds: xr.Dataset) -> DeformableMirror:
     """The :class:`DeformableMirror` a modes dataset was computed for."""
-    a = ds.attrs
-    return DeformableMirror(
-        float(a["diameter_m"]),
-        int(a["n_subapertures"]),
-        float(a["mechanical_coupling"]),
-        float(a["valid_actuator_margin"]),
-        float(a["influence_threshold"]),
-    )
+    return ModalBasis.from_dataset(ds).mirror
 
 
 def pupil_grid(ds: xr.Dataset, pixels_per_subaperture: int | None = None) -> PupilGrid:
     """A pupil grid for the dataset's telescope (by default the one the basis is orthonormal on)."""
-    a = ds.attrs
-    p = int(pixels_per_subaperture or a["pixels_per_subaperture"])
-    return PupilGrid(
-        float(a["diameter_m"]), int(a["n_subapertures"]) * p, float(a["central_obstruction"])
-    )
+    return ModalBasis.from_dataset(ds).pupil_grid(pixels_per_subaperture)
 
 
 def mode_maps(
@@ -187,9 +167,7 @@ def mode_maps(
     pixels_per_subaperture: int | None = None,
 ) -> np.ndarray:
     """Phase maps of selected modes, rad, shape (n_selected, n, n), indexed [mode, y, x]."""
-    return evaluate_modes(
-        ds["m2c"].values, mirror(ds), pupil_grid(ds, pixels_per_subaperture), modes
-    )
+    return ModalBasis.from_dataset(ds).maps(modes, pixels_per_subaperture)
 
 
 def plot(ds: xr.Dataset, path: str, telescope: str = "") -> None:

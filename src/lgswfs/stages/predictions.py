@@ -22,23 +22,9 @@ import numpy as np
 import xarray as xr
 
 from ..control import noise_propagation_factor
-from .closed_loop import CASES, noise_sums, noise_variances, photons
-
-
-def limiting_magnitude(magnitudes: np.ndarray, strehl: np.ndarray, threshold: float) -> float:
-    """First magnitude where ``strehl`` (decreasing with magnitude) falls to ``threshold``,
-    by linear interpolation of log SR; NaN if it does not within the range."""
-    m = np.asarray(magnitudes, dtype=float)
-    s = np.asarray(strehl, dtype=float)
-    below = np.flatnonzero(s <= threshold)
-    if below.size == 0:
-        return float("nan")
-    k = int(below[0])
-    if k == 0:
-        return float(m[0])
-    y0, y1 = np.log(s[k - 1]), np.log(max(s[k], 1e-300))
-    t = (np.log(threshold) - y0) / (y1 - y0)
-    return float(m[k - 1] + t * (m[k] - m[k - 1]))
+from ..performance import limiting_magnitude, noise_variances
+from ..photometry import photons
+from .common import CASES, noise_sums
 
 
 def curves(
@@ -59,7 +45,7 @@ def curves(
         A ``fit_alias`` dataset.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
-    n_ph = photons(cfg, mags, cfg["diameter_m"])
+    n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     fa = float(fit_alias_ds["fit_alias"])

@@ -35,6 +35,7 @@ import numpy as np
 import xarray as xr
 
 from ..control import LGS_NOISELESS_MODES
+from ..kl_basis import ModalBasis
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
 from ..pyramid import Pyramid, mode_phases, pyramid_model
@@ -45,7 +46,7 @@ from ..pyramid_convolutional import (
     source_from_image,
 )
 from ..pyramid_correction import fit_correction
-from .pyramid import (
+from ..pyramid_design import (
     ExactLGSResponse,
     exact_lgs_response,
     local_response,
@@ -203,13 +204,14 @@ def compute(
     st = cfg["study"]
     fwhms = np.asarray(st["fwhm_arcsec"], dtype=float)
     n_modes = modes_ds.sizes["mode"]
+    basis = ModalBasis.from_dataset(modes_ds)
     first = LGS_NOISELESS_MODES
     check = np.unique(np.linspace(first, n_modes - 1, st["convergence_modes"]).round().astype(int))
     srcs = sources(cfg)
     models = MODELS + (("local_corrected",) if transfer is not None else ())
     if ngs_sensitivity is not None:
         models += ("convolutional",)
-    freq = mode_frequencies(cfg, modes_ds)
+    freq = mode_frequencies(cfg, basis)
     n_src = len(srcs)
     s_ron = np.full((len(models), n_src, n_modes), np.nan)
     s_gam = np.full_like(s_ron, np.nan)
@@ -222,11 +224,12 @@ def compute(
     corrections = []
     if transfer is not None:
         t_cfg, t_modes = transfer
-        t_freq = mode_frequencies(t_cfg, t_modes)
+        t_basis = ModalBasis.from_dataset(t_modes)
+        t_freq = mode_frequencies(t_cfg, t_basis)
         t_srcs = sources(t_cfg)
         for (label, _), (_, src) in zip(srcs, t_srcs, strict=True):
-            ex = exact_lgs_response(t_cfg, t_modes, src, workers=workers, progress=progress)
-            D_loc, I0_loc = local_response(t_cfg, t_modes, src)
+            ex = exact_lgs_response(t_cfg, t_basis, src, workers=workers, progress=progress)
+            D_loc, I0_loc = local_response(t_cfg, t_basis, src)
             ratio = correction_ratio(sensitivities_of(ex.D, ex.I0), sensitivities_of(D_loc, I0_loc))
             corrections.append(fit_correction(t_freq[first:], ratio[first:]))
             log.info("%s: correction measured on %s", label, t_cfg["design"])
@@ -234,8 +237,8 @@ def compute(
         if label == "configured LGS" and lgs_sensitivity is not None:
             exact = stored_response(lgs_sensitivity)
         else:
-            exact = exact_lgs_response(cfg, modes_ds, src, workers=workers, progress=progress)
-        D_loc, I0_loc = local_response(cfg, modes_ds, src)
+            exact = exact_lgs_response(cfg, basis, src, workers=workers, progress=progress)
+        D_loc, I0_loc = local_response(cfg, basis, src)
         s_ron[0, j], s_gam[0, j] = sensitivities_of(exact.D, exact.I0)
         s_ron[1, j], s_gam[1, j] = sensitivities_of(D_loc, I0_loc)
         mats = [(exact.D, exact.I0), (D_loc, I0_loc)]
@@ -259,7 +262,7 @@ def compute(
         ps_fine = int(np.ceil(exact.pupil_samples * st["convergence_factor"]))
         fine = exact_lgs_response(
             cfg,
-            modes_ds,
+            basis,
             src,
             modes=check,
             pupil_samples=ps_fine,

@@ -15,30 +15,24 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..lgs import LaserGuideStar
-from ..lgs import from_config as lgs_from_config
-from ..pyramid import Pyramid, PyramidModel, mode_phases, pyramid_model
-from ..pyramid_correction import fit_correction, spatial_frequency
-from ..pyramid_extended import (
-    ExtendedSourcePyramid,
-    choose_method,
-    point_sum_pyramid,
-    required_pupil_samples,
+from ..kl_basis import ModalBasis
+from ..pyramid import mode_phases
+from ..pyramid_correction import fit_correction
+from ..pyramid_design import (
+    MODES_PER_CHUNK,
+    diffractive_model,
+    exact_lgs_response,
+    local_model,
+    local_response,
+    mode_frequencies,
+    sensitivities_of,
 )
-from ..pyramid_local import LocalPyramid, local_pyramid
-from ..sensitivity import least_squares_variances
-from . import modes as modes_stage
-
-MODES_PER_CHUNK = 100
-EXACT_MODES_PER_CHUNK = 25
 
 log = logging.getLogger(__name__)
 
@@ -67,16 +61,17 @@ def sensitivity(
     GLS stage combines, and the measured error of its model (attributes ``lgs_model_error_*``).
     """
     if source == "ngs":
-        return _ngs_sensitivity(cfg, modes_ds)
+        return _ngs_sensitivity(cfg, modes_ds, workers)
     if source != "lgs":
         raise ValueError(f"source must be 'lgs' or 'ngs', got {source!r}")
     kind = cfg["lgs_model"]
+    basis = ModalBasis.from_dataset(modes_ds)
     lp = local_model(cfg)
     xs, ys = lp.geometry.subaperture_centres()
     v = lp.geometry.valid()
     attrs: dict[str, Any] = {"lgs_model": kind}
     if kind == "diffractive":
-        exact = exact_lgs_response(cfg, modes_ds, workers=workers, progress=progress)
+        exact = exact_lgs_response(cfg, basis, workers=workers, progress=progress)
         D, I0, fraction = exact.D, exact.I0, exact.photon_fraction
         attrs.update(
             exact_method=exact.method,
@@ -88,7 +83,7 @@ def sensitivity(
             "sampling convergence is in results/studies/pwfs_source_size.nc"
         )
     else:
-        D, I0 = local_response(cfg, modes_ds, model=lp)
+        D, I0 = local_response(cfg, basis, model=lp)
         fraction = lp.photon_fraction
         if kind == "local_corrected":
             if correction_ds is None or "correction_lgs" not in correction_ds:
@@ -101,7 +96,7 @@ def sensitivity(
             fit = fit_correction(
                 c["mode_frequency"].values[first:], c["correction_lgs"].values[first:]
             )
-            factor = fit(mode_frequencies(cfg, modes_ds))
+            factor = fit(mode_frequencies(cfg, basis))
             D = D * factor[None, :]
             attrs.update(_corrected_error_attrs(c))
             attrs["correction_from"] = str(c.attrs["design"])
@@ -142,6 +137,15 @@ def sensitivity(
                 "long_name": "slopes covariance from photon noise for N_ph = 1 (divide by N_ph)",
             },
         ),
+        slopes_coefficient=(
+            ("axis", "face", "pixel"),
+            lp.slopes_coefficients(),
+            {
+                "units": "arcsec",
+                "long_name": "local model's slope of each pixel per unit reduced intensity of "
+                "each face (lgswfs.pyramid_local.slopes_matrix)",
+            },
+        ),
     ).assign_coords(
         axis=("axis", np.array(["x", "y"], dtype=object), axes),
         axis2=(
@@ -150,22 +154,6 @@ def sensitivity(
             {**axes, "long_name": "slope axis (second)"},
         ),
     )
-
-
-def mode_frequencies(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> np.ndarray:
-    """Spatial frequency of every mode in cycles per pupil pixel, from its map at the local
-    model's sampling (``pupil_samples`` per pixel), as :func:`lgswfs.pyramid_correction.spatial_frequency`."""
-    ps = cfg["pupil_samples"]
-    grid = modes_stage.pupil_grid(modes_ds, ps)
-    mask = grid.mask()
-    pitch = cfg["telescope_config"]["diameter_m"] / cfg["n_subapertures"]
-    n = modes_ds.sizes["mode"]
-    out = np.empty(n)
-    for c in range(0, n, MODES_PER_CHUNK):  # the maps of 4000 modes at 40 m would be 3 GB
-        sel = np.arange(c, min(c + MODES_PER_CHUNK, n))
-        maps = modes_stage.mode_maps(modes_ds, sel, ps)
-        out[sel] = spatial_frequency(maps, mask, grid.pixel_size, pitch)
-    return out
 
 
 def model_name(cfg: Mapping[str, Any], source: str) -> str:
@@ -199,197 +187,13 @@ def _corrected_error_attrs(study: xr.Dataset) -> dict[str, Any]:
     return out
 
 
-def local_response(
-    cfg: Mapping[str, Any],
-    modes_ds: xr.Dataset,
-    lgs: LaserGuideStar | None = None,
-    model: LocalPyramid | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Interaction matrix (4 N_sap, n_modes) and I0 (4, N_sap) of the local model of a design
-    with its LGS (or ``lgs``; or the already built ``model``): D = J · G · F · M2C."""
-    lp = local_model(cfg, lgs) if model is None else model
-    F = modes_stage.mirror(modes_ds).influence_matrix(lp.geometry.pupil_grid.coordinates)
-    return np.asarray((lp.phase_operator() @ F) @ modes_ds["m2c"].values), lp.reference()
-
-
-def local_valid_pixels(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> np.ndarray:
-    """The local model's valid pixel positions, boolean (N, N): the exact models use them too."""
-    N = cfg["n_subapertures"]
-    return local_model(cfg, lgs).geometry.valid().reshape(N, N)
-
-
-def local_model(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> LocalPyramid:
-    """The local (geometric) pyramid of a design's config slice with its LGS (or ``lgs``)."""
-    D_m = cfg["telescope_config"]["diameter_m"]
-    return local_pyramid(
-        D_m,
-        cfg["n_subapertures"],
-        cfg["wavelength_sensing_m"],
-        lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs,
-        pupil_samples=cfg["pupil_samples"],
-        valid_threshold=cfg["valid_pixel_threshold"],
-    )
-
-
-@dataclass(frozen=True)
-class ExactLGSResponse:
-    """Interaction matrix and I0 of the exact diffractive pyramid with an LGS.
-
-    Attributes
-    ----------
-    D : numpy.ndarray
-        ΔI per rad RMS, (4 N_sap, n_modes).
-    I0 : numpy.ndarray
-        Flat-wavefront intensities of the valid pixels, (4, N_sap), summing to 1.
-    photon_fraction : float
-        Share of the pupil's photons in the valid pixels.
-    method : str
-        ``mutual_intensity`` or ``point_sum`` (:func:`lgswfs.pyramid_extended.choose_method`).
-    pupil_samples : int
-        Pupil samples per detector pixel of the diffractive grid.
-    n_terms : int
-        Offsets Δ (mutual intensity) or point samples (point sum) of one frame.
-    """
-
-    D: np.ndarray
-    I0: np.ndarray
-    photon_fraction: float
-    method: str
-    pupil_samples: int
-    n_terms: int
-
-
-def exact_lgs_response(
-    cfg: Mapping[str, Any],
-    modes_ds: xr.Dataset,
-    lgs: LaserGuideStar | None = None,
-    modes: np.ndarray | None = None,
-    pupil_samples: int | None = None,
-    workers: int = 1,
-    progress: bool = True,
-) -> ExactLGSResponse:
-    """Exact diffractive interaction matrix of a pyramid design with its LGS (or ``lgs``).
-
-    The unmodulated pyramid of :mod:`lgswfs.pyramid` on the valid pixels of the local model,
-    with the source summed exactly (:mod:`lgswfs.pyramid_extended`: the mutual-intensity sum, or
-    the point sum for a small round source, whichever is cheaper), on the smallest pupil grid that
-    holds the source (:func:`~lgswfs.pyramid_extended.required_pupil_samples`) and at least
-    ``diffractive.min_pupil_samples``; the Jacobian is exact (no push-pull).
-
-    Parameters
-    ----------
-    cfg : mapping
-        The design's config slice (:func:`lgswfs.config.pyramid_slice`).
-    modes_ds : xarray.Dataset
-        The telescope's modes.
-    lgs : LaserGuideStar, optional
-        Source (default: the configured LGS on this telescope).
-    modes : numpy.ndarray, optional
-        Mode indices (default all).
-    pupil_samples : int, optional
-        Impose the pupil sampling (convergence checks).
-    workers : int
-        FFT threads.
-    progress : bool
-        Progress bar over the modes.
-    """
-    tel = cfg["telescope_config"]
-    D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
-    src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
-    opts = cfg["diffractive"]
-    ps = pupil_samples or max(
-        required_pupil_samples(D_m, N, wl, src), int(opts["min_pupil_samples"])
-    )
-    ps += (N * ps) % 2
-    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=ps)
-    tol = float(opts["coherence_tolerance"])
-    method = choose_method(pyr, src, tol)
-    if method == "mutual_intensity":
-        sensor = exact_lgs_sensor(cfg, ps, workers=workers, lgs=src)
-        model, n_terms = sensor.model, sensor.offsets.n
-        fraction = model.detector_fraction * sensor.valid_flux
-        i0 = sensor.i0
-    else:
-        sensor = point_sum_pyramid(
-            pyr, src.beam_fwhm_arcsec, valid_pixels=local_valid_pixels(cfg, src), workers=workers
-        )
-        model, n_terms = sensor, int(sensor.source_positions.shape[0])
-        fraction = model.detector_fraction * (1 - model.outside_valid_fraction)
-        i0 = sensor.i0
-    idx = np.arange(modes_ds.sizes["mode"]) if modes is None else np.asarray(modes)
-    log.info(
-        "exact LGS pyramid (%s): %d pupil samples per pixel, %d terms per frame, %d modes",
-        method,
-        ps,
-        n_terms,
-        idx.size,
-    )
-    D = np.empty((model.n_valid, idx.size))
-    bar = tqdm(total=idx.size, disable=not progress, desc=f"PWFS LGS exact Jacobian ({method})")
-    for c in range(0, idx.size, EXACT_MODES_PER_CHUNK):
-        sel = idx[c : c + EXACT_MODES_PER_CHUNK]
-        D[:, c : c + sel.size] = sensor.jacobian(mode_phases(modes_ds, pyr, sel))
-        bar.update(sel.size)
-    bar.close()
-    return ExactLGSResponse(
-        D, np.asarray(i0, dtype=float).reshape(4, -1), fraction, method, ps, n_terms
-    )
-
-
-def exact_lgs_sensor(
-    cfg: Mapping[str, Any],
-    pupil_samples: int,
-    workers: int = 1,
-    lgs: LaserGuideStar | None = None,
-) -> ExtendedSourcePyramid:
-    """The exact diffractive pyramid of a design with its configured LGS (or ``lgs``) by the
-    mutual-intensity sum, on ``pupil_samples`` per pixel and the local model's valid pixels: the
-    frame model of :func:`exact_lgs_response` and of the E2E loop's exact sensor."""
-    tel = cfg["telescope_config"]
-    D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
-    src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
-    valid = local_valid_pixels(cfg, src)
-    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=pupil_samples)
-    tol = float(cfg["diffractive"]["coherence_tolerance"])
-    return ExtendedSourcePyramid(
-        pyramid_model(pyr, valid_pixels=valid, workers=workers), src, tol, workers=workers
-    )
-
-
-def sensitivities_of(D: np.ndarray, I0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """s_RON and s_γ per mode of the reduced intensity (paper Eq. 9, 10 with G⁺ = D⁺): RON
-    covariance 𝟙, photon noise diag(I0), N_sap = I0.shape[1] pixel positions."""
-    n = I0.shape[1]
-    v_ron, v_ph = least_squares_variances(
-        D, [sp.identity(4 * n, format="csr"), sp.diags(np.asarray(I0, dtype=float).ravel())]
-    )
-    return np.sqrt(n / v_ron), 1.0 / np.sqrt(v_ph)
-
-
-def diffractive_model(cfg: Mapping[str, Any]) -> PyramidModel:
-    """The diffractive modulated pyramid of a design's config slice (NGS)."""
-    tel = cfg["telescope_config"]
-    pyr = Pyramid(
-        tel["diameter_m"],
-        cfg["n_subapertures"],
-        cfg["wavelength_sensing_m"],
-        cfg["modulation_lambda_over_d"],
-        n_modulation_points=None
-        if cfg["n_modulation_points"] == "auto"
-        else cfg["n_modulation_points"],
-        pupil_samples=cfg["pupil_samples"],
-        padding=cfg["padding"],
-        central_obstruction=tel.get("central_obstruction", 0.0),
-    )
-    return pyramid_model(pyr, valid_threshold=cfg["valid_pixel_threshold"])
-
-
-def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
+def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int) -> xr.Dataset:
     """Diffractive modulated pyramid with the NGS; modes propagated in chunks of
     :data:`MODES_PER_CHUNK` (their maps on the pupil grid are never all in memory)."""
-    model = diffractive_model(cfg)
+    model = diffractive_model(cfg, workers)
     pyr = model.sensor
     n_modes = modes_ds.sizes["mode"]
+    basis = ModalBasis.from_dataset(modes_ds)
     log.info(
         "diffractive PWFS: %d modes, %d valid pixels, %d modulation points",
         n_modes,
@@ -400,7 +204,7 @@ def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset
     chunks = range(0, n_modes, MODES_PER_CHUNK)
     for c in tqdm(chunks, desc="PWFS NGS interaction matrix (chunks of modes)"):
         sel = slice(c, min(c + MODES_PER_CHUNK, n_modes))
-        D[:, sel] = model.jacobian(mode_phases(modes_ds, pyr, sel))
+        D[:, sel] = model.jacobian(mode_phases(basis, pyr, sel))
     cx = (np.arange(pyr.n_subapertures) - (pyr.n_subapertures - 1) / 2) * pyr.pitch
     X, Y = np.meshgrid(cx, cx)
     v = model.valid_pixels

@@ -27,7 +27,7 @@ from ..datasets import inherited_attrs
 from ..photometry import collecting_area, photons_per_frame
 from ..sensitivity import block_diagonal, noise_variance, sensitivities
 from ..shack_hartmann import detector_frame
-from .shack_hartmann import centroider_from_calibration
+from .common import centroider_from_calibration
 
 log = logging.getLogger(__name__)
 

@@ -18,40 +18,18 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..centroiding import Centroider, centroider, covariance_blocks, weighting
+from ..centroiding import Centroider, covariance_blocks, weighting
 from ..datasets import inherited_attrs
-from ..lgs import from_config as lgs_from_config
+from ..kl_basis import ModalBasis
 from ..sensitivity import block_diagonal, least_squares_variances
 from ..sh_calibration import gradient_operator, optical_gains, push_pull, shift_shortcut
-from ..shack_hartmann import ShackHartmann, SpotModel, spot_model
-from . import modes as modes_stage
+from ..sh_design import model_of
+from ..shack_hartmann import SpotModel
+from .common import centroider_from, centroider_from_calibration
 
 log = logging.getLogger(__name__)
 
 MODEL = "diffractive_sh_band_limited_mft"
-
-
-def sensor(cfg: Mapping[str, Any]) -> ShackHartmann:
-    """The :class:`ShackHartmann` of a design's config slice
-    (:func:`lgswfs.config.shack_hartmann_slice`)."""
-    tel = cfg["telescope_config"]
-    return ShackHartmann(
-        diameter=tel["diameter_m"],
-        n_subapertures=cfg["n_subapertures"],
-        pixel_scale_arcsec=cfg["pixel_scale_arcsec"],
-        fov_arcsec=cfg["fov_arcsec"],
-        wavelength=cfg["wavelength_sensing_m"],
-        pupil_samples=cfg["pupil_samples"],
-        valid_threshold=cfg["valid_subaperture_threshold"],
-        central_obstruction=tel["central_obstruction"],
-    )
-
-
-def model_of(cfg: Mapping[str, Any], source: str = "lgs") -> SpotModel:
-    """The image model of a design with its guide star (``"lgs"`` or ``"ngs"``)."""
-    sh = sensor(cfg)
-    lgs = lgs_from_config(cfg["lgs"], sh.diameter) if source == "lgs" else None
-    return spot_model(sh, lgs)
 
 
 def _subaperture_coords(model: SpotModel) -> dict[str, Any]:
@@ -170,16 +148,6 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
     return ds
 
 
-def centroider_from(spots_ds: xr.Dataset, gains: np.ndarray | None = None) -> Centroider:
-    """The (W)CoG of a spots dataset (unit gains unless ``gains``)."""
-    return centroider(
-        spots_ds["reference_image"].values.astype(float),
-        spots_ds["weight"].values.astype(float),
-        float(spots_ds.attrs["pixel_scale_arcsec"]),
-        gains,
-    )
-
-
 def _interaction_method(cfg: Mapping[str, Any]) -> str:
     method = cfg["interaction_matrix"]
     if method == "auto":
@@ -203,7 +171,7 @@ def interaction_matrix(
     """Modal interaction matrix D, arcsec per rad RMS, shape (2 n_valid, n_modes)."""
     sh = model.sensor
     a = cfg["push_amplitude_rad"]
-    dm = modes_stage.mirror(modes_ds)
+    dm = ModalBasis.from_dataset(modes_ds).mirror
     grid = sh.pupil_grid
     m2c = modes_ds["m2c"].values[:, : cfg.get("n_modes")]
     F = dm.influence_matrix(grid.coordinates)  # on the full sensor grid: (n², n_act), sparse
@@ -314,16 +282,6 @@ def calibration(
         },
     )
     return ds
-
-
-def centroider_from_calibration(calib: xr.Dataset) -> Centroider:
-    """Rebuild the centroider (sparse M with its gains) stored in a calibration dataset."""
-    return Centroider.from_coefficients(
-        calib["centroiding_x"].values,
-        calib["centroiding_y"].values,
-        calib["reference_centroid"].values,
-        calib["optical_gain"].values,
-    )
 
 
 def sensitivity(spots_ds: xr.Dataset, calib: xr.Dataset, modes: slice = slice(None)) -> xr.Dataset:

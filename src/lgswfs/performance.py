@@ -1,0 +1,95 @@
+"""Noise propagated to the modes, Strehl ratio and limiting magnitude (paper Eq. 3, §3).
+
+The least-squares reconstructor D⁺ of an interaction matrix D propagates a measurement noise of
+covariance C to the modes as D⁺ C D⁺ᵀ; summed over the controlled modes it gives the per-frame
+modal noise of the model:
+
+    σ²(N_ph, σ) = V_RON σ² / N² + V_γ / N,   N = N_ph × photon fraction,
+
+with V_RON the sum for read-out noise of σ = 1 e⁻ and N_ph = 1, V_γ that for photon noise with
+N_ph = 1. In closed loop the residual noise is δ σ² (δ the noise propagation factor of the
+controller, :func:`lgswfs.control.noise_propagation_factor`) and the Strehl ratio
+exp(−fit_alias − δ σ²); the limiting magnitude is where it falls to a fraction of its noise-free
+value.
+
+An LGS loop leaves tip, tilt and focus to a noiseless loop
+(:data:`lgswfs.control.LGS_NOISELESS_MODES`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from .control import LGS_NOISELESS_MODES
+from .sensitivity import block_diagonal, least_squares_variances
+
+
+def controlled_modes(source: str, n_modes: int) -> np.ndarray:
+    """Zero-based indices of the modes a sensor with guide star ``source`` ("lgs" or "ngs")
+    controls among ``n_modes``: all for the NGS, all but tip, tilt and focus for the LGS."""
+    if source not in ("lgs", "ngs"):
+        raise ValueError(f"source must be 'lgs' or 'ngs', got {source!r}")
+    return np.arange(LGS_NOISELESS_MODES if source == "lgs" else 0, n_modes)
+
+
+def modal_noise_sums(D: np.ndarray, covariances: Sequence[sp.spmatrix]) -> tuple[float, ...]:
+    """Σ_i (D⁺ C D⁺ᵀ)_ii for each covariance C: the summed modal noise of the reconstructor D⁺,
+    rad² when D is in measurement units per rad RMS and C in measurement units²."""
+    return tuple(float(v.sum()) for v in least_squares_variances(D, list(covariances)))
+
+
+def block_noise_sums(
+    D: np.ndarray, ron_blocks: np.ndarray, photon_blocks: np.ndarray, source: str = "lgs"
+) -> tuple[float, float]:
+    """V_RON, V_γ of D⁺ on the controlled modes for per-subaperture 2 × 2 slope covariances.
+
+    Parameters
+    ----------
+    D : numpy.ndarray
+        Interaction matrix, arcsec per rad RMS, (2 n_sub, n_modes), x slopes then y.
+    ron_blocks, photon_blocks : numpy.ndarray
+        (n_sub, 2, 2) covariances, arcsec², for RON = 1 e⁻ and N_ph = 1 and for photon noise
+        with N_ph = 1.
+    source : {"lgs", "ngs"}
+        Guide star: which modes are controlled (:func:`controlled_modes`).
+    """
+    ctrl = controlled_modes(source, D.shape[1])
+    return modal_noise_sums(D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)])
+
+
+def noise_variances(
+    sums: tuple[float, float, float], n_photons: np.ndarray, ron: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """σ²_RON = V_RON σ²/N², σ²_γ = V_γ/N per frame, rad², with N = N_ph × photon fraction.
+
+    Parameters
+    ----------
+    sums : (float, float, float)
+        V_RON, V_γ (rad²) and the photon fraction.
+    n_photons : numpy.ndarray
+        Photons per frame on the pupil.
+    ron : float
+        Read-out noise per pixel, e⁻.
+    """
+    v_ron, v_ph, fraction = sums
+    n = np.asarray(n_photons, dtype=float) * fraction
+    return v_ron * ron**2 / n**2, v_ph / n
+
+
+def limiting_magnitude(magnitudes: np.ndarray, strehl: np.ndarray, threshold: float) -> float:
+    """First magnitude where ``strehl`` (decreasing with magnitude) falls to ``threshold``,
+    by linear interpolation of log SR; NaN if it does not within the range."""
+    m = np.asarray(magnitudes, dtype=float)
+    s = np.asarray(strehl, dtype=float)
+    below = np.flatnonzero(s <= threshold)
+    if below.size == 0:
+        return float("nan")
+    k = int(below[0])
+    if k == 0:
+        return float(m[0])
+    y0, y1 = np.log(s[k - 1]), np.log(max(s[k], 1e-300))
+    t = (np.log(threshold) - y0) / (y1 - y0)
+    return float(m[k - 1] + t * (m[k] - m[k - 1]))

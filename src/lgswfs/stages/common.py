@@ -1,0 +1,82 @@
+"""What several stages share: the cases of the end-to-end study, and the physics objects and
+noise sums read back from the datasets of upstream stages (the SH's centroider from its spots or
+calibration; a case's noise sums from its calibrated sensor). Not a stage itself: the stages
+import it and never each other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import scipy.sparse as sp
+import xarray as xr
+
+from ..centroiding import Centroider, centroider
+from ..performance import block_noise_sums, controlled_modes, modal_noise_sums
+
+CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
+"""Sensor + guide star cases of the end-to-end loops and the predictions."""
+
+
+def source_of(case: str) -> str:
+    """Guide star of a case: ``lgs`` or ``ngs``."""
+    if case not in CASES:
+        raise ValueError(f"unknown case {case!r}: one of {CASES}")
+    return case.rsplit("_", 1)[1]
+
+
+def centroider_from(spots_ds: xr.Dataset, gains: np.ndarray | None = None) -> Centroider:
+    """The (W)CoG of a spots dataset (unit gains unless ``gains``)."""
+    return centroider(
+        spots_ds["reference_image"].values.astype(float),
+        spots_ds["weight"].values.astype(float),
+        float(spots_ds.attrs["pixel_scale_arcsec"]),
+        gains,
+    )
+
+
+def centroider_from_calibration(calib: xr.Dataset) -> Centroider:
+    """Rebuild the centroider (sparse M with its gains) stored in a calibration dataset."""
+    return Centroider.from_coefficients(
+        calib["centroiding_x"].values,
+        calib["centroiding_y"].values,
+        calib["reference_centroid"].values,
+        calib["optical_gain"].values,
+    )
+
+
+def loop_matrix(ds: xr.Dataset) -> np.ndarray:
+    """The interaction matrix a loop sensing with the dataset's own frame model calibrates with:
+    the stored one, or for a corrected local pyramid model (``correction_factor``) the local
+    model's own, D / c (its loop senses local-model frames: a consistency check)."""
+    D = ds["interaction_matrix"].values
+    if "correction_factor" in ds:
+        return D / ds["correction_factor"].values[None, :]
+    return D
+
+
+def noise_sums(
+    case: str, sensor_ds: Mapping[str, xr.Dataset], loop: bool = False
+) -> tuple[float, float, float]:
+    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of D⁺ for
+    RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1, and the share of the pupil's
+    photons its measurement pixels receive (1 for the SH, whose images are I/N_ph of the pupil).
+
+    ``loop``: the D of the E2E loop's own sensor (:func:`loop_matrix`) instead of the
+    sensitivity's (they differ for a corrected local pyramid model, whose loop senses with the
+    local model itself).
+    """
+    if case == "sh_lgs":
+        s = sensor_ds["sensitivity"]
+        D = sensor_ds["calibration"]["interaction_matrix"].values
+        return (
+            *block_noise_sums(D, s["centroid_cov_ron"].values, s["centroid_cov_photon"].values),
+            1.0,
+        )
+    s = sensor_ds["sensitivity"]
+    D = loop_matrix(s) if loop else s["interaction_matrix"].values
+    i0 = s["reference_intensity"].values.ravel()
+    ctrl = controlled_modes(source_of(case), D.shape[1])
+    covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
+    return (*modal_noise_sums(D[:, ctrl], covs), float(s.attrs["photon_fraction"]))

@@ -1,0 +1,260 @@
+"""Study: the local (geometric) pyramid against the diffractive reference with a scaled LGS,
+against source size (fig_pwfs_lgs_model_convergence; DESIGN §3.4).
+
+The reference is :func:`lgswfs.pyramid_lgs.reference_frame` (an incoherent sum of point-source
+frames through the unmodulated pyramid), the local model :func:`lgswfs.pyramid_local.local_pyramid`;
+:func:`extrapolate_convergence` carries their differences to the pipeline's LGS by a power law
+in source size. The exact model of :mod:`lgswfs.pyramid_extended` measures the same difference at
+the operating point directly (``pwfs_source_size``). Timings are not stored (they belong in
+``benchmarks/``): two runs of one configuration write the same dataset.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import scipy.sparse as sp
+import xarray as xr
+from tqdm.auto import tqdm
+
+from .. import sensitivity as sens
+from ..kl_basis import from_config as basis_from_config
+from ..lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC
+from ..pyramid import Pyramid, pupil_images, pyramid_model
+from ..pyramid_lgs import (
+    beam_grid,
+    check_sampling,
+    lgs_signal,
+    n_propagations,
+    reference_frame,
+    scaled_lgs,
+)
+from ..pyramid_local import local_pyramid
+
+log = logging.getLogger(__name__)
+
+
+def convergence_study(
+    sizes_lambda_over_d: tuple[float, ...] = (2.0, 4.0, 6.0, 8.0, 10.0),
+    diameter: float = 2.0,
+    n_subapertures: int = 8,
+    wavelength: float = 589e-9,
+    n_kl: int = 5,
+    amplitude: float = 0.05,
+    beam_step_lambda_over_d: float = 0.5,
+    padding: float = 2.0,
+    progress: bool = True,
+) -> xr.Dataset:
+    """Reference (diffractive) vs local (geometric) pyramid with a scaled LGS, vs source size.
+
+    For each size s (λ/D) the source is :func:`scaled_lgs`; the reference uses an unmodulated
+    :class:`~lgswfs.pyramid.Pyramid` with ``pupil_samples`` just large enough for the field (and
+    ≥ 4), the local model the same valid pixels and 4 phase samples per pixel. Modes: tip, tilt,
+    focus and ``n_kl`` KL modes (:func:`lgswfs.kl_basis.from_config`, 8 m-like atmosphere), push-
+    pull of ± ``amplitude`` rad RMS for the reference, the analytic Jacobian for the local model.
+    Sensitivities over those 3 + n_kl modes (:func:`lgswfs.sensitivity.sensitivities`).
+    ``padding`` (focal samples per λ/D, :class:`~lgswfs.pyramid.Pyramid`) sets the gap between
+    the reference's pupil images: 2, they touch (light diffracted out of one image lands on its
+    neighbours); 4, a gap of n_pup/2 pupil pixels.
+
+    Returns
+    -------
+    xarray.Dataset
+        Coordinates ``source_size`` (λ/D) and ``mode``; relative differences (local − reference)
+        of I0 (RMS over the valid pixels), of each IM column (norm of the difference / norm of
+        the reference column) and of s_RON, s_γ, plus the raw values.
+    """
+    cfg = {
+        "telescope": f"{diameter:g}m",
+        "diameter_m": diameter,
+        "central_obstruction": 0.0,
+        "n_subapertures": n_subapertures,
+        "mechanical_coupling": 0.35,
+        "valid_actuator_margin": 0.3,
+        "n_modes": 3 + n_kl,
+        "pixels_per_subaperture": 4,
+        "atmosphere": {"r0_m": 0.15, "r0_wavelength_m": 5e-7, "L0_m": 25.0},
+        "wavelength_sensing_m": wavelength,
+    }
+    basis = basis_from_config(cfg, progress=False)
+    n_modes = 3 + n_kl
+    dm = basis.mirror
+    sizes = np.asarray(sizes_lambda_over_d, dtype=float)
+    out = {
+        k: np.full((sizes.size, n_modes), np.nan)
+        for k in ("im_rel", "sron_ref", "sron_loc", "sg_ref", "sg_loc")
+    }
+    i0_rel = np.full(sizes.size, np.nan)
+    i0_max = np.full(sizes.size, np.nan)
+    n_prop = np.zeros(sizes.size, dtype=np.int64)
+    samples = np.zeros(sizes.size, dtype=np.int64)
+    for a, s in enumerate(sizes):
+        lgs = scaled_lgs(diameter, wavelength, s)
+        lp = local_pyramid(diameter, n_subapertures, wavelength, lgs, pupil_samples=4)
+        valid = lp.geometry.valid().reshape(n_subapertures, n_subapertures)
+        # pupil samples: the field must hold the source (extent ≈ s/2 + 3σ√… + margin)
+        for ps in range(4, 64, 2 if n_subapertures % 2 else 1):
+            if (n_subapertures * ps) % 2:
+                continue
+            pyr = Pyramid(
+                diameter, n_subapertures, wavelength, 0.0, pupil_samples=ps, padding=padding
+            )
+            m = pyramid_model(pyr, valid_pixels=valid, batch=16)
+            beam = beam_grid(
+                lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA / (wavelength / diameter * RAD_TO_ARCSEC),
+                beam_step_lambda_over_d,
+            )
+            try:
+                check_sampling(m, lgs, beam, np.zeros((pyr.n_pupil,) * 2), 2.0)
+                break
+            except ValueError:
+                continue
+        else:
+            raise ValueError(f"source size {s} λ/D needs more than 63 pupil samples per pixel")
+        samples[a] = ps
+        n_prop[a] = n_propagations(m, lgs, beam_step_lambda_over_d)
+        phases = basis.maps(np.arange(n_modes), ps)
+
+        def frame(ph, m=m, lgs=lgs):
+            return reference_frame(m, lgs, ph, beam_step_lambda_over_d)
+
+        f0 = frame(None)
+        D_ref = np.empty((m.n_valid, n_modes))
+        for i in tqdm(range(n_modes), disable=not progress, desc=f"reference IM, s = {s:g}"):
+            plus = lgs_signal(m, frame(amplitude * phases[i]), f0)
+            minus = lgs_signal(m, frame(-amplitude * phases[i]), f0)
+            D_ref[:, i] = (plus - minus) / (2 * amplitude)
+        v = m.valid_pixels
+        i0_ref = pupil_images(f0)[:, v]
+        i0_ref = i0_ref / i0_ref.sum()
+        i0_loc = lp.reference()
+        F = dm.influence_matrix(lp.geometry.pupil_grid.coordinates)
+        D_loc = np.asarray((lp.phase_operator() @ F) @ basis.m2c[:, :n_modes])
+        i0_rel[a] = np.linalg.norm(i0_loc - i0_ref) / np.linalg.norm(i0_ref)
+        i0_max[a] = np.abs(i0_loc - i0_ref).max() / i0_ref.max()
+        out["im_rel"][a] = np.linalg.norm(D_loc - D_ref, axis=0) / np.linalg.norm(D_ref, axis=0)
+        n_sap = int(v.sum())
+        eye = sp.identity(4 * n_sap, format="csr")
+        out["sron_ref"][a], out["sg_ref"][a] = sens.sensitivities(
+            np.linalg.pinv(D_ref), eye, sp.diags(i0_ref.ravel(), format="csr"), n_sap
+        )
+        out["sron_loc"][a], out["sg_loc"][a] = sens.sensitivities(
+            np.linalg.pinv(D_loc), eye, sp.diags(i0_loc.ravel(), format="csr"), n_sap
+        )
+        log.info("size %g λ/D: %d propagations per frame", s, n_prop[a])
+    kinds = [str(k) for k in basis.kind[:n_modes]]
+
+    def var(dims, data, units, long_name):
+        return (dims, data, {"units": units, "long_name": long_name})
+
+    sm = ("source_size", "mode")
+    return xr.Dataset(
+        {
+            "i0_rel_diff": var(
+                "source_size", i0_rel, "1", "‖I0_local − I0_reference‖ / ‖I0_reference‖"
+            ),
+            "i0_max_rel_diff": var(
+                "source_size", i0_max, "1", "max |I0_local − I0_reference| / max I0_reference"
+            ),
+            "im_rel_diff": var(
+                sm, out["im_rel"], "1", "‖D_local − D_reference‖ / ‖D_reference‖ per IM column"
+            ),
+            "s_ron_rel_diff": var(
+                sm, out["sron_loc"] / out["sron_ref"] - 1, "1", "s_RON local / reference − 1"
+            ),
+            "s_gamma_rel_diff": var(
+                sm, out["sg_loc"] / out["sg_ref"] - 1, "1", "s_γ local / reference − 1"
+            ),
+            "s_ron_reference": var(sm, out["sron_ref"], "1", "s_RON, diffractive reference"),
+            "s_ron_local": var(sm, out["sron_loc"], "1", "s_RON, local geometric model"),
+            "s_gamma_reference": var(sm, out["sg_ref"], "1", "s_γ, diffractive reference"),
+            "s_gamma_local": var(sm, out["sg_loc"], "1", "s_γ, local geometric model"),
+            "n_propagations": var(
+                "source_size", n_prop, "1", "point-source propagations per reference frame"
+            ),
+            "pupil_samples": var(
+                "source_size", samples, "1", "pupil samples per detector pixel (reference)"
+            ),
+        },
+        coords={
+            "source_size": (
+                "source_size",
+                sizes,
+                {"units": "lambda/D", "long_name": "beam FWHM = elongation at ρ = D"},
+            ),
+            "mode": ("mode", np.arange(1, n_modes + 1), {"units": "1", "long_name": "mode"}),
+            "mode_kind": ("mode", kinds, {"units": "1", "long_name": "mode kind"}),
+        },
+        attrs={
+            "diameter_m": diameter,
+            "n_subapertures": n_subapertures,
+            "wavelength_m": wavelength,
+            "push_pull_amplitude_rad": amplitude,
+            "beam_step_lambda_over_d": beam_step_lambda_over_d,
+            "padding": padding,
+            "reference_model": "pyramid_lgs.reference_frame (diffractive, incoherent sum)",
+            "local_model": "pyramid_local.local_pyramid (geometric)",
+        },
+    )
+
+
+def extrapolate_convergence(
+    ds: xr.Dataset, target_lambda_over_pixel: float, fit_from: float = 4.0
+) -> xr.Dataset:
+    """Extrapolate the local − reference differences of :func:`convergence_study` to a real LGS.
+
+    The local model's premise is a source coherence length λ/θ below the pupil pixel, i.e. a
+    source of many λ/d_pix; the study's source of s λ/D on N pupil pixels is s / N λ/d_pix. Each
+    |difference| (s_RON, s_γ, IM columns per mode) is fitted by a power law a s^b over
+    s ≥ ``fit_from`` (or the two largest sizes, if fewer are there) and evaluated at
+    s* = ``target_lambda_over_pixel`` × N.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Output of :func:`convergence_study`.
+    target_lambda_over_pixel : float
+        Size of the pipeline's LGS in λ/d_pix (beam FWHM / (λ / pupil pixel)).
+    fit_from : float
+        Smallest source size of the fit, λ/D.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``ds`` with ``fit_exponent_*`` and ``extrapolated_*`` (per mode) and the attribute
+        ``target_source_size`` (λ/D).
+    """
+    s = ds["source_size"].values
+    if s.size < 2:
+        raise ValueError("at least two source sizes are needed to fit a power law")
+    use = s >= fit_from
+    if use.sum() < 2:  # a short study: fit its two largest sizes
+        use = s >= np.sort(s)[-2]
+        fit_from = float(np.sort(s)[-2])
+    target = target_lambda_over_pixel * int(ds.attrs["n_subapertures"])
+    out = ds.copy()
+    for name, long in (
+        ("s_ron_rel_diff", "s_RON local / reference - 1"),
+        ("s_gamma_rel_diff", "s_gamma local / reference - 1"),
+        ("im_rel_diff", "relative difference of the IM columns"),
+    ):
+        v = np.abs(ds[name].values[use])  # (n_sizes, n_modes)
+        b, loga = np.polyfit(np.log(s[use]), np.log(np.maximum(v, 1e-12)), 1)
+        out[f"fit_exponent_{name}"] = (
+            "mode",
+            b,
+            {
+                "units": "1",
+                "long_name": f"exponent b of |{long}| = a s^b (s >= {fit_from:g} lambda/D)",
+            },
+        )
+        out[f"extrapolated_{name}"] = (
+            "mode",
+            np.exp(loga) * target**b,
+            {"units": "1", "long_name": f"|{long}| extrapolated to the pipeline's LGS"},
+        )
+    out.attrs["target_source_size"] = target
+    out.attrs["target_lambda_over_pixel"] = target_lambda_over_pixel
+    out.attrs["fit_from_lambda_over_d"] = fit_from
+    return out

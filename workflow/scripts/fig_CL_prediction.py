@@ -1,0 +1,16 @@
+"""Rule `fig_CL_prediction`: model SR curves and limiting magnitudes of a system (fig_CL_40m)."""
+
+from lgswfs import figures
+from lgswfs.datasets import open_dataset
+from lgswfs.runtime import logged
+
+with logged(snakemake.log[0], "fig_CL_prediction", threads=snakemake.threads):
+    cfg = snakemake.params.cfg
+    ds = open_dataset(snakemake.input.prediction)
+    figures.plot_prediction(
+        ds,
+        snakemake.output[0],
+        f"{cfg['system']}: {cfg['diameter_m']:g} m, model (δ = {ds.attrs['delta']:.3f}, fit + alias from {cfg['fit_alias_from']})",
+        tuple(cfg["lgs_return_magnitudes"]),
+        note="PWFS LGS: " + figures.pwfs_lgs_model_note(open_dataset(snakemake.input.pwfs_lgs)),
+    )
