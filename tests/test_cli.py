@@ -74,8 +74,8 @@ def test_claims_prints_every_row_aligned(claims_file, capsys):
     assert "1.802e+05 photon" in row["sec2.2.photons_mag10_16m"]
     n = {v: int(np.sum(ds["verdict"].values == v)) for v in ("agrees", "differs", "not computed")}
     assert lines[-1] == (
-        f"{ds.sizes['claim']} claims: {n['agrees']} agrees, {n['differs']} differs, "
-        f"{n['not computed']} not computed"
+        f"{ds.sizes['claim']} claims — agrees: {n['agrees']}, differs: {n['differs']}, "
+        f"not computed: {n['not computed']}"
     )
 
 

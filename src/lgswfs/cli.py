@@ -104,10 +104,10 @@ def claims_text(ds: xr.Dataset, differs: bool = False) -> str:
     """The claims table as aligned text, with the count of each verdict."""
     rows = claims_rows(ds, differs)
     verdicts = [str(v) for v in ds["verdict"].values]
-    counts = ", ".join(f"{verdicts.count(v)} {v}" for v in dict.fromkeys(sorted(verdicts)))
+    counts = ", ".join(f"{v}: {verdicts.count(v)}" for v in sorted(set(verdicts)))
     table = format_table(("claim", "paper", "computed", "verdict"), rows)
     shown = f"{len(rows)} shown of " if differs else ""
-    return f"{table}\n\n{shown}{len(verdicts)} claims: {counts}"
+    return f"{table}\n\n{shown}{len(verdicts)} claims — {counts}"
 
 
 def _inspect(files: Sequence[str], error: Callable[[str, DatasetError], None]) -> int:
