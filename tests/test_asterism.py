@@ -24,7 +24,9 @@ def config(fwhm_km):
     )
 
 
-@pytest.mark.parametrize("sensor", ["shack_hartmann", "pyramid"])
+@pytest.mark.parametrize(
+    "sensor", [pytest.param("shack_hartmann", marks=pytest.mark.slow), "pyramid"]
+)
 def test_round_spots_combine_as_one_over_n(sensor):
     cfg = config(1e-4)
     sl = shack_hartmann_slice(cfg, "4m") if sensor == "shack_hartmann" else pyramid_slice(cfg, "4m")

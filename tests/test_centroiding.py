@@ -90,6 +90,7 @@ def test_wcog_gain_and_noise_match_closed_form(fwhm_weight):
     np.testing.assert_allclose(np.diag(covariance_blocks(cent)[0]), ron, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_model_covariance_matches_monte_carlo():
     """8 m, 16×16 SH, LGS-like elongated spots, WCoG, RON 2 e⁻, 100 photons per subaperture:
     the per-subaperture centroid variances of 4000 noisy frames agree with Σ_RON²/N_ph² M Mᵀ +

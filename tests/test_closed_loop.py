@@ -275,6 +275,7 @@ def test_sh_loop_refuses_spots_that_are_not_the_calibrations(sh_system):
         cl.sensor_and_matrix("sh_lgs", c, {**datasets, "spots": spots})
 
 
+@pytest.mark.slow
 def test_sh_lgs_system_through_the_stages(sh_system):
     """The SH-LGS loop corrects most of the screen noiselessly, a faint star adds noise; runs and
     summary name the frame model and estimator, the summary calls the comparison an independent

@@ -64,6 +64,7 @@ def test_weighting_width_of_a_design_without_gaussian_is_refused():
         conclusions.variant_slice(cfg, "w2")
 
 
+@pytest.mark.slow
 def test_thin_sodium_layer_gives_the_sixfold_gls_gain_through_the_chain():
     """Without elongation the 6 LGS see the same round spot: GLS divides both noise sums by 6
     exactly, for both sensors (the pyramid against its single sensor in the same slopes route),

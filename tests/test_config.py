@@ -118,6 +118,7 @@ def test_telescope_slice_contains_what_modes_reads(paper):
     assert s["n_subapertures"] == 80 and s["atmosphere"]["L0_m"] == 25.0 and s["telescope"] == "40m"
 
 
+@pytest.mark.slow
 def test_snakemake_refuses_bad_config_and_writes_nothing(repo, tmp_path, paper):
     """The workflow fails at start-up, naming the key, before any job runs or file is written."""
     cfg = copy.deepcopy(paper)

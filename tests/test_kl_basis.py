@@ -59,6 +59,7 @@ def test_kl_variances_decrease_and_follow_kolmogorov(basis_8m):
     assert slope == pytest.approx(-11 / 6, abs=0.15)
 
 
+@pytest.mark.slow
 def test_kl_variances_match_phase_screens(maps, basis_8m):
     """Monte Carlo: project independent von Kármán screens (FFT method, an independent code path)
     on the modes. The sample variance of each coefficient is unbiased with relative standard error

@@ -22,11 +22,13 @@ def screens():
     return phase_screens(N_PIX, DX, R0, L0, N_SCREENS, np.random.default_rng(11))
 
 
+@pytest.mark.slow
 def test_shape_and_zero_mean(screens):
     assert screens.shape == (N_SCREENS, N_PIX, N_PIX)
     assert np.abs(screens.mean(axis=(1, 2))).max() < 1e-10
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lag", LAGS)
 def test_structure_function_matches_theory(screens, lag):
     """Mean over screens within 3 standard errors (the spread of per-screen estimates / √N)."""

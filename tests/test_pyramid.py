@@ -185,6 +185,7 @@ def test_response_is_linear(modes_ds):
     assert dev.max() < 0.01
 
 
+@pytest.mark.slow
 def test_default_modulation_points_are_converged(modes_ds):
     """Doubling the default K (4⌈πR⌉, two points per λ/D of the circle) changes every mode's
     sensitivities by < 1 % (in fact < 1e-3 %); the tip converges last, and K = 20 at R = 3 — half

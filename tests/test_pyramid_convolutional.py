@@ -294,7 +294,9 @@ def test_ring_gains_on_the_unmodulated_matrix_against_the_modulated_pyramid(
     assert np.median(g_proj[3:] / g[3:]) < 0.3
 
 
-@pytest.mark.parametrize(("fwhm", "tol"), [(4.0, 0.09), (8.0, 0.06)])
+@pytest.mark.parametrize(
+    ("fwhm", "tol"), [(4.0, 0.09), pytest.param(8.0, 0.06, marks=pytest.mark.slow)]
+)
 def test_round_gaussian_against_the_brute_force_reference(small_2m, fwhm, tol):
     """ω = a round Gaussian of FWHM 4 and 8 λ/D on 2 m, 8 × 8 pixels: the route's D against the
     brute-force diffractive reference (:func:`lgswfs.pyramid_lgs.reference_frame`, push-pull of

@@ -67,6 +67,7 @@ def small_study():
     return cfg, c, modes, ds
 
 
+@pytest.mark.slow
 def test_study_measures_the_local_model_above_the_exact(small_study):
     """The local model over-estimates the pyramid's sensitivity with a 1″ source (15 % at 8 m);
     the exact model converges in its pupil sampling to < 3 % on the IM columns."""
@@ -79,6 +80,7 @@ def test_study_measures_the_local_model_above_the_exact(small_study):
     assert np.all(ds["correction_lgs"].values[3:] < 1.0)
 
 
+@pytest.mark.slow
 def test_corrected_sensitivity_applies_the_study(small_study):
     """lgs_model local_corrected: the local model's s × c(f) of the study, and the factor and the
     loop's own (uncorrected) matrix stored."""
@@ -96,6 +98,7 @@ def test_corrected_sensitivity_applies_the_study(small_study):
         pyramid_stage.sensitivity({**c, "lgs_model": "local_corrected"}, modes, "lgs")
 
 
+@pytest.mark.slow
 def test_exact_loop_sensor_reads_the_residual_on_its_finer_grid(small_study):
     """The E2E sensor interpolates the loop's phase onto the exact model's grid: a tilt stays the
     same tilt inside the pupil, and its noiseless measurement is the exact model's signal of it

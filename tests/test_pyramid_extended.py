@@ -69,6 +69,7 @@ def test_frame_matches_the_brute_force_reference(elongated):
         np.testing.assert_allclose(ex.frame(wf), ref, rtol=0, atol=1e-3 * ref.max())
 
 
+@pytest.mark.slow
 def test_jacobian_matches_reference_push_pull(elongated):
     """IM columns: exact Jacobian against the brute-force reference's push-pull (± 0.01 rad), to
     ≤ 2e-3 of each column's largest element (measured 3e-4; the O(a²) push-pull error and the

@@ -13,6 +13,8 @@ from lgswfs.stages import modes as modes_stage
 from lgswfs.stages import sh_studies
 from lgswfs.stages import shack_hartmann as sh_stage
 
+pytestmark = pytest.mark.slow  # every test needs the reduced 8 m case: 4–12 s to build
+
 
 @pytest.fixture(scope="module")
 def case(repo, tmp_path_factory):
