@@ -140,6 +140,7 @@ def _chain(cfg: dict, modes: xr.Dataset, fa: xr.Dataset) -> tuple[xr.Dataset, xr
     )
 
 
+@pytest.mark.slow
 def test_thin_sodium_layer_gives_the_sixfold_gls_gain_through_the_chain():
     """Without elongation the 6 LGS see the same round spot: GLS divides both noise sums by 6
     exactly, for both sensors (the pyramid against its single sensor in the same slopes route),
