@@ -5,9 +5,15 @@
 #
 # Stages live in workflow/rules/ (one .smk each); physics in src/lgswfs/.
 
+import os
+
 from snakemake.utils import min_version
 
 min_version("9.0")
+
+# Figures are drawn headless; the backend is chosen here, never in the package (a user's own
+# MPLBACKEND wins). The scripts inherit the environment.
+os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 # A --configfile on the command line replaces the default configuration rather than being

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # before matplotlib is imported: tests are headless
+
 from pathlib import Path
 
 import numpy as np

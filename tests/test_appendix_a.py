@@ -12,6 +12,7 @@ from scipy.special import sici
 
 from lgswfs.centroiding import centroider
 from lgswfs.datasets import missing_attributes
+from lgswfs.figures.appendix_a import plot_single_spot
 from lgswfs.sh_calibration import tilt_phases
 from lgswfs.shack_hartmann import spot_model
 from lgswfs.stages import appendix_a as aa
@@ -162,5 +163,5 @@ def test_datasets_are_self_describing_and_reproducible(dl, gauss, conv):
 
 def test_plot_writes_a_png(gauss, tmp_path):
     path = tmp_path / "fig_SH_gauss_test.png"
-    aa.plot_single_spot(gauss, str(path), "Gaussian spot")
+    plot_single_spot(gauss, str(path), "Gaussian spot")
     assert path.stat().st_size > 10_000

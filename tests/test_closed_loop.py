@@ -388,27 +388,27 @@ def synthetic_summary(case: str, magnitudes: list[float], sums=(3e3, 40.0, 1.0))
 def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
     """Between the summary's magnitudes the drawn model is exp(−σ²_0 − δ(σ²_RON + σ²_γ)) of the
     photometry (σ²_RON ∝ N⁻², σ²_γ ∝ N⁻¹), on either baseline; at them it is the stored curves."""
-    from lgswfs import figures
+    from lgswfs.figures import closed_loop as cl_figures
     from lgswfs.stages import closed_loop as cl
 
     ds = synthetic_summary("sh_lgs", [6.0, 10.0, 14.0])
     for baseline, var in (("fit_alias", "model_strehl"), ("own", "model_strehl_own_noiseless")):
         stored = ds[var].values
         np.testing.assert_allclose(
-            figures.model_strehl_curve(ds, ds["magnitude"].values, baseline), stored, rtol=1e-12
+            cl_figures.model_strehl_curve(ds, ds["magnitude"].values, baseline), stored, rtol=1e-12
         )
     mid = np.array([7.3, 12.6])
     s_ron, s_ph = cl.noise_variances((3e3, 40.0, 1.0), cl.photons(PHOTOMETRY, mid, 4.0), 2.0)
     np.testing.assert_allclose(
-        figures.model_strehl_curve(ds, mid, "own"), np.exp(-1.7 - 0.242 * (s_ron + s_ph)), 1e-10
+        cl_figures.model_strehl_curve(ds, mid, "own"), np.exp(-1.7 - 0.242 * (s_ron + s_ph)), 1e-10
     )
     np.testing.assert_allclose(
-        figures.model_strehl_curve(ds, mid, "fit_alias", photon_only=True),
+        cl_figures.model_strehl_curve(ds, mid, "fit_alias", photon_only=True),
         np.exp(-2.2 - 0.242 * s_ph),
         rtol=1e-10,
     )
     summaries = {("4m", c): synthetic_summary(c, [6.0, 10.0, 14.0]) for c in cl.CASES}
-    figures.plot_closed_loop(summaries, ["4m"], tmp_path / "fig_CL.png")
+    cl_figures.plot_closed_loop(summaries, ["4m"], tmp_path / "fig_CL.png")
     assert (tmp_path / "fig_CL.png").stat().st_size > 10_000
 
 

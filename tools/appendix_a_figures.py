@@ -16,12 +16,16 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import time
 from pathlib import Path
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # headless: the package never chooses a backend
 
 import numpy as np
 import xarray as xr
 
+from lgswfs.figures.appendix_a import plot_single_spot
 from lgswfs.stages import appendix_a as aa
 
 FOV_LAMBDA_OVER_D = np.array([2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30], dtype=float)
@@ -92,7 +96,7 @@ def main() -> None:
         ds = run()
         seconds = time.perf_counter() - t0
         path = out / f"{label}.png"
-        aa.plot_single_spot(ds, str(path), title)
+        plot_single_spot(ds, str(path), title)
         if args.netcdf:
             from lgswfs.datasets import write_dataset
 

@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import time
 from pathlib import Path
 
+os.environ.setdefault("MPLBACKEND", "Agg")  # headless: the package never chooses a backend
+
 import numpy as np
 
-from lgswfs.figures import plot_pwfs_convergence as plot
+from lgswfs.figures.pyramid import plot_pwfs_convergence as plot
 from lgswfs.pyramid_lgs import convergence_study
 
 

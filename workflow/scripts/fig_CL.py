@@ -1,7 +1,7 @@
 """Rule `fig_CL`: Strehl against magnitude, model curves and E2E markers; δ measured."""
 
-from lgswfs import figures
 from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.figures import closed_loop as cl_figures
 from lgswfs.runtime import logged
 from lgswfs.stages import closed_loop
 
@@ -9,8 +9,8 @@ with logged(snakemake.log[0], "fig_CL"):
     systems, cases = list(snakemake.params.systems), list(snakemake.params.cases)
     keys = [(s, c) for s in systems for c in cases]
     summaries = {k: open_dataset(p) for k, p in zip(keys, snakemake.input, strict=True)}
-    figures.plot_closed_loop(summaries, systems, snakemake.output.figure)
-    figures.plot_noise_validation(summaries, systems, snakemake.output.validation)
+    cl_figures.plot_closed_loop(summaries, systems, snakemake.output.figure)
+    cl_figures.plot_noise_validation(summaries, systems, snakemake.output.validation)
     table = closed_loop.noise_propagation_table(summaries)
     write_dataset(
         table,

@@ -1,7 +1,7 @@
 """Rule `fig_CL_LTAO`: LTAO approximations (GLS of the asterism) against the single sensors."""
 
-from lgswfs import figures
 from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.figures import ltao as ltao_figures
 from lgswfs.runtime import logged
 from lgswfs.stages import ltao
 
@@ -25,4 +25,4 @@ with logged(snakemake.log[0], "fig_CL_LTAO"):
         model="sensitivity_model_with_gls_slope_covariances",
         title="LTAO approximations",
     )
-    figures.plot_ltao(ds, snakemake.output.figure, tuple(cfg["lgs_return_magnitudes"]))
+    ltao_figures.plot_ltao(ds, snakemake.output.figure, tuple(cfg["lgs_return_magnitudes"]))

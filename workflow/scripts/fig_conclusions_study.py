@@ -1,7 +1,7 @@
 """Rule `fig_conclusions_study`: the two main conclusions for the baseline and every variant."""
 
-from lgswfs import figures
 from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.figures import ltao as ltao_figures
 from lgswfs.runtime import logged
 from lgswfs.stages import conclusions
 
@@ -31,6 +31,6 @@ with logged(snakemake.log[0], "fig_conclusions_study"):
         title="the two main conclusions against the sodium profile and the SH weighting width",
     )
     profiles = {"baseline": base["sodium_profile"], **snakemake.params.profiles}
-    figures.plot_conclusions_study(
+    ltao_figures.plot_conclusions_study(
         ds, conclusions.profile_curves(profiles), snakemake.output.figure
     )

@@ -1,7 +1,7 @@
 """Rule `plot_sh_sensitivity`: s_RON and s_gamma of the SH designs."""
 
 from lgswfs.datasets import open_dataset
-from lgswfs.figures import plot_sensitivity
+from lgswfs.figures.shack_hartmann import plot_sensitivity
 from lgswfs.runtime import logged
 
 with logged(snakemake.log[0], "plot_sh_sensitivity"):

@@ -1,7 +1,7 @@
 """Rule `plot_sh_spots`: elongation map, cropped flux and reference images of a design."""
 
 from lgswfs.datasets import open_dataset
-from lgswfs.figures import plot_spots
+from lgswfs.figures.shack_hartmann import plot_spots
 from lgswfs.runtime import logged
 
 with logged(snakemake.log[0], "plot_sh_spots"):

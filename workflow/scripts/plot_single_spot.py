@@ -1,8 +1,8 @@
 """Rule `plot_single_spot`: figure of an App. A single-spot study."""
 
 from lgswfs.datasets import open_dataset
+from lgswfs.figures.appendix_a import plot_single_spot
 from lgswfs.runtime import logged
-from lgswfs.stages import appendix_a
 
 TITLES = {
     "fig_SH_DL_test": "CoG, diffraction-limited spot: photon noise vs field of view",
@@ -12,4 +12,4 @@ TITLES = {
 
 with logged(snakemake.log[0], "plot_single_spot"):
     name = snakemake.wildcards.single_spot
-    appendix_a.plot_single_spot(open_dataset(snakemake.input[0]), snakemake.output[0], TITLES[name])
+    plot_single_spot(open_dataset(snakemake.input[0]), snakemake.output[0], TITLES[name])

@@ -1,12 +1,12 @@
 """Rules `fig_*` of the SH studies: the figure named after the paper's label."""
 
-from lgswfs import figures
 from lgswfs.datasets import open_dataset
+from lgswfs.figures import sh_studies as sh_figures
 from lgswfs.runtime import logged
 
 PLOTS = {
-    "fig_LGS_Centroiding": figures.plot_lgs_centroiding,
-    "fig_SH_OL_16m": figures.plot_open_loop,
+    "fig_LGS_Centroiding": sh_figures.plot_lgs_centroiding,
+    "fig_SH_OL_16m": sh_figures.plot_open_loop,
 }
 
 with logged(snakemake.log[0], snakemake.rule):

@@ -1,7 +1,8 @@
 """Rule `prediction`: model SR curves and limiting magnitudes of a system (fig_CL_40m)."""
 
-from lgswfs import figures
 from lgswfs.datasets import open_dataset, write_dataset
+from lgswfs.figures import predictions as prediction_figures
+from lgswfs.figures.pyramid import pwfs_lgs_model_note
 from lgswfs.runtime import logged
 from lgswfs.stages import predictions
 
@@ -26,10 +27,10 @@ with logged(snakemake.log[0], "prediction"):
         title=f"model SR curves, {cfg['system']}",
     )
 
-    figures.plot_prediction(
+    prediction_figures.plot_prediction(
         ds,
         snakemake.output.figure,
         f"{cfg['system']}: {cfg['diameter_m']:g} m, model (δ = {ds.attrs['delta']:.3f}, fit + alias from {cfg['fit_alias_from']})",
         tuple(cfg["lgs_return_magnitudes"]),
-        note="PWFS LGS: " + figures.pwfs_lgs_model_note(sensors["pwfs_lgs"]["sensitivity"]),
+        note="PWFS LGS: " + pwfs_lgs_model_note(sensors["pwfs_lgs"]["sensitivity"]),
     )

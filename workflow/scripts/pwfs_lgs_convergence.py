@@ -1,7 +1,7 @@
 """Rule `pwfs_lgs_convergence`: local vs diffractive reference pyramid model with the LGS."""
 
 from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.figures import plot_pwfs_convergence
+from lgswfs.figures.pyramid import plot_pwfs_convergence
 from lgswfs.pyramid_lgs import convergence_study, extrapolate_convergence
 from lgswfs.runtime import logged
 

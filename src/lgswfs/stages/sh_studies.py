@@ -10,6 +10,9 @@ Gaussian RON on every pixel) and compare the measured variances with the matrix 
 
 The Monte Carlo uses both the linear centroider M (frozen denominator: what the model describes)
 and the true (W)CoG normalised by each frame's own flux (what a real-time computer does).
+
+:func:`sensitivity_ratios` reduces the SH and pyramid sensitivities of each telescope to their mean
+PWFS / SH ratios (fig_SH_sRON's companion dataset, read by the claims table).
 """
 
 from __future__ import annotations
@@ -254,3 +257,36 @@ def open_loop(
         },
     )
     return ds
+
+
+def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[str]) -> xr.Dataset:
+    """Mean PWFS / SH sensitivity ratios per telescope over the modes the LGS loop controls
+    (tip, tilt and focus excluded), for the claims table."""
+    r_ron, r_g = [], []
+    for a, b in zip(sh, pw, strict=True):
+        n = min(a.sizes["mode"], b.sizes["mode"])
+        r_ron.append(float(np.mean(b["s_ron"].values[3:n] / a["s_ron"].values[3:n])))
+        r_g.append(float(np.mean(b["s_gamma"].values[3:n] / a["s_gamma"].values[3:n])))
+    dim = ("telescope",)
+    return xr.Dataset(
+        {
+            "ratio_s_ron": (
+                dim,
+                r_ron,
+                {"units": "1", "long_name": "mean over modes 4-N of s_RON(PWFS) / s_RON(SH)"},
+            ),
+            "ratio_s_gamma": (
+                dim,
+                r_g,
+                {"units": "1", "long_name": "mean over modes 4-N of s_gamma(PWFS) / s_gamma(SH)"},
+            ),
+        },
+        coords={
+            "telescope": (
+                "telescope",
+                np.array(labels, dtype=object),
+                {"units": "1", "long_name": "telescope"},
+            )
+        },
+        attrs={"pwfs_model": "; ".join(str(b.attrs.get("lgswfs_model", "")) for b in pw)},
+    )

@@ -1,0 +1,164 @@
+"""Figures of the LTAO stages: ``fig_GLSCentroidingVariance{SH,PWFS}``, ``fig_CL_LTAO`` and
+``fig_conclusions_study``."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import matplotlib.ticker
+import numpy as np
+import xarray as xr
+
+
+def plot_gls_maps(ds: xr.Dataset, path: str) -> None:
+    """fig_GLSCentroidingVariance{SH,PWFS}: GLS-combined x and y variances per subaperture,
+    normalised by a non-elongated 1″ spot, for RON (top) and photon noise (bottom)."""
+    x, y = ds["subaperture_x"].values, ds["subaperture_y"].values
+    ux, uy = np.unique(np.round(x, 9)), np.unique(np.round(y, 9))
+    ix, iy = np.searchsorted(ux, np.round(x, 9)), np.searchsorted(uy, np.round(y, 9))
+    half = 0.5 * (ux[1] - ux[0]) if ux.size > 1 else 0.5
+    extent = (ux[0] - half, ux[-1] + half, uy[0] - half, uy[-1] + half)
+    fig, axes = plt.subplots(2, 2, figsize=(9, 8), layout="constrained")
+    for i, noise in enumerate(("ron", "photon")):
+        for j, ax_name in enumerate("xy"):
+            ax = axes[i, j]
+            v = ds[f"normalised_var_{ax_name}_{noise}"].values
+            img = np.full((uy.size, ux.size), np.nan)
+            img[iy, ix] = v
+            sc = ax.imshow(
+                img, origin="lower", extent=extent, cmap="viridis", interpolation="nearest"
+            )
+            ax.set_aspect("equal")
+            ax.set_title(
+                f"{ax_name} variance, {'RON' if noise == 'ron' else 'photon noise'} (mean {v.mean():.2f})"
+            )
+            ax.set_xlabel("pupil x [m]")
+            ax.set_ylabel("pupil y [m]")
+            fig.colorbar(sc, ax=ax, label="variance / 1″ round spot")
+    sensor = "SH" if ds.attrs["sensor"] == "shack_hartmann" else "PWFS"
+    fig.suptitle(
+        f"{sensor} {ds.attrs['design']}: {ds.attrs['n_lgs']} LGS combined by GLS "
+        f"(launchers at {', '.join(f'{a:.0f}°' for a in ds['launch_angle'].values)})"
+    )
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+LTAO_STYLE = {
+    "sh_single": ("tab:green", "-", "SH, 1 LGS"),
+    "pwfs_single": ("tab:red", "-", "PWFS, 1 LGS"),
+    "pwfs_single_slopes": ("tab:red", ":", "PWFS, 1 LGS, slopes (the GLS route)"),
+    "sh_ltao": ("tab:cyan", "-", "6 SH + 6 LGS (GLS)"),
+    "pwfs_ltao": ("black", "-", "6 PWFS + 6 LGS (GLS)"),
+    "pwfs_ltao_subelectron": ("black", "--", "6 PWFS + 6 LGS, sub-electron RON"),
+    "ingot_ltao": ("tab:purple", ":", "6 'Ingot' (1″ round spot) + 6 LGS"),
+}
+
+
+def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = None) -> None:
+    """fig_CL_LTAO: model SR of the single sensors and of the LTAO approximations (left), and
+    the LTAO limiting magnitudes against RON (right)."""
+    fig, (ax, ax2) = plt.subplots(
+        1, 2, figsize=(13, 4.4), layout="constrained", width_ratios=[1.6, 1]
+    )
+    m = ds["magnitude"].values
+    if shade is not None:
+        ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
+    for i, name in enumerate(ds["system"].values):
+        colour, style, label = LTAO_STYLE[name]
+        if name == "pwfs_ltao_subelectron":
+            label = f"{label} ({ds.attrs['sub_electron_ron']:g} e⁻)"
+        lim = float(ds["limiting_magnitude"][i])
+        ax.plot(m, ds["strehl"][i], style, color=colour, label=f"{label}: limit {lim:.2f}")
+    ax.set_xlabel("LGS magnitude")
+    ax.set_ylabel("Strehl ratio at 589 nm")
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.set_title(
+        f"{ds.attrs['diameter_m']:g} m, LTAO approximation, RON {ds.attrs['ron_electrons']:g} e⁻ (model)"
+    )
+    ax.legend(fontsize=7, loc="lower left")
+    r = ds["ron"].values
+    for k, name in enumerate(ds["ltao"].values):
+        colour, _, label = LTAO_STYLE[name]
+        ax2.plot(r, ds["limiting_magnitude_vs_ron"][k], "-", color=colour, label=label)
+    cross = ds.attrs["ron_pwfs_overtakes_sh"]
+    note = ds.attrs.get("ron_crossing_note", "")
+    if np.isfinite(cross) and cross > r[0]:
+        ax2.axvline(cross, color="0.4", ls=":", label=f"PWFS ahead above {cross:.2f} e⁻")
+    elif note:
+        ax2.text(0.03, 0.04, note, transform=ax2.transAxes, fontsize=8, color="0.3")
+    ax2.set_xlabel("read-out noise [e⁻/pix/frame]")
+    ax2.set_ylabel("limiting magnitude")
+    ax2.grid(alpha=0.3)
+    ax2.set_title("LTAO limiting magnitude against RON")
+    ax2.legend(fontsize=8)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def plot_conclusions_study(
+    ds: xr.Dataset,
+    profiles: dict[str, tuple[np.ndarray, np.ndarray]],
+    path: str,
+) -> None:
+    """fig_conclusions_study: the sodium profiles (left); the two main conclusions (PWFS − SH
+    single, SH − PWFS LTAO, mag) against the sodium profile (middle) and the SH weighting width
+    (right), with the paper's values dashed.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A :func:`lgswfs.stages.conclusions.study` dataset: its conclusions are the variables with
+        a ``paper_value`` attribute (mag), labelled by their ``long_name``.
+    profiles : dict
+        Name → (altitudes km, density km⁻¹) of each sodium profile
+        (:func:`lgswfs.stages.conclusions.profile_curves`).
+    path : str
+        Output image file (PNG).
+    """
+    fig, (a0, a1, a2) = plt.subplots(
+        1, 3, figsize=(13, 4.2), layout="constrained", width_ratios=[1, 1.1, 1.1]
+    )
+    for name, (h, rho) in profiles.items():
+        a0.plot(rho, h, "-", lw=1.2, label=name, color="black" if name == "baseline" else None)
+    a0.set_xlabel("sodium density [km⁻¹] (unit column)")
+    a0.set_ylabel("altitude [km]")
+    a0.set_title("sodium profiles")
+    a0.grid(alpha=0.3)
+    a0.legend(fontsize=7)
+    kind = ds["variant_kind"].values
+    names = ds["variant"].values
+    colours = {"scao_pwfs_minus_sh": "tab:red", "ltao_sh_minus_pwfs": "tab:cyan"}
+    na = [i for i, k in enumerate(kind) if k in ("baseline", "sodium_profile")]
+    width = ds["weighting_fwhm_arcsec"].values
+    w = [i for i, k in enumerate(kind) if k in ("baseline", "weighting") and np.isfinite(width[i])]
+    wx = width[w]
+    order = np.argsort(wx)
+    for c in [v for v in ds.data_vars if "paper_value" in ds[v].attrs]:
+        paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
+        y = ds[c].values
+        a1.plot(range(len(na)), y[na], "o", ms=7, color=colours[c], label=label)
+        a2.plot(wx[order], y[np.array(w)[order]], "o-", color=colours[c], label=label)
+        for ax in (a1, a2):
+            ax.axhline(paper, color=colours[c], ls="--", lw=0.9)
+    a1.set_xticks(range(len(na)), [str(names[i]) for i in na], fontsize=8)
+    a1.set_xlim(-0.5, len(na) - 0.5)
+    a1.set_xlabel("sodium profile (baseline SH weighting)")
+    a2.set_xscale("log")
+    a2.set_xticks(wx[order], [f"{x:g}" for x in wx[order]])
+    a2.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    a2.set_xlabel("SH weighting: image ⊗ Gaussian, FWHM [arcsec]")
+    for ax in (a1, a2):
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_ylabel("limiting-magnitude difference [mag]")
+        ax.grid(alpha=0.3)
+    a1.set_title("vs sodium profile (dashed: paper)")
+    a2.set_title("vs SH weighting width (dashed: paper)")
+    a2.legend(fontsize=8)
+    fig.suptitle(
+        f"{ds.attrs['diameter_m']:g} m, model: red > 0 the single PWFS is ahead, "
+        "cyan > 0 the SH LTAO system is ahead",
+        fontsize=10,
+    )
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

@@ -1,0 +1,45 @@
+"""Figures of the predictions stage: ``fig_CL_{prediction}`` (e.g. ``fig_CL_40m``)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+
+from ._common import CL_STYLE
+
+
+def plot_prediction(
+    ds: xr.Dataset,
+    path: str,
+    title: str,
+    shade: tuple[float, float] | None = None,
+    note: str | None = None,
+) -> None:
+    """fig_CL_40m: model SR against magnitude (solid photon + RON, dashed photon only), limiting
+    magnitudes marked, the expected LGS return shaded; ``note`` (e.g. the pyramid-LGS model
+    and its measured error) under the axes."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.5 if note else 4.2), layout="constrained")
+    if note:
+        fig.text(0.01, 0.005, note, fontsize=6.5, va="bottom")
+        fig.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
+    m = ds["magnitude"].values
+    if shade is not None:
+        ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
+    for i, case in enumerate(ds["case"].values):
+        colour, label = CL_STYLE[case]
+        lim = float(ds["limiting_magnitude"][i])
+        ax.plot(
+            m, ds["strehl"][i], "-", color=colour, label=f"{label}: photon + RON (limit {lim:.1f})"
+        )
+        ax.plot(m, ds["strehl_photon"][i], "--", color=colour, label=f"{label}: photon only")
+        if np.isfinite(lim):
+            ax.axvline(lim, color=colour, lw=0.6, ls=":")
+    ax.set_xlabel("guide-star magnitude")
+    ax.set_ylabel("Strehl ratio at 589 nm")
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
