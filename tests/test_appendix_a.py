@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.special import sici
 
+from lgswfs import cog_theory as cog
 from lgswfs.centroiding import centroider
 from lgswfs.datasets import missing_attributes
 from lgswfs.figures.appendix_a import plot_single_spot
@@ -18,7 +19,7 @@ from lgswfs.shack_hartmann import spot_model
 from lgswfs.stages import appendix_a as aa
 
 N_DRAWS = 20_000
-LOD = aa.lambda_over_d_arcsec()  # 0.243″
+LOD = cog.lambda_over_d_arcsec()  # 0.243″
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +55,12 @@ def test_true_cog_is_the_model_times_n_mean_inverse_flux(request):
     """The true CoG divides by each frame's flux K: it is s_lin n_ph / K, and its variance is the
     model's times n_ph E[1/K] (1.0102 at 100 photons). On the same frames the excess
     E[s_nl² − s_lin²] = model (factor − 1) is measured far more precisely than either variance."""
-    ref = aa.gaussian_pixel_image(0.5, 0.12, 25)
+    ref = cog.gaussian_pixel_image(0.5, 0.12, 25)
     n_draws = 40_000
-    mc = aa.cog_monte_carlo(ref, 0.12, 100, n_draws, np.random.default_rng(5))
+    mc = cog.cog_monte_carlo(ref, 0.12, 100, n_draws, np.random.default_rng(5))
     np.testing.assert_allclose(mc.nonlinear, mc.linear * 100 / mc.flux[:, None], rtol=1e-6)
-    model = aa.model_variance(ref, 0.12, 100)
-    f = aa.nonlinear_cog_factor(100)
+    model = cog.model_variance(ref, 0.12, 100)
+    f = cog.nonlinear_cog_factor(100)
     assert f == pytest.approx(1 + 1 / 100 + 2 / 100**2, abs=1e-5)
     d = mc.nonlinear**2 - mc.linear**2
     stderr = d.std(axis=0, ddof=1) / np.sqrt(n_draws)
@@ -135,7 +136,7 @@ def test_convolved_theory(conv):
 def test_tilt_gives_the_cog_shift_with_the_right_sign(ax, ay):
     """A sub-pixel tilt (in pixels of λ/(2d)) of the diffraction-limited spot, applied as a phase,
     moves the unit-gain CoG by +α (response 0.996 in an 8 λ/d field: light crossing its edges)."""
-    sh = aa._square_subaperture(LOD / 2, 8 * LOD, aa.WAVELENGTH, 0.5, aa.default_pupil_samples(8))
+    sh = aa._square_subaperture(LOD / 2, 8 * LOD, cog.WAVELENGTH, 0.5, aa.default_pupil_samples(8))
     model = spot_model(sh, None)
     ref = model.images().astype(float)
     cent = centroider(ref, np.ones_like(ref), sh.pixel_scale_arcsec)
