@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from lgswfs.stages import claims
+from lgswfs.stages import claims, claims_registry
 from lgswfs.stages.closed_loop import photons
 
 CFG = {
@@ -24,9 +24,9 @@ CFG = {
 
 
 def test_claim_ids_are_unique_and_intervals_ordered():
-    ids = [c.id for c in claims.CLAIMS]
+    ids = [c.id for c in claims_registry.CLAIMS]
     assert len(ids) == len(set(ids))
-    assert all(c.low <= c.high for c in claims.CLAIMS)
+    assert all(c.low <= c.high for c in claims_registry.CLAIMS)
 
 
 @pytest.mark.parametrize(
@@ -55,7 +55,7 @@ def test_missing_inputs_are_reported_not_computed_with_the_reason():
     # a configured system of another diameter is named in the reason
     assert "no 40 m predictions system" in notes["abstract.scao_40m_pwfs_minus_sh"]
     assert "big (12 m)" in notes["abstract.scao_40m_pwfs_minus_sh"]
-    assert ds.attrs["n_not_computed"] == len(claims.CLAIMS) - 1
+    assert ds.attrs["n_not_computed"] == len(claims_registry.CLAIMS) - 1
 
 
 def test_photons_at_magnitude_10_on_16_m():

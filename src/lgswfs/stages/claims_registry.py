@@ -1,0 +1,870 @@
+"""The claims registry: every headline number of the paper, in the paper's order, as data.
+
+:data:`CLAIMS` holds one :class:`~lgswfs.stages.claims.Claim` per number: where the paper states
+it, its words and value, the interval of values that agree with it and the basis of that
+interval, and the function that computes the pipeline's value from the datasets
+(:class:`~lgswfs.stages.claims.Inputs`). The functions are above the registry; the table and
+the verdicts are :mod:`lgswfs.stages.claims`.
+
+The tolerances follow the rules stated in :mod:`lgswfs.stages.claims` (:func:`_plain`: a number
+quoted plainly; :func:`_approx`: "about / around / ≈" and "almost the same"), unless an entry
+gives its own interval.
+"""
+
+from __future__ import annotations
+
+from typing import TypedDict
+
+import numpy as np
+import xarray as xr
+
+from . import asterism
+from .claims import Claim, Inputs, NotComputedError
+from .closed_loop import photons
+from .predictions import limiting_magnitude
+
+INF = float("inf")
+
+
+class Interval(TypedDict):
+    """Keyword arguments ``low``, ``high``, ``tolerance`` of a :class:`Claim`."""
+
+    low: float
+    high: float
+    tolerance: str
+
+
+def _plain(value: float, decimals: int) -> Interval:
+    h = 0.5 * 10.0 ** (-decimals)
+    return {
+        "low": value - h,
+        "high": value + h,
+        "tolerance": f"quoted plainly: ± half a unit of the last digit ({h:g})",
+    }
+
+
+def _approx(value: float, width: float, words: str) -> Interval:
+    return {"low": value - width, "high": value + width, "tolerance": f"'{words}': ± {width:g}"}
+
+
+# --- the quantities claims read ---------------------------------------------------------------
+
+
+def _limit(ds: xr.Dataset, variable: str, threshold: float) -> float:
+    s = np.nan_to_num(ds[variable].values, nan=0.0)  # a diverged loop has no SR
+    return limiting_magnitude(ds["magnitude"].values, s, threshold)
+
+
+def _cl_limit(
+    inp: Inputs,
+    d: float,
+    case: str,
+    variable: str = "model_strehl",
+    fraction: float | None = None,
+) -> float:
+    """Magnitude where a closed-loop system's curve falls to ``fraction`` (default: the
+    limiting fraction) of its noise-free value: the model's (``model_strehl``,
+    ``model_strehl_photon``) against exp(−σ²_fit+alias), the E2E (``e2e_strehl``) and the model
+    with the loop's own noiseless level (``model_strehl_own_noiseless``) against that level."""
+    ds = inp.get(f"closed_loop/{inp.named('closed_loop', d)}/{case}")
+    own = variable in ("e2e_strehl", "model_strehl_own_noiseless")
+    noise_free = ds.attrs["noiseless_residual" if own else "fit_alias"]
+    f = inp.cfg["limiting_fraction"] if fraction is None else fraction
+    return _limit(ds, variable, f * np.exp(-noise_free))
+
+
+def _prediction(inp: Inputs, d: float) -> xr.Dataset:
+    return inp.get(f"prediction/{inp.named('predictions', d)}")
+
+
+def _ltao_lim(inp: Inputs, system: str, d: float = 40.0) -> float:
+    return float(inp.on_telescope("ltao", d)["limiting_magnitude"].sel(system=system))
+
+
+def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
+    name = inp.named("sensitivity", d)
+    return float(inp.get("ratios")[variable].sel(telescope=name)), 0.0, ""
+
+
+def _mean_ratio(a: xr.Dataset, b: xr.Dataset, variable: str) -> tuple[float, float, str]:
+    """Mean ``variable`` of ``a`` over that of ``b``, over their common modes 4 … n (tip, tilt
+    and focus are left to the NGS loop)."""
+    n = min(a.sizes["mode"], b.sizes["mode"])
+    r = float(a[variable].values[3:n].mean() / b[variable].values[3:n].mean())
+    return r, 0.0, f"mean over modes 4–{n}"
+
+
+def _sensitivity_trend(inp: Inputs, family: str) -> tuple[float, float, str]:
+    big = inp.get(f"sensitivity/{family}/{inp.named('sensitivity', 40.0)}")
+    small = inp.get(f"sensitivity/{family}/{inp.named('sensitivity', 8.0)}")
+    return _mean_ratio(big, small, "s_ron")
+
+
+def _harmoni(inp: Inputs, variable: str) -> tuple[float, float, str]:
+    h, ref = inp.get("sensitivity/sh/harmoni"), inp.get("sensitivity/sh/harmoni_reference")
+    return _mean_ratio(h, ref, variable)
+
+
+LGS_CASES = ("sh_lgs", "pwfs_lgs")
+
+
+def _delta_e2e(inp: Inputs) -> tuple[float, float]:
+    """Inverse-variance mean of the δ measured in the LGS loops (all systems)."""
+    t = inp.get("noise_propagation")
+    d = t["delta_measured"].sel(case=list(LGS_CASES)).values.ravel()
+    e = t["delta_measured_sem"].sel(case=list(LGS_CASES)).values.ravel()
+    ok = np.isfinite(d) & np.isfinite(e) & (e > 0)
+    if not ok.any():
+        raise NotComputedError("no LGS loop measured δ")
+    w = 1 / e[ok] ** 2
+    return float((w * d[ok]).sum() / w.sum()), float(1 / np.sqrt(w.sum()))
+
+
+def _loop_tests(inp: Inputs) -> str:
+    """Which LGS loops test the noise model independently and which are consistency checks, with
+    each one's δ, frame model and estimator, as the loops' datasets name them."""
+    t = inp.get("noise_propagation")
+    parts = {"independent_test": [], "consistency_check": []}
+    for system in t["system"].values:
+        for case in LGS_CASES:
+            if case not in t["case"].values:
+                continue
+            row = t.sel(system=system, case=case)
+            kind = str(row["validation"].values)
+            if kind not in parts:  # the case was not run for this system
+                continue
+            d, e = float(row["delta_measured"]), float(row["delta_measured_sem"])
+            mags = str(row["magnitudes_run"].values) if "magnitudes_run" in row else "?"
+            parts[kind].append(
+                f"{system} {case} δ = {d:.3f} ± {e:.3f} (m = {mags} and noiseless; frames "
+                f"{row['sensor_model'].values}, "
+                f"estimator {row['estimator'].values}, sensitivity from "
+                f"{str(row['sensitivity_model'].values).split(';')[0]})"
+            )
+    words = {
+        "independent_test": "independent tests",
+        "consistency_check": "consistency checks (the loop senses with its sensitivity's model)",
+    }
+    return "; ".join(f"{words[k]}: " + ", ".join(v) for k, v in parts.items() if v)
+
+
+def _delta_measured(inp: Inputs) -> tuple[float, float, str]:
+    delta, sem = _delta_e2e(inp)
+    return delta, sem, f"inverse-variance mean; {_loop_tests(inp)}"
+
+
+def _strehl(ds: xr.Dataset, variable: str) -> tuple[float, float]:
+    """exp(−σ²) of a mean residual variable and its standard error (``<variable>_sem``)."""
+    sr = float(np.exp(-ds[variable]))
+    return sr, sr * float(ds[f"{variable}_sem"])
+
+
+def _delta_over_model(inp: Inputs) -> tuple[float, float, str]:
+    delta, sem = _delta_e2e(inp)
+    model = float(inp.get("noise_propagation").attrs["delta_model"])
+    return delta / model, sem / model, _loop_tests(inp)
+
+
+def _fit_alias_strehl(inp: Inputs, d: float) -> tuple[float, float, str]:
+    ds = inp.get(f"fit_alias/{inp.named('closed_loop', d)}")
+    return *_strehl(ds, "fit_alias"), f"σ²_fit+alias = {float(ds['fit_alias']):.3f} rad²"
+
+
+def _e2e_drop(inp: Inputs, d: float) -> tuple[float, float, str]:
+    model = _cl_limit(inp, d, "pwfs_ngs", "model_strehl_own_noiseless")
+    e2e = _cl_limit(inp, d, "pwfs_ngs", "e2e_strehl")
+    return (
+        model - e2e,
+        0.0,
+        f"model {model:.2f}, E2E {e2e:.2f} (log-SR interpolation between integer magnitudes)",
+    )
+
+
+def _scao_gain(inp: Inputs, d: float) -> tuple[float, float, str]:
+    lim = _prediction(inp, d)["limiting_magnitude"]
+    sh, pw = float(lim.sel(case="sh_lgs")), float(lim.sel(case="pwfs_lgs"))
+    return pw - sh, 0.0, f"SH {sh:.2f}, PWFS {pw:.2f}"
+
+
+def _harmoni_like_80(inp: Inputs) -> tuple[float, float, str]:
+    name = inp.cfg.get("harmoni_prediction")
+    if name is None:
+        raise NotComputedError("no predictions system uses the 'harmoni' SH design")
+    h = float(inp.get(f"prediction/{name}")["limiting_magnitude"].sel(case="sh_lgs"))
+    ref = float(_prediction(inp, 40.0)["limiting_magnitude"].sel(case="sh_lgs"))
+    return h - ref, 0.0, f"HARMONI SH {h:.2f}, 80×80 SH {ref:.2f}"
+
+
+def _ron_loss(inp: Inputs, d: float, case: str) -> float:
+    p = _prediction(inp, d)
+    return float(
+        p["limiting_magnitude_photon"].sel(case=case) - p["limiting_magnitude"].sel(case=case)
+    )
+
+
+def _ltao_diff(inp: Inputs, a: str, b: str) -> tuple[float, float, str]:
+    la, lb = _ltao_lim(inp, a), _ltao_lim(inp, b)
+    return la - lb, 0.0, f"{a} {la:.2f}, {b} {lb:.2f}"
+
+
+def _crossing(inp: Inputs) -> tuple[float, float, str]:
+    ds = inp.on_telescope("ltao", 40.0)
+    return float(ds.attrs["ron_pwfs_overtakes_sh"]), 0.0, str(ds.attrs.get("ron_crossing_note", ""))
+
+
+def _table2(inp: Inputs, family: str, noise: str) -> tuple[float, float, str]:
+    ds = inp.on_telescope(f"asterism/{family}", 40.0)
+    return float(ds.attrs[f"ratio_{noise}"]), 0.0, ""
+
+
+def _gls_fraction_below(inp: Inputs, family: str, noise: str) -> tuple[float, float, str]:
+    ds = inp.on_telescope(f"asterism/{family}", 40.0)
+    v = np.concatenate([ds[f"normalised_var_{a}_{noise}"].values for a in "xy"])
+    r = np.hypot(ds["subaperture_x"].values, ds["subaperture_y"].values)
+    inner = np.concatenate([r < ds.attrs["diameter_m"] / 4] * 2)
+    return (
+        float((v < 1).mean()),
+        0.0,
+        f"largest {v.max():.2f}, mean {v.mean():.2f}, mean within D/4 of the axis {v[inner].mean():.2f}",
+    )
+
+
+def _fitting_strehl(inp: Inputs, d: float) -> tuple[float, float, str]:
+    ds = inp.get(f"fitting/{inp.named('closed_loop', d)}")
+    return (
+        *_strehl(ds, "fitting"),
+        f"σ²_fit = {float(ds['fitting']):.3f} rad², {ds.attrs['n_modes']} modes",
+    )
+
+
+def _weighting_trend(inp: Inputs, variable: str) -> tuple[float, float, str]:
+    """Single SH: ``variable`` at the widest weighting of the conclusions study over that at the
+    narrowest."""
+    ds = inp.get("conclusions")
+    w = ds["weighting_fwhm_arcsec"].values
+    k = np.flatnonzero(np.isfinite(w))
+    if k.size < 2:
+        raise NotComputedError("the conclusions study has fewer than two SH weighting widths")
+    lo, hi = k[np.argmin(w[k])], k[np.argmax(w[k])]
+    v = ds[variable].sel(system="sh_single").values
+    return float(v[hi] / v[lo]), 0.0, f"FWHM {w[hi]:g}″ over {w[lo]:g}″"
+
+
+# --- the claims --------------------------------------------------------------------------------
+
+PROFILE_NOTE = (
+    "the paper's TopHatPeak sodium profile is not public; the pipeline uses a stand-in "
+    "(config lgs.sodium_profile), see the conclusions study"
+)
+
+
+_TABLE2_SH_RON, _TABLE2_SH_PHOTON = asterism.PAPER_TABLE_2["shack_hartmann"]
+_TABLE2_PWFS_RON, _TABLE2_PWFS_PHOTON = asterism.PAPER_TABLE_2["pyramid"]
+_TABLE2_NOTE = "normalised by the same sensor with a non-elongated 1″ spot; " + PROFILE_NOTE
+_GLS_NOTE = (
+    "the reference is the round spot's variance averaged over subapertures, so partially lit "
+    "edge subapertures exceed it; a mean above 1 near the axis is the same difference as "
+    "appC.table2"
+)
+
+CLAIMS: tuple[Claim, ...] = (
+    # abstract / §3.2 / §3.3: the two main conclusions and their companions
+    Claim(
+        id="abstract.scao_40m_pwfs_minus_sh",
+        section="abstract, §3.2",
+        statement="single WFS at 40 m: the PWFS limiting magnitude is around 1 mag higher than "
+        "the SH's",
+        paper="around 1",
+        **_approx(1.0, 0.5, "around 1 magnitude"),
+        unit="mag",
+        compute=lambda i: _scao_gain(i, 40.0),
+        note=PROFILE_NOTE,
+    ),
+    Claim(
+        id="abstract.ltao_sh_minus_pwfs",
+        section="abstract, §3.3, conclusions",
+        statement="6 LGS + GLS at 40 m: the SH system's limiting magnitude is 0.3 mag higher "
+        "than the PWFS system's",
+        paper="0.3",
+        **_plain(0.3, 1),
+        unit="mag",
+        compute=lambda i: _ltao_diff(i, "sh_ltao", "pwfs_ltao"),
+        note="our SH's GLS RON variance is above the paper's (appC.table2_sh_ron); " + PROFILE_NOTE,
+    ),
+    Claim(
+        id="abstract.ltao_subelectron_same",
+        section="abstract, §3.3, conclusions",
+        statement="with a sub-electron-RON PWFS the two LTAO systems perform almost identically "
+        "(SH − PWFS)",
+        paper="almost identical (0)",
+        **_approx(0.0, 0.25, "almost identical"),
+        unit="mag",
+        compute=lambda i: _ltao_diff(i, "sh_ltao", "pwfs_ltao_subelectron"),
+        note="follows the 0.3 mag difference above",
+    ),
+    Claim(
+        id="abstract.single_pwfs_beats_sh_8m",
+        section="abstract, §3.1",
+        statement="single WFS, same number of subapertures, 8 m: the PWFS outperforms the SH "
+        "(PWFS − SH limiting magnitude, model)",
+        paper="> 0",
+        low=0.0,
+        high=INF,
+        tolerance="sign",
+        unit="mag",
+        compute=lambda i: (_cl_limit(i, 8.0, "pwfs_lgs") - _cl_limit(i, 8.0, "sh_lgs"), 0.0, ""),
+    ),
+    Claim(
+        id="abstract.single_pwfs_beats_sh_16m",
+        section="abstract, §3.1",
+        statement="single WFS, same number of subapertures, 16 m: the PWFS outperforms the SH "
+        "(PWFS − SH limiting magnitude, model)",
+        paper="> 0",
+        low=0.0,
+        high=INF,
+        tolerance="sign",
+        unit="mag",
+        compute=lambda i: (
+            _cl_limit(i, 16.0, "pwfs_lgs") - _cl_limit(i, 16.0, "sh_lgs"),
+            0.0,
+            "",
+        ),
+    ),
+    # §2.1 noise propagation through the loop
+    Claim(
+        id="sec2.1.delta",
+        section="§2.1",
+        statement="noise propagation factor δ of the integrator (gain 0.3, 2 frames)",
+        paper="0.33",
+        **_plain(0.33, 2),
+        unit="1",
+        compute=lambda i: (
+            float(i.get("noise_propagation")["delta_transfer_function"]),
+            0.0,
+            "Σ h_k² of the discrete noise transfer function",
+        ),
+        note="0.33 is not the discrete transfer function's value; the E2E loops confirm the "
+        "computed one",
+    ),
+    Claim(
+        id="sec2.1.delta_e2e",
+        section="§2.1, §3.1",
+        statement="δ measured in the E2E LGS loops (8 and 16 m, SH and PWFS)",
+        paper="0.33",
+        **_plain(0.33, 2),
+        unit="1",
+        compute=_delta_measured,
+        note="the loops agree with the computed 0.242, not 0.33",
+    ),
+    # §2.2 photometry
+    Claim(
+        id="sec2.2.photons_mag10_16m",
+        section="§2.2 (Fig. 2 caption)",
+        statement="at 1 kHz and magnitude 10, N_ph = 1.8e5 photons on the full 16 m pupil",
+        paper="1.8e5",
+        low=1.75e5,
+        high=1.85e5,
+        tolerance="quoted plainly: ± half a unit of the last digit (0.05e5)",
+        unit="photon",
+        compute=lambda i: (
+            float(photons(i.cfg, [10.0], 16.0)[0]),
+            0.0,
+            "zero point × area × 1 ms",
+        ),
+    ),
+    # §2.3 sensitivities
+    Claim(
+        id="sec2.3.ratio_s_ron_8m",
+        section="§2.3",
+        statement="PWFS/SH sensitivity to RON, 8 m: on average 3 times",
+        paper="on average 3",
+        **_approx(3.0, 1.0, "on average 3"),
+        unit="1",
+        compute=lambda i: _ratio(i, "ratio_s_ron", 8.0),
+    ),
+    Claim(
+        id="sec2.3.ratio_s_ron_40m",
+        section="§2.3",
+        statement="PWFS/SH sensitivity to RON, 40 m: up to 5 times",
+        paper="up to 5",
+        **_approx(5.0, 1.0, "up to 5"),
+        unit="1",
+        compute=lambda i: _ratio(i, "ratio_s_ron", 40.0),
+        note="the pyramid at 40 m is the local model × the correction measured against the "
+        "exact model at 8 m (ours; fig_SH_sRON states its error) against the paper's NGS matrix "
+        "× convolutional optical gains (at 8 m within 3 % of the exact model on average for the "
+        "LGS, up to 22 % on single modes: fig_pwfs_source_size); " + PROFILE_NOTE,
+    ),
+    Claim(
+        id="sec2.3.ratio_s_gamma_8m",
+        section="§2.3, conclusions",
+        statement="PWFS/SH sensitivity to photon noise, 8 m: almost the same",
+        paper="almost the same (1)",
+        **_approx(1.0, 0.1, "almost the same"),
+        unit="1",
+        compute=lambda i: _ratio(i, "ratio_s_gamma", 8.0),
+    ),
+    Claim(
+        id="sec2.3.ratio_s_gamma_16m",
+        section="§2.3",
+        statement="PWFS/SH sensitivity to photon noise, 16 m: around 1.2",
+        paper="around 1.2",
+        **_approx(1.2, 0.1, "around 1.2"),
+        unit="1",
+        compute=lambda i: _ratio(i, "ratio_s_gamma", 16.0),
+    ),
+    Claim(
+        id="sec2.3.ratio_s_gamma_40m",
+        section="§2.3, conclusions",
+        statement="PWFS/SH sensitivity to photon noise, 40 m: approximately 1.7",
+        paper="approximately 1.7",
+        **_approx(1.7, 0.1, "approximately 1.7"),
+        unit="1",
+        compute=lambda i: _ratio(i, "ratio_s_gamma", 40.0),
+        note="as ratio_s_ron_40m",
+    ),
+    Claim(
+        id="sec2.3.sh_s_ron_falls_with_diameter",
+        section="§2.3",
+        statement="SH: the sensitivity to RON is lower on bigger telescopes (40 m / 8 m)",
+        paper="< 1",
+        low=0.0,
+        high=1.0,
+        tolerance="sign",
+        unit="1",
+        compute=lambda i: _sensitivity_trend(i, "sh"),
+    ),
+    Claim(
+        id="sec2.3.pwfs_s_ron_falls_with_diameter",
+        section="§2.3",
+        statement="PWFS: the sensitivity to RON is lower on bigger telescopes (40 m / 8 m)",
+        paper="< 1",
+        low=0.0,
+        high=1.0,
+        tolerance="sign",
+        unit="1",
+        compute=lambda i: _sensitivity_trend(i, "pwfs"),
+    ),
+    Claim(
+        id="sec2.3.wcog_wider_more_ron",
+        section="§2.3, §3.1",
+        statement="SH: a wider weighting mask increases the propagation of RON (V_RON, widest / "
+        "narrowest)",
+        paper="> 1",
+        low=1.0,
+        high=INF,
+        tolerance="sign",
+        unit="1",
+        compute=lambda i: _weighting_trend(i, "v_ron"),
+    ),
+    Claim(
+        id="sec2.3.wcog_wider_less_photon",
+        section="§2.3, §3.1",
+        statement="SH: a wider weighting mask reduces the propagation of photon noise (V_γ, "
+        "widest / narrowest)",
+        paper="< 1",
+        low=0.0,
+        high=1.0,
+        tolerance="sign",
+        unit="1",
+        compute=lambda i: _weighting_trend(i, "v_photon"),
+    ),
+    Claim(
+        id="sec2.3.harmoni_s_ron",
+        section="§2.3",
+        statement="HARMONI's 68×68, 1.15″/pix SH has a higher sensitivity to RON than the 80×80, "
+        "0.5″/pix SH",
+        paper="> 1",
+        low=1.0,
+        high=INF,
+        tolerance="sign",
+        unit="1",
+        compute=lambda i: _harmoni(i, "s_ron"),
+    ),
+    Claim(
+        id="sec2.3.harmoni_s_gamma",
+        section="§2.3",
+        statement="HARMONI's SH has a lower sensitivity to photon noise than the 80×80, "
+        "0.5″/pix SH",
+        paper="< 1",
+        low=0.0,
+        high=1.0,
+        tolerance="sign",
+        unit="1",
+        compute=lambda i: _harmoni(i, "s_gamma"),
+    ),
+    # §3.1 end-to-end
+    Claim(
+        id="sec3.1.fitting_strehl_8m",
+        section="§3.1",
+        statement="fitting error alone limits the SR to around 20 % (8 m; the modal basis fitted "
+        "to the 20 fit + alias screens)",
+        paper="around 20 %",
+        **_approx(0.20, 0.05, "around 20 %"),
+        unit="1",
+        compute=lambda i: _fitting_strehl(i, 8.0),
+    ),
+    Claim(
+        id="sec3.1.fit_alias_strehl_8m",
+        section="§3.1",
+        statement="fitting + aliasing limit the SR to 10–15 % (8 m, 20 noiseless NGS PWFS loops)",
+        paper="10–15 %",
+        low=0.095,
+        high=0.155,
+        tolerance="quoted range ± half a unit of its last digit",
+        unit="1",
+        compute=lambda i: _fit_alias_strehl(i, 8.0),
+    ),
+    Claim(
+        id="sec3.1.e2e_ngs_drop_8m",
+        section="§3.1",
+        statement="PWFS-NGS, 8 m: the E2E SR drops around 0.3 mag before the model (model − E2E "
+        "limiting magnitude, each with its own noiseless level)",
+        paper="around 0.3",
+        **_approx(0.3, 0.1, "around 0.3"),
+        unit="mag",
+        compute=lambda i: _e2e_drop(i, 8.0),
+        note="optical gains fall with the residual (non-linearity): its measured δ "
+        "(noise_propagation.nc) is above the model's",
+    ),
+    Claim(
+        id="sec3.1.fitting_strehl_16m",
+        section="§3.1",
+        statement="fitting error alone limits the SR to around 20 % (16 m; the modal basis "
+        "fitted to the 20 fit + alias screens)",
+        paper="around 20 %",
+        **_approx(0.20, 0.05, "around 20 %"),
+        unit="1",
+        compute=lambda i: _fitting_strehl(i, 16.0),
+    ),
+    Claim(
+        id="sec3.1.fit_alias_strehl_16m",
+        section="§3.1",
+        statement="fitting + aliasing limit the SR to 10–15 % (16 m, 20 noiseless NGS PWFS loops)",
+        paper="10–15 %",
+        low=0.095,
+        high=0.155,
+        tolerance="quoted range ± half a unit of its last digit",
+        unit="1",
+        compute=lambda i: _fit_alias_strehl(i, 16.0),
+    ),
+    Claim(
+        id="sec3.1.e2e_ngs_drop_16m",
+        section="§3.1",
+        statement="PWFS-NGS, 16 m: the E2E SR drops around 0.3 mag before the model (model − E2E "
+        "limiting magnitude, each with its own noiseless level)",
+        paper="around 0.3",
+        **_approx(0.3, 0.1, "around 0.3"),
+        unit="mag",
+        compute=lambda i: _e2e_drop(i, 16.0),
+        note="optical gains fall with the residual (non-linearity): its measured δ "
+        "(noise_propagation.nc) is above the model's",
+    ),
+    Claim(
+        id="sec3.1.e2e_lgs_agree",
+        section="§3.1",
+        statement="LGS (SH and PWFS): E2E and model agree — measured δ / model δ",
+        paper="good agreement (1)",
+        low=1.0,
+        high=1.0,
+        tolerance="equal within 3 standard errors of the measurement",
+        unit="1",
+        compute=_delta_over_model,
+    ),
+    Claim(
+        id="sec3.1.ngs_8m_limit",
+        section="§3.1",
+        statement="PWFS-NGS, 8 m: operates without a significant loss up to magnitude 12 (model "
+        "SR at 90 % of its noise-free value)",
+        paper="up to 12",
+        **_approx(12.0, 0.5, "up to magnitude 12"),
+        unit="mag",
+        compute=lambda i: (
+            _cl_limit(i, 8.0, "pwfs_ngs", fraction=0.9),
+            0.0,
+            "a 10 % loss taken as significant",
+        ),
+    ),
+    Claim(
+        id="sec3.1.ngs_size_independent",
+        section="§3.1",
+        statement="PWFS-NGS: almost the same evolution with magnitude at 16 m as at 8 m "
+        "(16 m − 8 m)",
+        paper="almost the same (0)",
+        **_approx(0.0, 0.25, "almost the same"),
+        unit="mag",
+        compute=lambda i: (_cl_limit(i, 16.0, "pwfs_ngs") - _cl_limit(i, 8.0, "pwfs_ngs"), 0.0, ""),
+    ),
+    Claim(
+        id="sec3.1.sh_lgs_16m_shift",
+        section="§3.1",
+        statement="SH-LGS: the 16 m curves are shifted around 1 mag to the left of the 8 m ones",
+        paper="around 1",
+        **_approx(1.0, 0.5, "around 1 magnitude"),
+        unit="mag",
+        compute=lambda i: (_cl_limit(i, 8.0, "sh_lgs") - _cl_limit(i, 16.0, "sh_lgs"), 0.0, ""),
+    ),
+    Claim(
+        id="sec3.1.pwfs_lgs_16m_shift",
+        section="§3.1",
+        statement="PWFS-LGS: the 16 m curves are shifted around 1 mag to the left of the 8 m ones",
+        paper="around 1",
+        **_approx(1.0, 0.5, "around 1 magnitude"),
+        unit="mag",
+        compute=lambda i: (
+            _cl_limit(i, 8.0, "pwfs_lgs") - _cl_limit(i, 16.0, "pwfs_lgs"),
+            0.0,
+            "",
+        ),
+    ),
+    Claim(
+        id="sec3.1.lgs_8m_photon_same",
+        section="§3.1",
+        statement="8 m, LGS: photon-noise-only curves of PWFS and SH nearly on top of each other "
+        "(PWFS − SH)",
+        paper="nearly on top (0)",
+        **_approx(0.0, 0.25, "almost the same"),
+        unit="mag",
+        compute=lambda i: (
+            _cl_limit(i, 8.0, "pwfs_lgs", "model_strehl_photon")
+            - _cl_limit(i, 8.0, "sh_lgs", "model_strehl_photon"),
+            0.0,
+            "",
+        ),
+    ),
+    Claim(
+        id="sec3.1.pwfs_lgs_16m_photon_limited",
+        section="§3.1",
+        statement="16 m PWFS-LGS: photon-noise limited (photon-only − photon + RON limiting "
+        "magnitude)",
+        paper="almost the same (0)",
+        **_approx(0.0, 0.25, "almost the same"),
+        unit="mag",
+        compute=lambda i: (
+            _cl_limit(i, 16.0, "pwfs_lgs", "model_strehl_photon") - _cl_limit(i, 16.0, "pwfs_lgs"),
+            0.0,
+            "",
+        ),
+    ),
+    # §3.2 40 m prediction
+    Claim(
+        id="sec3.2.pwfs_photon_limited",
+        section="§3.2, conclusions",
+        statement="40 m: the PWFS is photon-noise limited (photon-only − photon + RON limiting "
+        "magnitude)",
+        paper="photon limited (0)",
+        **_approx(0.0, 0.25, "almost the same"),
+        unit="mag",
+        compute=lambda i: (_ron_loss(i, 40.0, "pwfs_lgs"), 0.0, ""),
+    ),
+    Claim(
+        id="sec3.2.sh_ron_matters",
+        section="§3.2, conclusions",
+        statement="40 m: RON costs the SH more than the PWFS (SH − PWFS loss of limiting "
+        "magnitude to RON)",
+        paper="> 0",
+        low=0.0,
+        high=INF,
+        tolerance="sign",
+        unit="mag",
+        compute=lambda i: (_ron_loss(i, 40.0, "sh_lgs") - _ron_loss(i, 40.0, "pwfs_lgs"), 0.0, ""),
+    ),
+    Claim(
+        id="sec3.2.sh_lgs_in_return_band",
+        section="§3.2",
+        statement="40 m SH-LGS: its performance falls within the expected LGS return (magnitudes "
+        "7–9)",
+        paper="7–9",
+        low=6.5,
+        high=9.5,
+        tolerance="the band ± 0.5 mag (its edges are not sharp)",
+        unit="mag",
+        compute=lambda i: (
+            float(_prediction(i, 40.0)["limiting_magnitude"].sel(case="sh_lgs")),
+            0.0,
+            "",
+        ),
+    ),
+    Claim(
+        id="sec3.2.pwfs_lgs_in_return_band",
+        section="§3.2",
+        statement="40 m PWFS-LGS: its performance falls within the expected LGS return "
+        "(magnitudes 7–9)",
+        paper="7–9",
+        low=6.5,
+        high=9.5,
+        tolerance="the band ± 0.5 mag (its edges are not sharp)",
+        unit="mag",
+        compute=lambda i: (
+            float(_prediction(i, 40.0)["limiting_magnitude"].sel(case="pwfs_lgs")),
+            0.0,
+            "",
+        ),
+    ),
+    Claim(
+        id="sec3.2.harmoni_like_80x80",
+        section="§3.2",
+        statement="HARMONI's 68×68, 1.15″/pix SH behaves like the well-sampled 80×80 SH "
+        "(HARMONI − 80×80 limiting magnitude)",
+        paper="similar (0)",
+        **_approx(0.0, 0.5, "a similar way"),
+        unit="mag",
+        compute=_harmoni_like_80,
+    ),
+    # §3.3 and App. C: LTAO
+    Claim(
+        id="appC.table2_sh_ron",
+        section="§3.3 Table 2, App. C",
+        statement="6 SH + 6 LGS + GLS, 40 m: normalised average signal variance, ron",
+        paper=f"{_TABLE2_SH_RON:.2f}",
+        **_plain(_TABLE2_SH_RON, 2),
+        unit="1",
+        compute=lambda i: _table2(i, "sh", "ron"),
+        note=_TABLE2_NOTE,
+    ),
+    Claim(
+        id="appC.table2_sh_photon",
+        section="§3.3 Table 2, App. C",
+        statement="6 SH + 6 LGS + GLS, 40 m: normalised average signal variance, photon",
+        paper=f"{_TABLE2_SH_PHOTON:.2f}",
+        **_plain(_TABLE2_SH_PHOTON, 2),
+        unit="1",
+        compute=lambda i: _table2(i, "sh", "photon"),
+        note=_TABLE2_NOTE,
+    ),
+    Claim(
+        id="appC.table2_pwfs_ron",
+        section="§3.3 Table 2, App. C",
+        statement="6 PWFS + 6 LGS + GLS, 40 m: normalised average signal variance, ron",
+        paper=f"{_TABLE2_PWFS_RON:.2f}",
+        **_plain(_TABLE2_PWFS_RON, 2),
+        unit="1",
+        compute=lambda i: _table2(i, "pwfs", "ron"),
+        note=_TABLE2_NOTE,
+    ),
+    Claim(
+        id="appC.table2_pwfs_photon",
+        section="§3.3 Table 2, App. C",
+        statement="6 PWFS + 6 LGS + GLS, 40 m: normalised average signal variance, photon",
+        paper=f"{_TABLE2_PWFS_PHOTON:.2f}",
+        **_plain(_TABLE2_PWFS_PHOTON, 2),
+        unit="1",
+        compute=lambda i: _table2(i, "pwfs", "photon"),
+        note=_TABLE2_NOTE,
+    ),
+    Claim(
+        id="appC.gls_better_than_round_sh_ron",
+        section="§3.3, App. C",
+        statement="SH, ron: with GLS each subaperture's variance is below that of a 1″ round spot "
+        "(share of subapertures × axes below it)",
+        paper="every subaperture (1)",
+        low=0.995,
+        high=1.0,
+        tolerance="all, to rounding",
+        unit="1",
+        compute=lambda i: _gls_fraction_below(i, "sh", "ron"),
+        note=_GLS_NOTE,
+    ),
+    Claim(
+        id="appC.gls_better_than_round_sh_photon",
+        section="§3.3, App. C",
+        statement="SH, photon: with GLS each subaperture's variance is below that of a 1″ round "
+        "spot (share of subapertures × axes below it)",
+        paper="every subaperture (1)",
+        low=0.995,
+        high=1.0,
+        tolerance="all, to rounding",
+        unit="1",
+        compute=lambda i: _gls_fraction_below(i, "sh", "photon"),
+        note=_GLS_NOTE,
+    ),
+    Claim(
+        id="appC.gls_better_than_round_pwfs_ron",
+        section="§3.3, App. C",
+        statement="PWFS, ron: with GLS each subaperture's variance is below that of a 1″ round "
+        "spot (share of subapertures × axes below it)",
+        paper="every subaperture (1)",
+        low=0.995,
+        high=1.0,
+        tolerance="all, to rounding",
+        unit="1",
+        compute=lambda i: _gls_fraction_below(i, "pwfs", "ron"),
+        note=_GLS_NOTE,
+    ),
+    Claim(
+        id="appC.gls_better_than_round_pwfs_photon",
+        section="§3.3, App. C",
+        statement="PWFS, photon: with GLS each subaperture's variance is below that of a 1″ round "
+        "spot (share of subapertures × axes below it)",
+        paper="every subaperture (1)",
+        low=0.995,
+        high=1.0,
+        tolerance="all, to rounding",
+        unit="1",
+        compute=lambda i: _gls_fraction_below(i, "pwfs", "photon"),
+        note=_GLS_NOTE,
+    ),
+    Claim(
+        id="sec3.3.sh_ltao_gain",
+        section="§3.3, conclusions",
+        statement="LTAO gain of the SH: 4.4 mag over the single SH",
+        paper="4.4",
+        **_plain(4.4, 1),
+        unit="mag",
+        compute=lambda i: _ltao_diff(i, "sh_ltao", "sh_single"),
+        note="as abstract.ltao_sh_minus_pwfs",
+    ),
+    Claim(
+        id="sec3.3.pwfs_ltao_gain",
+        section="§3.3, conclusions",
+        statement="LTAO gain of the PWFS: 3.2 mag over the single PWFS",
+        paper="3.2",
+        **_plain(3.2, 1),
+        unit="mag",
+        compute=lambda i: _ltao_diff(i, "pwfs_ltao", "pwfs_single"),
+    ),
+    Claim(
+        id="sec3.3.sh_photon_saving",
+        section="§3.3",
+        statement="the SH LTAO system needs about 25 % fewer photons than the PWFS one "
+        "(1 − 10^(−0.4 Δm))",
+        paper="about 25 %",
+        **_approx(0.25, 0.05, "about 25 %"),
+        unit="1",
+        compute=lambda i: (1 - 10 ** (-0.4 * _ltao_diff(i, "sh_ltao", "pwfs_ltao")[0]), 0.0, ""),
+        note="follows abstract.ltao_sh_minus_pwfs",
+    ),
+    Claim(
+        id="sec3.3.ron_crossing",
+        section="§3.3",
+        statement="the PWFS LTAO system is ahead of the SH one above 7 e⁻/pix/frame",
+        paper="7",
+        **_plain(7.0, 0),
+        unit="e-",
+        compute=_crossing,
+        note="follows abstract.ltao_sh_minus_pwfs",
+    ),
+    Claim(
+        id="sec3.3.ingot_minus_sh",
+        section="§3.3, conclusions",
+        statement="6 'Ingot' + GLS outperform the SH system by around 1 mag",
+        paper="around 1",
+        **_approx(1.0, 0.5, "around 1 magnitude"),
+        unit="mag",
+        compute=lambda i: _ltao_diff(i, "ingot_ltao", "sh_ltao"),
+        note="follows abstract.ltao_sh_minus_pwfs",
+    ),
+    Claim(
+        id="sec3.3.ltao_no_loss_at_return",
+        section="§3.3",
+        statement="both LTAO systems operate without significant loss at the expected return "
+        "(limiting magnitude beyond 9, the band's faint end; the smaller of the two)",
+        paper="> 9",
+        low=9.0,
+        high=INF,
+        tolerance="bound",
+        unit="mag",
+        compute=lambda i: (min(_ltao_lim(i, "sh_ltao"), _ltao_lim(i, "pwfs_ltao")), 0.0, ""),
+    ),
+)
+"""Every claim, in the paper's order."""
