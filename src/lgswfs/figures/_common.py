@@ -10,6 +10,8 @@ CL_STYLE = {
     "pwfs_lgs": ("tab:red", "PWFS LGS"),
     "pwfs_ngs": ("tab:blue", "PWFS NGS"),
 }
+"""Closed-loop case → (colour, label), the same in fig_CL, fig_CL_noise_validation and
+fig_CL_{prediction}."""
 
 
 def photons_at(ds: xr.Dataset, magnitude: float) -> str:
