@@ -1,6 +1,8 @@
-"""The package's layers import one way: physics modules never import the stages, the figures or
-the CLI (an import-linter contract in pyproject.toml, checked here and by CI's `lint-imports`);
-every physics module is under that contract."""
+"""The package's layers import one way (import-linter contracts in pyproject.toml, checked here
+and by CI's `lint-imports`): physics modules never import the stages, the figures or the CLI;
+figures never import the stages; a stage imports physics and ``stages.common``, never another
+stage. Every module is under its contract, and no module of the package picks a matplotlib
+backend (the Snakefile, the tests and MPLBACKEND do)."""
 
 from __future__ import annotations
 
@@ -14,9 +16,13 @@ from pathlib import Path
 import pytest
 
 import lgswfs
+import lgswfs.stages
 
 ROOT = Path(__file__).resolve().parents[1]
 NOT_PHYSICS = ("lgswfs.stages", "lgswfs.figures", "lgswfs.cli")
+SHARED = {"lgswfs.stages.common", "lgswfs.stages.claims_registry"}
+"""Stage modules outside the independence contract: what the stages share, and the claims
+stage's registry (the data of ``stages.claims``)."""
 
 
 def _contracts() -> list[dict]:
@@ -33,6 +39,25 @@ def test_every_physics_module_is_under_the_contract():
         if not m.name.startswith(NOT_PHYSICS)
     }
     assert modules == set(physics["source_modules"])
+
+
+def test_every_stage_is_under_the_independence_contract():
+    (stages,) = [c for c in _contracts() if c["type"] == "independence"]
+    found = {
+        m.name
+        for m in pkgutil.iter_modules(lgswfs.stages.__path__, "lgswfs.stages.")
+        if m.name not in SHARED
+    }
+    assert found == set(stages["modules"])
+
+
+def test_no_module_chooses_a_matplotlib_backend():
+    offenders = [
+        str(p.relative_to(ROOT))
+        for p in (ROOT / "src" / "lgswfs").rglob("*.py")
+        if "matplotlib.use(" in p.read_text()
+    ]
+    assert offenders == []
 
 
 LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")

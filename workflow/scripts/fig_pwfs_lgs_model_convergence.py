@@ -1,7 +1,7 @@
 """Rule `fig_pwfs_lgs_model_convergence`: the local model's convergence to the diffractive one."""
 
 from lgswfs.datasets import open_dataset
-from lgswfs.figures import plot_pwfs_convergence
+from lgswfs.figures.pyramid import plot_pwfs_convergence
 from lgswfs.runtime import logged
 
 with logged(snakemake.log[0], "fig_pwfs_lgs_model_convergence", threads=snakemake.threads):

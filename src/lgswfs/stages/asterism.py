@@ -24,6 +24,7 @@ from ..centroiding import centroider, covariance_blocks, weighting
 from ..gls import gls_covariance
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
+from ..paper import TABLE_2
 from ..pyramid_design import local_model
 from ..sh_calibration import optical_gains
 from ..sh_design import sensor as sh_sensor
@@ -257,16 +258,12 @@ def dataset(
     )
 
 
-PAPER_TABLE_2 = {"shack_hartmann": (0.81, 0.24), "pyramid": (0.70, 0.50)}
-"""Paper Table 2: normalised average signal variance (RON, photon) with 6 LGS, 40 m."""
-
-
 def signal_variances_table(datasets: list[xr.Dataset]) -> xr.Dataset:
     """tab_SignalVariances: mean GLS variance over a 1″ round spot's, per sensor, beside the paper."""
     sensors = [d.attrs["sensor"] for d in datasets]
     ron = np.array([d.attrs["ratio_ron"] for d in datasets])
     ph = np.array([d.attrs["ratio_photon"] for d in datasets])
-    paper = np.array([PAPER_TABLE_2.get(s, (np.nan, np.nan)) for s in sensors])
+    paper = np.array([TABLE_2.get(s, (np.nan, np.nan)) for s in sensors])
     dim = ("sensor",)
     return xr.Dataset(
         {
