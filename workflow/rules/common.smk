@@ -50,7 +50,7 @@ def _alternatives(names):
 
 
 wildcard_constraints:
-    vdir=rf"(variants/({_alternatives(VARIANTS)})/)?" if VARIANTS else "",
+    vdir=rf"(variants/({_alternatives(VARIANTS)})/)?" if VARIANTS else "(?:)",
     telescope=_alternatives(TELESCOPES),
     sh=_alternatives(SH_DESIGNS),
     pwfs=_alternatives(PWFS_DESIGNS),
