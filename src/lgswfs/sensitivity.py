@@ -108,3 +108,14 @@ def noise_variance(
     ron = np.sum(n_sap * ron_electrons**2 / (n_ph**2 * s_ron**2), axis=-1)
     gam = np.sum(1.0 / (n_ph * s_gamma**2), axis=-1)
     return ron, gam
+
+
+def mean_ratio(numerator: np.ndarray, denominator: np.ndarray, first: int = 0) -> float:
+    """The mean over modes of the per-mode ratio numerator / denominator, over the modes both
+    hold from zero-based index ``first`` on: how many times one sensitivity curve is the other
+    on average (the quantity behind "the PWFS is on average 3 times more sensitive", paper
+    §3.1). Not the ratio of the means, which weights the modes by their sensitivity."""
+    n = min(np.size(numerator), np.size(denominator))
+    a = np.asarray(numerator, dtype=float)[first:n]
+    b = np.asarray(denominator, dtype=float)[first:n]
+    return float(np.mean(a / b))

@@ -18,9 +18,11 @@ from typing import TypedDict
 import numpy as np
 import xarray as xr
 
+from ..control import LGS_NOISELESS_MODES
 from ..paper import TABLE_2
 from ..performance import limiting_magnitude
 from ..photometry import photons
+from ..sensitivity import mean_ratio
 from .claims import Claim, Inputs, NotComputedError
 
 INF = float("inf")
@@ -87,11 +89,12 @@ def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
 
 
 def _mean_ratio(a: xr.Dataset, b: xr.Dataset, variable: str) -> tuple[float, float, str]:
-    """Mean ``variable`` of ``a`` over that of ``b``, over their common modes 4 … n (tip, tilt
-    and focus are left to the NGS loop)."""
+    """Mean over their common modes 4 … n of the per-mode ratio of ``variable`` of ``a`` to that
+    of ``b`` (:func:`lgswfs.sensitivity.mean_ratio`; tip, tilt and focus are left to the NGS
+    loop), as ``ratios.nc``."""
     n = min(a.sizes["mode"], b.sizes["mode"])
-    r = float(a[variable].values[3:n].mean() / b[variable].values[3:n].mean())
-    return r, 0.0, f"mean over modes 4–{n}"
+    r = mean_ratio(a[variable].values, b[variable].values, LGS_NOISELESS_MODES)
+    return r, 0.0, f"mean over modes {LGS_NOISELESS_MODES + 1}–{n} of the per-mode ratio"
 
 
 def _sensitivity_trend(inp: Inputs, family: str) -> tuple[float, float, str]:

@@ -26,9 +26,10 @@ import xarray as xr
 from tqdm.auto import tqdm
 
 from ..centroiding import covariance_blocks
+from ..control import LGS_NOISELESS_MODES
 from ..datasets import inherited_attrs
 from ..photometry import collecting_area, photons_per_frame
-from ..sensitivity import block_diagonal, noise_variance, sensitivities
+from ..sensitivity import block_diagonal, mean_ratio, noise_variance, sensitivities
 from ..shack_hartmann import detector_frame
 from .common import centroider_from_calibration
 
@@ -264,9 +265,8 @@ def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[
     (tip, tilt and focus excluded), for the claims table."""
     r_ron, r_g = [], []
     for a, b in zip(sh, pw, strict=True):
-        n = min(a.sizes["mode"], b.sizes["mode"])
-        r_ron.append(float(np.mean(b["s_ron"].values[3:n] / a["s_ron"].values[3:n])))
-        r_g.append(float(np.mean(b["s_gamma"].values[3:n] / a["s_gamma"].values[3:n])))
+        r_ron.append(mean_ratio(b["s_ron"].values, a["s_ron"].values, LGS_NOISELESS_MODES))
+        r_g.append(mean_ratio(b["s_gamma"].values, a["s_gamma"].values, LGS_NOISELESS_MODES))
     dim = ("telescope",)
     return xr.Dataset(
         {
