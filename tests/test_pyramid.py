@@ -4,6 +4,7 @@ convergence in modulation points and pupil sampling, and the geometric-optics ga
 import numpy as np
 import pytest
 
+from lgswfs.kl_basis import ModalBasis
 from lgswfs.pyramid import (
     Pyramid,
     default_modulation_points,
@@ -177,7 +178,7 @@ def test_response_is_linear(modes_ds):
     a = 0.05 rad RMS (the default calibration amplitude, 0.01 rad, is 25× more linear)."""
     pyr = sensor()
     model = pyramid_model(pyr)
-    phases = mode_phases(modes_ds, pyr)
+    phases = mode_phases(ModalBasis.from_dataset(modes_ds), pyr)
     d1 = model.interaction_matrix(phases, 0.05)
     d2 = model.interaction_matrix(phases, 0.1)
     assert d1.shape == (model.n_valid, 60)
@@ -197,7 +198,9 @@ def test_default_modulation_points_are_converged(modes_ds):
     def sens(radius, k=None):
         pyr = sensor(modulation_lambda_over_d=radius, n_modulation_points=k)
         model = pyramid_model(pyr)
-        return model.sensitivities(model.interaction_matrix(mode_phases(modes_ds, pyr)))
+        return model.sensitivities(
+            model.interaction_matrix(mode_phases(ModalBasis.from_dataset(modes_ds), pyr))
+        )
 
     for radius in (3.0, 4.0):
         k = default_modulation_points(radius)
@@ -216,7 +219,11 @@ def test_pupil_sampling_is_converged_for_low_orders(modes_ds):
     for p in (2, 4):
         pyr = sensor(pupil_samples=p)
         model = pyramid_model(pyr)
-        out.append(model.sensitivities(model.interaction_matrix(mode_phases(modes_ds, pyr))))
+        out.append(
+            model.sensitivities(
+                model.interaction_matrix(mode_phases(ModalBasis.from_dataset(modes_ds), pyr))
+            )
+        )
     for a, b in zip(out[0], out[1], strict=True):
         assert np.abs(b[:3] / a[:3] - 1).max() < 0.01
         assert np.abs(b / a - 1).max() < 0.05
@@ -266,7 +273,9 @@ def test_unmodulated_pyramid_is_more_sensitive_for_low_orders(modes_ds):
     for radius in (0.0, 4.0):
         pyr = sensor(modulation_lambda_over_d=radius)
         model = pyramid_model(pyr)
-        out[radius] = model.sensitivities(model.interaction_matrix(mode_phases(modes_ds, pyr)))
+        out[radius] = model.sensitivities(
+            model.interaction_matrix(mode_phases(ModalBasis.from_dataset(modes_ds), pyr))
+        )
     for k in (0, 1):
         ratio = out[0.0][k] / out[4.0][k]
         assert np.all(ratio[:2] > 10)
@@ -278,7 +287,7 @@ def test_invalid_geometry_is_refused(modes_ds):
     with pytest.raises(ValueError):
         Pyramid(D_TEL, 15, WL, pupil_samples=1)  # an odd pupil cannot be centred
     with pytest.raises(ValueError):
-        mode_phases(modes_ds, Pyramid(D_TEL, 8, WL))
+        mode_phases(ModalBasis.from_dataset(modes_ds), Pyramid(D_TEL, 8, WL))
     with pytest.raises(ValueError):
         pyramid_model(sensor()).frame(np.zeros((3, 3)))
 

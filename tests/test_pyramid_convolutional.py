@@ -12,6 +12,7 @@ import pytest
 import scipy.sparse as sp
 
 from lgswfs import pyramid_convolutional as pc
+from lgswfs.kl_basis import ModalBasis
 from lgswfs.lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
 from lgswfs.pupil import PupilGrid
 from lgswfs.pyramid import Pyramid, mode_phases, pupil_images, pyramid_model
@@ -53,7 +54,7 @@ def modes_2m():
 def small_2m(modes_2m):
     """Unmodulated 2 m pyramid, 4 pupil samples per pixel, its modes and exact point-source D."""
     model = pyramid_model(Pyramid(2.0, 8, WL, 0.0, pupil_samples=4), batch=16, workers=1)
-    phases = mode_phases(modes_2m, model.sensor)
+    phases = mode_phases(ModalBasis.from_dataset(modes_2m), model.sensor)
     return model, phases, model.jacobian(phases)
 
 
@@ -270,7 +271,7 @@ def test_ring_gains_on_the_unmodulated_matrix_against_the_modulated_pyramid(
     m0 = pyramid_model(p0, workers=1)
     pm = Pyramid(8.0, 16, WL, radius, pupil_samples=2)
     mm = pyramid_model(pm, workers=1, valid_pixels=m0.valid_pixels)
-    phases = mode_phases(modes_8m, p0)
+    phases = mode_phases(ModalBasis.from_dataset(modes_8m), p0)
     D_mod = mm.jacobian(phases)
     f_mod = (1 - mm.outside_valid_fraction) * mm.detector_fraction
     ring = pc.source_from_points(p0, pm.modulation_points())
@@ -370,7 +371,7 @@ def test_route_at_the_8m_operating_point_against_the_reference(repo):
     mds = modes.compute(telescope_slice(cfg, "8m"), workers=1, progress=False)
     pyr = Pyramid(8.0, 16, WL, 0.0, pupil_samples=2)
     model = pyramid_model(pyr, batch=16, workers=1)
-    phases = mode_phases(mds, pyr)
+    phases = mode_phases(ModalBasis.from_dataset(mds), pyr)
     lgs = LaserGuideStar.gaussian_spot(0.1)
     f0 = reference_frame(model, lgs)
     a = 0.05

@@ -31,6 +31,7 @@ import yaml
 
 from lgswfs import pyramid_convolutional as pc
 from lgswfs.config import telescope_slice, validate_config
+from lgswfs.kl_basis import ModalBasis
 from lgswfs.lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
 from lgswfs.pyramid import Pyramid, mode_phases, pyramid_model
 from lgswfs.pyramid_local import local_pyramid
@@ -102,7 +103,7 @@ def main() -> None:
     valid_threshold = design.get("valid_pixel_threshold", 0.5)
     t0 = time.perf_counter()
     model = pyramid_model(pyr, valid_threshold=valid_threshold, workers=1)
-    phases = mode_phases(mds, pyr)
+    phases = mode_phases(ModalBasis.from_dataset(mds), pyr)
     t_setup = time.perf_counter() - t0
     print(
         f"{args.telescope}: D = {diameter:g} m, {n_sub} × {n_sub} pixels, {n_modes} modes, "

@@ -77,7 +77,6 @@ import logging
 from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.fft
@@ -87,9 +86,6 @@ from tqdm.auto import tqdm
 from . import sensitivity as _sensitivity
 from .kl_basis import ModalBasis
 from .pupil import PupilGrid
-
-if TYPE_CHECKING:
-    import xarray as xr
 
 log = logging.getLogger(__name__)
 
@@ -881,15 +877,15 @@ def pyramid_model(
 
 
 def mode_phases(
-    basis: ModalBasis | xr.Dataset, sensor: Pyramid, modes: slice | np.ndarray = slice(None)
+    basis: ModalBasis, sensor: Pyramid, modes: slice | np.ndarray = slice(None)
 ) -> np.ndarray:
     """Mode phase maps of a modal basis on the sensor's pupil grid.
 
     Parameters
     ----------
-    basis : ModalBasis or xarray.Dataset
-        The basis (or the ``modes`` dataset it is stored in: :meth:`ModalBasis.from_dataset`),
-        with the sensor's diameter and number of subapertures.
+    basis : ModalBasis
+        The basis (of a ``modes`` dataset: :meth:`ModalBasis.from_dataset`), with the sensor's
+        diameter and number of subapertures.
     sensor : Pyramid
         The sensor (its ``pupil_samples`` sets the sampling).
     modes : slice or index array
@@ -900,8 +896,6 @@ def mode_phases(
     numpy.ndarray
         Phase, rad (1 rad RMS per mode), shape (n_selected, n_pup, n_pup), indexed [mode, y, x].
     """
-    if not isinstance(basis, ModalBasis):
-        basis = ModalBasis.from_dataset(basis)
     if basis.n_subapertures != sensor.n_subapertures or not np.isclose(
         basis.diameter, sensor.diameter
     ):

@@ -100,7 +100,7 @@ def convolutional_response(
     point = pyramid_model(pyr, valid_pixels=valid, workers=workers)
     image = full_aperture_image(lgs, D_m, wl, pyr.n_fft, pyr.samples_per_lambda_over_d)
     src = source_from_image(pyr, image, workers)
-    maps = mode_phases(modes_ds, pyr)
+    maps = mode_phases(ModalBasis.from_dataset(modes_ds), pyr)
     gains = modal_optical_gains(point, maps, src, workers=workers)
     i0, f_src = reference_intensity(point, src)
     f_point = float(ngs.attrs["photon_fraction"])

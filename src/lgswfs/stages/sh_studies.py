@@ -146,7 +146,7 @@ def open_loop(
     ron_electrons: float,
     n_realisations: int,
     seed: int,
-    first_mode: int = 4,
+    first_mode: int = LGS_NOISELESS_MODES + 1,
     progress: bool = True,
 ) -> xr.Dataset:
     """Open-loop residual phase variance from noise against the sensitivity model (fig_SH_OL_16m).
@@ -154,7 +154,8 @@ def open_loop(
     Parameters
     ----------
     first_mode : int
-        First reconstructed mode (4: tip, tilt and focus are left to the separate loop).
+        First reconstructed mode, 1-based (default 4: tip, tilt and focus are left to the
+        separate loop, :data:`lgswfs.control.LGS_NOISELESS_MODES`).
     """
     cent = centroider_from_calibration(calib)
     ref = spots_ds["reference_image"].values.astype(float)
