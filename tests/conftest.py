@@ -100,3 +100,18 @@ def direct_wcog(
             out[f, k] = gains[k, 0] * ((wi * c[None, :]).sum() / wi.sum() - ref_x)
             out[f, n_sub + k] = gains[k, 1] * ((wi * c[:, None]).sum() / wi.sum() - ref_y)
     return out, flux
+
+
+CLAIMS_CONFIG = {
+    "sensitivity": {"a": 8.0, "b": 40.0},
+    "closed_loop": {"small": 8.0},
+    "predictions": {"big": 12.0},
+    "photometry": {
+        "zero_point_photons_per_s_per_m2": 8.96e9,
+        "throughput": 1.0,
+        "frame_rate_hz": 1000.0,
+    },
+    "limiting_fraction": 0.5,
+}
+"""The claims stage's config slice for synthetic datasets: two sensitivity designs (8 and 40 m),
+one closed-loop system (8 m), one prediction system (12 m)."""

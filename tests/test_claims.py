@@ -6,21 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import CLAIMS_CONFIG as CFG
 
 from lgswfs.photometry import photons
 from lgswfs.stages import claims, claims_registry
-
-CFG = {
-    "sensitivity": {"a": 8.0, "b": 40.0},
-    "closed_loop": {"small": 8.0},
-    "predictions": {"big": 12.0},
-    "photometry": {
-        "zero_point_photons_per_s_per_m2": 8.96e9,
-        "throughput": 1.0,
-        "frame_rate_hz": 1000.0,
-    },
-    "limiting_fraction": 0.5,
-}
 
 
 def test_claim_ids_are_unique_and_intervals_ordered():

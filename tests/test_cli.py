@@ -8,22 +8,11 @@ import tomllib
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import CLAIMS_CONFIG as CFG
 
 from lgswfs import cli
 from lgswfs.datasets import write_dataset
 from lgswfs.stages import claims
-
-CFG = {
-    "sensitivity": {"a": 8.0, "b": 40.0},
-    "closed_loop": {"small": 8.0},
-    "predictions": {"big": 12.0},
-    "photometry": {
-        "zero_point_photons_per_s_per_m2": 8.96e9,
-        "throughput": 1.0,
-        "frame_rate_hz": 1000.0,
-    },
-    "limiting_fraction": 0.5,
-}
 
 
 @pytest.fixture
