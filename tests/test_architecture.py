@@ -1,11 +1,13 @@
 """The package's layers import one way (import-linter contracts in pyproject.toml, checked here
 and by CI's `lint-imports`): physics modules never import the stages, the figures or the CLI;
 figures never import the stages; a stage imports physics and ``stages.common``, never another
-stage. Every module is under its contract, and no module of the package picks a matplotlib
-backend (the Snakefile, the tests and MPLBACKEND do)."""
+stage. Every module is under its contract; stages describe their variables only through the
+catalogue (lgswfs.variables); no module of the package picks a matplotlib backend (the
+Snakefile, the tests and MPLBACKEND do)."""
 
 from __future__ import annotations
 
+import ast
 import pkgutil
 import shutil
 import subprocess
@@ -49,6 +51,19 @@ def test_every_stage_is_under_the_independence_contract():
         if m.name not in SHARED
     }
     assert found == set(stages["modules"])
+
+
+def test_stages_describe_variables_only_through_the_catalogue():
+    """No stage writes a units/long_name pair by hand: every variable is
+    ``lgswfs.variables.variable(name, …)``, so a quantity has one name and one description."""
+    offenders = []
+    for path in sorted((ROOT / "src" / "lgswfs" / "stages").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Dict) and any(
+                isinstance(k, ast.Constant) and k.value == "long_name" for k in node.keys
+            ):
+                offenders.append(f"{path.name}:{node.lineno}")
+    assert offenders == []
 
 
 def test_no_module_chooses_a_matplotlib_backend():

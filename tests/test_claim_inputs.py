@@ -114,9 +114,9 @@ def run_dataset(magnitude, n_photons, mean, sem, status="converged"):
     """What :func:`closed_loop.summary` reads of a run (:func:`closed_loop.run`'s dataset)."""
     return xr.Dataset(
         {
-            "mean_residual": ((), mean, UNIT),
-            "sem_residual": ((), sem, UNIT),
-            "strehl_spread": ((), 0.01, UNIT),
+            "e2e_residual": ((), mean, UNIT),
+            "e2e_residual_sem": ((), sem, UNIT),
+            "e2e_strehl_spread": ((), 0.01, UNIT),
         },
         attrs={
             "magnitude": magnitude,
@@ -360,7 +360,7 @@ def test_fit_alias_is_the_mean_of_fitting_plus_aliasing_over_the_screens(monkeyp
 
     a = high[1:]  # screens 1 … fit_alias_runs (0 is the E2E screen)
     expected = (a**2).sum(1) + ((a @ A.T) ** 2).sum(1)
-    np.testing.assert_allclose(ds["residual"], expected, rtol=1e-9)
+    np.testing.assert_allclose(ds["noiseless_residual"], expected, rtol=1e-9)
     assert float(ds["fit_alias"]) == pytest.approx(expected.mean(), rel=1e-9)
     assert float(ds["fit_alias_sem"]) == pytest.approx(
         expected.std(ddof=1) / np.sqrt(expected.size), rel=1e-6
@@ -391,11 +391,11 @@ def test_fit_alias_of_the_4m_pyramid_is_above_the_least_squares_fit():
     sens = pyramid_stage.sensitivity(c["pyramid"], modes, "ngs", progress=False)
     fa = cl.fit_alias(c, modes, sens, progress=False)
     fit = cl.fitting_error(c, modes)
-    assert (fa["residual"].values > fit["residual"].values).all()
+    assert (fa["noiseless_residual"].values > fit["fitting_residual"].values).all()
     # and the loop corrects: far below the open-loop screens
     grid = cl.science_grid(modes, c["science_samples"])
     open_loop = [np.var(cl.screen(c, grid, i)[grid.mask()]) for i in (1, 2)]
-    assert (fa["residual"].values < 0.2 * np.array(open_loop)).all()
+    assert (fa["noiseless_residual"].values < 0.2 * np.array(open_loop)).all()
 
 
 # --- sensitivity_ratios ---------------------------------------------------------------------------
@@ -457,8 +457,8 @@ def test_signal_variances_table_of_round_spots_is_one_over_n():
     pw = asterism.dataset("pyramid", pyramid_slice(cfg, "4m"), 6)
     t = asterism.signal_variances_table([sh, pw])
     assert list(t["sensor"].values) == ["shack_hartmann", "pyramid"]
-    np.testing.assert_allclose(t["ron"], 1 / 6, rtol=2e-3)
-    np.testing.assert_allclose(t["photon"], 1 / 6, rtol=2e-3)
+    np.testing.assert_allclose(t["normalised_variance_ron"], 1 / 6, rtol=2e-3)
+    np.testing.assert_allclose(t["normalised_variance_photon"], 1 / 6, rtol=2e-3)
     # paper Table 2: SH 0.81 (RON), 0.24 (photon); PWFS 0.70, 0.50
     np.testing.assert_array_equal(t["paper_ron"], [0.81, 0.70])
     np.testing.assert_array_equal(t["paper_photon"], [0.24, 0.50])
@@ -482,7 +482,7 @@ def test_signal_variances_table_reads_each_dataset_and_has_no_paper_value_for_an
     t = asterism.signal_variances_table(
         [ast("pyramid", 0.6, 0.4), ast("ingot", 0.9, 0.3), ast("shack_hartmann", 0.8, 0.2)]
     )
-    np.testing.assert_array_equal(t["ron"], [0.6, 0.9, 0.8])
-    np.testing.assert_array_equal(t["photon"], [0.4, 0.3, 0.2])
+    np.testing.assert_array_equal(t["normalised_variance_ron"], [0.6, 0.9, 0.8])
+    np.testing.assert_array_equal(t["normalised_variance_photon"], [0.4, 0.3, 0.2])
     np.testing.assert_array_equal(t["paper_ron"], [0.70, np.nan, 0.81])
     np.testing.assert_array_equal(t["paper_photon"], [0.50, np.nan, 0.24])

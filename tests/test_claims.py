@@ -83,8 +83,8 @@ def _ltao(limits: list[float], ron_crossing: float) -> xr.Dataset:
         "pwfs_ltao_subelectron",
     ]
     return xr.Dataset(
-        {"limiting_magnitude": ("system", limits)},
-        coords={"system": systems},
+        {"limiting_magnitude": ("sensor_system", limits)},
+        coords={"sensor_system": systems},
         attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": ron_crossing, "ron_crossing_note": ""},
     )
 

@@ -13,6 +13,7 @@ from conftest import CLAIMS_CONFIG as CFG
 from lgswfs import cli
 from lgswfs.datasets import write_dataset
 from lgswfs.stages import claims
+from lgswfs.variables import variable
 
 
 @pytest.fixture
@@ -151,10 +152,8 @@ def test_inspect_reports_the_bad_file_and_describes_the_others(claims_file, tmp_
 
 def test_claims_of_another_dataset_names_what_is_missing(tmp_path, capsys):
     other = xr.Dataset(
-        {"computed": ("claim", [1.0], {"units": "1", "long_name": "x"})},
-        coords={
-            "claim": ("claim", np.array(["a"], dtype=object), {"units": "1", "long_name": "c"})
-        },
+        {"computed": variable("computed", "claim", [1.0])},
+        coords={"claim": variable("claim", "claim", np.array(["a"], dtype=object))},
     )
     path = tmp_path / "other.nc"
     write_dataset(other, path, stage="x", config_slice={}, model="m")

@@ -124,8 +124,8 @@ def test_pyramid_lgs_system_through_the_stages():
     clean = cl.run("pwfs_lgs", None, c, modes, {"sensitivity": sens}, progress=False)
     faint = cl.run("pwfs_lgs", 12.0, c, modes, {"sensitivity": sens}, progress=False)
     assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
-    assert float(clean["mean_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
-    assert float(faint["mean_residual"]) > float(clean["mean_residual"])
+    assert float(clean["e2e_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
+    assert float(faint["e2e_residual"]) > float(clean["e2e_residual"])
     # the local model senses and the local model gave the sensitivity: a consistency check
     for ds in (clean, faint):
         assert ds.attrs["sensor_model"] == "pyramid_local_geometric"
@@ -179,7 +179,7 @@ def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
         phi = cl.screen(c, grid, i + 1)[mask]
         A = np.column_stack([B, np.ones(len(phi))])  # piston is free
         coef, *_ = np.linalg.lstsq(A, phi, rcond=None)
-        assert float(ds["residual"][i]) == pytest.approx(np.var(phi - A @ coef), rel=1e-8)
+        assert float(ds["fitting_residual"][i]) == pytest.approx(np.var(phi - A @ coef), rel=1e-8)
     assert 0 < float(ds["fitting"]) < np.var(cl.screen(c, grid, 1)[mask])
 
     in_span = np.zeros(mask.shape)
@@ -287,8 +287,8 @@ def test_sh_lgs_system_through_the_stages(sh_system):
     clean = cl.run("sh_lgs", None, c, modes, datasets, progress=False)
     faint = cl.run("sh_lgs", 11.0, c, modes, datasets, progress=False)
     assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
-    assert float(clean["mean_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
-    assert float(faint["mean_residual"]) > float(clean["mean_residual"])
+    assert float(clean["e2e_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
+    assert float(faint["e2e_residual"]) > float(clean["e2e_residual"])
     for ds in (clean, faint):
         assert ds.attrs["sensor_model"] == "shack_hartmann_diffractive_lgs_kernels"
         assert ds.attrs["estimator"] == "wcog_per_frame_denominator"
@@ -301,7 +301,7 @@ def test_sh_lgs_system_through_the_stages(sh_system):
         "wcog_per_frame_denominator",
     )
     delta = Integrator(c["loop"]["gain"], c["loop"]["delay_frames"]).noise_propagation()
-    base = float(clean["mean_residual"])
+    base = float(clean["e2e_residual"])
     np.testing.assert_allclose(
         s["model_strehl_own_noiseless_photon"], np.exp(-base - delta * s["model_sigma2_photon"])
     )

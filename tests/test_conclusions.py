@@ -154,13 +154,17 @@ def test_thin_sodium_layer_gives_the_sixfold_gls_gain_through_the_chain():
     single = {"sh": "sh_single", "pwfs": "pwfs_single_slopes"}
     for sensor in ("sh", "pwfs"):
         for v in ("v_ron", "v_photon"):
-            ratio = float(ds[v].sel(system=f"{sensor}_ltao") / ds[v].sel(system=single[sensor]))
+            ratio = float(
+                ds[v].sel(sensor_system=f"{sensor}_ltao") / ds[v].sel(sensor_system=single[sensor])
+            )
             assert ratio == pytest.approx(1 / 6, rel=1e-5), (sensor, v)
     # and the limiting magnitude moves by what the noise budget says: between 2.5 log10 √6
     # (RON-limited, σ² ∝ N⁻²) and 2.5 log10 6 (photon-limited, σ² ∝ N⁻¹)
     lim = ds["limiting_magnitude"]
     for sensor in ("sh", "pwfs"):
-        gain = float(lim.sel(system=f"{sensor}_ltao") - lim.sel(system=single[sensor]))
+        gain = float(
+            lim.sel(sensor_system=f"{sensor}_ltao") - lim.sel(sensor_system=single[sensor])
+        )
         assert 2.5 * np.log10(np.sqrt(6)) - 0.01 < gain < 2.5 * np.log10(6) + 0.01
     assert ds.attrs["variant_kind"] == "sodium_profile"
 

@@ -1,4 +1,5 @@
-"""Dataset contract: attributes enforced, provenance stored, identical inputs give identical bytes."""
+"""Dataset contract: attributes enforced, one catalogued name per quantity, provenance stored,
+identical inputs give identical bytes."""
 
 import numpy as np
 import pytest
@@ -7,12 +8,13 @@ import xarray as xr
 from lgswfs import __version__
 from lgswfs.cli import main
 from lgswfs.datasets import config_hash, dataset_config, open_dataset, write_dataset
+from lgswfs.variables import CATALOGUE, attrs, variable
 
 
 def _dataset() -> xr.Dataset:
     return xr.Dataset(
-        {"signal": (("mode",), np.linspace(0, 1, 5), {"units": "rad", "long_name": "a signal"})},
-        coords={"mode": ("mode", np.arange(1, 6), {"units": "1", "long_name": "mode number"})},
+        {"s_ron": variable("s_ron", ("mode",), np.linspace(0, 1, 5))},
+        coords={"mode": variable("mode", "mode", np.arange(1, 6))},
     )
 
 
@@ -20,7 +22,7 @@ def test_round_trip_and_provenance(tmp_path):
     cfg = {"b": 2, "a": [1.0, 2.0]}
     path = write_dataset(_dataset(), tmp_path / "x.nc", stage="test", config_slice=cfg, model="m")
     ds = open_dataset(path)
-    np.testing.assert_array_equal(ds["signal"], np.linspace(0, 1, 5))
+    np.testing.assert_array_equal(ds["s_ron"], np.linspace(0, 1, 5))
     assert ds.attrs["Conventions"].startswith("CF-")
     assert ds.attrs["lgswfs_version"] == __version__
     assert ds.attrs["lgswfs_model"] == "m"
@@ -37,14 +39,14 @@ def test_identical_config_gives_identical_bytes(tmp_path):
 @pytest.mark.parametrize("attr", ["units", "long_name"])
 def test_missing_attribute_is_refused(tmp_path, attr):
     ds = _dataset()
-    del ds["signal"].attrs[attr]
-    with pytest.raises(ValueError, match=f"signal.{attr}"):
+    del ds["s_ron"].attrs[attr]
+    with pytest.raises(ValueError, match=f"s_ron.{attr}"):
         write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")
     assert not (tmp_path / "x.nc").exists()
 
 
 def test_dimension_without_coordinate_is_refused(tmp_path):
-    ds = xr.Dataset({"v": (("n",), np.ones(3), {"units": "1", "long_name": "v"})})
+    ds = xr.Dataset({"s_ron": variable("s_ron", ("n",), np.ones(3))})
     with pytest.raises(ValueError, match="dimension without coordinate"):
         write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")
 
@@ -55,7 +57,8 @@ def test_inspect_prints_units_shapes_and_provenance(tmp_path, capsys):
     )
     assert main(["inspect", str(path)]) == 0
     out = capsys.readouterr().out
-    for text in ["stage:    test", "signal", "[rad]", "a signal", "mode", '"k": 3', "(mode) 5"]:
+    long = CATALOGUE["s_ron"].long_name
+    for text in ["stage:    test", "s_ron", "[1]", long, "mode", '"k": 3', "(mode) 5"]:
         assert text in out
 
 
@@ -64,3 +67,37 @@ def test_reserved_attributes_are_refused(tmp_path):
     ds.attrs["source"] = "lgs"
     with pytest.raises(ValueError, match="reserved"):
         write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")
+
+
+def test_a_name_outside_the_catalogue_is_refused(tmp_path):
+    ds = _dataset().rename({"s_ron": "my_sensitivity"})
+    with pytest.raises(ValueError, match="my_sensitivity: not in the catalogue"):
+        write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")
+
+
+def test_a_catalogued_name_with_another_description_is_refused(tmp_path):
+    ds = _dataset()
+    ds["s_ron"].attrs["long_name"] = "sensitivity"
+    with pytest.raises(ValueError, match="s_ron: .* where the catalogue has"):
+        write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")
+
+
+def test_catalogue_units_and_suffixes():
+    # sensor-dependent units are given by the stage, and only there
+    assert attrs("interaction_matrix", units="rad-1")["units"] == "rad-1"
+    with pytest.raises(ValueError, match="depend on the sensor"):
+        attrs("interaction_matrix")
+    with pytest.raises(ValueError, match="catalogued"):
+        attrs("s_ron", units="rad")
+    # the configured-LGS twin of a catalogued quantity
+    assert attrs("s_ron_lgs")["long_name"] == CATALOGUE["s_ron"].long_name + ", configured LGS"
+    with pytest.raises(KeyError):
+        attrs("nonsense_lgs")
+
+
+def test_one_name_per_quantity():
+    """No two catalogued names share a description (the same quantity under two names), and
+    every entry has one."""
+    long_names = [v.long_name for v in CATALOGUE.values()]
+    assert all(long_names) and len(set(long_names)) == len(long_names)
+    assert all(v.units is None or v.units for v in CATALOGUE.values())

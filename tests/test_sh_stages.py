@@ -91,7 +91,10 @@ def test_open_loop_monte_carlo_matches_the_model(case):
     err = ds["residual_std"].values / np.sqrt(n)
     assert np.all(np.abs(ds["residual_mean"].values - ds["model_total"].values) < 4 * err)
     # RON dominates at low flux, photons at high flux
-    assert ds["model_photon"][0] > ds["model_ron"][0] and ds["model_ron"][1] > ds["model_photon"][1]
+    assert (
+        ds["model_sigma2_photon"][0] > ds["model_sigma2_ron"][0]
+        and ds["model_sigma2_ron"][1] > ds["model_sigma2_photon"][1]
+    )
 
 
 def test_crop_warning(case, caplog):

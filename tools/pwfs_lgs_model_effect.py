@@ -56,8 +56,8 @@ def limits(cfg: dict, res: Path, pw_lgs) -> dict[str, float]:
         open_dataset(res / f"asterism/pwfs_{lt['pyramid']}.nc"),
     )
     lt_ds = ltao.curves(lcfg, sums, float(fa["fit_alias"]))
-    for c in lt_ds["system"].values:
-        out[f"ltao {c}"] = float(lt_ds["limiting_magnitude"].sel(system=c))
+    for c in lt_ds["sensor_system"].values:
+        out[f"ltao {c}"] = float(lt_ds["limiting_magnitude"].sel(sensor_system=c))
     return out
 
 

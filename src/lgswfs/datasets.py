@@ -22,6 +22,7 @@ import numpy as np
 import xarray as xr
 
 from . import __version__
+from .variables import mismatches
 
 CONVENTIONS = "CF-1.10"
 REQUIRED_ATTRS = ("units", "long_name")
@@ -105,12 +106,16 @@ def write_dataset(
     Raises
     ------
     ValueError
-        If a variable or coordinate lacks ``units`` or ``long_name`` or a dimension has no
-        coordinate.
+        If a variable or coordinate lacks ``units`` or ``long_name``, a dimension has no
+        coordinate, or a name is not in the catalogue of variables or has other attributes than
+        its entry (:data:`lgswfs.variables.CATALOGUE`: one name per quantity).
     """
     missing = missing_attributes(ds)
     if missing:
         raise ValueError(f"dataset for stage '{stage}' is missing: {', '.join(missing)}")
+    wrong = mismatches({str(k): v.attrs for k, v in ds.variables.items()})
+    if wrong:
+        raise ValueError(f"dataset for stage '{stage}': " + "; ".join(wrong))
     reserved = set(PROVENANCE_ATTRS) | {k for k in ds.attrs if k.startswith("lgswfs_")}
     clash = sorted(reserved & set(ds.attrs) - {"title"})
     if clash:

@@ -228,7 +228,8 @@ class ModalBasis:
     pupil it is orthonormal on.
 
     The physics reads a basis through this object (:meth:`maps`, :attr:`mirror`,
-    :meth:`pupil_grid`); the ``modes`` dataset is its stored form (:meth:`from_dataset`).
+    :meth:`pupil_grid`); the ``modes`` dataset is its stored form (:meth:`to_dataset`,
+    :meth:`from_dataset`).
 
     Attributes
     ----------
@@ -271,6 +272,49 @@ class ModalBasis:
             pixels_per_subaperture=int(a["pixels_per_subaperture"]),
             variance=ds["turbulence_variance"].values,
             kind=[str(k) for k in ds["mode_kind"].values],
+        )
+
+    def to_dataset(self, attrs: Mapping[str, Any] | None = None) -> xr.Dataset:
+        """The basis as a ``modes`` dataset (what :meth:`from_dataset` reads back): the pupil,
+        the valid actuators, M2C, each mode's turbulence variance and kind; ``attrs`` are added
+        to the mirror's and the pupil's (e.g. the atmosphere the KL modes diagonalise)."""
+        import xarray as xr
+
+        from .variables import variable
+
+        dm, grid = self.mirror, self.pupil_grid()
+        xa, ya = dm.actuator_positions()
+        ia, ja = dm.lattice_indices()
+        c = grid.coordinates
+        return xr.Dataset(
+            {
+                "pupil": variable("pupil", ("y", "x"), grid.mask().astype(np.int8)),
+                "actuator_x": variable("actuator_x", "actuator", xa),
+                "actuator_y": variable("actuator_y", "actuator", ya),
+                "actuator_i": variable("actuator_i", "actuator", ia.astype(np.int32)),
+                "actuator_j": variable("actuator_j", "actuator", ja.astype(np.int32)),
+                "m2c": variable("m2c", ("actuator", "mode"), self.m2c),
+                "turbulence_variance": variable("turbulence_variance", "mode", self.variance),
+                "mode_kind": variable("mode_kind", "mode", np.array(self.kind, dtype=object)),
+            },
+            coords={
+                "x": variable("x", "x", c),
+                "y": variable("y", "y", c),
+                "actuator": variable("actuator", "actuator", np.arange(dm.n_valid, dtype=np.int32)),
+                "mode": variable("mode", "mode", np.arange(1, self.n_modes + 1, dtype=np.int32)),
+            },
+            attrs={
+                "diameter_m": dm.diameter,
+                "central_obstruction": grid.central_obstruction,
+                "n_subapertures": dm.n_subapertures,
+                "pitch_m": dm.pitch,
+                "mechanical_coupling": dm.mechanical_coupling,
+                "valid_actuator_margin": dm.valid_margin,
+                "influence_threshold": dm.threshold,
+                "influence_function": "exp(ln(mechanical_coupling) (r / pitch)^2), 1 at the actuator",
+                "pixels_per_subaperture": self.pixels_per_subaperture,
+                **dict(attrs or {}),
+            },
         )
 
     @property

@@ -63,12 +63,12 @@ def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = Non
     m = ds["magnitude"].values
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
-    for i, name in enumerate(ds["system"].values):
+    for i, name in enumerate(ds["sensor_system"].values):
         colour, style, label = LTAO_STYLE[name]
         if name == "pwfs_ltao_subelectron":
             label = f"{label} ({ds.attrs['sub_electron_ron']:g} e⁻)"
         lim = float(ds["limiting_magnitude"][i])
-        ax.plot(m, ds["strehl"][i], style, color=colour, label=f"{label}: limit {lim:.2f}")
+        ax.plot(m, ds["model_strehl"][i], style, color=colour, label=f"{label}: limit {lim:.2f}")
     ax.set_xlabel("LGS magnitude")
     ax.set_ylabel("Strehl ratio at 589 nm")
     ax.set_ylim(0, None)

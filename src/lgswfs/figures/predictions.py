@@ -30,9 +30,13 @@ def plot_prediction(
         colour, label = CL_STYLE[case]
         lim = float(ds["limiting_magnitude"][i])
         ax.plot(
-            m, ds["strehl"][i], "-", color=colour, label=f"{label}: photon + RON (limit {lim:.1f})"
+            m,
+            ds["model_strehl"][i],
+            "-",
+            color=colour,
+            label=f"{label}: photon + RON (limit {lim:.1f})",
         )
-        ax.plot(m, ds["strehl_photon"][i], "--", color=colour, label=f"{label}: photon only")
+        ax.plot(m, ds["model_strehl_photon"][i], "--", color=colour, label=f"{label}: photon only")
         if np.isfinite(lim):
             ax.axvline(lim, color=colour, lw=0.6, ls=":")
     ax.set_xlabel("guide-star magnitude")

@@ -18,11 +18,15 @@ def plot_lgs_centroiding(ds: xr.Dataset, path: str) -> None:
     flat = {v: ds[v].values.reshape(-1) for v in ds.data_vars}
     fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
     ax.plot(
-        k, flat["variance_mc"], "k-", lw=1.2, label=f"Monte Carlo ({ds.attrs['n_draws']} draws)"
+        k,
+        flat["centroid_variance_mc"],
+        "k-",
+        lw=1.2,
+        label=f"Monte Carlo ({ds.attrs['n_draws']} draws)",
     )
-    ax.plot(k, flat["variance_model_ron"], "r-", lw=0.9, label="model: RON")
-    ax.plot(k, flat["variance_model_photon"], "b-", lw=0.9, label="model: photon noise")
-    ax.plot(k, flat["variance_model_total"], "g--", lw=1.2, label="model: total")
+    ax.plot(k, flat["centroid_variance_model_ron"], "r-", lw=0.9, label="model: RON")
+    ax.plot(k, flat["centroid_variance_model_photon"], "b-", lw=0.9, label="model: photon noise")
+    ax.plot(k, flat["centroid_variance_model_total"], "g--", lw=1.2, label="model: total")
     ax.axvline(n - 0.5, color="gray", lw=0.8)
     for label, pos in (("X", 0.5), ("Y", 1.5)):
         ax.text(
@@ -38,7 +42,7 @@ def plot_lgs_centroiding(ds: xr.Dataset, path: str) -> None:
         )
     ax.set_xlabel("subaperture (X slopes, then Y slopes)")
     ax.set_ylabel(r"centroid variance [arcsec$^2$]")
-    ratio = flat["variance_mc"] / flat["variance_model_total"]
+    ratio = flat["centroid_variance_mc"] / flat["centroid_variance_model_total"]
     ax.set_title(
         f"WCoG, {ds.attrs['design']} ({ds.attrs['n_subapertures']}×{ds.attrs['n_subapertures']}, "
         f"D = {ds.attrs['diameter_m']:g} m), LGS, RON {ds.attrs['ron_electrons']:g} e⁻, "
@@ -47,7 +51,7 @@ def plot_lgs_centroiding(ds: xr.Dataset, path: str) -> None:
         fontsize=9,
     )
     ax.legend(fontsize=8, loc="upper center", ncols=4)
-    ax.set_ylim(0, 1.15 * np.nanmax(flat["variance_model_total"]))
+    ax.set_ylim(0, 1.15 * np.nanmax(flat["centroid_variance_model_total"]))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -56,9 +60,11 @@ def plot_open_loop(ds: xr.Dataset, path: str) -> None:
     """fig_SH_OL_16m: open-loop residual phase variance from noise against magnitude."""
     m = ds["magnitude"].values
     fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
-    ax.semilogy(m, ds["model_ron"], "r-", label=r"model: RON ($\sigma^2_{RON}$)")
-    ax.semilogy(m, ds["model_photon"], "g-", label=r"model: photon noise ($\sigma^2_\gamma$)")
-    ax.semilogy(m, ds["model_total"], "b-", label="model: total")
+    ax.semilogy(m, ds["model_sigma2_ron"], "r-", label=r"model: RON ($\sigma^2_{RON}$)")
+    ax.semilogy(
+        m, ds["model_sigma2_photon"], "g-", label=r"model: photon noise ($\sigma^2_\gamma$)"
+    )
+    ax.semilogy(m, ds["model_sigma2_total"], "b-", label="model: total")
     ax.errorbar(
         m,
         ds["residual_mean"],
@@ -70,7 +76,7 @@ def plot_open_loop(ds: xr.Dataset, path: str) -> None:
         label=f"end-to-end, linear WCoG ({ds.attrs['n_realisations']} frames, mean ± std)",
     )
     nl = ds["residual_wcog_mean"].values
-    ok = np.isfinite(nl) & (nl < 10 * ds["model_total"].values)
+    ok = np.isfinite(nl) & (nl < 10 * ds["model_sigma2_total"].values)
     ax.plot(m[ok], nl[ok], "x", color="k", label="end-to-end, WCoG normalised per frame")
     ax.set_xlabel("LGS magnitude")
     ax.set_ylabel(r"residual phase variance [rad$^2$ at 589 nm]")

@@ -45,6 +45,7 @@ from ..cog_theory import (
 )
 from ..lgs import LaserGuideStar
 from ..shack_hartmann import ShackHartmann, spot_model
+from ..variables import variable
 
 log = logging.getLogger(__name__)
 
@@ -76,63 +77,46 @@ def _study_point(
     }
 
 
-_VAR_ATTRS = {
-    "variance_mc": (
-        "Monte Carlo variance of the linear CoG centroid (noiseless denominator, as the model), "
-        "as phase difference across the subaperture"
-    ),
-    "variance_mc_stderr": "standard error of variance_mc, sqrt((m4 - var^2) / n_draws)",
-    "variance_mc_nonlinear": (
-        "Monte Carlo variance of the true CoG centroid (each frame divided by its own flux), as "
-        "phase difference across the subaperture"
-    ),
-    "variance_mc_nonlinear_stderr": "standard error of variance_mc_nonlinear",
-    "variance_model": (
-        "matrix model M diag(I0) M^T / N_ph (paper Eq. A.7), as phase difference across the "
-        "subaperture"
-    ),
-}
+_MC_VARIABLES = (
+    "variance_mc",
+    "variance_mc_stderr",
+    "variance_mc_nonlinear",
+    "variance_mc_nonlinear_stderr",
+    "variance_model",
+)
+"""Per-point variances of the studies (:data:`lgswfs.variables.CATALOGUE`), along x and y."""
 
 
 def _dataset(
     coord: str,
     values: np.ndarray,
-    coord_attrs: dict[str, str],
     points: Sequence[dict[str, np.ndarray | float]],
     theory: np.ndarray,
-    theory_long_name: str,
-    extra: dict[str, tuple[np.ndarray, dict[str, str]]],
+    extra: dict[str, np.ndarray],
     attrs: dict[str, object],
+    **coord_attrs: str,
 ) -> xr.Dataset:
+    """A study's dataset along ``coord`` (its ``values``; ``coord_attrs``: extra attributes of
+    the coordinate), the theory's variance (``attrs["theory"]`` says which)."""
     data: dict[str, tuple] = {}
-    for name, long_name in _VAR_ATTRS.items():
-        data[name] = (
-            (coord, "axis"),
-            np.stack([np.asarray(p[name]) for p in points]),
-            {"units": "rad2", "long_name": long_name},
+    for name in _MC_VARIABLES:
+        data[name] = variable(
+            name, (coord, "axis"), np.stack([np.asarray(p[name]) for p in points])
         )
-    data["variance_theory"] = (coord, theory, {"units": "rad2", "long_name": theory_long_name})
-    data["variance_theory_pixelised"] = (
-        coord,
-        theory + attrs["pixel_term_rad2"],
-        {
-            "units": "rad2",
-            "long_name": "variance_theory plus the pixel-integration term pi^2/(3 N_samp^2)/n_ph "
-            "(Sheppard's Delta^2/12, not in the paper's formula)",
-        },
+    data["variance_theory"] = variable("variance_theory", coord, theory)
+    data["variance_theory_pixelised"] = variable(
+        "variance_theory_pixelised", coord, theory + attrs["pixel_term_rad2"]
     )
-    data["flux_in_fov"] = (
-        coord,
-        np.array([p["flux_in_fov"] for p in points]),
-        {"units": "1", "long_name": "fraction of the spot's flux inside the field of view"},
+    data["flux_in_fov"] = variable(
+        "flux_in_fov", coord, np.array([p["flux_in_fov"] for p in points])
     )
-    for name, (v, a) in extra.items():
-        data[name] = (coord, v, a)
+    for name, v in extra.items():
+        data[name] = variable(name, coord, v)
     return xr.Dataset(
         data,
         coords={
-            coord: (coord, np.asarray(values, dtype=float), coord_attrs),
-            "axis": ("axis", np.array(["x", "y"]), {"units": "1", "long_name": "centroid axis"}),
+            coord: variable(coord, coord, np.asarray(values, dtype=float), **coord_attrs),
+            "axis": variable("axis", "axis", np.array(["x", "y"])),
         },
         attrs=attrs,
     )
@@ -262,19 +246,11 @@ def dl_fov_study(
     return _dataset(
         "fov_lambda_over_d",
         w_used,
-        {"units": "lambda/d", "long_name": "field of view of the subaperture W"},
         points,
         theory_diffraction_limited(w_used, n_photons),
-        "Thomas et al. (2006) diffraction-limited CoG photon-noise variance 2 W / n_ph",
         {
-            "n_pixels": (
-                np.array(n_pix, dtype=np.int32),
-                {"units": "1", "long_name": "detector pixels across the field of view"},
-            ),
-            "pupil_samples": (
-                np.array(p_used, dtype=np.int32),
-                {"units": "1", "long_name": "pupil samples across the subaperture (spot model)"},
-            ),
+            "n_pixels": np.array(n_pix, dtype=np.int32),
+            "pupil_samples": np.array(p_used, dtype=np.int32),
         },
         attrs,
     )
@@ -342,13 +318,11 @@ def gaussian_fwhm_study(
     return _dataset(
         "fwhm_arcsec",
         fwhm,
-        {"units": "arcsec", "long_name": "FWHM of the Gaussian spot"},
         points,
         theory_gaussian(fwhm, pixel_scale_arcsec, lod, n_photons),
-        "Thomas et al. (2006) Gaussian-spot CoG photon-noise variance "
-        "pi^2/(2 ln 2) (N_T/N_samp)^2 / n_ph",
         {},
         attrs,
+        gaussian="spot",
     )
 
 
@@ -417,13 +391,4 @@ def dl_convolved_gaussian_study(
             "theory": "2 W / n_ph + pi^2/(2 ln 2) (N_T/N_samp)^2 / n_ph (paper App. B)",
         }
     )
-    return _dataset(
-        "fwhm_arcsec",
-        fwhm,
-        {"units": "arcsec", "long_name": "FWHM of the Gaussian object"},
-        points,
-        theory,
-        "sum of the diffraction-limited and Gaussian CoG photon-noise variances (paper App. B)",
-        {},
-        attrs,
-    )
+    return _dataset("fwhm_arcsec", fwhm, points, theory, {}, attrs, gaussian="object")

@@ -29,6 +29,7 @@ from ..pyramid_design import local_model
 from ..sh_calibration import optical_gains
 from ..sh_design import sensor as sh_sensor
 from ..shack_hartmann import spot_model
+from ..variables import variable
 
 
 def launch_angles(first_deg: float, n_lgs: int) -> np.ndarray:
@@ -155,95 +156,35 @@ def dataset(
         what = "centroid" if sensor == "shack_hartmann" else "slope"
         first = (sensitivity[f"{what}_cov_ron"].values, sensitivity[f"{what}_cov_photon"].values)
         r = combined_variances(sensor, cfg, n_lgs, first)
-        where = "subaperture" if sensor == "shack_hartmann" else "pixel"
+        where = "subaperture" if sensor == "shack_hartmann" else "pupil"
         xs, ys = (sensitivity[f"{where}_{ax}"].values for ax in "xy")
     dims4 = ("lgs", "subaperture", "axis", "axis2")
     dims3 = ("subaperture", "axis", "axis2")
-    unit = "arcsec2"
-    what = "centroid" if sensor == "shack_hartmann" else "slopes"
-    ron_note = "for RON = 1 e- and N_ph = 1 (multiply by RON^2/N_ph^2)"
-    ph_note = "from photon noise for N_ph = 1 (divide by N_ph)"
     data = {
-        "single_cov_ron": (
-            dims4,
-            r["single_ron"],
-            {"units": unit, "long_name": f"{what} covariance of each LGS {ron_note}"},
-        ),
-        "single_cov_photon": (
-            dims4,
-            r["single_photon"],
-            {"units": unit, "long_name": f"{what} covariance of each LGS {ph_note}"},
-        ),
-        "gls_cov_ron": (
-            dims3,
-            r["gls_ron"],
-            {"units": unit, "long_name": f"GLS-combined {what} covariance {ron_note}"},
-        ),
-        "gls_cov_photon": (
-            dims3,
-            r["gls_photon"],
-            {"units": unit, "long_name": f"GLS-combined {what} covariance {ph_note}"},
-        ),
-        "round_cov_ron": (
-            dims3,
-            r["round_blocks_ron"],
-            {"units": unit, "long_name": f"{what} covariance of the round 1″ spot {ron_note}"},
-        ),
-        "round_cov_photon": (
-            dims3,
-            r["round_blocks_photon"],
-            {"units": unit, "long_name": f"{what} covariance of the round 1″ spot {ph_note}"},
-        ),
+        "single_cov_ron": variable("single_cov_ron", dims4, r["single_ron"]),
+        "single_cov_photon": variable("single_cov_photon", dims4, r["single_photon"]),
+        "gls_cov_ron": variable("gls_cov_ron", dims3, r["gls_ron"]),
+        "gls_cov_photon": variable("gls_cov_photon", dims3, r["gls_photon"]),
+        "round_cov_ron": variable("round_cov_ron", dims3, r["round_blocks_ron"]),
+        "round_cov_photon": variable("round_cov_photon", dims3, r["round_blocks_photon"]),
     }
     for noise in ("ron", "photon"):
         g = r[f"gls_{noise}"]
         for k, ax in enumerate("xy"):
-            data[f"normalised_var_{ax}_{noise}"] = (
-                ("subaperture",),
-                g[:, k, k] / r[f"round_{noise}"],
-                {
-                    "units": "1",
-                    "long_name": f"GLS {ax} variance / that of a non-elongated 1 arcsec spot ({noise})",
-                },
-            )
+            name = f"normalised_var_{ax}_{noise}"
+            data[name] = variable(name, ("subaperture",), g[:, k, k] / r[f"round_{noise}"])
     return xr.Dataset(
         data,
         coords={
-            "lgs": (
-                "lgs",
-                np.arange(n_lgs, dtype=np.int32),
-                {"units": "1", "long_name": "laser guide star"},
+            "lgs": variable("lgs", "lgs", np.arange(n_lgs, dtype=np.int32)),
+            "launch_angle": variable("launch_angle", "lgs", r["angles_deg"]),
+            "subaperture": variable(
+                "subaperture", "subaperture", np.arange(xs.size, dtype=np.int32)
             ),
-            "launch_angle": (
-                "lgs",
-                r["angles_deg"],
-                {"units": "degree", "long_name": "position angle of the launcher"},
-            ),
-            "subaperture": (
-                "subaperture",
-                np.arange(xs.size, dtype=np.int32),
-                {"units": "1", "long_name": "valid subaperture (pupil pixel for the pyramid)"},
-            ),
-            "subaperture_x": (
-                "subaperture",
-                xs,
-                {"units": "m", "long_name": "subaperture centre x"},
-            ),
-            "subaperture_y": (
-                "subaperture",
-                ys,
-                {"units": "m", "long_name": "subaperture centre y"},
-            ),
-            "axis": (
-                "axis",
-                np.array(["x", "y"], dtype=object),
-                {"units": "1", "long_name": "slope axis"},
-            ),
-            "axis2": (
-                "axis2",
-                np.array(["x", "y"], dtype=object),
-                {"units": "1", "long_name": "slope axis (second)"},
-            ),
+            "subaperture_x": variable("subaperture_x", "subaperture", xs),
+            "subaperture_y": variable("subaperture_y", "subaperture", ys),
+            "axis": variable("axis", "axis", np.array(["x", "y"], dtype=object)),
+            "axis2": variable("axis2", "axis2", np.array(["x", "y"], dtype=object)),
         },
         attrs={
             "sensor": sensor,
@@ -267,41 +208,16 @@ def signal_variances_table(datasets: list[xr.Dataset]) -> xr.Dataset:
     dim = ("sensor",)
     return xr.Dataset(
         {
-            "ron": (
-                dim,
-                ron,
-                {"units": "1", "long_name": "normalised average signal variance due to RON"},
+            "normalised_variance_ron": variable("normalised_variance_ron", dim, ron),
+            "normalised_variance_photon": variable("normalised_variance_photon", dim, ph),
+            "paper_ron": variable("paper_ron", dim, paper[:, 0]),
+            "paper_photon": variable("paper_photon", dim, paper[:, 1]),
+            "design": variable(
+                "design", dim, np.array([d.attrs["design"] for d in datasets], dtype=object)
             ),
-            "photon": (
-                dim,
-                ph,
-                {
-                    "units": "1",
-                    "long_name": "normalised average signal variance due to photon noise",
-                },
-            ),
-            "paper_ron": (dim, paper[:, 0], {"units": "1", "long_name": "paper Table 2, RON"}),
-            "paper_photon": (
-                dim,
-                paper[:, 1],
-                {"units": "1", "long_name": "paper Table 2, photon noise"},
-            ),
-            "design": (
-                dim,
-                np.array([d.attrs["design"] for d in datasets], dtype=object),
-                {"units": "1", "long_name": "design"},
-            ),
-            "n_lgs": (
-                dim,
-                np.array([d.attrs["n_lgs"] for d in datasets], dtype=np.int32),
-                {"units": "1", "long_name": "LGS combined"},
+            "n_lgs": variable(
+                "n_lgs", dim, np.array([d.attrs["n_lgs"] for d in datasets], dtype=np.int32)
             ),
         },
-        coords={
-            "sensor": (
-                "sensor",
-                np.array(sensors, dtype=object),
-                {"units": "1", "long_name": "wavefront sensor"},
-            )
-        },
+        coords={"sensor": variable("sensor", "sensor", np.array(sensors, dtype=object))},
     )

@@ -30,6 +30,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ..variables import variable
+
 
 class NotComputedError(Exception):
     """An input of a claim is missing; the message is the reason."""
@@ -160,52 +162,29 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
         rows.append((cl, value, sem, v, note, lo, hi, study_verdict))
     n = len(rows)
 
-    def col(values, long_name, units="1"):
-        return (
-            "claim",
-            np.asarray(values, dtype=object if isinstance(values[0], str) else float),
-            {"units": units, "long_name": long_name},
-        )
+    def col(name, values):
+        arr = np.asarray(values, dtype=object if isinstance(values[0], str) else float)
+        return variable(name, "claim", arr)
 
     return xr.Dataset(
         {
-            "section": col([r[0].section for r in rows], "where the paper states it"),
-            "statement": col([r[0].statement for r in rows], "the claim"),
-            "paper_value": col([r[0].paper for r in rows], "the value as the paper quotes it"),
-            "accepted_low": col(
-                [r[0].low for r in rows], "lowest value that agrees with the paper"
-            ),
-            "accepted_high": col(
-                [r[0].high for r in rows], "highest value that agrees with the paper"
-            ),
-            "tolerance": col([r[0].tolerance for r in rows], "basis of the accepted interval"),
-            "computed": col([r[1] for r in rows], "value computed by the pipeline"),
-            "computed_sem": col(
-                [r[2] for r in rows],
-                "standard error of the computed value (E2E only; 0 for model values)",
-            ),
-            "unit": col([r[0].unit for r in rows], "unit of paper and computed values"),
-            "verdict": col([r[3] for r in rows], "agrees / differs / not computed"),
-            "note": col(
-                [r[4] for r in rows],
-                "detail, the reason it was not computed, or the known cause of a difference",
-            ),
-            "study_low": col(
-                [r[5] for r in rows], "lowest value over the conclusions study's configurations"
-            ),
-            "study_high": col(
-                [r[6] for r in rows], "highest value over the conclusions study's configurations"
-            ),
-            "study_verdict": col(
-                [r[7] for r in rows], "in how many of the study's configurations the claim holds"
-            ),
+            "section": col("section", [r[0].section for r in rows]),
+            "statement": col("statement", [r[0].statement for r in rows]),
+            "paper_value": col("paper_value", [r[0].paper for r in rows]),
+            "accepted_low": col("accepted_low", [r[0].low for r in rows]),
+            "accepted_high": col("accepted_high", [r[0].high for r in rows]),
+            "tolerance": col("tolerance", [r[0].tolerance for r in rows]),
+            "computed": col("computed", [r[1] for r in rows]),
+            "computed_sem": col("computed_sem", [r[2] for r in rows]),
+            "unit": col("unit", [r[0].unit for r in rows]),
+            "verdict": col("verdict", [r[3] for r in rows]),
+            "note": col("note", [r[4] for r in rows]),
+            "study_low": col("study_low", [r[5] for r in rows]),
+            "study_high": col("study_high", [r[6] for r in rows]),
+            "study_verdict": col("study_verdict", [r[7] for r in rows]),
         },
         coords={
-            "claim": (
-                "claim",
-                np.array([r[0].id for r in rows], dtype=object),
-                {"units": "1", "long_name": "claim identifier"},
-            ),
+            "claim": variable("claim", "claim", np.array([r[0].id for r in rows], dtype=object)),
         },
         attrs={
             "n_claims": n,

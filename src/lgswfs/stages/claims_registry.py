@@ -80,7 +80,7 @@ def _prediction(inp: Inputs, d: float) -> xr.Dataset:
 
 
 def _ltao_lim(inp: Inputs, system: str, d: float = 40.0) -> float:
-    return float(inp.on_telescope("ltao", d)["limiting_magnitude"].sel(system=system))
+    return float(inp.on_telescope("ltao", d)["limiting_magnitude"].sel(sensor_system=system))
 
 
 def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
@@ -249,7 +249,7 @@ def _weighting_trend(inp: Inputs, variable: str) -> tuple[float, float, str]:
     if k.size < 2:
         raise NotComputedError("the conclusions study has fewer than two SH weighting widths")
     lo, hi = k[np.argmin(w[k])], k[np.argmax(w[k])]
-    v = ds[variable].sel(system="sh_single").values
+    v = ds[variable].sel(sensor_system="sh_single").values
     return float(v[hi] / v[lo]), 0.0, f"FWHM {w[hi]:g}″ over {w[lo]:g}″"
 
 

@@ -55,6 +55,7 @@ from ..pupil import PupilGrid
 from ..pyramid_design import diffractive_model, exact_lgs_sensor, local_model
 from ..sh_design import model_of
 from ..turbulence import r0_at_wavelength
+from ..variables import variable
 from .common import (
     CASES,
     centroider_from,
@@ -67,13 +68,9 @@ from .common import (
 log = logging.getLogger(__name__)
 
 MODEL = "end_to_end_static_screen_integrator"
-NAMING_ATTRS = {
-    "sensor_model": "frame model of the loop's sensor",
-    "estimator": "estimator the loop applies to each frame",
-    "sensitivity_model": "model of the sensitivity the noise model is computed from",
-    "validation": "independent_test or consistency_check (same frame model as the sensitivity)",
-}
-"""Attributes of a case's summary that say what its loop tested, with their descriptions."""
+NAMING_ATTRS = ("sensor_model", "estimator", "sensitivity_model", "validation")
+"""Attributes of a case's summary that say what its loop tested (described in
+:data:`lgswfs.variables.CATALOGUE`)."""
 
 
 def _stream(*parts: Any) -> list[int]:
@@ -283,44 +280,17 @@ def _result_dataset(res: LoopResult, attrs: dict[str, Any]) -> xr.Dataset:
     sr = np.nan if res.diverged else float(np.exp(-res.mean))
     return xr.Dataset(
         {
-            "residual_variance": (
-                "frame",
-                res.residual,
-                {
-                    "units": "rad2",
-                    "long_name": "residual phase variance on the pupil (piston removed)",
-                },
-            ),
-            "mean_residual": (
-                (),
-                res.mean,
-                {
-                    "units": "rad2",
-                    "long_name": "converged mean residual variance (after the transient)",
-                },
-            ),
-            "sem_residual": (
-                (),
-                res.sem,
-                {"units": "rad2", "long_name": "standard error of the mean residual (batch means)"},
-            ),
-            "strehl": ((), sr, {"units": "1", "long_name": "Strehl ratio exp(-mean residual)"}),
-            "strehl_spread": (
+            "residual_variance": variable("residual_variance", "frame", res.residual),
+            "e2e_residual": variable("e2e_residual", (), res.mean),
+            "e2e_residual_sem": variable("e2e_residual_sem", (), res.sem),
+            "e2e_strehl": variable("e2e_strehl", (), sr),
+            "e2e_strehl_spread": variable(
+                "e2e_strehl_spread",
                 (),
                 float(np.std(res.strehl_frames, ddof=1)) if res.strehl_frames.size > 1 else np.nan,
-                {
-                    "units": "1",
-                    "long_name": "standard deviation of the per-frame Strehl exp(-variance)",
-                },
             ),
         },
-        coords={
-            "frame": (
-                "frame",
-                np.arange(n, dtype=np.int32),
-                {"units": "1", "long_name": "loop frame"},
-            )
-        },
+        coords={"frame": variable("frame", "frame", np.arange(n, dtype=np.int32))},
         attrs={**attrs, "status": status, "settle_frames": res.settle, "n_frames": n},
     )
 
@@ -379,32 +349,20 @@ def run(
     return _result_dataset(res, attrs)
 
 
-def _over_screens(values: np.ndarray, name: str, what: str) -> dict[str, tuple]:
+def _over_screens(values: np.ndarray, name: str) -> dict[str, tuple]:
     """Dataset variables ``name`` and ``name_sem``: the mean of per-screen residual variances
     (rad²) and its standard error over the screens."""
     return {
-        name: (
-            (),
-            float(values.mean()),
-            {"units": "rad2", "long_name": f"{what}: mean over the screens"},
-        ),
-        f"{name}_sem": (
-            (),
-            float(values.std(ddof=1) / np.sqrt(values.size)),
-            {"units": "rad2", "long_name": f"standard error of {what} over the screens"},
+        name: variable(name, (), float(values.mean())),
+        f"{name}_sem": variable(
+            f"{name}_sem", (), float(values.std(ddof=1) / np.sqrt(values.size))
         ),
     }
 
 
 def _screen_coords(n: int) -> dict[str, tuple]:
     """The ``run`` coordinate of screens 1 … n."""
-    return {
-        "run": (
-            "run",
-            np.arange(1, n + 1, dtype=np.int32),
-            {"units": "1", "long_name": "screen index"},
-        )
-    }
+    return {"run": variable("run", "run", np.arange(1, n + 1, dtype=np.int32))}
 
 
 def fit_alias(
@@ -438,18 +396,10 @@ def fit_alias(
     run_dim = ("run",)
     return xr.Dataset(
         {
-            "residual": (
-                run_dim,
-                means,
-                {"units": "rad2", "long_name": "converged noiseless residual variance"},
-            ),
-            "residual_sem": (
-                run_dim,
-                sems,
-                {"units": "rad2", "long_name": "its standard error over frames"},
-            ),
-            "n_frames": (run_dim, frames, {"units": "1", "long_name": "frames run"}),
-            **_over_screens(means, "fit_alias", "sigma^2_fit+alias"),
+            "noiseless_residual": variable("noiseless_residual", run_dim, means),
+            "noiseless_residual_sem": variable("noiseless_residual_sem", run_dim, sems),
+            "n_frames": variable("n_frames", run_dim, frames),
+            **_over_screens(means, "fit_alias"),
         },
         coords=_screen_coords(n),
         attrs={
@@ -506,9 +456,9 @@ def summary(
     sensitivity_model = str(sensor_ds["sensitivity"].attrs["lgswfs_model"])
     mag = np.array([d.attrs["magnitude"] for d in runs])
     n_ph = np.array([d.attrs["n_photons"] for d in runs])
-    e2e = np.array([float(d["mean_residual"]) for d in runs])
-    e2e_sem = np.array([float(d["sem_residual"]) for d in runs])
-    spread = np.array([float(d["strehl_spread"]) for d in runs])
+    e2e = np.array([float(d["e2e_residual"]) for d in runs])
+    e2e_sem = np.array([float(d["e2e_residual_sem"]) for d in runs])
+    spread = np.array([float(d["e2e_strehl_spread"]) for d in runs])
     status = np.array([d.attrs["status"] for d in runs], dtype=object)
     frames = np.array([d.attrs["n_frames"] for d in runs], dtype=np.int32)
     ron = cfg["ron_electrons"]
@@ -517,109 +467,39 @@ def summary(
     delta_tf = Integrator(lp["gain"], lp["delay_frames"]).noise_propagation()
     s_ron, s_ph = noise_model(case, sensor_ds, n_ph, ron)
     fa = float(fit_alias_ds["fit_alias"])
-    base = float(noiseless["mean_residual"])
+    base = float(noiseless["e2e_residual"])
     excess = e2e - base
     noise = s_ron + s_ph
     d_meas = excess / noise
-    d_sem = np.sqrt(e2e_sem**2 + float(noiseless["sem_residual"]) ** 2) / noise
+    d_sem = np.sqrt(e2e_sem**2 + float(noiseless["e2e_residual_sem"]) ** 2) / noise
     diverged = status == "diverged"
     sr = np.where(diverged, np.nan, np.exp(-e2e))
     m = ("magnitude",)
     return xr.Dataset(
         {
-            "n_photons": (
-                m,
-                n_ph,
-                {"units": "photon", "long_name": "photons per frame on the pupil"},
+            "n_photons": variable("n_photons", m, n_ph),
+            "e2e_residual": variable("e2e_residual", m, e2e),
+            "e2e_residual_sem": variable("e2e_residual_sem", m, e2e_sem),
+            "e2e_strehl": variable("e2e_strehl", m, sr),
+            "e2e_strehl_spread": variable("e2e_strehl_spread", m, spread),
+            "e2e_status": variable("e2e_status", m, status),
+            "n_frames": variable("n_frames", m, frames),
+            "model_sigma2_ron": variable("model_sigma2_ron", m, s_ron),
+            "model_sigma2_photon": variable("model_sigma2_photon", m, s_ph),
+            "model_strehl": variable("model_strehl", m, np.exp(-fa - delta * noise)),
+            "model_strehl_photon": variable("model_strehl_photon", m, np.exp(-fa - delta * s_ph)),
+            "model_strehl_own_noiseless": variable(
+                "model_strehl_own_noiseless", m, np.exp(-base - delta * noise)
             ),
-            "e2e_residual": (
-                m,
-                e2e,
-                {"units": "rad2", "long_name": "E2E converged residual variance"},
+            "model_strehl_own_noiseless_photon": variable(
+                "model_strehl_own_noiseless_photon", m, np.exp(-base - delta * s_ph)
             ),
-            "e2e_residual_sem": (m, e2e_sem, {"units": "rad2", "long_name": "its standard error"}),
-            "e2e_strehl": (
-                m,
-                sr,
-                {"units": "1", "long_name": "E2E Strehl exp(-residual); NaN if the loop diverged"},
-            ),
-            "e2e_strehl_spread": (
-                m,
-                spread,
-                {"units": "1", "long_name": "frame-to-frame standard deviation of the Strehl"},
-            ),
-            "e2e_status": (
-                m,
-                status,
-                {"units": "1", "long_name": "converged, max_frames or diverged"},
-            ),
-            "e2e_frames": (m, frames, {"units": "1", "long_name": "frames run"}),
-            "model_sigma2_ron": (
-                m,
-                s_ron,
-                {"units": "rad2", "long_name": "model sigma^2_RON per frame (Eq. 3)"},
-            ),
-            "model_sigma2_photon": (
-                m,
-                s_ph,
-                {"units": "rad2", "long_name": "model sigma^2_gamma per frame (Eq. 3)"},
-            ),
-            "model_strehl": (
-                m,
-                np.exp(-fa - delta * noise),
-                {
-                    "units": "1",
-                    "long_name": "model SR = exp(-fit_alias - delta (sigma^2_RON + sigma^2_gamma))",
-                },
-            ),
-            "model_strehl_photon": (
-                m,
-                np.exp(-fa - delta * s_ph),
-                {"units": "1", "long_name": "model SR, photon noise only"},
-            ),
-            "model_strehl_own_noiseless": (
-                m,
-                np.exp(-base - delta * noise),
-                {
-                    "units": "1",
-                    "long_name": "model SR with this loop's own noiseless residual instead of fit_alias",
-                },
-            ),
-            "model_strehl_own_noiseless_photon": (
-                m,
-                np.exp(-base - delta * s_ph),
-                {
-                    "units": "1",
-                    "long_name": "model SR with this loop's own noiseless residual, photon noise only",
-                },
-            ),
-            "deviation_strehl": (
-                m,
-                sr - np.exp(-fa - delta * noise),
-                {"units": "1", "long_name": "E2E SR - model SR (photon + RON)"},
-            ),
-            "deviation_residual": (
-                m,
-                excess - delta * noise,
-                {
-                    "units": "rad2",
-                    "long_name": "E2E residual - (this loop's noiseless residual + delta sigma^2_noise)",
-                },
-            ),
-            "delta_measured": (
-                m,
-                d_meas,
-                {"units": "1", "long_name": "(E2E - noiseless residual) / model noise variance"},
-            ),
-            "delta_measured_sem": (
-                m,
-                d_sem,
-                {"units": "1", "long_name": "standard error of delta_measured"},
-            ),
+            "deviation_strehl": variable("deviation_strehl", m, sr - np.exp(-fa - delta * noise)),
+            "deviation_residual": variable("deviation_residual", m, excess - delta * noise),
+            "delta_measured": variable("delta_measured", m, d_meas),
+            "delta_measured_sem": variable("delta_measured_sem", m, d_sem),
         },
-        coords={
-            "magnitude": ("magnitude", mag, {"units": "mag", "long_name": "guide-star magnitude"})
-        },
+        coords={"magnitude": variable("magnitude", "magnitude", mag)},
         attrs={
             **inherited_attrs(noiseless),
             "magnitude": np.nan,
@@ -665,15 +545,8 @@ def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
         log.info("fitting error, screen %d: %.4g rad²", i + 1, fit[i])
     return xr.Dataset(
         {
-            "residual": (
-                ("run",),
-                fit,
-                {
-                    "units": "rad2",
-                    "long_name": "fitting residual variance on the pupil (piston removed)",
-                },
-            ),
-            **_over_screens(fit, "fitting", "sigma^2_fit"),
+            "fitting_residual": variable("fitting_residual", ("run",), fit),
+            **_over_screens(fit, "fitting"),
         },
         coords=_screen_coords(n),
         attrs={
@@ -722,44 +595,17 @@ def noise_propagation_table(
     dims = ("system", "case")
     return xr.Dataset(
         {
-            "delta_measured": (
-                dims,
-                dm,
-                {"units": "1", "long_name": "noise propagation factor measured in the E2E loops"},
-            ),
-            "delta_measured_sem": (dims, ds_, {"units": "1", "long_name": "its standard error"}),
-            "n_magnitudes": (dims, nm, {"units": "1", "long_name": "magnitudes used"}),
-            "magnitudes_run": (
-                dims,
-                run,
-                {"units": "mag", "long_name": "magnitudes the loops ran at (and noiseless)"},
-            ),
-            **{
-                k: (dims, names[k], {"units": "1", "long_name": long_name})
-                for k, long_name in NAMING_ATTRS.items()
-            },
-            "delta_transfer_function": (
-                (),
-                delta_tf,
-                {"units": "1", "long_name": "delta of the controller's noise transfer function"},
-            ),
-            "delta_paper": (
-                (),
-                PAPER_NOISE_PROPAGATION,
-                {"units": "1", "long_name": "delta used in the paper"},
-            ),
+            "delta_measured": variable("delta_measured", dims, dm),
+            "delta_measured_sem": variable("delta_measured_sem", dims, ds_),
+            "n_magnitudes": variable("n_magnitudes", dims, nm),
+            "magnitudes_run": variable("magnitudes_run", dims, run),
+            **{k: variable(k, dims, names[k]) for k in NAMING_ATTRS},
+            "delta_transfer_function": variable("delta_transfer_function", (), delta_tf),
+            "delta_paper": variable("delta_paper", (), PAPER_NOISE_PROPAGATION),
         },
         coords={
-            "system": (
-                "system",
-                np.array(systems, dtype=object),
-                {"units": "1", "long_name": "telescope system"},
-            ),
-            "case": (
-                "case",
-                np.array(cases, dtype=object),
-                {"units": "1", "long_name": "sensor and guide star"},
-            ),
+            "system": variable("system", "system", np.array(systems, dtype=object)),
+            "case": variable("case", "case", np.array(cases, dtype=object)),
         },
         attrs={
             "min_noise_rad2": min_noise,

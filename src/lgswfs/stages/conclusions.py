@@ -26,6 +26,7 @@ import numpy as np
 import xarray as xr
 
 from ..lgs import profile_extent_km, sodium_density
+from ..variables import variable
 
 SYSTEMS = (
     "sh_single",
@@ -42,10 +43,11 @@ NOISE_SUMS = ("v_ron", "v_photon")
 """Summed modal noise variances (fig_CL_LTAO's) stored per variant."""
 
 CONCLUSIONS = {
-    "scao_pwfs_minus_sh": ("pwfs_single", "sh_single", 1.0, "single PWFS − single SH, LGS"),
-    "ltao_sh_minus_pwfs": ("sh_ltao", "pwfs_ltao", 0.3, "6 SH − 6 PWFS, GLS (LTAO)"),
+    "scao_pwfs_minus_sh": ("pwfs_single", "sh_single", 1.0),
+    "ltao_sh_minus_pwfs": ("sh_ltao", "pwfs_ltao", 0.3),
 }
-"""Conclusion → (minuend system, subtrahend system, paper value in mag, label)."""
+"""Conclusion → (minuend system, subtrahend system, paper value in mag); their labels are the
+catalogue's long_names."""
 
 
 def variant_kind(override: Mapping[str, Any]) -> str:
@@ -111,37 +113,32 @@ def _variant_dataset(lt_ds: xr.Dataset, table: xr.Dataset, **attrs: Any) -> xr.D
     """The limiting magnitudes and noise sums of the fig_CL_LTAO systems and the
     tab_SignalVariances of one configuration; ``attrs``: ``variant``, ``variant_kind``,
     ``weighting_fwhm_arcsec`` (NaN: not changed) and ``change`` (its description)."""
-    sel = {"system": list(SYSTEMS)}
+    sel = {"sensor_system": list(SYSTEMS)}
     return xr.Dataset(
         {
-            "limiting_magnitude": (
-                ("system",),
+            "limiting_magnitude": variable(
+                "limiting_magnitude",
+                ("sensor_system",),
                 lt_ds["limiting_magnitude"].sel(sel).values,
-                {"units": "mag", "long_name": "limiting magnitude (photon + RON)"},
             ),
-            **{v: (("system",), lt_ds[v].sel(sel).values, lt_ds[v].attrs) for v in NOISE_SUMS},
-            "normalised_variance_ron": (
-                ("sensor",),
-                table["ron"].values,
-                {"units": "1", "long_name": "tab_SignalVariances, RON"},
+            **{
+                v: (("sensor_system",), lt_ds[v].sel(sel).values, lt_ds[v].attrs)
+                for v in NOISE_SUMS
+            },
+            "normalised_variance_ron": variable(
+                "normalised_variance_ron", ("sensor",), table["normalised_variance_ron"].values
             ),
-            "normalised_variance_photon": (
+            "normalised_variance_photon": variable(
+                "normalised_variance_photon",
                 ("sensor",),
-                table["photon"].values,
-                {"units": "1", "long_name": "tab_SignalVariances, photon noise"},
+                table["normalised_variance_photon"].values,
             ),
         },
         coords={
-            "system": (
-                "system",
-                np.array(SYSTEMS, dtype=object),
-                {"units": "1", "long_name": "system of fig_CL_LTAO"},
+            "sensor_system": variable(
+                "sensor_system", "sensor_system", np.array(SYSTEMS, dtype=object)
             ),
-            "sensor": (
-                "sensor",
-                table["sensor"].values,
-                {"units": "1", "long_name": "sensor"},
-            ),
+            "sensor": variable("sensor", "sensor", table["sensor"].values),
         },
         attrs=attrs,
     )
@@ -177,33 +174,24 @@ def study(
         change=baseline_label,
     )
     parts = [base, *runs.values()]
-    per_variant = {  # the variants' attributes become coordinates along "variant"
-        "variant": ("configuration variant", "1", object),
-        "weighting_fwhm_arcsec": (
-            "FWHM of the SH weighting's Gaussian (NaN: that of the baseline)",
-            "arcsec",
-            float,
-        ),
-        "variant_kind": ("what the variant changes", "1", object),
-        "description": ("the variant's change", "1", object),
-    }
-    source = {"description": "change"}
+    # the variants' attributes become coordinates along "variant"
+    per_variant = {"variant": object, "weighting_fwhm_arcsec": float, "variant_kind": object}
     ds = xr.concat(parts, dim="variant", combine_attrs="override")
     ds = ds.assign_coords(
         {
-            name: (
-                "variant",
-                np.array([p.attrs[source.get(name, name)] for p in parts], dtype=dtype),
-                {"units": units, "long_name": long_name},
+            name: variable(name, "variant", np.array([p.attrs[name] for p in parts], dtype=dtype))
+            for name, dtype in per_variant.items()
+        }
+        | {
+            "description": variable(
+                "description", "variant", np.array([p.attrs["change"] for p in parts], dtype=object)
             )
-            for name, (long_name, units, dtype) in per_variant.items()
         }
     )
     lim = ds["limiting_magnitude"]
-    for c, (a, b, paper, label) in CONCLUSIONS.items():
-        ds[c] = (lim.sel(system=a) - lim.sel(system=b)).assign_attrs(
-            units="mag", long_name=label, paper_value=paper
-        )
+    for c, (a, b, paper) in CONCLUSIONS.items():
+        diff = (lim.sel(sensor_system=a) - lim.sel(sensor_system=b)).values
+        ds[c] = variable(c, "variant", diff, paper_value=paper)
     # the single-sensor limiting magnitudes of the baseline must be fig_CL_40m's
     single = baseline_prediction["limiting_magnitude"].sel(case=["sh_lgs", "pwfs_lgs"]).values
     if not np.allclose(single, base["limiting_magnitude"].values[:2], atol=1e-9):

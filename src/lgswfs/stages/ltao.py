@@ -30,6 +30,7 @@ from ..control import noise_propagation_factor
 from ..performance import block_noise_sums, limiting_magnitude
 from ..photometry import photons
 from ..pyramid_local import slopes_matrix
+from ..variables import variable
 
 
 def systems(
@@ -115,52 +116,25 @@ def curves(
             note = "RON above which the pyramid system is ahead"
     return xr.Dataset(
         {
-            "strehl": (
-                ("system", "magnitude"),
-                sr,
-                {"units": "1", "long_name": "model SR, photon + RON"},
+            "model_strehl": variable("model_strehl", ("sensor_system", "magnitude"), sr),
+            "limiting_magnitude": variable("limiting_magnitude", ("sensor_system",), lim),
+            "v_ron": variable(
+                "v_ron", ("sensor_system",), [sums.get(c, sums["pwfs_ltao"])[0] for c in cases]
             ),
-            "limiting_magnitude": (
-                ("system",),
-                lim,
-                {"units": "mag", "long_name": "SR at limiting_fraction of its noise-free value"},
+            "v_photon": variable(
+                "v_photon", ("sensor_system",), [sums.get(c, sums["pwfs_ltao"])[1] for c in cases]
             ),
-            "v_ron": (
-                ("system",),
-                [sums.get(c, sums["pwfs_ltao"])[0] for c in cases],
-                {
-                    "units": "rad2",
-                    "long_name": "summed modal RON variance for RON = 1 e-, N_ph = 1",
-                },
-            ),
-            "v_photon": (
-                ("system",),
-                [sums.get(c, sums["pwfs_ltao"])[1] for c in cases],
-                {"units": "rad2", "long_name": "summed modal photon variance for N_ph = 1"},
-            ),
-            "limiting_magnitude_vs_ron": (
-                ("ltao", "ron"),
-                sweep,
-                {"units": "mag", "long_name": "limiting magnitude of the LTAO systems against RON"},
+            "limiting_magnitude_vs_ron": variable(
+                "limiting_magnitude_vs_ron", ("ltao", "ron"), sweep
             ),
         },
         coords={
-            "system": (
-                "system",
-                np.array(cases, dtype=object),
-                {"units": "1", "long_name": "sensor system"},
+            "sensor_system": variable(
+                "sensor_system", "sensor_system", np.array(cases, dtype=object)
             ),
-            "magnitude": ("magnitude", mags, {"units": "mag", "long_name": "LGS magnitude"}),
-            "ltao": (
-                "ltao",
-                np.array(["sh_ltao", "pwfs_ltao"], dtype=object),
-                {"units": "1", "long_name": "LTAO system"},
-            ),
-            "ron": (
-                "ron",
-                rons,
-                {"units": "electron", "long_name": "read-out noise per pixel per frame"},
-            ),
+            "magnitude": variable("magnitude", "magnitude", mags),
+            "ltao": variable("ltao", "ltao", np.array(["sh_ltao", "pwfs_ltao"], dtype=object)),
+            "ron": variable("ron", "ron", rons),
         },
         attrs={
             "fit_alias": fit_alias,

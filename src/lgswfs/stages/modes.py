@@ -61,94 +61,9 @@ def compute(
         r0,
     )
     basis = basis_from_config(cfg, workers=workers, progress=progress)
-    dm, grid = basis.mirror, basis.pupil_grid()
-    log.info("%d valid actuators", dm.n_valid)
+    log.info("%d valid actuators", basis.mirror.n_valid)
 
-    xa, ya = dm.actuator_positions()
-    ia, ja = dm.lattice_indices()
-    c = grid.coordinates
-    n_modes = basis.m2c.shape[1]
-    ds = xr.Dataset(
-        {
-            "pupil": (
-                ("y", "x"),
-                grid.mask().astype(np.int8),
-                {"units": "1", "long_name": "pupil transmission (1 inside, 0 outside)"},
-            ),
-            "actuator_x": (
-                "actuator",
-                xa,
-                {"units": "m", "long_name": "actuator position along x"},
-            ),
-            "actuator_y": (
-                "actuator",
-                ya,
-                {"units": "m", "long_name": "actuator position along y"},
-            ),
-            "actuator_i": (
-                "actuator",
-                ia.astype(np.int32),
-                {"units": "1", "long_name": "actuator lattice column index (along x)"},
-            ),
-            "actuator_j": (
-                "actuator",
-                ja.astype(np.int32),
-                {"units": "1", "long_name": "actuator lattice row index (along y)"},
-            ),
-            "m2c": (
-                ("actuator", "mode"),
-                basis.m2c,
-                {
-                    "units": "rad",
-                    "long_name": "modal-to-command matrix: actuator commands (peak phase of each "
-                    "influence function) giving each mode at 1 rad RMS on the pupil",
-                },
-            ),
-            "turbulence_variance": (
-                "mode",
-                basis.variance,
-                {
-                    "units": "rad2",
-                    "long_name": "von Karman variance of each mode coefficient at the sensing "
-                    "wavelength",
-                },
-            ),
-            "mode_kind": (
-                "mode",
-                np.array(basis.kind, dtype=object),
-                {"units": "1", "long_name": "tip, tilt, focus or KL"},
-            ),
-        },
-        coords={
-            "x": ("x", c, {"units": "m", "long_name": "pupil x (pixel centres)"}),
-            "y": ("y", c, {"units": "m", "long_name": "pupil y (pixel centres)"}),
-            "actuator": (
-                "actuator",
-                np.arange(dm.n_valid, dtype=np.int32),
-                {"units": "1", "long_name": "valid actuator index"},
-            ),
-            "mode": (
-                "mode",
-                np.arange(1, n_modes + 1, dtype=np.int32),
-                {"units": "1", "long_name": "mode number (1 tip, 2 tilt, 3 focus, then KL)"},
-            ),
-        },
-        attrs={
-            "diameter_m": dm.diameter,
-            "central_obstruction": grid.central_obstruction,
-            "n_subapertures": dm.n_subapertures,
-            "pitch_m": dm.pitch,
-            "mechanical_coupling": dm.mechanical_coupling,
-            "valid_actuator_margin": dm.valid_margin,
-            "influence_threshold": dm.threshold,
-            "influence_function": "exp(ln(mechanical_coupling) (r / pitch)^2), 1 at the actuator",
-            "pixels_per_subaperture": cfg["pixels_per_subaperture"],
-            "r0_sensing_m": r0,
-            "L0_m": atm["L0_m"],
-            "wavelength_sensing_m": wl,
-        },
-    )
-    return ds
+    return basis.to_dataset({"r0_sensing_m": r0, "L0_m": atm["L0_m"], "wavelength_sensing_m": wl})
 
 
 def mirror(ds: xr.Dataset) -> DeformableMirror:

@@ -24,6 +24,7 @@ import xarray as xr
 from ..control import noise_propagation_factor
 from ..performance import limiting_magnitude, noise_variances
 from ..photometry import photons
+from ..variables import variable
 from .common import CASES, noise_sums
 
 
@@ -66,56 +67,18 @@ def curves(
     dims = ("case", "magnitude")
     return xr.Dataset(
         {
-            "strehl": (dims, sr, {"units": "1", "long_name": "model SR, photon + RON noise"}),
-            "strehl_photon": (
-                dims,
-                sr_ph,
-                {"units": "1", "long_name": "model SR, photon noise only"},
-            ),
-            "n_photons": (
-                ("magnitude",),
-                n_ph,
-                {"units": "photon", "long_name": "photons per frame on the pupil"},
-            ),
-            "limiting_magnitude": (
-                ("case",),
-                lim,
-                {
-                    "units": "mag",
-                    "long_name": "magnitude where SR falls to limiting_fraction of its noise-free value (photon + RON)",
-                },
-            ),
-            "v_ron": (
-                ("case",),
-                sums[:, 0],
-                {
-                    "units": "rad2",
-                    "long_name": "summed modal RON variance for RON = 1 e-, N_ph = 1",
-                },
-            ),
-            "v_photon": (
-                ("case",),
-                sums[:, 1],
-                {"units": "rad2", "long_name": "summed modal photon variance for N_ph = 1"},
-            ),
-            "photon_fraction": (
-                ("case",),
-                sums[:, 2],
-                {"units": "1", "long_name": "share of the pupil photons in the measurement pixels"},
-            ),
-            "limiting_magnitude_photon": (
-                ("case",),
-                lim_ph,
-                {"units": "mag", "long_name": "the same, photon noise only"},
-            ),
+            "model_strehl": variable("model_strehl", dims, sr),
+            "model_strehl_photon": variable("model_strehl_photon", dims, sr_ph),
+            "n_photons": variable("n_photons", ("magnitude",), n_ph),
+            "limiting_magnitude": variable("limiting_magnitude", ("case",), lim),
+            "v_ron": variable("v_ron", ("case",), sums[:, 0]),
+            "v_photon": variable("v_photon", ("case",), sums[:, 1]),
+            "photon_fraction": variable("photon_fraction", ("case",), sums[:, 2]),
+            "limiting_magnitude_photon": variable("limiting_magnitude_photon", ("case",), lim_ph),
         },
         coords={
-            "case": (
-                "case",
-                np.array(cases, dtype=object),
-                {"units": "1", "long_name": "sensor and guide star"},
-            ),
-            "magnitude": ("magnitude", mags, {"units": "mag", "long_name": "guide-star magnitude"}),
+            "case": variable("case", "case", np.array(cases, dtype=object)),
+            "magnitude": variable("magnitude", "magnitude", mags),
         },
         attrs={
             "diameter_m": cfg["diameter_m"],

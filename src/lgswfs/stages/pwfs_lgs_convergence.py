@@ -31,6 +31,7 @@ from ..pyramid_lgs import (
     scaled_lgs,
 )
 from ..pyramid_local import local_pyramid
+from ..variables import variable
 
 log = logging.getLogger(__name__)
 
@@ -145,46 +146,25 @@ def convergence_study(
         log.info("size %g λ/D: %d propagations per frame", s, n_prop[a])
     kinds = [str(k) for k in basis.kind[:n_modes]]
 
-    def var(dims, data, units, long_name):
-        return (dims, data, {"units": units, "long_name": long_name})
-
     sm = ("source_size", "mode")
     return xr.Dataset(
         {
-            "i0_rel_diff": var(
-                "source_size", i0_rel, "1", "‖I0_local − I0_reference‖ / ‖I0_reference‖"
-            ),
-            "i0_max_rel_diff": var(
-                "source_size", i0_max, "1", "max |I0_local − I0_reference| / max I0_reference"
-            ),
-            "im_rel_diff": var(
-                sm, out["im_rel"], "1", "‖D_local − D_reference‖ / ‖D_reference‖ per IM column"
-            ),
-            "s_ron_rel_diff": var(
-                sm, out["sron_loc"] / out["sron_ref"] - 1, "1", "s_RON local / reference − 1"
-            ),
-            "s_gamma_rel_diff": var(
-                sm, out["sg_loc"] / out["sg_ref"] - 1, "1", "s_γ local / reference − 1"
-            ),
-            "s_ron_reference": var(sm, out["sron_ref"], "1", "s_RON, diffractive reference"),
-            "s_ron_local": var(sm, out["sron_loc"], "1", "s_RON, local geometric model"),
-            "s_gamma_reference": var(sm, out["sg_ref"], "1", "s_γ, diffractive reference"),
-            "s_gamma_local": var(sm, out["sg_loc"], "1", "s_γ, local geometric model"),
-            "n_propagations": var(
-                "source_size", n_prop, "1", "point-source propagations per reference frame"
-            ),
-            "pupil_samples": var(
-                "source_size", samples, "1", "pupil samples per detector pixel (reference)"
-            ),
+            "i0_rel_diff": variable("i0_rel_diff", "source_size", i0_rel),
+            "i0_max_rel_diff": variable("i0_max_rel_diff", "source_size", i0_max),
+            "im_rel_diff": variable("im_rel_diff", sm, out["im_rel"]),
+            "s_ron_rel_diff": variable("s_ron_rel_diff", sm, out["sron_loc"] / out["sron_ref"] - 1),
+            "s_gamma_rel_diff": variable("s_gamma_rel_diff", sm, out["sg_loc"] / out["sg_ref"] - 1),
+            "s_ron_reference": variable("s_ron_reference", sm, out["sron_ref"]),
+            "s_ron_local": variable("s_ron_local", sm, out["sron_loc"]),
+            "s_gamma_reference": variable("s_gamma_reference", sm, out["sg_ref"]),
+            "s_gamma_local": variable("s_gamma_local", sm, out["sg_loc"]),
+            "n_propagations": variable("n_propagations", "source_size", n_prop),
+            "reference_pupil_samples": variable("reference_pupil_samples", "source_size", samples),
         },
         coords={
-            "source_size": (
-                "source_size",
-                sizes,
-                {"units": "lambda/D", "long_name": "beam FWHM = elongation at ρ = D"},
-            ),
-            "mode": ("mode", np.arange(1, n_modes + 1), {"units": "1", "long_name": "mode"}),
-            "mode_kind": ("mode", kinds, {"units": "1", "long_name": "mode kind"}),
+            "source_size": variable("source_size", "source_size", sizes),
+            "mode": variable("mode", "mode", np.arange(1, n_modes + 1)),
+            "mode_kind": variable("mode_kind", "mode", kinds),
         },
         attrs={
             "diameter_m": diameter,
@@ -234,25 +214,12 @@ def extrapolate_convergence(
         fit_from = float(np.sort(s)[-2])
     target = target_lambda_over_pixel * int(ds.attrs["n_subapertures"])
     out = ds.copy()
-    for name, long in (
-        ("s_ron_rel_diff", "s_RON local / reference - 1"),
-        ("s_gamma_rel_diff", "s_gamma local / reference - 1"),
-        ("im_rel_diff", "relative difference of the IM columns"),
-    ):
+    for name in ("s_ron_rel_diff", "s_gamma_rel_diff", "im_rel_diff"):
         v = np.abs(ds[name].values[use])  # (n_sizes, n_modes)
         b, loga = np.polyfit(np.log(s[use]), np.log(np.maximum(v, 1e-12)), 1)
-        out[f"fit_exponent_{name}"] = (
-            "mode",
-            b,
-            {
-                "units": "1",
-                "long_name": f"exponent b of |{long}| = a s^b (s >= {fit_from:g} lambda/D)",
-            },
-        )
-        out[f"extrapolated_{name}"] = (
-            "mode",
-            np.exp(loga) * target**b,
-            {"units": "1", "long_name": f"|{long}| extrapolated to the pipeline's LGS"},
+        out[f"fit_exponent_{name}"] = variable(f"fit_exponent_{name}", "mode", b)
+        out[f"extrapolated_{name}"] = variable(
+            f"extrapolated_{name}", "mode", np.exp(loga) * target**b
         )
     out.attrs["target_source_size"] = target
     out.attrs["target_lambda_over_pixel"] = target_lambda_over_pixel

@@ -53,6 +53,7 @@ from ..pyramid_design import (
     mode_frequencies,
     sensitivities_of,
 )
+from ..variables import variable
 
 log = logging.getLogger(__name__)
 
@@ -86,8 +87,8 @@ def convolutional_response(
     D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
     # the NGS dataset's valid pixels, from their centres (pixel k at (k − (N − 1)/2) D/N)
     valid = np.zeros((N, N), dtype=bool)
-    ix = np.rint(ngs["pixel_x"].values / (D_m / N) + (N - 1) / 2).astype(int)
-    iy = np.rint(ngs["pixel_y"].values / (D_m / N) + (N - 1) / 2).astype(int)
+    ix = np.rint(ngs["pupil_x"].values / (D_m / N) + (N - 1) / 2).astype(int)
+    iy = np.rint(ngs["pupil_y"].values / (D_m / N) + (N - 1) / 2).astype(int)
     valid[iy, ix] = True
     pyr = Pyramid(
         D_m,
@@ -330,36 +331,13 @@ def compute(
         check,
         dict(method=method, samples=samples, samples_fine=samples_fine, terms=terms),
     )
-    ds = ds.assign(
-        mode_frequency=(
-            "mode",
-            freq,
-            {
-                "units": "1",
-                "long_name": "RMS spatial frequency of the mode, cycles per pupil pixel",
-            },
-        )
-    )
+    ds = ds.assign(mode_frequency=variable("mode_frequency", "mode", freq))
     if st["include_lgs"]:
         ratio = correction_ratio((s_ron[0, -1], s_gam[0, -1]), (s_ron[1, -1], s_gam[1, -1]))
-        ds = ds.assign(
-            correction_lgs=(
-                "mode",
-                ratio,
-                {
-                    "units": "1",
-                    "long_name": "correction of the local model with the configured LGS: "
-                    "sqrt(s_RON ratio x s_gamma ratio), exact / local",
-                },
-            )
-        )
+        ds = ds.assign(correction_lgs=variable("correction_lgs", "mode", ratio))
     if transfer is not None:
         ds.attrs["transfer_from"] = transfer[0]["design"]
     return ds
-
-
-def _var(dims: tuple[str, ...], data: Any, units: str, long_name: str) -> tuple:
-    return (dims, data, {"units": units, "long_name": long_name})
 
 
 def _dataset(cfg, modes_ds, models, sources, fwhms, v, check, info) -> xr.Dataset:
@@ -370,101 +348,47 @@ def _dataset(cfg, modes_ds, models, sources, fwhms, v, check, info) -> xr.Datase
     first = LGS_NOISELESS_MODES
     data: dict[str, tuple] = {}
 
-    def put(name, arr, dims_round, units, long_name, src_axis):
+    def put(name, arr, dims_round, src_axis):
         idx_r = [slice(None)] * arr.ndim
         idx_r[src_axis] = rnd
-        data[name] = _var(dims_round, arr[tuple(idx_r)], units, long_name)
+        data[name] = variable(name, dims_round, arr[tuple(idx_r)])
         if has_lgs:
             idx_l = [slice(None)] * arr.ndim
             idx_l[src_axis] = n_round
             dims_l = tuple(d for d in dims_round if d != "fwhm_arcsec")
-            data[f"{name}_lgs"] = _var(
-                dims_l, arr[tuple(idx_l)], units, f"{long_name}, configured LGS"
-            )
+            data[f"{name}_lgs"] = variable(f"{name}_lgs", dims_l, arr[tuple(idx_l)])
 
     mf = ("model", "fwhm_arcsec")
-    put("s_ron", v["s_ron"], mf + ("mode",), "1", "sensitivity to read-out noise (Eq. 9)", 1)
-    put("s_gamma", v["s_gamma"], mf + ("mode",), "1", "sensitivity to photon noise (Eq. 10)", 1)
-    put(
-        "i0_rel_diff", v["i0_rel"], mf, "1", "||I0_model - I0_diffractive|| / ||I0_diffractive||", 1
-    )
-    put(
-        "im_rel_diff",
-        v["im_rel"],
-        mf + ("mode",),
-        "1",
-        "||D_model - D_diffractive|| / ||D_diffractive|| per IM column",
-        1,
-    )
-    for key, long in (
-        ("mean_ratio", f"mean over modes >= {first + 1} of s_model / s_diffractive - 1"),
-        ("noise", f"sqrt(sum 1/s_diffractive^2 / sum 1/s_model^2) - 1 over modes >= {first + 1}"),
-        ("max_abs", f"max over modes >= {first + 1} of |s_model / s_diffractive - 1|"),
-    ):
-        for q, qn in (("s_ron", "s_RON"), ("s_gamma", "s_gamma")):
-            put(f"{q}_error_{key}", v["errors"][f"{q}_{key}"], mf, "1", f"{qn}: {long}", 1)
+    put("s_ron", v["s_ron"], mf + ("mode",), 1)
+    put("s_gamma", v["s_gamma"], mf + ("mode",), 1)
+    put("i0_rel_diff", v["i0_rel"], mf, 1)
+    put("im_rel_diff", v["im_rel"], mf + ("mode",), 1)
+    for key in ("mean_ratio", "noise", "max_abs"):
+        for q in ("s_ron", "s_gamma"):
+            put(f"{q}_error_{key}", v["errors"][f"{q}_{key}"], mf, 1)
     fc = ("fwhm_arcsec", "check_mode")
-    put(
-        "exact_im_sampling_change",
-        v["conv_im"],
-        fc,
-        "1",
-        "exact model: ||D(finer pupil grid) - D|| / ||D|| per IM column",
-        0,
-    )
-    put(
-        "exact_s_ron_sampling_change",
-        v["conv_sron"],
-        fc,
-        "1",
-        "exact model: s_RON(finer) / s_RON - 1 (subset)",
-        0,
-    )
-    put(
-        "exact_s_gamma_sampling_change",
-        v["conv_sg"],
-        fc,
-        "1",
-        "exact model: s_gamma(finer) / s_gamma - 1 (subset)",
-        0,
-    )
+    put("exact_im_sampling_change", v["conv_im"], fc, 0)
+    put("exact_s_ron_sampling_change", v["conv_sron"], fc, 0)
+    put("exact_s_gamma_sampling_change", v["conv_sg"], fc, 0)
     arr = {
-        "exact_pupil_samples": (
-            np.array(info["samples"]),
-            "pupil samples per detector pixel, exact model",
-        ),
-        "exact_pupil_samples_check": (
-            np.array(info["samples_fine"]),
-            "pupil samples per pixel of the convergence check",
-        ),
-        "exact_terms": (
-            np.array(info["terms"]),
-            "offsets (mutual intensity) or points (point sum) per frame",
-        ),
-        "exact_method": (
-            np.array(info["method"], dtype=object),
-            "exact method: mutual_intensity or point_sum",
-        ),
+        "exact_pupil_samples": np.array(info["samples"]),
+        "exact_pupil_samples_check": np.array(info["samples_fine"]),
+        "exact_terms": np.array(info["terms"]),
+        "exact_method": np.array(info["method"], dtype=object),
     }
-    for name, (a, long) in arr.items():
-        data[name] = _var(("fwhm_arcsec",), a[rnd], "1", long)
+    for name, a in arr.items():
+        data[name] = variable(name, ("fwhm_arcsec",), a[rnd])
         if has_lgs:
-            data[f"{name}_lgs"] = _var((), a[lgs][0], "1", f"{long}, configured LGS")
+            data[f"{name}_lgs"] = variable(f"{name}_lgs", (), a[lgs][0])
     tel = cfg["telescope_config"]
     lod = cfg["wavelength_sensing_m"] / (tel["diameter_m"] / cfg["n_subapertures"]) * 206264.806
     kinds = modes_ds["mode_kind"].values if "mode_kind" in modes_ds else None
     coords = {
-        "model": _var(("model",), np.array(models, dtype=object), "1", "pyramid model"),
-        "fwhm_arcsec": _var(("fwhm_arcsec",), fwhms, "arcsec", "FWHM of the round Gaussian source"),
+        "model": variable("model", ("model",), np.array(models, dtype=object)),
+        "fwhm_arcsec": variable("fwhm_arcsec", ("fwhm_arcsec",), fwhms, gaussian="round source"),
         "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
-        "check_mode": (
-            "check_mode",
-            modes_ds["mode"].values[check],
-            {**modes_ds["mode"].attrs, "long_name": "modes of the convergence check"},
-        ),
-        "fwhm_lambda_over_pixel": _var(
-            ("fwhm_arcsec",), fwhms / lod, "1", "source FWHM in lambda / pupil pixel"
-        ),
+        "check_mode": variable("check_mode", "check_mode", modes_ds["mode"].values[check]),
+        "fwhm_lambda_over_pixel": variable("fwhm_lambda_over_pixel", ("fwhm_arcsec",), fwhms / lod),
     }
     if kinds is not None:
         coords["mode_kind"] = ("mode", kinds, modes_ds["mode_kind"].attrs)

@@ -33,6 +33,7 @@ from ..pyramid_design import (
     mode_frequencies,
     sensitivities_of,
 )
+from ..variables import variable
 
 log = logging.getLogger(__name__)
 
@@ -110,49 +111,17 @@ def sensitivity(
     ds.attrs["photon_fraction"] = fraction
     ds.attrs.update(attrs)
     if kind == "local_corrected":
-        ds["correction_factor"] = (
-            "mode",
-            factor,
-            {
-                "units": "1",
-                "long_name": "factor c(f) applied to the local model's IM column (and s) of each mode",
-            },
-        )
+        ds["correction_factor"] = variable("correction_factor", "mode", factor)
     cov_ron, cov_ph = lp.slope_covariances()
-    axes = {"units": "1", "long_name": "slope axis"}
     return ds.assign(
-        slope_cov_ron=(
-            ("pixel", "axis", "axis2"),
-            cov_ron,
-            {
-                "units": "arcsec2",
-                "long_name": "slopes covariance for RON = 1 e- and N_ph = 1 (multiply by RON^2/N_ph^2)",
-            },
-        ),
-        slope_cov_photon=(
-            ("pixel", "axis", "axis2"),
-            cov_ph,
-            {
-                "units": "arcsec2",
-                "long_name": "slopes covariance from photon noise for N_ph = 1 (divide by N_ph)",
-            },
-        ),
-        slopes_coefficient=(
-            ("axis", "face", "pixel"),
-            lp.slopes_coefficients(),
-            {
-                "units": "arcsec",
-                "long_name": "local model's slope of each pixel per unit reduced intensity of "
-                "each face (lgswfs.pyramid_local.slopes_matrix)",
-            },
+        slope_cov_ron=variable("slope_cov_ron", ("pixel", "axis", "axis2"), cov_ron),
+        slope_cov_photon=variable("slope_cov_photon", ("pixel", "axis", "axis2"), cov_ph),
+        slopes_coefficient=variable(
+            "slopes_coefficient", ("axis", "face", "pixel"), lp.slopes_coefficients()
         ),
     ).assign_coords(
-        axis=("axis", np.array(["x", "y"], dtype=object), axes),
-        axis2=(
-            "axis2",
-            np.array(["x", "y"], dtype=object),
-            {**axes, "long_name": "slope axis (second)"},
-        ),
+        axis=variable("axis", "axis", np.array(["x", "y"], dtype=object)),
+        axis2=variable("axis2", "axis2", np.array(["x", "y"], dtype=object)),
     )
 
 
@@ -229,49 +198,20 @@ def _dataset(
     s_ron, s_gamma = sensitivities_of(D, I0)
     return xr.Dataset(
         {
-            "s_ron": (
-                "mode",
-                s_ron,
-                {"units": "1", "long_name": "sensitivity to read-out noise (Eq. 9)"},
-            ),
-            "s_gamma": (
-                "mode",
-                s_gamma,
-                {"units": "1", "long_name": "sensitivity to photon noise (Eq. 10)"},
-            ),
-            "reference_intensity": (
-                ("face", "pixel"),
-                I0,
-                {
-                    "units": "1",
-                    "long_name": "I0: flat-wavefront intensity per photon in the valid pixels",
-                },
-            ),
-            "interaction_matrix": (
-                ("measurement", "mode"),
-                D,
-                {"units": "rad-1", "long_name": "reduced intensity per rad RMS of each mode"},
+            "s_ron": variable("s_ron", "mode", s_ron),
+            "s_gamma": variable("s_gamma", "mode", s_gamma),
+            "reference_intensity": variable("reference_intensity", ("face", "pixel"), I0),
+            "interaction_matrix": variable(
+                "interaction_matrix", ("measurement", "mode"), D, units="rad-1"
             ),
         },
         coords={
             "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
-            "face": (
-                "face",
-                np.arange(4, dtype=np.int32),
-                {"units": "1", "long_name": "pyramid face: (-x,-y), (+x,-y), (-x,+y), (+x,+y)"},
-            ),
-            "pixel": (
-                "pixel",
-                np.arange(n, dtype=np.int32),
-                {"units": "1", "long_name": "valid pupil pixel"},
-            ),
-            "pixel_x": ("pixel", x, {"units": "m", "long_name": "pupil pixel centre x"}),
-            "pixel_y": ("pixel", y, {"units": "m", "long_name": "pupil pixel centre y"}),
-            "measurement": (
-                "measurement",
-                np.arange(4 * n, dtype=np.int32),
-                {"units": "1", "long_name": "face-major index of the reduced intensity"},
-            ),
+            "face": variable("face", "face", np.arange(4, dtype=np.int32)),
+            "pixel": variable("pixel", "pixel", np.arange(n, dtype=np.int32)),
+            "pupil_x": variable("pupil_x", "pixel", x),
+            "pupil_y": variable("pupil_y", "pixel", y),
+            "measurement": variable("measurement", "measurement", np.arange(4 * n, dtype=np.int32)),
         },
         attrs={
             "design": cfg["design"],

@@ -31,6 +31,7 @@ from ..datasets import inherited_attrs
 from ..photometry import collecting_area, photons_per_frame
 from ..sensitivity import block_diagonal, mean_ratio, noise_variance, sensitivities
 from ..shack_hartmann import detector_frame
+from ..variables import variable
 from .common import centroider_from_calibration
 
 log = logging.getLogger(__name__)
@@ -81,44 +82,21 @@ def lgs_centroiding(
     dims = ("axis", "subaperture")
     ds = xr.Dataset(
         {
-            "variance_mc": (
-                dims,
-                var.reshape(2, n),
-                {
-                    "units": "arcsec2",
-                    "long_name": "Monte Carlo centroid variance (linear WCoG, frozen denominator)",
-                },
+            "centroid_variance_mc": variable("centroid_variance_mc", dims, var.reshape(2, n)),
+            "centroid_variance_mc_wcog": variable(
+                "centroid_variance_mc_wcog", dims, var_nl.reshape(2, n)
             ),
-            "variance_mc_wcog": (
-                dims,
-                var_nl.reshape(2, n),
-                {
-                    "units": "arcsec2",
-                    "long_name": "Monte Carlo centroid variance (WCoG normalised per frame)",
-                },
-            ),
-            "variance_mc_stderr": (
+            "variance_mc_stderr": variable(
+                "centroid_variance_mc_stderr",
                 dims,
                 var.reshape(2, n) * np.sqrt(2.0 / (n_draws - 1)),
-                {
-                    "units": "arcsec2",
-                    "long_name": "standard error of the Monte Carlo variance (Gaussian approximation)",
-                },
             ),
-            "variance_model_ron": (
-                dims,
-                m_ron,
-                {"units": "arcsec2", "long_name": "model: read-out noise RON^2/N_ph^2 diag(M M^T)"},
+            "centroid_variance_model_ron": variable("centroid_variance_model_ron", dims, m_ron),
+            "centroid_variance_model_photon": variable(
+                "centroid_variance_model_photon", dims, m_ph
             ),
-            "variance_model_photon": (
-                dims,
-                m_ph,
-                {"units": "arcsec2", "long_name": "model: photon noise diag(M diag(I0) M^T)/N_ph"},
-            ),
-            "variance_model_total": (
-                dims,
-                m_ron + m_ph,
-                {"units": "arcsec2", "long_name": "model: read-out + photon noise"},
+            "centroid_variance_model_total": variable(
+                "centroid_variance_model_total", dims, m_ron + m_ph
             ),
         },
         coords={
@@ -193,62 +171,17 @@ def open_loop(
     mag = ("magnitude",)
     ds = xr.Dataset(
         {
-            "n_photons": (
-                mag,
-                n_ph,
-                {"units": "photon", "long_name": "photons per frame on the pupil"},
-            ),
-            "residual_mean": (
-                mag,
-                res.mean(1),
-                {"units": "rad2", "long_name": "mean residual phase variance (linear WCoG)"},
-            ),
-            "residual_std": (
-                mag,
-                res.std(1, ddof=1),
-                {
-                    "units": "rad2",
-                    "long_name": "standard deviation of the residual phase variance over realisations (linear WCoG)",
-                },
-            ),
-            "residual_wcog_mean": (
-                mag,
-                res_nl.mean(1),
-                {
-                    "units": "rad2",
-                    "long_name": "mean residual phase variance (WCoG normalised per frame)",
-                },
-            ),
-            "residual_wcog_std": (
-                mag,
-                res_nl.std(1, ddof=1),
-                {
-                    "units": "rad2",
-                    "long_name": "standard deviation over realisations (WCoG normalised per frame)",
-                },
-            ),
-            "model_ron": (
-                mag,
-                model_ron,
-                {"units": "rad2", "long_name": "model sigma^2_RON (Eq. 3)"},
-            ),
-            "model_photon": (
-                mag,
-                model_ph,
-                {"units": "rad2", "long_name": "model sigma^2_gamma (Eq. 3)"},
-            ),
-            "model_total": (
-                mag,
-                model_ron + model_ph,
-                {"units": "rad2", "long_name": "model sigma^2_RON + sigma^2_gamma"},
-            ),
+            "n_photons": variable("n_photons", mag, n_ph),
+            "residual_mean": variable("residual_mean", mag, res.mean(1)),
+            "residual_std": variable("residual_std", mag, res.std(1, ddof=1)),
+            "residual_wcog_mean": variable("residual_wcog_mean", mag, res_nl.mean(1)),
+            "residual_wcog_std": variable("residual_wcog_std", mag, res_nl.std(1, ddof=1)),
+            "model_sigma2_ron": variable("model_sigma2_ron", mag, model_ron),
+            "model_sigma2_photon": variable("model_sigma2_photon", mag, model_ph),
+            "model_sigma2_total": variable("model_sigma2_total", mag, model_ron + model_ph),
         },
         coords={
-            "magnitude": (
-                "magnitude",
-                np.asarray(magnitudes, dtype=float),
-                {"units": "mag", "long_name": "guide-star magnitude"},
-            )
+            "magnitude": variable("magnitude", "magnitude", np.asarray(magnitudes, dtype=float))
         },
         attrs={
             **inherited_attrs(calib),
@@ -271,23 +204,9 @@ def sensitivity_ratios(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[
     dim = ("telescope",)
     return xr.Dataset(
         {
-            "ratio_s_ron": (
-                dim,
-                r_ron,
-                {"units": "1", "long_name": "mean over modes 4-N of s_RON(PWFS) / s_RON(SH)"},
-            ),
-            "ratio_s_gamma": (
-                dim,
-                r_g,
-                {"units": "1", "long_name": "mean over modes 4-N of s_gamma(PWFS) / s_gamma(SH)"},
-            ),
+            "ratio_s_ron": variable("ratio_s_ron", dim, r_ron),
+            "ratio_s_gamma": variable("ratio_s_gamma", dim, r_g),
         },
-        coords={
-            "telescope": (
-                "telescope",
-                np.array(labels, dtype=object),
-                {"units": "1", "long_name": "telescope"},
-            )
-        },
+        coords={"telescope": variable("telescope", "telescope", np.array(labels, dtype=object))},
         attrs={"pwfs_model": "; ".join(str(b.attrs.get("lgswfs_model", "")) for b in pw)},
     )

@@ -25,6 +25,7 @@ from ..sensitivity import block_diagonal, least_squares_variances
 from ..sh_calibration import gradient_operator, optical_gains, push_pull, shift_shortcut
 from ..sh_design import model_of
 from ..shack_hartmann import SpotModel
+from ..variables import variable
 from .common import centroider_from, centroider_from_calibration
 
 log = logging.getLogger(__name__)
@@ -37,15 +38,11 @@ def _subaperture_coords(model: SpotModel) -> dict[str, Any]:
     n = model.n_valid
     px = model.sensor.pixel_coordinates()
     return {
-        "subaperture": (
-            "subaperture",
-            np.arange(n, dtype=np.int32),
-            {"units": "1", "long_name": "valid subaperture index"},
-        ),
-        "subaperture_x": ("subaperture", xs, {"units": "m", "long_name": "subaperture centre x"}),
-        "subaperture_y": ("subaperture", ys, {"units": "m", "long_name": "subaperture centre y"}),
-        "pixel_y": ("pixel_y", px, {"units": "arcsec", "long_name": "detector pixel centre y"}),
-        "pixel_x": ("pixel_x", px, {"units": "arcsec", "long_name": "detector pixel centre x"}),
+        "subaperture": variable("subaperture", "subaperture", np.arange(n, dtype=np.int32)),
+        "subaperture_x": variable("subaperture_x", "subaperture", xs),
+        "subaperture_y": variable("subaperture_y", "subaperture", ys),
+        "pixel_y": variable("pixel_y", "pixel_y", px),
+        "pixel_x": variable("pixel_x", "pixel_x", px),
     }
 
 
@@ -83,48 +80,19 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
     sub = ("subaperture",)
     ds = xr.Dataset(
         {
-            "reference_image": (
-                ("subaperture", "pixel_y", "pixel_x"),
-                ref,
-                {
-                    "units": "1",
-                    "long_name": "noiseless image I0 / N_ph (photons per pixel per photon in the pupil)",
-                },
+            "reference_image": variable(
+                "reference_image", ("subaperture", "pixel_y", "pixel_x"), ref
             ),
-            "weight": (
+            "weight": variable(
+                "weight",
                 ("subaperture", "pixel_y", "pixel_x"),
                 w.astype(np.float32),
-                {
-                    "units": "1",
-                    "long_name": f"WCoG weighting mask ({cfg['weighting']['kind']}), peak 1",
-                },
+                weighting=cfg["weighting"]["kind"],
             ),
-            "cropped_fraction": (
-                sub,
-                cropped,
-                {
-                    "units": "1",
-                    "long_name": "fraction of the subaperture's light outside its field of view",
-                },
-            ),
-            "elongation_length": (
-                sub,
-                el["length_arcsec"],
-                {"units": "arcsec", "long_name": "full length of the LGS streak"},
-            ),
-            "elongation_rms": (
-                sub,
-                el["rms_arcsec"],
-                {"units": "arcsec", "long_name": "RMS extent of the LGS return along the streak"},
-            ),
-            "elongation_angle": (
-                sub,
-                el["angle_deg"],
-                {
-                    "units": "degree",
-                    "long_name": "direction of the streak (towards the launcher) from +x",
-                },
-            ),
+            "cropped_fraction": variable("cropped_fraction", sub, cropped),
+            "elongation_length": variable("elongation_length", sub, el["length_arcsec"]),
+            "elongation_rms": variable("elongation_rms", sub, el["rms_arcsec"]),
+            "elongation_angle": variable("elongation_angle", sub, el["angle_deg"]),
         },
         coords=_subaperture_coords(model),
         attrs={
@@ -223,56 +191,20 @@ def calibration(
     slope = np.arange(2 * n, dtype=np.int32)
     ds = xr.Dataset(
         {
-            "optical_gain": (
-                ("subaperture", "axis"),
-                gains,
-                {
-                    "units": "1",
-                    "long_name": "optical gain making the response to a known tilt unitary",
-                },
+            "optical_gain": variable("optical_gain", ("subaperture", "axis"), gains),
+            "reference_centroid": variable(
+                "reference_centroid", ("subaperture", "axis"), cent.reference_centroid
             ),
-            "reference_centroid": (
-                ("subaperture", "axis"),
-                cent.reference_centroid,
-                {"units": "arcsec", "long_name": "weighted centroid of the reference image"},
-            ),
-            "centroiding_x": (
-                ("subaperture", "pixel_y", "pixel_x"),
-                mx,
-                {
-                    "units": "arcsec",
-                    "long_name": "row of M giving the x slope of the subaperture from I/N_ph",
-                },
-            ),
-            "centroiding_y": (
-                ("subaperture", "pixel_y", "pixel_x"),
-                my,
-                {
-                    "units": "arcsec",
-                    "long_name": "row of M giving the y slope of the subaperture from I/N_ph",
-                },
-            ),
-            "interaction_matrix": (
-                ("slope", "mode"),
-                D.astype(np.float64),
-                {
-                    "units": "arcsec rad-1",
-                    "long_name": "modal interaction matrix: slopes per rad RMS of each mode",
-                },
+            "centroiding_x": variable("centroiding_x", ("subaperture", "pixel_y", "pixel_x"), mx),
+            "centroiding_y": variable("centroiding_y", ("subaperture", "pixel_y", "pixel_x"), my),
+            "interaction_matrix": variable(
+                "interaction_matrix", ("slope", "mode"), D.astype(np.float64), units="arcsec rad-1"
             ),
         },
         coords={
             **{k: v for k, v in _subaperture_coords(model).items()},
-            "axis": (
-                "axis",
-                np.array(["x", "y"], dtype=object),
-                {"units": "1", "long_name": "slope axis"},
-            ),
-            "slope": (
-                "slope",
-                slope,
-                {"units": "1", "long_name": "slope index: x of every subaperture, then y"},
-            ),
+            "axis": variable("axis", "axis", np.array(["x", "y"], dtype=object)),
+            "slope": variable("slope", "slope", slope),
             "mode": ("mode", modes_ds["mode"].values[: D.shape[1]], modes_ds["mode"].attrs),
         },
         attrs={
@@ -303,31 +235,13 @@ def sensitivity(spots_ds: xr.Dataset, calib: xr.Dataset, modes: slice = slice(No
     mode = calib["mode"].values[modes]
     ds = xr.Dataset(
         {
-            "s_ron": (
-                "mode",
-                s_ron,
-                {"units": "1", "long_name": "sensitivity to read-out noise (Eq. 9)"},
+            "s_ron": variable("s_ron", "mode", s_ron),
+            "s_gamma": variable("s_gamma", "mode", s_g),
+            "centroid_cov_ron": variable(
+                "centroid_cov_ron", ("subaperture", "axis", "axis2"), b_ron
             ),
-            "s_gamma": (
-                "mode",
-                s_g,
-                {"units": "1", "long_name": "sensitivity to photon noise (Eq. 10)"},
-            ),
-            "centroid_cov_ron": (
-                ("subaperture", "axis", "axis2"),
-                b_ron,
-                {
-                    "units": "arcsec2",
-                    "long_name": "centroid covariance for RON = 1 e- and N_ph = 1 (multiply by RON^2/N_ph^2)",
-                },
-            ),
-            "centroid_cov_photon": (
-                ("subaperture", "axis", "axis2"),
-                b_ph,
-                {
-                    "units": "arcsec2",
-                    "long_name": "centroid covariance from photon noise for N_ph = 1 (divide by N_ph)",
-                },
+            "centroid_cov_photon": variable(
+                "centroid_cov_photon", ("subaperture", "axis", "axis2"), b_ph
             ),
         },
         coords={
@@ -336,11 +250,7 @@ def sensitivity(spots_ds: xr.Dataset, calib: xr.Dataset, modes: slice = slice(No
             "subaperture_x": calib["subaperture_x"],
             "subaperture_y": calib["subaperture_y"],
             "axis": calib["axis"],
-            "axis2": (
-                "axis2",
-                np.array(["x", "y"], dtype=object),
-                {"units": "1", "long_name": "slope axis (second)"},
-            ),
+            "axis2": variable("axis2", "axis2", np.array(["x", "y"], dtype=object)),
         },
         attrs={**inherited_attrs(calib), "n_sap": n},
     )
