@@ -66,6 +66,32 @@ def test_stages_describe_variables_only_through_the_catalogue():
     assert offenders == []
 
 
+def test_variables_are_stored_under_their_catalogued_name():
+    """``"key": variable("name", …)`` and ``key=variable("name", …)`` with key == name."""
+    offenders = []
+    for path in sorted((ROOT / "src" / "lgswfs").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            pairs = []
+            if isinstance(node, ast.Dict):
+                pairs = [
+                    (k.value, v)
+                    for k, v in zip(node.keys, node.values, strict=True)
+                    if isinstance(k, ast.Constant)
+                ]
+            elif isinstance(node, ast.Call):
+                pairs = [(kw.arg, kw.value) for kw in node.keywords if kw.arg]
+            for key, value in pairs:
+                if (
+                    isinstance(value, ast.Call)
+                    and getattr(value.func, "id", None) == "variable"
+                    and value.args
+                    and isinstance(value.args[0], ast.Constant)
+                    and value.args[0].value != key
+                ):
+                    offenders.append(f"{path.name}:{node.lineno} {key} ≠ {value.args[0].value}")
+    assert offenders == []
+
+
 def test_no_module_chooses_a_matplotlib_backend():
     offenders = [
         str(p.relative_to(ROOT))

@@ -86,7 +86,7 @@ def lgs_centroiding(
             "centroid_variance_mc_wcog": variable(
                 "centroid_variance_mc_wcog", dims, var_nl.reshape(2, n)
             ),
-            "variance_mc_stderr": variable(
+            "centroid_variance_mc_stderr": variable(
                 "centroid_variance_mc_stderr",
                 dims,
                 var.reshape(2, n) * np.sqrt(2.0 / (n_draws - 1)),
