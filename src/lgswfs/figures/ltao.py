@@ -129,7 +129,9 @@ def plot_conclusions_study(
     kind = ds["variant_kind"].values
     names = ds["variant"].values
     colours = {"scao_pwfs_minus_sh": "tab:red", "ltao_sh_minus_pwfs": "tab:cyan"}
-    na = [i for i, k in enumerate(kind) if k in ("baseline", "sodium_profile")]
+    # middle panel: the sodium profiles, and any other override of the `variants` section
+    na = [i for i, k in enumerate(kind) if k in ("baseline", "sodium_profile", "override")]
+    other = any(k == "override" for k in kind)
     width = ds["weighting_fwhm_arcsec"].values
     w = [i for i, k in enumerate(kind) if k in ("baseline", "weighting") and np.isfinite(width[i])]
     wx = width[w]
@@ -143,7 +145,11 @@ def plot_conclusions_study(
             ax.axhline(paper, color=colours[c], ls="--", lw=0.9)
     a1.set_xticks(range(len(na)), [str(names[i]) for i in na], fontsize=8)
     a1.set_xlim(-0.5, len(na) - 0.5)
-    a1.set_xlabel("sodium profile (baseline SH weighting)")
+    a1.set_xlabel(
+        "variant: sodium profile or other override"
+        if other
+        else "sodium profile (baseline SH weighting)"
+    )
     a2.set_xscale("log")
     a2.set_xticks(wx[order], [f"{x:g}" for x in wx[order]])
     a2.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -152,7 +158,11 @@ def plot_conclusions_study(
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel("limiting-magnitude difference [mag]")
         ax.grid(alpha=0.3)
-    a1.set_title("vs sodium profile (dashed: paper)")
+    a1.set_title(
+        "vs sodium profile and other variants (dashed: paper)"
+        if other
+        else "vs sodium profile (dashed: paper)"
+    )
     a2.set_title("vs SH weighting width (dashed: paper)")
     a2.legend(fontsize=8)
     fig.suptitle(
