@@ -89,7 +89,7 @@ def test_open_loop_monte_carlo_matches_the_model(case):
         spots, calib["push_pull"], cfg["photometry"], [7.0, 11.0], 2.0, n, 5, progress=False
     )
     err = ds["residual_std"].values / np.sqrt(n)
-    assert np.all(np.abs(ds["residual_mean"].values - ds["model_total"].values) < 4 * err)
+    assert np.all(np.abs(ds["residual_mean"].values - ds["model_sigma2_total"].values) < 4 * err)
     # RON dominates at low flux, photons at high flux
     assert (
         ds["model_sigma2_photon"][0] > ds["model_sigma2_ron"][0]
