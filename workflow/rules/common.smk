@@ -145,6 +145,13 @@ def pwfs_sensitivity_path(vdir, pwfs, source="lgs"):
     )
 
 
+def pwfs_threads(wildcards):
+    """Two threads for the pyramid models that keep two cores busy (the modulated NGS Jacobian,
+    the exact 3D-LGS Jacobian: 1.6–1.7 cores measured at 40 m and 8 m), one for the local model."""
+    cfg = cfg_of(wildcards)["pyramid"][wildcards.pwfs]
+    return 2 if wildcards.source == "ngs" or cfg["lgs_model"] == "diffractive" else 1
+
+
 def pwfs_sensitivity_inputs(wildcards):
     return pwfs_sensitivity_inputs_of(wildcards.vdir, wildcards.pwfs, wildcards.source)
 

@@ -10,7 +10,7 @@ rule modes:
         "logs/{vdir}modes/{telescope}.log",
     benchmark:
         "benchmarks/{vdir}modes/{telescope}.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=modes_mem_mb,
         runtime=modes_runtime_min,

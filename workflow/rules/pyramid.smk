@@ -12,7 +12,7 @@ rule pwfs_sensitivity:
         "logs/{vdir}pwfs_sensitivity/{pwfs}_{source}.log",
     benchmark:
         "benchmarks/{vdir}pwfs_sensitivity/{pwfs}_{source}.tsv"
-    threads: 2
+    threads: pwfs_threads
     resources:
         mem_mb=8000,
         runtime=30,
@@ -110,7 +110,7 @@ rule pwfs_lgs_convergence:
         "logs/studies/pwfs_lgs_convergence.log",
     benchmark:
         "benchmarks/studies/pwfs_lgs_convergence.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=6000,
         runtime=60,

@@ -13,7 +13,7 @@ rule lgs_centroiding:
         "logs/studies/lgs_centroiding.log",
     benchmark:
         "benchmarks/studies/lgs_centroiding.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=4000,
         runtime=30,
@@ -35,7 +35,7 @@ rule sh_open_loop:
         "logs/studies/sh_open_loop.log",
     benchmark:
         "benchmarks/studies/sh_open_loop.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=6000,
         runtime=30,
@@ -102,7 +102,7 @@ rule single_spot:
         "logs/studies/{single_spot}.log",
     benchmark:
         "benchmarks/studies/{single_spot}.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=4000,
         runtime=30,

@@ -10,7 +10,7 @@ rule sh_spots:
         "logs/{vdir}sh_spots/{sh}_{source}.log",
     benchmark:
         "benchmarks/{vdir}sh_spots/{sh}_{source}.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=sh_mem_mb,
         runtime=20,
@@ -32,7 +32,7 @@ rule sh_calibration:
         "logs/{vdir}sh_calibration/{sh}_{source}.log",
     benchmark:
         "benchmarks/{vdir}sh_calibration/{sh}_{source}.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=sh_mem_mb,
         runtime=60,
@@ -54,7 +54,7 @@ rule sh_sensitivity:
         "logs/{vdir}sh_sensitivity/{sh}_{source}.log",
     benchmark:
         "benchmarks/{vdir}sh_sensitivity/{sh}_{source}.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=sh_mem_mb,
         runtime=30,
