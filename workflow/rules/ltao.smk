@@ -98,7 +98,7 @@ rule prediction:
         "logs/{vdir}predictions/{prediction}.log",
     benchmark:
         "benchmarks/{vdir}predictions/{prediction}.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=8000,
         runtime=20,
@@ -148,7 +148,7 @@ rule ltao:
         "logs/{vdir}predictions/ltao.log",
     benchmark:
         "benchmarks/{vdir}predictions/ltao.tsv"
-    threads: 2
+    threads: 1
     resources:
         mem_mb=10000,
         runtime=30,
