@@ -45,3 +45,12 @@ def test_dataset_is_complete():
     ds = asterism.dataset("pyramid", pyramid_slice(cfg, "4m"), 6)
     assert missing_attributes(ds) == []
     assert ds["gls_cov_ron"].shape[1:] == (2, 2) and ds.sizes["lgs"] == 6
+
+
+def test_threads_share_the_launchers_without_changing_the_result():
+    cfg = config(10.0)
+    sl = pyramid_slice(cfg, "4m")
+    one = asterism.combined_variances("pyramid", sl, 6, workers=1)
+    two = asterism.combined_variances("pyramid", sl, 6, workers=2)
+    for k in ("single_ron", "single_photon", "gls_ron", "round_blocks_photon"):
+        np.testing.assert_array_equal(one[k], two[k])

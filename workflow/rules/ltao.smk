@@ -17,7 +17,7 @@ rule asterism:
         "logs/{vdir}asterism/{family}_{design}.log",
     benchmark:
         "benchmarks/{vdir}asterism/{family}_{design}.tsv"
-    threads: 1
+    threads: 2
     resources:
         mem_mb=8000,
         runtime=30,

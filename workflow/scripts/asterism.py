@@ -7,7 +7,13 @@ from lgswfs.stages import asterism
 with logged(snakemake.log[0], "asterism", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     sensor = "shack_hartmann" if snakemake.wildcards.family == "sh" else "pyramid"
-    ds = asterism.dataset(sensor, cfg, cfg["n_lgs"], open_dataset(snakemake.input.sensitivity))
+    ds = asterism.dataset(
+        sensor,
+        cfg,
+        cfg["n_lgs"],
+        open_dataset(snakemake.input.sensitivity),
+        workers=snakemake.threads,
+    )
     write_dataset(
         ds,
         snakemake.output[0],

@@ -13,12 +13,15 @@ The covariances are in the pupil's x/y axes: rotating each sensor's axes to its 
 
 from __future__ import annotations
 
+import contextlib
 import copy
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 import xarray as xr
+from threadpoolctl import threadpool_limits
 
 from ..centroiding import centroider, covariance_blocks, weighting
 from ..gls import gls_covariance
@@ -83,6 +86,7 @@ def combined_variances(
     cfg: Mapping[str, Any],
     n_lgs: int,
     first: tuple[np.ndarray, np.ndarray] | None = None,
+    workers: int = 1,
 ) -> dict[str, np.ndarray | float]:
     """GLS-combined covariances of ``n_lgs`` launchers and the normalisation by a 1″ round spot.
 
@@ -98,6 +102,9 @@ def combined_variances(
         The RON and photon covariance blocks (n_sub, 2, 2) of the configured launcher (the
         first of the asterism), as the sensitivity stage stored them (the pipeline reads them);
         computed here if None, like the other launchers and the round spot.
+    workers : int
+        Threads sharing the launchers and the round spot (each is independent; numpy and
+        scipy.fft release the GIL).
 
     Returns
     -------
@@ -111,15 +118,19 @@ def combined_variances(
     covariances = {"shack_hartmann": sh_covariances, "pyramid": pyramid_covariances}[sensor]
     D = cfg["telescope_config"]["diameter_m"]
     angles = launch_angles(cfg["lgs"].get("launch", {}).get("position_angle_deg", -90.0), n_lgs)
-    if first is None:
-        first = covariances(cfg, lgs_from_config(with_launch_angle(cfg["lgs"], angles[0]), D))
-    ron, ph = [np.asarray(first[0])], [np.asarray(first[1])]
-    for a in angles[1:]:
-        r, p = covariances(cfg, lgs_from_config(with_launch_angle(cfg["lgs"], a), D))
-        ron.append(r)
-        ph.append(p)
-    ron, ph = np.stack(ron), np.stack(ph)
-    r0, p0 = covariances(cfg, round_spot(lgs_from_config(cfg["lgs"], D)))
+    sources = [round_spot(lgs_from_config(cfg["lgs"], D))] + [
+        lgs_from_config(with_launch_angle(cfg["lgs"], a), D)
+        for a in (angles if first is None else angles[1:])
+    ]
+    # one BLAS thread per worker: the workers share the cores (measured at 16 m: 2.8 s → 1.4 s)
+    blas = threadpool_limits(1) if workers > 1 else contextlib.nullcontext()
+    with blas, ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        blocks = list(pool.map(lambda lgs: covariances(cfg, lgs), sources))
+    (r0, p0), launchers = blocks[0], blocks[1:]
+    if first is not None:
+        launchers = [first, *launchers]
+    ron = np.stack([np.asarray(b[0]) for b in launchers])
+    ph = np.stack([np.asarray(b[1]) for b in launchers])
     ref_ron = float(np.mean(np.diagonal(r0, axis1=1, axis2=2)))
     ref_ph = float(np.mean(np.diagonal(p0, axis1=1, axis2=2)))
     g_ron, g_ph = gls_covariance(ron), gls_covariance(ph)
@@ -139,23 +150,28 @@ def combined_variances(
 
 
 def dataset(
-    sensor: str, cfg: Mapping[str, Any], n_lgs: int, sensitivity: xr.Dataset | None = None
+    sensor: str,
+    cfg: Mapping[str, Any],
+    n_lgs: int,
+    sensitivity: xr.Dataset | None = None,
+    workers: int = 1,
 ) -> xr.Dataset:
     """:func:`combined_variances` as a dataset, with the subaperture positions.
 
     ``sensitivity`` is the design's LGS sensitivity dataset (the pipeline's): its covariance
     blocks (``centroid_cov_*`` of the SH, ``slope_cov_*`` of the pyramid's local model) and
-    positions are those of the asterism's first launcher. None: computed.
+    positions are those of the asterism's first launcher. None: computed. ``workers``: threads
+    sharing the launchers (:func:`combined_variances`).
     """
     if sensitivity is None:
-        r = combined_variances(sensor, cfg, n_lgs)
+        r = combined_variances(sensor, cfg, n_lgs, workers=workers)
         geom = sh_sensor(cfg) if sensor == "shack_hartmann" else local_model(cfg).geometry
         v = geom.valid()
         xs, ys = (c[v] for c in geom.subaperture_centres())
     else:
         what = "centroid" if sensor == "shack_hartmann" else "slope"
         first = (sensitivity[f"{what}_cov_ron"].values, sensitivity[f"{what}_cov_photon"].values)
-        r = combined_variances(sensor, cfg, n_lgs, first)
+        r = combined_variances(sensor, cfg, n_lgs, first, workers=workers)
         where = "subaperture" if sensor == "shack_hartmann" else "pupil"
         xs, ys = (sensitivity[f"{where}_{ax}"].values for ax in "xy")
     dims4 = ("lgs", "subaperture", "axis", "axis2")
