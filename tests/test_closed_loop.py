@@ -13,6 +13,7 @@ from conftest import direct_wcog, small_config
 from lgswfs.closed_loop import ClosedLoop, Convergence
 from lgswfs.control import Integrator
 from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.kl_basis import ModalBasis
 
 N = 32
 
@@ -172,7 +173,7 @@ def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
     modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
     grid = cl.science_grid(modes, c["science_samples"])
     mask = grid.mask()
-    F = modes_stage.mirror(modes).influence_matrix(grid.coordinates, mask).toarray()
+    F = ModalBasis.from_dataset(modes).mirror.influence_matrix(grid.coordinates, mask).toarray()
     B = F @ modes["m2c"].values
     ds = cl.fitting_error(c, modes)
     for i in range(2):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.kl_basis import ModalBasis
 from lgswfs.stages import modes
 
 CFG = {
@@ -31,12 +32,12 @@ def dataset(tmp_path_factory):
 def test_contract(dataset):
     assert missing_attributes(dataset) == []
     assert dataset.sizes["mode"] == 30 and dataset.sizes["x"] == 48
-    assert dataset.sizes["actuator"] == modes.mirror(dataset).n_valid
+    assert dataset.sizes["actuator"] == ModalBasis.from_dataset(dataset).mirror.n_valid
     assert list(dataset["mode_kind"].values[:4]) == ["tip", "tilt", "focus", "KL"]
 
 
 def test_modes_from_file_are_orthonormal(dataset):
-    maps = modes.mode_maps(dataset)
+    maps = ModalBasis.from_dataset(dataset).maps()
     mask = dataset["pupil"].values.astype(bool)
     A = maps[:, mask]
     assert np.abs(A @ A.T / mask.sum() - np.eye(30)).max() < 1e-6
@@ -44,8 +45,8 @@ def test_modes_from_file_are_orthonormal(dataset):
 
 def test_modes_on_a_finer_grid_stay_nearly_orthonormal(dataset):
     """On another sampling the pupil edge is discretised differently: orthonormal to ~1 %."""
-    maps = modes.mode_maps(dataset, pixels_per_subaperture=16)
-    mask = modes.pupil_grid(dataset, 16).mask()
+    maps = ModalBasis.from_dataset(dataset).maps(pixels_per_subaperture=16)
+    mask = ModalBasis.from_dataset(dataset).pupil_grid(16).mask()
     A = maps[:, mask]
     assert np.abs(A @ A.T / mask.sum() - np.eye(30)).max() < 0.02
 

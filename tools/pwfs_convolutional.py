@@ -133,7 +133,7 @@ def main() -> None:
             f"over modes 4…{n_modes}"
         )
 
-    dm = None if args.no_local else modes_stage.mirror(mds)
+    dm = None if args.no_local else ModalBasis.from_dataset(mds).mirror
     rows: dict[str, dict[float, tuple]] = {name: {} for name in calibrations}
     for fwhm in args.fwhm:
         lgs = LaserGuideStar.gaussian_spot(fwhm)

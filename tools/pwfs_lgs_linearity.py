@@ -35,9 +35,9 @@ from _results import closed_loop_inputs
 from lgswfs.closed_loop import LinearisedLocalPyramidSensor
 from lgswfs.config import closed_loop_slice, validate_config
 from lgswfs.datasets import open_dataset
+from lgswfs.kl_basis import ModalBasis
 from lgswfs.sh_calibration import gradient_operator
 from lgswfs.stages import closed_loop as cl
-from lgswfs.stages import modes as modes_stage
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,13 +83,15 @@ def noiseless_residuals(
     cv = cl.convergence(cfg)
     local = loop.sensor.model
     G = gradient_operator(local.geometry)
-    F = modes_stage.mirror(modes_ds).influence_matrix(local.geometry.pupil_grid.coordinates)
+    F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(
+        local.geometry.pupil_grid.coordinates
+    )
     n_modes = loop.n_modes
     m2c = modes_ds["m2c"].values[:, :n_modes]
     D_g = np.asarray((G @ F) @ m2c)
     fine = replace(local.geometry, pupil_samples=cfg["science_samples"])
     G_fine = gradient_operator(fine)
-    F_fine = modes_stage.mirror(modes_ds).influence_matrix(fine.pupil_grid.coordinates)
+    F_fine = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(fine.pupil_grid.coordinates)
     D_fine = np.asarray((G_fine @ F_fine) @ m2c)
     variants = {
         "nonlinear": (loop.sensor, loop.reconstructor),

@@ -28,7 +28,7 @@ class ConfigError(ValueError):
     """A configuration value is invalid; ``key`` is its dotted path."""
 
     def __init__(self, key: str, message: str) -> None:
-        self.key = key
+        self.key, self.message = key, message
         super().__init__(f"config key '{key}': {message}")
 
 
@@ -329,8 +329,9 @@ def variant_overrides(cfg: Mapping) -> dict[str, dict]:
     return out
 
 
-VARIANT_FIXED = ("telescopes", "shack_hartmann", "pyramid", "closed_loop")
-"""Sections whose keys (the telescopes and designs) a variant may not add or remove."""
+VARIANT_FIXED = ("telescopes", "shack_hartmann", "pyramid")
+"""Sections whose keys (the telescopes and designs) a variant may not add or remove (the rules'
+wildcards are the baseline's; the closed-loop systems are guarded by :func:`fit_alias_slice`)."""
 
 
 def variant_configs(cfg: Mapping, schema_path: str | Path | None = None) -> dict[str, dict]:
@@ -349,9 +350,9 @@ def variant_configs(cfg: Mapping, schema_path: str | Path | None = None) -> dict
         try:
             vcfg = validate_config(merged, schema_path)
         except ConfigError as err:
-            raise ConfigError(f"variants.{name}.{err.key}", str(err).split(": ", 1)[1]) from None
+            raise ConfigError(f"variants.{name}.{err.key}", err.message) from None
         for section in VARIANT_FIXED:
-            if isinstance(cfg[section], Mapping) and set(vcfg[section]) != set(cfg[section]):
+            if set(vcfg[section]) != set(cfg[section]):
                 raise ConfigError(
                     f"variants.{name}.{section}",
                     "a variant may change designs, not add or remove them",

@@ -41,23 +41,27 @@ def modal_noise_sums(D: np.ndarray, covariances: Sequence[sp.spmatrix]) -> tuple
     return tuple(float(v.sum()) for v in least_squares_variances(D, list(covariances)))
 
 
-def block_noise_sums(
-    D: np.ndarray, ron_blocks: np.ndarray, photon_blocks: np.ndarray, source: str = "lgs"
-) -> tuple[float, float]:
-    """V_RON, V_γ of D⁺ on the controlled modes for per-subaperture 2 × 2 slope covariances.
+def block_noise_sums(D: np.ndarray, *blocks: np.ndarray, source: str = "lgs") -> tuple[float, ...]:
+    """Summed modal noise of D⁺ on the controlled modes for each per-subaperture 2 × 2 slope
+    covariance, with one factorisation of DᵀD for all of them.
 
     Parameters
     ----------
     D : numpy.ndarray
         Interaction matrix, arcsec per rad RMS, (2 n_sub, n_modes), x slopes then y.
-    ron_blocks, photon_blocks : numpy.ndarray
-        (n_sub, 2, 2) covariances, arcsec², for RON = 1 e⁻ and N_ph = 1 and for photon noise
-        with N_ph = 1.
+    *blocks : numpy.ndarray
+        (n_sub, 2, 2) covariances, arcsec², e.g. for RON = 1 e⁻ and N_ph = 1 (→ V_RON) and for
+        photon noise with N_ph = 1 (→ V_γ).
     source : {"lgs", "ngs"}
         Guide star: which modes are controlled (:func:`controlled_modes`).
+
+    Returns
+    -------
+    tuple of float
+        One sum per covariance, rad².
     """
     ctrl = controlled_modes(source, D.shape[1])
-    return modal_noise_sums(D[:, ctrl], [block_diagonal(ron_blocks), block_diagonal(photon_blocks)])
+    return modal_noise_sums(D[:, ctrl], [block_diagonal(b) for b in blocks])
 
 
 def noise_variances(

@@ -66,17 +66,21 @@ wildcard_constraints:
 # variant's; otherwise it is the baseline's dataset, which is read, not computed again.
 
 
+def _config_of(vdir):
+    """The configuration of results/<vdir>: the baseline's ("") or a variant's."""
+    return VARIANTS[vdir.split("/")[1]] if vdir else config
+
+
 def cfg_of(wildcards):
     """The configuration a job belongs to: the baseline's, or its variant's."""
-    vdir = wildcards.get("vdir", "")
-    return VARIANTS[vdir.split("/")[1]] if vdir else config
+    return _config_of(wildcards.get("vdir", ""))
 
 
 def _placed(vdir, relpath, stage_slice, upstream=()):
     """results/<vdir><relpath> if the variant changes ``stage_slice(cfg)`` or any ``upstream``
     path is the variant's; results/<relpath> (the baseline's dataset) otherwise."""
     if vdir:
-        changed = stage_slice(VARIANTS[vdir.split("/")[1]]) != stage_slice(config)
+        changed = stage_slice(_config_of(vdir)) != stage_slice(config)
         if changed or any(p.startswith("results/variants/") for p in upstream):
             return f"results/{vdir}{relpath}"
     return f"results/{relpath}"
@@ -111,12 +115,12 @@ def sh_sensitivity_path(vdir, sh, source="lgs"):
 
 def modes_of_sh(vdir, design):
     """The modes dataset of the telescope a Shack-Hartmann design sits on."""
-    return modes_path(vdir, config["shack_hartmann"][design]["telescope"])
+    return modes_path(vdir, _config_of(vdir)["shack_hartmann"][design]["telescope"])
 
 
 def modes_of_pwfs(vdir, design):
     """The modes dataset of the telescope a pyramid design sits on."""
-    return modes_path(vdir, config["pyramid"][design]["telescope"])
+    return modes_path(vdir, _config_of(vdir)["pyramid"][design]["telescope"])
 
 
 def correction_path(vdir):
@@ -130,7 +134,7 @@ def pwfs_sensitivity_inputs_of(vdir, pwfs, source):
     """Modes of the design's telescope; with the LGS and the corrected local model, the study
     that measured the correction."""
     out = {"modes": modes_of_pwfs(vdir, pwfs)}
-    if source == "lgs" and cfg_of({"vdir": vdir})["pyramid"][pwfs]["lgs_model"] == "local_corrected":
+    if source == "lgs" and _config_of(vdir)["pyramid"][pwfs]["lgs_model"] == "local_corrected":
         out["correction"] = correction_path(vdir)
     return out
 

@@ -23,7 +23,7 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from ..centroiding import centroider, covariance_blocks, weighting
+from ..centroiding import centroider, covariance_blocks
 from ..gls import gls_covariance
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
@@ -33,6 +33,7 @@ from ..sh_calibration import optical_gains
 from ..sh_design import sensor as sh_sensor
 from ..shack_hartmann import spot_model
 from ..variables import variable
+from .common import design_weighting
 
 
 def launch_angles(first_deg: float, n_lgs: int) -> np.ndarray:
@@ -65,10 +66,7 @@ def sh_covariances(cfg: Mapping[str, Any], lgs: LaserGuideStar) -> tuple[np.ndar
     model = spot_model(sh_sensor(cfg), lgs)
     sh = model.sensor
     ref = model.images().astype(float)
-    w = weighting(
-        ref, cfg["weighting"]["kind"], sh.pixel_scale_arcsec, cfg["weighting"].get("fwhm_arcsec")
-    )
-    w = w.astype(np.float32).astype(float)  # as the spots stage stores it for the first launcher
+    w = design_weighting(cfg, ref, sh.pixel_scale_arcsec).astype(float)
     cent = centroider(ref, w, sh.pixel_scale_arcsec)
     cent = cent.with_gains(optical_gains(model, cent))
     return covariance_blocks(cent), covariance_blocks(cent, ref)

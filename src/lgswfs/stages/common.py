@@ -12,11 +12,21 @@ import numpy as np
 import scipy.sparse as sp
 import xarray as xr
 
-from ..centroiding import Centroider, centroider
+from ..centroiding import Centroider, centroider, weighting
 from ..performance import block_noise_sums, controlled_modes, modal_noise_sums
 
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 """Sensor + guide star cases of the end-to-end loops and the predictions."""
+
+
+def design_weighting(cfg: Mapping, reference: np.ndarray, pixel_scale_arcsec: float) -> np.ndarray:
+    """The WCoG weighting mask of a SH design's config slice for reference images
+    (n_sub, n_pix, n_pix), in float32 as the spots stage stores it: the calibration, the loops
+    and the asterism's other launchers all use these values."""
+    w = cfg["weighting"]
+    return weighting(reference, w["kind"], pixel_scale_arcsec, w.get("fwhm_arcsec")).astype(
+        np.float32
+    )
 
 
 def source_of(case: str) -> str:

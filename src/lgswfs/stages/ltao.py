@@ -54,9 +54,16 @@ def systems(
     n = pw_asterism.sizes["lgs"]
     fraction = single["pwfs_lgs"][2]  # the slopes are formed from the same pixels
 
-    def pyramid(ron_blocks: np.ndarray, photon_blocks: np.ndarray) -> tuple[float, float, float]:
-        return (*block_noise_sums(D_pw, ron_blocks, photon_blocks), fraction)
-
+    # the pyramid's three systems share D_pw: one factorisation for the six covariances
+    pw = block_noise_sums(
+        D_pw,
+        pw_sensitivity["slope_cov_ron"].values,
+        pw_sensitivity["slope_cov_photon"].values,
+        pw_asterism["gls_cov_ron"].values,
+        pw_asterism["gls_cov_photon"].values,
+        r_ron / n,
+        r_ph / n,
+    )
     sh_ltao = block_noise_sums(
         D_sh, sh_asterism["gls_cov_ron"].values, sh_asterism["gls_cov_photon"].values
     )
@@ -64,13 +71,9 @@ def systems(
         "sh_single": single["sh_lgs"],
         "sh_ltao": (*sh_ltao, 1.0),
         "pwfs_single": single["pwfs_lgs"],
-        "pwfs_single_slopes": pyramid(
-            pw_sensitivity["slope_cov_ron"].values, pw_sensitivity["slope_cov_photon"].values
-        ),
-        "pwfs_ltao": pyramid(
-            pw_asterism["gls_cov_ron"].values, pw_asterism["gls_cov_photon"].values
-        ),
-        "ingot_ltao": pyramid(r_ron / n, r_ph / n),
+        "pwfs_single_slopes": (*pw[0:2], fraction),
+        "pwfs_ltao": (*pw[2:4], fraction),
+        "ingot_ltao": (*pw[4:6], fraction),
     }
 
 

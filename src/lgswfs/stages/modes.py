@@ -12,13 +12,9 @@ import logging
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
 import xarray as xr
 
-from ..deformable_mirror import DeformableMirror
-from ..kl_basis import ModalBasis
 from ..kl_basis import from_config as basis_from_config
-from ..pupil import PupilGrid
 from ..turbulence import r0_at_wavelength
 
 log = logging.getLogger(__name__)
@@ -64,22 +60,3 @@ def compute(
     log.info("%d valid actuators", basis.mirror.n_valid)
 
     return basis.to_dataset({"r0_sensing_m": r0, "L0_m": atm["L0_m"], "wavelength_sensing_m": wl})
-
-
-def mirror(ds: xr.Dataset) -> DeformableMirror:
-    """The :class:`DeformableMirror` a modes dataset was computed for."""
-    return ModalBasis.from_dataset(ds).mirror
-
-
-def pupil_grid(ds: xr.Dataset, pixels_per_subaperture: int | None = None) -> PupilGrid:
-    """A pupil grid for the dataset's telescope (by default the one the basis is orthonormal on)."""
-    return ModalBasis.from_dataset(ds).pupil_grid(pixels_per_subaperture)
-
-
-def mode_maps(
-    ds: xr.Dataset,
-    modes: slice | np.ndarray = slice(None),
-    pixels_per_subaperture: int | None = None,
-) -> np.ndarray:
-    """Phase maps of selected modes, rad, shape (n_selected, n, n), indexed [mode, y, x]."""
-    return ModalBasis.from_dataset(ds).maps(modes, pixels_per_subaperture)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..centroiding import Centroider, covariance_blocks, weighting
+from ..centroiding import Centroider, covariance_blocks
 from ..datasets import inherited_attrs
 from ..kl_basis import ModalBasis
 from ..sensitivity import block_diagonal, least_squares_variances
@@ -26,7 +26,7 @@ from ..sh_calibration import gradient_operator, optical_gains, push_pull, shift_
 from ..sh_design import model_of
 from ..shack_hartmann import SpotModel
 from ..variables import variable
-from .common import centroider_from, centroider_from_calibration
+from .common import centroider_from, centroider_from_calibration, design_weighting
 
 log = logging.getLogger(__name__)
 
@@ -58,9 +58,7 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
     model = model_of(cfg, source)
     sh = model.sensor
     ref, cropped = model.images(return_cropped=True)
-    w = weighting(
-        ref, cfg["weighting"]["kind"], sh.pixel_scale_arcsec, cfg["weighting"].get("fwhm_arcsec")
-    )
+    w = design_weighting(cfg, ref, sh.pixel_scale_arcsec)
     n_over = int((cropped > cfg["crop_warning_fraction"]).sum())
     if n_over:
         log.warning(
@@ -86,7 +84,7 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
             "weight": variable(
                 "weight",
                 ("subaperture", "pixel_y", "pixel_x"),
-                w.astype(np.float32),
+                w,
                 weighting=cfg["weighting"]["kind"],
             ),
             "cropped_fraction": variable("cropped_fraction", sub, cropped),
