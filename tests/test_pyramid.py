@@ -312,3 +312,13 @@ def test_jacobian_is_the_limit_of_push_pull():
     assert gap(0.01) < 1e-4
     with pytest.raises(ValueError, match="unknown method"):
         m.interaction_matrix(ph, method="finite")
+
+
+def test_threads_share_the_jacobian_modes_without_changing_it():
+    """Consistency check: the modes split between two threads give the same D as one thread."""
+    pyr = Pyramid(D_TEL, 8, WL, 3.0, pupil_samples=4)
+    rng = np.random.default_rng(3)
+    phases = rng.standard_normal((5, pyr.n_pupil, pyr.n_pupil)).astype(np.float32)
+    one = pyramid_model(pyr, workers=1).jacobian(phases)
+    two = pyramid_model(pyr, workers=2).jacobian(phases)
+    np.testing.assert_array_equal(one, two)
