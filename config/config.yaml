@@ -7,8 +7,7 @@
 
 seed: 20240601                      # ASSUMPTION: any fixed seed; the same config gives the same datasets
 
-wavelength_sensing_m: 5.89e-7       # Table 1: λ_sens = 589 nm
-wavelength_science_m: 5.89e-7       # Table 1: λ_sci = 589 nm
+wavelength_sensing_m: 5.89e-7       # Table 1: λ_sens = 589 nm; Strehl ratios are at this wavelength (Table 1: λ_sci = λ_sens)
 
 photometry:
   zero_point_photons_per_s_per_m2: 8.96e+9   # Table 1 (Na band, OOMAO/OOPAO: 3.3e12/368)
@@ -22,8 +21,8 @@ atmosphere:
   r0_m: 0.15                        # Table 1
   r0_wavelength_m: 5.0e-7           # ASSUMPTION: the paper does not say; 500 nm convention, r0 ∝ λ^(6/5)
   L0_m: 25.0                        # Table 1
-  layer_altitude_m: 0.0             # Table 1: one layer at 0 m
-  wind_speed_m_per_s: 0.0           # Table 1: static atmosphere
+  # Table 1's one static layer at 0 m is the model itself: the loops' screens do not move and
+  # every guide star sees the same one (no key: nothing else is modelled)
 
 # Telescopes: pupil, DM (Fried geometry, n_subapertures + 1 actuators across) and modal basis.
 telescopes:
@@ -68,7 +67,8 @@ ngs:
 lgs:
   zenith_angle_deg: 0.0             # Table 1
   magnitudes: [5, 6, 7, 8, 9, 10, 11, 12, 13, 14]           # Table 1: 5-14
-  n_samples: 10000                  # Table 1: number of samples of the LGS model
+  # Table 1's 10,000 random samples of the LGS are replaced by deterministic quadrature: the
+  # sodium slices (sodium_profile.n_altitudes) and, for the exact pyramid, a beam grid
   beam_fwhm_arcsec: 1.0             # §1: the beam is about 1″ wide in the sodium layer
   return_inverse_square: true       # ASSUMPTION: slice return ∝ density / h²
   launch:                           # Table 1: side launch, at the pupil edge
@@ -122,12 +122,33 @@ shack_hartmann:
     fov_arcsec: 10.0
     centroiding: wcog
     weighting: {kind: image}
+  # studies.harmoni (fig_SH_HARMONI, §2.3, §3.2): HARMONI's SH against an 80 × 80 SH that
+  # differs from it only in its sampling; the cropping of HARMONI's field separately
   harmoni:
     telescope: 40m
     n_subapertures: 68              # §2.3
     pixel_scale_arcsec: 1.15        # §2.3
-    fov_arcsec: 11.5                # ASSUMPTION: not stated; 10 pixels of 1.15″ (an 800-pixel detector across 68 subapertures)
+    fov_arcsec: 25.3                # 22 pixels: the most elongated spots fit, as in the 80 × 80 SH's 25″ (§2.3: cropping is not modelled)
     n_modes: 2900                   # ASSUMPTION: a 68 × 68 SH cannot see the 81 × 81 DM's highest modes; the 40 m ratio (4000 modes / 5027 subapertures) applied to its 3640
+    interaction_matrix: geometric   # its lattice is not the DM's: the shift shortcut does not apply
+    centroiding: wcog
+    weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
+  harmoni_reference:                # the 80 × 80, 0.5″/pix SH of fig_SH_sRON with HARMONI's modes and interaction-matrix method
+    telescope: 40m
+    n_subapertures: 80
+    pixel_scale_arcsec: 0.5
+    fov_arcsec: 25.0
+    n_modes: 2900
+    interaction_matrix: geometric
+    centroiding: wcog
+    weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
+  harmoni_cropped:                  # HARMONI's SH with a field that crops the far subapertures' spots
+    telescope: 40m
+    n_subapertures: 68
+    pixel_scale_arcsec: 1.15
+    fov_arcsec: 11.5                # ASSUMPTION: not stated; 10 pixels of 1.15″ (an 800-pixel detector across 68 subapertures)
+    n_modes: 2900
+    interaction_matrix: geometric
     centroiding: wcog
     weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}
 
@@ -179,6 +200,11 @@ studies:
     fwhm_arcsec: [0.1, 0.2, 0.5, 1.0]   # round Gaussian sources, plus the configured LGS
     include_lgs: true
     transfer_from: 4m               # the correction of the local model measured on 4 m, tested on 8 m
+  harmoni:                          # fig_SH_HARMONI (§2.3, §3.2): one difference at a time
+    shack_hartmann: harmoni         # 68 × 68, 1.15″/pix, a field that does not crop
+    reference: harmoni_reference    # 80 × 80, 0.5″/pix, the same modes, weighting and interaction-matrix method
+    cropped: harmoni_cropped        # HARMONI's 11.5″ field (not in the paper's model)
+    pyramid: 40m
   open_loop:                        # fig_SH_OL_16m: flat wavefront, open loop
     shack_hartmann: 16m_image
     n_realisations: 200             # §2.2
@@ -195,7 +221,9 @@ predictions:                        # fig_CL_40m (§3.2): model curves
   systems:
     40m: {shack_hartmann: 40m_cl, pyramid: 40m, fit_alias_from: 16m}   # ASSUMPTION: 40 m loops not run; same pitch and r0 as 16 m
     harmoni: {shack_hartmann: harmoni, pyramid: 40m, fit_alias_from: 16m}   # §3.2: HARMONI's SH against the same pyramids
-  limiting_fraction: 0.5            # limiting magnitude: SR at half its noise-free value
+    harmoni_reference: {shack_hartmann: harmoni_reference, pyramid: 40m, fit_alias_from: 16m}   # studies.harmoni: its like-for-like 80 × 80 SH
+    harmoni_cropped: {shack_hartmann: harmoni_cropped, pyramid: 40m, fit_alias_from: 16m}       # studies.harmoni: HARMONI's cropping field
+  limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [7.0, 9.0] # §3.2: expected LGS return
 
 ltao:                               # §3.3, App. C: 6 LGS around the pupil, combined by GLS
@@ -203,7 +231,7 @@ ltao:                               # §3.3, App. C: 6 LGS around the pupil, com
   shack_hartmann: 40m_cl            # §3.2: 80 × 80, 0.5″ pixels, 25″ FoV, image ⊗ 0.5″ weighting
   pyramid: 40m
   prediction: 40m                   # magnitudes, fit + alias and limiting magnitude of fig_CL_40m
-  sub_electron_ron: 0.5             # ASSUMPTION: "sub-electron RON" (§3.3) taken as 0.5 e⁻
+  sub_electron_ron: [0.1, 0.2, 0.3, 0.4, 0.5]   # "sub-electron RON" (§3.3) swept over its range, e⁻
 
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
   sodium_profiles:                  # ASSUMPTION: two common alternatives to the stand-in (lgs.sodium_profile)

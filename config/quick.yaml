@@ -25,7 +25,6 @@ telescopes:
 
 lgs:
   magnitudes: [6, 8, 10, 12, 14]
-  n_samples: 500
 
 ngs:
   magnitudes: [6, 8, 10, 12, 14, 16]

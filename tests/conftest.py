@@ -111,7 +111,7 @@ CLAIMS_CONFIG = {
         "throughput": 1.0,
         "frame_rate_hz": 1000.0,
     },
-    "limiting_fraction": 0.5,
+    "limiting_fractions": [0.5, 0.8],
 }
 """The claims stage's config slice for synthetic datasets: two sensitivity designs (8 and 40 m),
 one closed-loop system (8 m), one prediction system (12 m)."""

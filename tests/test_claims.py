@@ -71,26 +71,33 @@ def test_sensitivity_ratios_are_read_by_diameter():
     )
 
 
-def _ltao(limits: list[float], ron_crossing: float) -> xr.Dataset:
+def _ltao(limits: list[float], ron_crossing: float, subelectron: float) -> xr.Dataset:
     """A 40 m fig_CL_LTAO dataset with the given limiting magnitudes of single SH, single PWFS,
-    SH LTAO, PWFS LTAO, Ingot and sub-electron PWFS LTAO."""
-    systems = [
-        "sh_single",
-        "pwfs_single",
-        "sh_ltao",
-        "pwfs_ltao",
-        "ingot_ltao",
-        "pwfs_ltao_subelectron",
-    ]
+    SH LTAO, PWFS LTAO and Ingot at both thresholds (the second 0.5 mag brighter), and of the
+    PWFS LTAO system at sub-electron RONs 0.1, 0.3, 0.5 e⁻ (the largest difference from the SH
+    LTAO system at 0.1 e⁻: ``subelectron``, then 0.4 and 0.6 of it)."""
+    systems = ["sh_single", "pwfs_single", "sh_ltao", "pwfs_ltao", "ingot_ltao"]
+    lim = np.array(limits)[:, None] - np.array([0.0, 0.5])
+    sub = limits[2] - subelectron * np.array([1.0, 0.4, 0.6])[:, None] - np.array([0.0, 0.5])
+    thr = ("threshold",)
     return xr.Dataset(
-        {"limiting_magnitude": ("sensor_system", limits)},
-        coords={"sensor_system": systems},
-        attrs={"diameter_m": 40.0, "ron_pwfs_overtakes_sh": ron_crossing, "ron_crossing_note": ""},
+        {
+            "limiting_magnitude": (("sensor_system", "threshold"), lim),
+            "limiting_magnitude_subelectron": (("sub_electron_ron", "threshold"), sub),
+            "ron_pwfs_overtakes_sh": (thr, [ron_crossing, ron_crossing + 1]),
+            "ron_crossing_note": (thr, np.array(["", ""], dtype=object)),
+        },
+        coords={
+            "sensor_system": systems,
+            "threshold": [0.5, 0.8],
+            "sub_electron_ron": [0.1, 0.3, 0.5],
+        },
+        attrs={"diameter_m": 40.0},
     )
 
 
 def test_ltao_claims_from_a_synthetic_dataset():
-    ltao = _ltao([8.0, 9.0, 12.4, 12.1, 13.4, 12.35], ron_crossing=7.2)
+    ltao = _ltao([8.0, 9.0, 12.4, 12.1, 13.4], ron_crossing=7.2, subelectron=-0.2)
     ds = claims.table(CFG, {"ltao": ltao})
     c = ds["computed"]
     assert float(c.sel(claim="sec3.3.sh_ltao_gain")) == pytest.approx(4.4)
@@ -100,6 +107,16 @@ def test_ltao_claims_from_a_synthetic_dataset():
     assert float(c.sel(claim="sec3.3.sh_photon_saving")) == pytest.approx(1 - n[1] / n[0])
     assert str(ds["verdict"].sel(claim="sec3.3.sh_photon_saving").values) == "agrees"
     assert str(ds["verdict"].sel(claim="sec3.3.ron_crossing").values) == "agrees"
+    # the sub-electron claim is judged over its sweep: the largest difference, at 0.1 e⁻
+    sub = ds.sel(claim="abstract.ltao_subelectron_same")
+    assert float(sub["computed"]) == pytest.approx(-0.2)
+    assert "-0.20 at 0.1 e⁻" in str(sub["note"].values)
+    # each claim at each threshold; the verdict at the first, the note names the others
+    crossing = ds["computed_at_threshold"].sel(claim="sec3.3.ron_crossing").values
+    np.testing.assert_allclose(crossing, [7.2, 8.2])
+    assert "8.2 at SR fraction 0.8" in str(ds["note"].sel(claim="sec3.3.ron_crossing").values)
+    gain = ds["computed_at_threshold"].sel(claim="sec3.3.sh_ltao_gain").values
+    np.testing.assert_allclose(gain, [4.4, 4.4])  # both 0.5 mag brighter: the same difference
     # an LTAO dataset on another telescope is not taken for the paper's 40 m
     ds12 = claims.table(CFG, {"ltao": ltao.assign_attrs(diameter_m=12.0)})
     assert str(ds12["verdict"].sel(claim="sec3.3.sh_ltao_gain").values) == "not computed"
@@ -115,7 +132,7 @@ def test_study_range_only_beside_a_computed_claim():
         },
         coords={"weighting_fwhm_arcsec": ("variant", [0.5, np.nan])},
     )
-    ltao = _ltao([8.0, 9.0, 11.0, 12.0, 13.0, 12.5], ron_crossing=0.0)
+    ltao = _ltao([8.0, 9.0, 11.0, 12.0, 13.0], ron_crossing=0.0, subelectron=-1.5)
     ds = claims.table(CFG, {"conclusions": study, "ltao": ltao})
     row = ds.sel(claim="abstract.ltao_sh_minus_pwfs")
     assert (float(row["study_low"]), float(row["study_high"])) == (-1.2, -0.9)

@@ -116,7 +116,6 @@ def test_pyramid_lgs_system_through_the_stages():
     from lgswfs.stages import pyramid as pyramid_stage
 
     cfg = small_config(
-        lgs={"n_samples": 200},
         closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
     )
     c = closed_loop_slice(cfg, "4m")
@@ -212,7 +211,6 @@ def sh_system(tmp_path_factory):
     from lgswfs.stages import shack_hartmann as sh_stage
 
     cfg = small_config(
-        lgs={"n_samples": 200},
         closed_loop={
             "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
             "convergence": {"max_frames": 400},
@@ -427,7 +425,7 @@ def test_linearised_local_pyramid_is_the_first_order_of_the_local_model():
     from lgswfs.config import pyramid_slice
     from lgswfs.pyramid_design import local_model
 
-    cfg = small_config(lgs={"n_samples": 200})
+    cfg = small_config()
     model = local_model(pyramid_slice(cfg, "4m"))
     full, lin = LocalPyramidSensor(model), LinearisedLocalPyramidSensor(model)
     n = model.geometry.pupil_grid.n_pixels

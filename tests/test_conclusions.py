@@ -52,7 +52,6 @@ def _config(study: dict, **sections) -> dict:
                 "weighting": {"kind": "image"},
             },
         },
-        lgs={"n_samples": 200},
         closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
         predictions={
             "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m", "fit_alias_from": "4m"}}
@@ -142,30 +141,33 @@ def _chain(cfg: dict, modes: xr.Dataset, fa: xr.Dataset) -> tuple[xr.Dataset, xr
 
 @pytest.mark.slow
 def test_thin_sodium_layer_gives_the_sixfold_gls_gain_through_the_chain():
-    """Without elongation the 6 LGS see the same round spot: GLS divides both noise sums by 6
-    exactly, for both sensors (the pyramid against its single sensor in the same slopes route),
-    after spots → calibration → sensitivity → prediction → LTAO."""
+    """Without elongation the 6 LGS see the same round spot: the combination divides both noise
+    sums by 6 exactly, for both sensors in both routes (each LTAO system against the single
+    sensor with the same estimator), after spots → calibration → sensitivity → prediction →
+    LTAO."""
     cfg = _config({"sodium_profiles": {"thin": THIN}})
     vcfg = variant_configs(cfg)["na_thin"]
     modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
     fa = xr.Dataset({"fit_alias": ((), 1.0, {"units": "rad2", "long_name": "fit + alias"})})
     lt_ds, table = _chain(vcfg, modes, fa)
     ds = conclusions.variant("na_thin", variant_overrides(cfg)["na_thin"], lt_ds, table)
-    single = {"sh": "sh_single", "pwfs": "pwfs_single_slopes"}
-    for sensor in ("sh", "pwfs"):
+    pairs = [
+        ("sh_single", "sh_ltao"),
+        ("sh_single", "sh_ltao_per_noise"),
+        ("pwfs_single", "pwfs_ltao"),  # the single pyramid's estimator
+        ("pwfs_single_slopes", "pwfs_ltao_slopes"),  # the paper's slopes route
+    ]
+    for one, six in pairs:
         for v in ("v_ron", "v_photon"):
-            ratio = float(
-                ds[v].sel(sensor_system=f"{sensor}_ltao") / ds[v].sel(sensor_system=single[sensor])
-            )
-            assert ratio == pytest.approx(1 / 6, rel=1e-5), (sensor, v)
+            ratio = float(ds[v].sel(sensor_system=six) / ds[v].sel(sensor_system=one))
+            assert ratio == pytest.approx(1 / 6, rel=1e-5), (six, v)
     # and the limiting magnitude moves by what the noise budget says: between 2.5 log10 √6
-    # (RON-limited, σ² ∝ N⁻²) and 2.5 log10 6 (photon-limited, σ² ∝ N⁻¹)
+    # (RON-limited, σ² ∝ N⁻²) and 2.5 log10 6 (photon-limited, σ² ∝ N⁻¹), at every threshold
     lim = ds["limiting_magnitude"]
-    for sensor in ("sh", "pwfs"):
-        gain = float(
-            lim.sel(sensor_system=f"{sensor}_ltao") - lim.sel(sensor_system=single[sensor])
-        )
-        assert 2.5 * np.log10(np.sqrt(6)) - 0.01 < gain < 2.5 * np.log10(6) + 0.01
+    for one, six in pairs:
+        gain = (lim.sel(sensor_system=six) - lim.sel(sensor_system=one)).values
+        assert np.all(2.5 * np.log10(np.sqrt(6)) - 0.01 < gain), (six, gain)
+        assert np.all(gain < 2.5 * np.log10(6) + 0.01), (six, gain)
     assert ds.attrs["variant_kind"] == "sodium_profile"
 
 

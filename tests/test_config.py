@@ -160,3 +160,75 @@ def test_multi_peak_lengths_must_match(paper):
     }
     with pytest.raises(ConfigError, match="lgs.sodium_profile.weights"):
         validate_config(cfg)
+
+
+NAMED_MAPS = {"telescopes", "shack_hartmann", "pyramid", "systems", "sodium_profiles", "variants"}
+"""Sections whose keys are user-chosen names (of telescopes, designs, systems, profiles)."""
+
+
+def _config_keys(m, path=()):
+    """(path, key) of every key of a validated config, names of named maps excluded."""
+    for k, v in m.items():
+        if not (path and path[-1] in NAMED_MAPS):
+            yield path, k
+        if isinstance(v, dict):
+            yield from _config_keys(v, (*path, k))
+
+
+def test_every_config_key_is_read_by_the_code(paper, repo):
+    """Every key of the paper's configuration (defaults filled in) appears as a key in the
+    package or the workflow (``"key"``, ``'key'`` or ``key=``) outside the schema: a key no code
+    names cannot reach a computation. A necessary condition, checked statically: it caught
+    Table 1's ``lgs.n_samples``, ``wavelength_science_m`` and the atmosphere's layer altitude and
+    wind speed, which the models assume (SR at the sensing wavelength, one static ground layer,
+    deterministic quadrature of the LGS) and no rule read."""
+    import re
+
+    files = [*(repo / "src").rglob("*.py"), *(repo / "workflow").rglob("*.smk")]
+    files += [*(repo / "workflow" / "scripts").rglob("*.py"), repo / "Snakefile"]
+    code = "\n".join(p.read_text() for p in files)
+    unread = sorted(
+        {
+            ".".join((*path, k))
+            for path, k in _config_keys(validate_config(paper))
+            if not re.search(rf"[\"']{re.escape(k)}[\"']|\b{re.escape(k)}=", code)
+        }
+    )
+    assert unread == []
+
+
+def test_a_profile_file_is_read_into_the_config_and_a_bad_one_named(paper, tmp_path):
+    """``kind: file`` becomes the table it holds (so the config slices carry the data and a
+    changed file reruns what reads it); a bad file fails at start-up, naming the key and the
+    file."""
+    cfg = copy.deepcopy(paper)
+    cfg["lgs"]["sodium_profile"] = {
+        "kind": "file",
+        "path": "config/sodium_profiles/sao_jose_dos_campos_1973_2008.csv",
+    }
+    prof = validate_config(cfg)["lgs"]["sodium_profile"]
+    assert prof["kind"] == "tabulated" and prof["source"].endswith("1973_2008.csv")
+    assert len(prof["altitudes_km"]) == len(prof["density"]) == 71
+    bad = tmp_path / "bad.csv"
+    bad.write_text("altitude_km,density\n80,1\n90,-1\n100,1\n")
+    cfg["lgs"]["sodium_profile"] = {"kind": "file", "path": str(bad)}
+    with pytest.raises(ConfigError) as err:
+        validate_config(cfg)
+    assert err.value.key == "lgs.sodium_profile.path"
+    assert "bad.csv" in err.value.message and "non-negative" in err.value.message
+
+
+def test_peak_variants_of_the_conclusions_study(paper):
+    """peak_fractions and peak_fwhms_km change one parameter of the baseline's top_hat_peak each;
+    the baseline's own value makes no variant."""
+    from lgswfs.config import variant_configs
+
+    cfg = copy.deepcopy(paper)
+    cfg["conclusions_study"] = {"peak_fractions": [0.0, 0.3], "peak_fwhms_km": [3.0]}
+    vc = variant_configs(validate_config(cfg))
+    assert sorted(vc) == ["na_peak_fraction0", "na_peak_fwhm_km3"]
+    p = vc["na_peak_fwhm_km3"]["lgs"]["sodium_profile"]
+    assert p["peak_fwhm_km"] == 3.0 and p["peak_fraction"] == 0.3
+    cfg["lgs"]["sodium_profile"] = {"kind": "gaussian", "altitude_km": 90.0, "fwhm_km": 10.0}
+    with pytest.raises(ConfigError, match="only be varied for top_hat_peak"):
+        variant_configs(validate_config(cfg))

@@ -73,3 +73,40 @@ def test_monte_carlo_of_combined_measurements():
 def test_bad_shape_is_refused():
     with pytest.raises(ValueError, match="n_sensors, n_subapertures, 2, 2"):
         gls_covariance(np.eye(2)[None])
+
+
+def test_weights_from_other_covariances():
+    """One sensor: any weights leave its measurement as it is. N identical sensors weighted
+    alike: Σ/N. The optimal weights (W = Σ) are never worse than others."""
+    rng = np.random.default_rng(4)
+    C, W = elongated(5, rng, ratio=3.0), elongated(5, rng, ratio=5.0)
+    assert np.allclose(gls_covariance(C[None], weighting=W[None]), C, rtol=1e-12)
+    for n in (2, 6):
+        same = gls_covariance(
+            np.broadcast_to(C, (n, 5, 2, 2)), weighting=np.broadcast_to(W, (n, 5, 2, 2))
+        )
+        assert np.allclose(same, C / n, rtol=1e-12)
+    Cs = np.stack([elongated(5, rng) for _ in range(6)])
+    Ws = np.stack([elongated(5, rng) for _ in range(6)])
+    assert np.allclose(gls_covariance(Cs, weighting=Cs), gls_covariance(Cs), rtol=1e-12)
+    best = np.trace(gls_covariance(Cs), axis1=1, axis2=2)
+    other = np.trace(gls_covariance(Cs, weighting=Ws), axis1=1, axis2=2)
+    assert np.all(best <= other * (1 + 1e-12))
+
+
+def test_monte_carlo_with_weights_from_other_covariances():
+    """Measurements with noise Σ_i combined with the weights of W_i (the GLS estimate of
+    :func:`gls_estimate` given W): their sample covariance is G (Σ R_iᵀ W_i⁻¹ Σ_i W_i⁻¹ R_i) G
+    within √(2/n) (4σ)."""
+    rng = np.random.default_rng(5)
+    n_draws, n_sub = 20000, 4
+    C = np.stack([elongated(n_sub, rng, ratio=3.0) for _ in range(6)])
+    W = np.stack([elongated(n_sub, rng, ratio=2.0) for _ in range(6)])
+    theta = rng.uniform(0, np.pi, 6)
+    L = np.linalg.cholesky(C)
+    noise = (L[None] @ rng.normal(size=(n_draws, 6, n_sub, 2, 1)))[..., 0]
+    err = gls_estimate(noise, W, theta)  # zero truth: the estimate is its error
+    pred = gls_covariance(C, theta, weighting=W)
+    sample = np.einsum("nsi,nsj->sij", err, err) / n_draws
+    d = np.diagonal(sample, axis1=1, axis2=2) / np.diagonal(pred, axis1=1, axis2=2)
+    assert np.all(np.abs(d - 1) < 4 * np.sqrt(2 / n_draws))

@@ -141,3 +141,63 @@ def test_peak_keeps_its_return_whatever_the_sampling():
         # the flat part contributes (1 − f) × (width of the window) / 20 km
         flat = 0.5 * (near.sum() * 20e3 / n) / 20e3
         assert lgs.weights[near].sum() == pytest.approx(0.5 + flat, abs=0.02)
+
+
+def _write_csv(path, h, d, header="altitude_km,density"):
+    path.write_text(
+        "# a test profile\n"
+        + header
+        + "\n"
+        + "".join(f"{a},{b}\n" for a, b in zip(h, d, strict=True))
+    )
+    return path
+
+
+def test_a_measured_profile_file_gives_the_lgs_of_its_analytic_shape(tmp_path, repo):
+    """The shipped SOR profile (a Gaussian of centroid 91.60 km, RMS 4.30 km sampled every
+    0.5 km) read from its CSV, and from a NetCDF copy, gives the LGS of the analytic Gaussian:
+    the same h_ref and RMS elongation to the quadrature's precision (linear interpolation of a
+    0.5 km table: < 1e-3 relative)."""
+    import xarray as xr
+
+    from lgswfs.lgs import read_profile
+
+    h, d = read_profile(repo / "config" / "sodium_profiles" / "sor_mean_1998_2000.csv")
+    nc = tmp_path / "sor.nc"
+    xr.Dataset(
+        {"density": ("altitude", d)}, coords={"altitude": ("altitude", h, {"units": "km"})}
+    ).to_netcdf(nc)
+    h2, d2 = read_profile(nc)
+    np.testing.assert_array_equal(h2, h)
+    tab = {"kind": "tabulated", "altitudes_km": list(h), "density": list(d)}
+    gauss = {"kind": "gaussian", "altitude_km": 91.60, "fwhm_km": 4.30 * 2 * np.sqrt(2 * np.log(2))}
+    a, b = from_config(lgs_cfg(tab, n=201), 40.0), from_config(lgs_cfg(gauss, n=201), 40.0)
+    assert a.h_ref == pytest.approx(b.h_ref, rel=1e-4)
+    x, y = np.array([0.0, 10.0]), np.array([20.0, -10.0])
+    # the RMS elongation (the table stops at 75–110 km, the analytic extent at ±3 FWHM, so the
+    # full lengths differ by construction)
+    np.testing.assert_allclose(
+        a.elongation(x, y)["rms_arcsec"], b.elongation(x, y)["rms_arcsec"], rtol=1e-3
+    )
+
+
+@pytest.mark.parametrize(
+    "h, d, header, words",
+    [
+        ([80, 90, 85, 100], [1, 2, 1, 0], "altitude_km,density", "increase strictly: row 3"),
+        ([80, 90, 100], [1, -2, 1], "altitude_km,density", "non-negative: row 2"),
+        ([80e3, 90e3, 100e3], [1, 2, 1], "altitude_km,density", "not in km"),
+        ([80, 90, 100], [1, 2, 1], "altitude,density", "no column altitude_km"),
+        ([80, 90], [1, 2], "altitude_km,density", "at least 3"),
+        ([80, 90, 100], [0, 0, 0], "altitude_km,density", "zero everywhere"),
+    ],
+)
+def test_a_bad_profile_file_is_refused_naming_the_file_and_the_problem(
+    tmp_path, h, d, header, words
+):
+    from lgswfs.lgs import read_profile
+
+    path = _write_csv(tmp_path / "bad.csv", h, d, header)
+    with pytest.raises(ValueError, match="bad.csv") as err:
+        read_profile(path)
+    assert words in str(err.value)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from lgswfs.performance import limiting_magnitude
+from lgswfs.photometry import photons
 
 
 def test_limiting_magnitude_of_an_analytic_curve():
@@ -32,9 +33,9 @@ def test_ron_crossing_of_the_ltao_systems():
             "throughput": 1.0,
         },
         "loop": {"gain": 0.3, "delay_frames": 2, "noise_propagation": "transfer_function"},
-        "limiting_fraction": 0.5,
+        "limiting_fractions": [0.5, 0.8],
         "ron_electrons": 2.0,
-        "sub_electron_ron": 0.5,
+        "sub_electron_ron": [0.2, 0.5],
         "ron_sweep_electrons": list(np.arange(0, 12.01, 0.25)),
     }
     sums = {
@@ -51,5 +52,22 @@ def test_ron_crossing_of_the_ltao_systems():
     c = np.log(2) / ds.attrs["delta"]
     det = A1 * B2 - A2 * B1
     a, b = c * (B2 - B1) / det, c * (A1 - A2) / det
-    assert ds.attrs["ron_pwfs_overtakes_sh"] == pytest.approx(np.sqrt(a) / b, abs=0.03)
-    assert ds.attrs["ron_crossing_note"].startswith("RON above")
+    cross = ds["ron_pwfs_overtakes_sh"].sel(threshold=0.5)
+    assert float(cross) == pytest.approx(np.sqrt(a) / b, abs=0.03)
+    assert str(ds["ron_crossing_note"].sel(threshold=0.5).values).startswith("RON above")
+    # at 0.8 of the noise-free SR: δ σ² = ln(1/0.8)
+    c = np.log(1 / 0.8) / ds.attrs["delta"]
+    a, b = c * (B2 - B1) / det, c * (A1 - A2) / det
+    assert float(ds["ron_pwfs_overtakes_sh"].sel(threshold=0.8)) == pytest.approx(
+        np.sqrt(a) / b, abs=0.03
+    )
+    # the sub-electron pyramid system is pwfs_ltao at those RONs
+    v_ron, v_ph, _ = sums["pwfs_ltao"]
+    n = photons(cfg["photometry"], ds["magnitude"].values, 40.0)
+    expected = np.exp(-1.9 - ds.attrs["delta"] * (v_ron * 0.2**2 / n**2 + v_ph / n))
+    np.testing.assert_allclose(
+        ds["model_strehl_subelectron"].sel(sub_electron_ron=0.2), expected, rtol=1e-12
+    )
+    # less RON, fainter limit
+    lim = ds["limiting_magnitude_subelectron"].sel(threshold=0.5).values
+    assert lim[0] > lim[1]

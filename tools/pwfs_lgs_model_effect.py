@@ -44,7 +44,7 @@ def limits(cfg: dict, res: Path, pw_lgs) -> dict[str, float]:
     }
     pred = predictions.curves(pcfg, sensors, fa)
     out = {
-        f"single {c}": float(pred["limiting_magnitude"].sel(case=c)) for c in pred["case"].values
+        f"single {c}": float(pred["limiting_magnitude"].sel(case=c)[0]) for c in pred["case"].values
     }
     lcfg = ltao_slice(cfg)
     sums = ltao.systems(
@@ -57,7 +57,7 @@ def limits(cfg: dict, res: Path, pw_lgs) -> dict[str, float]:
     )
     lt_ds = ltao.curves(lcfg, sums, float(fa["fit_alias"]))
     for c in lt_ds["sensor_system"].values:
-        out[f"ltao {c}"] = float(lt_ds["limiting_magnitude"].sel(sensor_system=c))
+        out[f"ltao {c}"] = float(lt_ds["limiting_magnitude"].sel(sensor_system=c)[0])
     return out
 
 

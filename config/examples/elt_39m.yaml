@@ -43,7 +43,6 @@
 seed: 20240601                      # ASSUMPTION: any fixed seed (the paper's config uses this one)
 
 wavelength_sensing_m: 5.89e-7       # sodium D2 line (LGS and, as in [PAPER] Table 1, the NGS)
-wavelength_science_m: 5.89e-7       # [PAPER] Table 1: SR by Maréchal at 589 nm (this key is not read by any rule)
 
 photometry:
   zero_point_photons_per_s_per_m2: 8.96e+9   # [PAPER] Table 1 (Na band); magnitudes are on this scale
@@ -57,8 +56,6 @@ atmosphere:
   r0_m: 0.155                       # [TIPTOP] median seeing 0.65″ at 500 nm: r0 = 0.98 λ / seeing = 0.155 m
   r0_wavelength_m: 5.0e-7           # [TIPTOP] seeing given at 500 nm
   L0_m: 25.0                        # [TIPTOP] L0 = 25 m
-  layer_altitude_m: 0.0             # [PAPER] Table 1: one static ground layer (the model's fit + aliasing loops)
-  wind_speed_m_per_s: 0.0           # [PAPER] Table 1
 
 telescopes:
   elt:
@@ -154,7 +151,7 @@ predictions:                        # fig_CL_elt: the model curves (§3.2)
   systems:
     elt: {shack_hartmann: elt, pyramid: elt, fit_alias_from: elt_8m}
   magnitude_range: [3.0, 17.0, 0.05]   # ASSUMPTION: the schema default stops at 15, short of the NGS pyramid's photon-only limit
-  limiting_fraction: 0.5            # [PAPER]'s config: SR at half its noise-free value
+  limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [9.95, 10.9]   # [TIPTOP]: 600 (nominal) and 250 (derated) detected photons per 0.566 m subaperture per frame at 500 Hz, with the zero point above
 
 ltao:                               # §3.3, App. C: 6 launchers around the pupil combined by GLS (fig_CL_LTAO, tab_SignalVariances)
@@ -162,7 +159,7 @@ ltao:                               # §3.3, App. C: 6 launchers around the pupi
   shack_hartmann: elt
   pyramid: elt
   prediction: elt
-  sub_electron_ron: 0.5             # ASSUMPTION: as [PAPER]'s config
+  sub_electron_ron: [0.1, 0.2, 0.3, 0.4, 0.5]   # "sub-electron RON" (§3.3) swept over its range, e⁻
 
 # conclusions_study: left empty (no variants): each variant reruns the whole ELT chain
 

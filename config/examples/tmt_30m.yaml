@@ -52,7 +52,6 @@
 seed: 20240601                      # ASSUMPTION: any fixed seed
 
 wavelength_sensing_m: 5.89e-7       # sodium D2 line
-wavelength_science_m: 5.89e-7       # [PAPER] Table 1 (this key is not read by any rule)
 
 photometry:
   zero_point_photons_per_s_per_m2: 8.96e+9   # [PAPER] Table 1 (Na band)
@@ -66,8 +65,6 @@ atmosphere:
   r0_m: 0.186                       # [MAOS] atm_mk13n50p.conf (Mauna Kea 13N median, TMT site testing)
   r0_wavelength_m: 5.0e-7           # [MAOS]: r0 at 500 nm
   L0_m: 30.0                        # [MAOS] atm_mk13n50p.conf
-  layer_altitude_m: 0.0             # [PAPER] Table 1: one static ground layer
-  wind_speed_m_per_s: 0.0           # [PAPER] Table 1
 
 telescopes:
   tmt:
@@ -158,7 +155,7 @@ predictions:
   systems:
     tmt: {shack_hartmann: tmt, pyramid: tmt, fit_alias_from: tmt_8m}
   magnitude_range: [3.0, 17.0, 0.05]   # ASSUMPTION: the schema default stops at 15, short of the NGS pyramid's photon-only limit
-  limiting_fraction: 0.5
+  limiting_fractions: [0.5, 0.8]
   lgs_return_magnitudes: [8.73, 8.98]   # [MAOS]: 900 photons per 0.5 m subaperture at 800 Hz, 614 per 0.4 m subaperture at 600 Hz, with the zero point above
 
 ltao:
@@ -166,7 +163,7 @@ ltao:
   shack_hartmann: tmt
   pyramid: tmt
   prediction: tmt
-  sub_electron_ron: 0.5             # ASSUMPTION: as [PAPER]'s config
+  sub_electron_ron: [0.1, 0.2, 0.3, 0.4, 0.5]   # "sub-electron RON" (§3.3) swept over its range, e⁻
 
 loop:
   gain: 0.3                         # ASSUMPTION: [PAPER] Table 1 (δ scales both sensors alike)

@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     p_claims.add_argument(
         "--differs",
         action="store_true",
-        help=f"only the claims whose verdict is not '{AGREES}' (differs, not computed)",
+        help=f"only the claims whose verdict is not '{AGREES}' (differs, reported, not computed)",
     )
     args = parser.parse_args(argv)
 

@@ -18,6 +18,7 @@ from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
 
 from .deformable_mirror import DeformableMirror
+from .lgs import check_profile, read_profile
 from .pyramid import Pyramid
 
 #: The schema when running from a source checkout.
@@ -93,8 +94,47 @@ def validate_config(config: Mapping, schema_path: str | Path | None = None) -> d
             missing = err.message.split("'")[1] if "'" in err.message else "?"
             raise ConfigError(_key(path + [missing]), "required key is missing")
         raise ConfigError(_key(path), err.message)
+    _read_profiles(cfg)
     check_consistency(cfg)
     return cfg
+
+
+PROJECT_DIR = Path(__file__).resolve().parents[2]
+"""The project directory (the repository), where relative file paths are also looked for."""
+
+
+def _read_profiles(cfg: dict) -> None:
+    """Replace every sodium profile of kind ``file`` by its table (kind ``tabulated``, with the
+    file as ``source``), so that the config slices hold the data (a changed file reruns what
+    reads it), and check every table (:func:`lgswfs.lgs.check_profile`)."""
+    owners = [("lgs", cfg.get("lgs", {}), "sodium_profile")]
+    study = cfg.get("conclusions_study", {}).get("sodium_profiles", {})
+    owners += [("conclusions_study.sodium_profiles", study, name) for name in study]
+    for where, owner, name in owners:
+        prof = owner.get(name)
+        if prof is None:
+            continue
+        key = f"{where}.{name}"
+        if prof["kind"] == "file":
+            path = Path(prof["path"])
+            if not path.is_absolute() and not path.exists() and (PROJECT_DIR / path).exists():
+                path = PROJECT_DIR / path
+            try:
+                h, d = read_profile(path)
+            except ValueError as err:
+                raise ConfigError(f"{key}.path", str(err)) from None
+            owner[name] = {
+                "kind": "tabulated",
+                "source": str(prof["path"]),
+                "altitudes_km": [float(x) for x in h],
+                "density": [float(x) for x in d],
+                "n_altitudes": prof["n_altitudes"],
+            }
+        elif prof["kind"] == "tabulated":
+            try:
+                check_profile(prof["altitudes_km"], prof["density"])
+            except ValueError as err:
+                raise ConfigError(f"{key}.density", str(err)) from None
 
 
 def check_consistency(cfg: Mapping) -> None:
@@ -147,9 +187,13 @@ def check_consistency(cfg: Mapping) -> None:
         ("pwfs_source_size", "transfer_from"),
         ("open_loop", "shack_hartmann"),
         ("lgs_centroiding", "shack_hartmann"),
+        ("harmoni", "shack_hartmann"),
+        ("harmoni", "reference"),
+        ("harmoni", "cropped"),
+        ("harmoni", "pyramid"),
     ):
         name = studies.get(study, {}).get(family)
-        kind = "pyramid" if family == "transfer_from" else family
+        kind = "pyramid" if family in ("transfer_from", "pyramid") else "shack_hartmann"
         if name is not None and name not in cfg.get(kind, {}):
             raise ConfigError(
                 f"studies.{study}.{family}",
@@ -295,8 +339,10 @@ def variant_overrides(cfg: Mapping) -> dict[str, dict]:
     """Variant name → its override of the configuration.
 
     The ``conclusions_study`` section names its variants ``na_<profile>`` (``lgs.sodium_profile``
-    replaced) and ``w<fwhm>`` (the FWHM of the LTAO SH design's weighting Gaussian, e.g.
-    ``w0.25``); the ``variants`` section adds any named override.
+    replaced), ``na_peak_fraction<f>`` and ``na_peak_fwhm_km<w>`` (one parameter of the
+    baseline's top_hat_peak changed; a value equal to the baseline's is skipped) and
+    ``w<fwhm>`` (the FWHM of the LTAO SH design's weighting Gaussian, e.g. ``w0.25``); the
+    ``variants`` section adds any named override.
 
     Raises
     ------
@@ -308,6 +354,18 @@ def variant_overrides(cfg: Mapping) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for name, profile in study.get("sodium_profiles", {}).items():
         out[f"na_{name}"] = {"lgs": {"sodium_profile": dict(profile)}}
+    for key, values in (("peak_fraction", "peak_fractions"), ("peak_fwhm_km", "peak_fwhms_km")):
+        if not study.get(values):
+            continue
+        kind = cfg["lgs"]["sodium_profile"]["kind"]
+        if kind != "top_hat_peak":
+            raise ConfigError(
+                f"conclusions_study.{values}",
+                f"lgs.sodium_profile is '{kind}'; its peak can only be varied for top_hat_peak",
+            )
+        for v in study[values]:
+            if float(v) != cfg["lgs"]["sodium_profile"][key]:  # the baseline is already there
+                out[f"na_{key}{float(v):g}"] = {"lgs": {"sodium_profile": {key: float(v)}}}
     widths = study.get("weighting_fwhm_arcsec", [])
     if widths:
         design = cfg["ltao"]["shack_hartmann"]
@@ -449,7 +507,7 @@ def prediction_slice(cfg: Mapping, name: str) -> dict:
         **system,
         "diameter_m": cfg["telescopes"][tel]["diameter_m"],
         "magnitudes": [round(float(m), 6) for m in np.arange(first, last + step / 2, step)],
-        "limiting_fraction": p["limiting_fraction"],
+        "limiting_fractions": p["limiting_fractions"],
         "lgs_return_magnitudes": p["lgs_return_magnitudes"],
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "photometry": cfg["photometry"],
@@ -483,7 +541,8 @@ def telescope_slice(cfg: Mapping, name: str) -> dict:
 def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
     """The config slice of the claims table: the diameter of every system a claim may read
     (claims find their systems by diameter; the LTAO's prediction system first), the prediction
-    system of the HARMONI SH design, the photometry and the limiting-magnitude rule."""
+    systems of the HARMONI study's SH designs, the photometry and the limiting-magnitude
+    thresholds."""
 
     def diameter(family: str, design: str) -> float:
         return float(cfg["telescopes"][cfg[family][design]["telescope"]]["diameter_m"])
@@ -502,14 +561,21 @@ def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
                 key=lambda item: item[0] != cfg["ltao"].get("prediction"),
             )
         },
-        "harmoni_prediction": next(
-            (
-                p
-                for p, v in cfg["predictions"]["systems"].items()
-                if v["shack_hartmann"] == "harmoni"
-            ),
-            None,
-        ),
+        # studies.harmoni: role → the prediction system of its SH design (None if there is none)
+        "harmoni": {
+            role: next(
+                (
+                    p
+                    for p, v in cfg["predictions"]["systems"].items()
+                    if design is not None and v["shack_hartmann"] == design
+                ),
+                None,
+            )
+            for role, design in (
+                (r, cfg["studies"]["harmoni"].get(r))
+                for r in ("shack_hartmann", "reference", "cropped")
+            )
+        },
         "photometry": cfg["photometry"],
-        "limiting_fraction": cfg["predictions"]["limiting_fraction"],
+        "limiting_fractions": cfg["predictions"]["limiting_fractions"],
     }

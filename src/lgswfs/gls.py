@@ -24,24 +24,41 @@ def rotation(angles: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)
 
 
-def _information(covariances: np.ndarray, angles: np.ndarray | None) -> np.ndarray:
-    """R_iᵀ Σ_i⁻¹ R_i per sensor and subaperture, (n_sensors, n_sub, 2, 2)."""
+def _checked(covariances: np.ndarray) -> np.ndarray:
     cov = np.asarray(covariances, dtype=float)
     if cov.ndim != 4 or cov.shape[-2:] != (2, 2):
         raise ValueError("covariances must have shape (n_sensors, n_subapertures, 2, 2)")
+    return cov
+
+
+def _rotations(angles: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray | None:
+    """R(θ_i) per sensor and subaperture, (n_sensors, n_sub, 2, 2), or None."""
+    if angles is None:
+        return None
+    return rotation(
+        np.broadcast_to(np.asarray(angles, dtype=float).reshape(shape[0], -1), shape[:2])
+    )
+
+
+def _information(covariances: np.ndarray, angles: np.ndarray | None) -> np.ndarray:
+    """R_iᵀ Σ_i⁻¹ R_i per sensor and subaperture, (n_sensors, n_sub, 2, 2)."""
+    cov = _checked(covariances)
     info = np.linalg.inv(cov)
-    if angles is not None:
-        R = rotation(
-            np.broadcast_to(
-                np.asarray(angles, dtype=float).reshape(cov.shape[0], -1), cov.shape[:2]
-            )
-        )
-        info = np.swapaxes(R, -1, -2) @ info @ R
-    return info
+    R = _rotations(angles, cov.shape)
+    return info if R is None else np.swapaxes(R, -1, -2) @ info @ R
 
 
-def gls_covariance(covariances: np.ndarray, angles: np.ndarray | None = None) -> np.ndarray:
-    """Covariance of the GLS combination, (Σ_i R_iᵀ Σ_i⁻¹ R_i)⁻¹, per subaperture.
+def gls_covariance(
+    covariances: np.ndarray,
+    angles: np.ndarray | None = None,
+    weighting: np.ndarray | None = None,
+) -> np.ndarray:
+    """Covariance of the GLS combination per subaperture.
+
+    With the optimal weights (``weighting`` None) it is (Σ_i R_iᵀ Σ_i⁻¹ R_i)⁻¹. With weights
+    built from other covariances W_i (the estimator x̂ = G Σ_i R_iᵀ W_i⁻¹ x'_i,
+    G = (Σ_i R_iᵀ W_i⁻¹ R_i)⁻¹, e.g. the weights of the RON covariances used under photon noise)
+    it is G (Σ_i R_iᵀ W_i⁻¹ Σ_i W_i⁻¹ R_i) G.
 
     Parameters
     ----------
@@ -51,13 +68,25 @@ def gls_covariance(covariances: np.ndarray, angles: np.ndarray | None = None) ->
     angles : numpy.ndarray, optional
         θ_i of the measurement axes from the pupil's x, rad, shape (n_sensors,) or
         (n_sensors, n_subapertures); None: every sensor measures along x/y.
+    weighting : numpy.ndarray, optional
+        W_i, the covariances the weights are built from, shape as ``covariances``; None: Σ_i.
 
     Returns
     -------
     numpy.ndarray
         Shape (n_subapertures, 2, 2), in the pupil's x/y axes.
     """
-    return np.linalg.inv(_information(covariances, angles).sum(axis=0))
+    if weighting is None:
+        return np.linalg.inv(_information(covariances, angles).sum(axis=0))
+    cov = _checked(covariances)
+    A = np.linalg.inv(_checked(weighting))  # W_i⁻¹, then R_iᵀ W_i⁻¹
+    if A.shape != cov.shape:
+        raise ValueError(f"weighting has shape {A.shape}, covariances {cov.shape}")
+    R = _rotations(angles, cov.shape)
+    if R is not None:
+        A = np.swapaxes(R, -1, -2) @ A
+    G = np.linalg.inv((A if R is None else A @ R).sum(axis=0))
+    return G @ (A @ cov @ np.swapaxes(A, -1, -2)).sum(axis=0) @ G
 
 
 def gls_estimate(
@@ -77,16 +106,10 @@ def gls_estimate(
     numpy.ndarray
         x̂ in the pupil's x/y axes, shape (…, n_subapertures, 2).
     """
-    cov = np.asarray(covariances, dtype=float)
-    inv = np.linalg.inv(cov)
-    x = np.asarray(measurements, dtype=float)
-    w = inv @ x[..., None]  # Σ_i⁻¹ x'_i: (…, n_sensors, n_sub, 2, 1)
-    if angles is not None:
-        R = rotation(
-            np.broadcast_to(
-                np.asarray(angles, dtype=float).reshape(cov.shape[0], -1), cov.shape[:2]
-            )
-        )
+    cov = _checked(covariances)
+    w = np.linalg.inv(cov) @ np.asarray(measurements, dtype=float)[..., None]  # Σ_i⁻¹ x'_i
+    R = _rotations(angles, cov.shape)
+    if R is not None:
         w = np.swapaxes(R, -1, -2) @ w
     rhs = w.sum(axis=-4)[..., 0]  # Bᵀ Σ⁻¹ x': (…, n_sub, 2)
     return (gls_covariance(cov, angles) @ rhs[..., None])[..., 0]

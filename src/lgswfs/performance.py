@@ -64,6 +64,51 @@ def block_noise_sums(D: np.ndarray, *blocks: np.ndarray, source: str = "lgs") ->
     return modal_noise_sums(D[:, ctrl], [block_diagonal(b) for b in blocks])
 
 
+def score_noise_sums(
+    T: np.ndarray, information: np.ndarray, *score_covariances: np.ndarray, source: str = "lgs"
+) -> tuple[float, ...]:
+    """Summed modal noise, on the controlled modes, of the least-squares estimate of the modes
+    from the intensities of one or several pyramids (local model), per covariance of the scores.
+
+    Sensor i's reduced intensity is ΔI_i = J_i T m + n_i, with J_i its per-pixel tilt Jacobian
+    and T the local tilts of the modes. The least-squares estimate from all the sensors' pixels,
+    m̂ = (Σ_i D_iᵀD_i)⁻¹ Σ_i D_iᵀ ΔI_i with D_i = J_i T, is m̂ = (Tᵀ W T)⁻¹ Tᵀ s with the
+    per-pixel scores s = Σ_i J_iᵀ ΔI_i and W = Σ_i J_iᵀ J_i (block-diagonal, 2 × 2 per pixel):
+    a GLS of each pixel's tilt from its 4 N intensities followed by a modal least squares
+    weighted by the pixels' information. For one sensor it is the reduced intensity's D⁺ (paper
+    Eq. 1); for N identical sensors its variance is 1/N of one sensor's. With the Cholesky
+    factor W_k = L_k L_kᵀ it is the unweighted least squares of the whitened tilts L_kᵀ t̂_k,
+    whose covariance is L_k⁻¹ S_k L_k⁻ᵀ for a score covariance S_k (𝟙 when S = W, RON):
+    :func:`block_noise_sums` then does the rest with one factorisation.
+
+    Parameters
+    ----------
+    T : numpy.ndarray
+        Local tilts of the modes, arcsec per rad RMS, (2 n_pix, n_modes), x of every pixel then
+        y (:func:`lgswfs.pyramid_local.tilt_estimator` recovers it from a local model's D).
+    information : numpy.ndarray
+        W = Σ_i J_iᵀ J_i per pixel, arcsec⁻², (n_pix, 2, 2).
+    *score_covariances : numpy.ndarray
+        Covariances of s per pixel, (n_pix, 2, 2), e.g. Σ_i J_iᵀ J_i (RON = 1 e⁻, N_ph = 1:
+        → V_RON) and Σ_i J_iᵀ diag(I0_i) J_i (photon noise, N_ph = 1: → V_γ)
+        (:func:`lgswfs.pyramid_local.score_covariances`).
+    source : {"lgs", "ngs"}
+        Guide star: which modes are controlled (:func:`controlled_modes`).
+
+    Returns
+    -------
+    tuple of float
+        One sum per score covariance, rad².
+    """
+    L = np.linalg.cholesky(np.asarray(information, dtype=float))
+    Linv = np.linalg.inv(L)
+    D = block_diagonal(np.swapaxes(L, 1, 2)) @ np.asarray(T)
+    blocks = [
+        Linv @ np.asarray(S, dtype=float) @ np.swapaxes(Linv, 1, 2) for S in score_covariances
+    ]
+    return block_noise_sums(D, *blocks, source=source)
+
+
 def noise_variances(
     sums: tuple[float, float, float], n_photons: np.ndarray, ron: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -97,3 +142,23 @@ def limiting_magnitude(magnitudes: np.ndarray, strehl: np.ndarray, threshold: fl
     y0, y1 = np.log(s[k - 1]), np.log(max(s[k], 1e-300))
     t = (np.log(threshold) - y0) / (y1 - y0)
     return float(m[k - 1] + t * (m[k] - m[k - 1]))
+
+
+def limiting_magnitudes(
+    magnitudes: np.ndarray, strehl: np.ndarray, thresholds: Sequence[float]
+) -> np.ndarray:
+    """:func:`limiting_magnitude` of one curve at each threshold, shape (n_thresholds,)."""
+    return np.array([limiting_magnitude(magnitudes, strehl, t) for t in thresholds])
+
+
+def first_crossing(x: np.ndarray, y: np.ndarray) -> float:
+    """The first x where y turns positive (linear interpolation between samples); x[0] if y is
+    positive there already; NaN if it never is."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if y[0] > 0:
+        return float(x[0])
+    k = np.flatnonzero((y[:-1] <= 0) & (y[1:] > 0))
+    if not k.size:
+        return float("nan")
+    j = int(k[0])
+    return float(x[j] - y[j] * (x[j + 1] - x[j]) / (y[j + 1] - y[j]))

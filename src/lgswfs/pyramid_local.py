@@ -137,6 +137,32 @@ class LocalPyramid:
             shape=(4 * n, 2 * n),
         )
 
+    def jacobian_blocks(self) -> np.ndarray:
+        """The tilt Jacobian of :meth:`tilt_jacobian` pixel by pixel: J_k[q, a] = ∂(I_q/N_ph)/∂t_a
+        of pixel k, per arcsec, shape (n_valid, 4, 2) (faces in the order of :data:`FACES`)."""
+        J = self.tilt_jacobian().tocsr()
+        n = self.n_valid
+        k = np.arange(n)
+        out = np.empty((n, 4, 2))
+        for q in range(4):
+            out[:, q, 0] = J[q * n + k, k].A1
+            out[:, q, 1] = J[q * n + k, k + n].A1
+        return out
+
+    def score_covariances(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-pixel 2 × 2 covariances of the score s_k = J_kᵀ ΔI_k (the right-hand side of the
+        least-squares normal equations of the pixel's local tilt from its four intensities), per
+        arcsec²: for RON (Σ_RON = 1 e⁻, N_ph = 1) J_kᵀ J_k, which is also the pixel's
+        information on its tilt; for photon noise (N_ph = 1) J_kᵀ diag(I0_k) J_k
+        (:func:`score_covariances`).
+
+        Returns
+        -------
+        ron, photon : numpy.ndarray
+            Shape (n_valid, 2, 2) each.
+        """
+        return score_covariances(self.jacobian_blocks(), self.reference())
+
     def slopes_coefficients(self) -> np.ndarray:
         """Linear slopes of every pupil pixel from the face intensities, in arcsec.
 
@@ -191,6 +217,41 @@ def slopes_matrix(coefficients: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix(
         (coefficients.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * n, n_faces * n)
     )
+
+
+def score_covariances(jacobian: np.ndarray, i0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Covariances of the per-pixel scores J_kᵀ ΔI_k for RON (𝟙: J_kᵀJ_k) and photon noise
+    (diag(I0): J_kᵀ diag(I0_k) J_k).
+
+    Parameters
+    ----------
+    jacobian : numpy.ndarray
+        J_k, reduced intensity per arcsec, shape (n, 4, 2) (:meth:`LocalPyramid.jacobian_blocks`).
+    i0 : numpy.ndarray
+        Flat-wavefront intensities per photon, shape (4, n).
+
+    Returns
+    -------
+    ron, photon : numpy.ndarray
+        Shape (n, 2, 2), arcsec⁻².
+    """
+    J = np.asarray(jacobian, dtype=float)
+    ron = np.einsum("kqa,kqb->kab", J, J)
+    photon = np.einsum("kqa,qk,kqb->kab", J, np.asarray(i0, dtype=float), J)
+    return ron, photon
+
+
+def tilt_estimator(jacobian: np.ndarray) -> np.ndarray:
+    """Least-squares local tilt of every pixel from its four intensities, (J_kᵀJ_k)⁻¹J_kᵀ, as
+    slopes coefficients (2, 4, n) in arcsec (:func:`slopes_matrix` makes the operator).
+
+    For an interaction matrix of the local model, D = J T with T the local tilts of the modes
+    (arcsec per rad RMS, (2n, n_modes)), ``slopes_matrix(tilt_estimator(J)) @ D`` recovers T
+    exactly.
+    """
+    J = np.asarray(jacobian, dtype=float)
+    pinv = np.linalg.solve(np.einsum("kqa,kqb->kab", J, J), np.swapaxes(J, 1, 2))  # (n, 2, 4)
+    return np.transpose(pinv, (1, 2, 0))
 
 
 def local_pyramid(

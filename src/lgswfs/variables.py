@@ -98,6 +98,14 @@ CATALOGUE: dict[str, Variable] = {
         "local model's slope of each pixel per unit reduced intensity of each face "
         "(lgswfs.pyramid_local.slopes_matrix)",
     ),
+    "tilt_jacobian": Variable(
+        "arcsec-1",
+        "local model: reduced intensity of each face per arcsec of the pixel's local tilt",
+    ),
+    "score_cov_ron": Variable(
+        "arcsec-2", f"covariance of the pixel's score J^T dI (= its information J^T J) {_RON_1}"
+    ),
+    "score_cov_photon": Variable("arcsec-2", f"covariance of the pixel's score J^T dI {_PHOTON_1}"),
     "correction_factor": Variable(
         "1", "factor c(f) applied to the local model's IM column (and s) of each mode"
     ),
@@ -250,12 +258,33 @@ CATALOGUE: dict[str, Variable] = {
     # --- predictions, LTAO, tab_SignalVariances
     "limiting_magnitude": Variable(
         "mag",
-        "magnitude where the model SR falls to limiting_fraction of its noise-free value "
+        "magnitude where the model SR falls to the threshold fraction of its noise-free value "
         "(photon + RON)",
     ),
+    "threshold": Variable(
+        "1", "fraction of the noise-free SR at which the limiting magnitude is read"
+    ),
+    "sub_electron_ron": Variable("electron", "read-out noise of the sub-electron pyramid"),
+    "model_strehl_subelectron": Variable(
+        "1", "model SR of the pyramid LTAO system (pwfs_ltao) with a sub-electron RON"
+    ),
+    "limiting_magnitude_subelectron": Variable(
+        "mag", "limiting magnitude of the pyramid LTAO system with a sub-electron RON"
+    ),
+    "ron_pwfs_overtakes_sh": Variable(
+        "electron",
+        "RON above which the pyramid LTAO system's limiting magnitude is above the SH one's "
+        "(NaN: never within the sweep)",
+    ),
+    "ron_pwfs_overtakes_sh_paper_routes": Variable(
+        "electron",
+        "the same for the paper's routes (sh_ltao_per_noise, pwfs_ltao_slopes)",
+    ),
+    "ron_crossing_note": Variable("1", "what ron_pwfs_overtakes_sh means at this threshold"),
     "limiting_magnitude_photon": Variable("mag", "the same, photon noise only"),
     "sensor_system": Variable(
-        "1", "sensor system of fig_CL_LTAO (single sensors, LTAO combinations, Ingot)"
+        "1",
+        "sensor system of fig_CL_LTAO (single sensors, LTAO combinations, Ingot; lgswfs.stages.ltao)",
     ),
     "v_ron": Variable("rad2", "summed modal RON variance for RON = 1 e-, N_ph = 1"),
     "v_photon": Variable("rad2", "summed modal photon variance for N_ph = 1"),
@@ -283,6 +312,18 @@ CATALOGUE: dict[str, Variable] = {
     "round_cov_ron": Variable("arcsec2", f"slopes covariance of the round 1 arcsec spot {_RON_1}"),
     "round_cov_photon": Variable(
         "arcsec2", f"slopes covariance of the round 1 arcsec spot {_PHOTON_1}"
+    ),
+    "single_score_cov_ron": Variable(
+        "arcsec-2", f"covariance of each LGS's per-pixel score J^T dI {_RON_1}"
+    ),
+    "single_score_cov_photon": Variable(
+        "arcsec-2", f"covariance of each LGS's per-pixel score J^T dI {_PHOTON_1}"
+    ),
+    "round_score_cov_ron": Variable(
+        "arcsec-2", f"covariance of the round 1 arcsec spot's per-pixel score {_RON_1}"
+    ),
+    "round_score_cov_photon": Variable(
+        "arcsec-2", f"covariance of the round 1 arcsec spot's per-pixel score {_PHOTON_1}"
     ),
     **{
         f"normalised_var_{ax}_{noise}": Variable(
@@ -345,6 +386,9 @@ CATALOGUE: dict[str, Variable] = {
     "computed": Variable("1", "value computed by the pipeline"),
     "computed_sem": Variable(
         "1", "standard error of the computed value (E2E only; 0 for model values)"
+    ),
+    "computed_at_threshold": Variable(
+        "1", "value computed with the limiting magnitude read at each threshold (the row's unit)"
     ),
     "unit": Variable("1", "unit of paper and computed values"),
     "verdict": Variable("1", "agrees / differs / not computed"),

@@ -268,6 +268,23 @@ def lgs_size_over_pixel():
 
 
 # the pyramid design of the exact-vs-fast model study (fig_pwfs_source_size), or None
+HARMONI = {
+    role: design
+    for role, design in config["studies"]["harmoni"].items()
+    if {"shack_hartmann", "reference"} <= set(config["studies"]["harmoni"])
+}
+"""studies.harmoni: role (shack_hartmann, reference, cropped, pyramid) → design; empty when the
+study is off."""
+
+
+def harmoni_inputs(wildcards):
+    """fig_SH_HARMONI's sensitivity datasets, by role."""
+    return {
+        role: (pwfs_sensitivity_path if role == "pyramid" else sh_sensitivity_path)("", design)
+        for role, design in HARMONI.items()
+    }
+
+
 PWFS_SOURCE_SIZE = config["studies"]["pwfs_source_size"].get("pyramid")
 PWFS_SOURCE_TRANSFER = config["studies"]["pwfs_source_size"].get("transfer_from")
 
@@ -420,9 +437,9 @@ def claims_inputs(wildcards):
         for d in SRON_DESIGNS:
             out[f"sensitivity__sh__{d}"] = sh_sensitivity_path("", d)
             out[f"sensitivity__pwfs__{d}"] = pwfs_sensitivity_path("", d)
-    if {"40m", "harmoni"} <= set(SH_DESIGNS):  # the designs of fig_SH_HARMONI
-        out["sensitivity__sh__harmoni"] = sh_sensitivity_path("", "harmoni")
-        out["sensitivity__sh__harmoni_reference"] = sh_sensitivity_path("", "40m")
+    for role, design in HARMONI.items():  # the SH designs of fig_SH_HARMONI
+        if role != "pyramid":
+            out[f"sensitivity__sh__harmoni_{role}"] = sh_sensitivity_path("", design)
     for s in CL_SYSTEMS:
         out[f"fit_alias__{s}"] = fit_alias_path(s)
         out[f"fitting__{s}"] = f"results/closed_loop/{s}/fitting.nc"
@@ -460,7 +477,7 @@ def all_outputs():
     out.append("results/figures/fig_pwfs_lgs_model_convergence.png")
     if PWFS_SOURCE_SIZE:
         out.append("results/figures/fig_pwfs_source_size.png")
-    if {"40m", "harmoni"} <= set(SH_DESIGNS) and "40m" in PWFS_DESIGNS:
+    if HARMONI:
         out.append("results/figures/fig_SH_HARMONI.png")
     if config["closed_loop"]["systems"]:
         out.append("results/figures/fig_CL.png")

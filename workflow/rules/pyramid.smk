@@ -73,9 +73,7 @@ rule fig_SH_sRON:
 
 rule fig_SH_HARMONI:
     input:
-        pw="results/sensitivity/pwfs_40m_lgs.nc",
-        sh="results/sensitivity/sh_40m_lgs.nc",
-        harmoni="results/sensitivity/sh_harmoni_lgs.nc",
+        unpack(harmoni_inputs),
     output:
         report(
             "results/figures/fig_SH_HARMONI.png",

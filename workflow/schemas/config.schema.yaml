@@ -18,11 +18,6 @@ properties:
     exclusiveMinimum: 0
     maximum: 1.0e-4
     default: 5.89e-7
-  wavelength_science_m:
-    type: number
-    exclusiveMinimum: 0
-    maximum: 1.0e-4
-    default: 5.89e-7
   photometry:
     type: object
     additionalProperties: false
@@ -49,8 +44,6 @@ properties:
       r0_m: {type: number, exclusiveMinimum: 0, default: 0.15}
       r0_wavelength_m: {type: number, exclusiveMinimum: 0, default: 5.0e-7}
       L0_m: {type: number, exclusiveMinimum: 0, default: 25.0}
-      layer_altitude_m: {type: number, minimum: 0, default: 0.0}
-      wind_speed_m_per_s: {type: number, minimum: 0, default: 0.0}
   telescopes:
     type: object
     minProperties: 1
@@ -146,6 +139,16 @@ properties:
           transfer_from: {$ref: "#/$defs/name", description: "a smaller pyramid design with the same pupil pixel: the local-model correction measured there is tested on the studied design (model local_corrected)"}
           convergence_modes: {type: integer, minimum: 2, default: 20, description: "modes of the pupil-sampling convergence check (evenly spread)"}
           convergence_factor: {type: number, minimum: 1.1, default: 1.5, description: "finer pupil sampling of the check, × the study's"}
+      harmoni:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "fig_SH_HARMONI (§2.3, §3.2): HARMONI's SH against a well-sampled SH that differs from it only in its sampling, and the cropping of its field separately (skipped when shack_hartmann or reference is unset)"
+        properties:
+          shack_hartmann: {$ref: "#/$defs/name", description: "HARMONI's SH design (68 × 68, 1.15″/pix) with a field that does not crop"}
+          reference: {$ref: "#/$defs/name", description: "the 80 × 80, 0.5″/pix SH with the same telescope, modes, weighting and interaction-matrix method"}
+          cropped: {$ref: "#/$defs/name", description: "HARMONI's SH with a field that crops the most elongated spots (optional)"}
+          pyramid: {$ref: "#/$defs/name", description: "pyramid design drawn beside them (optional)"}
       open_loop:
         type: object
         additionalProperties: false
@@ -220,7 +223,13 @@ properties:
         items: {type: number}
         default: [3.0, 15.0, 0.05]
         description: "[first, last, step] of the magnitude grid of the curves"
-      limiting_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "limiting magnitude: SR falls to this fraction of its noise-free value"}
+      limiting_fractions:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        default: [0.5, 0.8]
+        description: "limiting magnitude: where SR falls to each of these fractions of its noise-free value (the claims' verdicts use the first; the paper does not define it)"
       lgs_return_magnitudes: {type: array, minItems: 2, maxItems: 2, items: {type: number}, default: [7.0, 9.0], description: "expected LGS return, shaded (§3.2)"}
   ltao:
     type: object
@@ -232,7 +241,12 @@ properties:
       shack_hartmann: {$ref: "#/$defs/name", description: SH design of each WFS}
       pyramid: {$ref: "#/$defs/name", description: pyramid design of each WFS}
       prediction: {$ref: "#/$defs/name", description: "predictions system giving the magnitudes, σ²_fit+alias and the limiting-magnitude rule of fig_CL_LTAO"}
-      sub_electron_ron: {type: number, minimum: 0, default: 0.5, description: "RON of the sub-electron pyramid curve, e-"}
+      sub_electron_ron:
+        type: array
+        minItems: 1
+        items: {type: number, minimum: 0, exclusiveMaximum: 1}
+        default: [0.1, 0.2, 0.3, 0.4, 0.5]
+        description: "RONs of the sub-electron pyramid LTAO system, e- (§3.3 'sub-electron')"
       ron_sweep_electrons:
         type: array
         minItems: 2
@@ -249,6 +263,16 @@ properties:
         default: {}
         description: "name → sodium profile replacing lgs.sodium_profile (both sensors)"
         additionalProperties: {$ref: "#/$defs/sodium_profile"}
+      peak_fractions:
+        type: array
+        default: []
+        description: "fractions of the column in the peak replacing lgs.sodium_profile.peak_fraction (a top_hat_peak; both sensors)"
+        items: {type: number, minimum: 0, maximum: 1}
+      peak_fwhms_km:
+        type: array
+        default: []
+        description: "FWHMs (km) replacing lgs.sodium_profile.peak_fwhm_km (a top_hat_peak; both sensors)"
+        items: {type: number, exclusiveMinimum: 0}
       weighting_fwhm_arcsec:
         type: array
         default: []
@@ -314,7 +338,9 @@ $defs:
     type: object
     required: [kind]
     properties:
-      kind: {enum: [top_hat_peak, top_hat, gaussian, multi_peak]}
+      kind:
+        enum: [top_hat_peak, top_hat, gaussian, multi_peak, file, tabulated]
+        description: "a family member, a measured profile from a file (CSV or NetCDF, lgswfs.lgs.read_profile: altitude in km, relative density; read at start-up into 'tabulated'), or a table given inline"
       n_altitudes: {type: integer, minimum: 3, default: 41}
     allOf:
       - if: {properties: {kind: {const: top_hat_peak}}}
@@ -347,6 +373,24 @@ $defs:
             n_altitudes: true
             altitude_km: {type: number, exclusiveMinimum: 0}
             fwhm_km: {type: number, exclusiveMinimum: 0}
+      - if: {properties: {kind: {const: file}}}
+        then:
+          additionalProperties: false
+          required: [path]
+          properties:
+            kind: true
+            n_altitudes: true
+            path: {type: string, minLength: 1, description: "CSV or NetCDF file; relative to the working directory, else to the project directory"}
+      - if: {properties: {kind: {const: tabulated}}}
+        then:
+          additionalProperties: false
+          required: [altitudes_km, density]
+          properties:
+            kind: true
+            n_altitudes: true
+            altitudes_km: {type: array, minItems: 3, items: {type: number}}
+            density: {type: array, minItems: 3, items: {type: number}}
+            source: {type: string, description: "the file it was read from"}
       - if: {properties: {kind: {const: multi_peak}}}
         then:
           additionalProperties: false
@@ -366,7 +410,6 @@ $defs:
       magnitudes:
         $ref: "#/$defs/magnitudes"
         default: [5, 6, 7, 8, 9, 10, 11, 12, 13, 14]
-      n_samples: {type: integer, minimum: 1, default: 10000}
       beam_fwhm_arcsec: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0}
       return_inverse_square: {type: boolean, default: true}
       launch:

@@ -17,13 +17,14 @@ with logged(snakemake.log[0], "claims", threads=snakemake.threads) as log:
     ):
         log.info("%-40s %-13s %10.4g  %s", cid, verdict, value, note)
     log.info(
-        "%d claims: %d agree, %d differ, %d not computed",
+        "%d claims: %d agree, %d differ, %d reported, %d not computed",
         ds.attrs["n_claims"],
         ds.attrs["n_agree"],
         ds.attrs["n_differ"],
+        ds.attrs["n_reported"],
         ds.attrs["n_not_computed"],
     )
-    ds.to_dataframe().to_csv(snakemake.output.csv)  # one row per claim, its id first
+    claims.as_dataframe(ds).to_csv(snakemake.output.csv)  # one row per claim, its id first
     write_dataset(
         ds,
         snakemake.output.nc,

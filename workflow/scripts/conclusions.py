@@ -32,6 +32,6 @@ with logged(snakemake.log[0], "conclusions", threads=snakemake.threads):
         snakemake.output[0],
         stage="prediction",
         config_slice={"baseline": base, "variants": snakemake.params.variants},
-        model="sensitivity_model_with_gls_slope_covariances",
+        model="single_sensor_estimators_on_n_lgs",
         title="the two main conclusions against the sodium profile and the SH weighting width",
     )

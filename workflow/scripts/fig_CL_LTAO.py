@@ -1,4 +1,4 @@
-"""Rule `fig_CL_LTAO`: LTAO approximations (GLS of the asterism) against the single sensors."""
+"""Rule `fig_CL_LTAO`: LTAO approximations against the single sensors."""
 
 from lgswfs.datasets import open_dataset
 from lgswfs.figures import ltao as ltao_figures

@@ -1,4 +1,5 @@
-"""Rule `ltao`: LTAO approximations (GLS of the asterism) against the single sensors."""
+"""Rule `ltao`: LTAO approximations (the asterism's LGS combined with the single sensors'
+estimators, and the paper's routes) against the single sensors."""
 
 from lgswfs.datasets import open_dataset, write_dataset
 from lgswfs.runtime import logged
@@ -21,6 +22,6 @@ with logged(snakemake.log[0], "ltao", threads=snakemake.threads):
         snakemake.output[0],
         stage="prediction",
         config_slice=cfg,
-        model="sensitivity_model_with_gls_slope_covariances",
+        model="single_sensor_estimators_on_n_lgs",
         title="LTAO approximations",
     )

@@ -46,52 +46,105 @@ def plot_gls_maps(ds: xr.Dataset, path: str) -> None:
 LTAO_STYLE = {
     "sh_single": ("tab:green", "-", "SH, 1 LGS"),
     "pwfs_single": ("tab:red", "-", "PWFS, 1 LGS"),
-    "pwfs_single_slopes": ("tab:red", ":", "PWFS, 1 LGS, slopes (the GLS route)"),
-    "sh_ltao": ("tab:cyan", "-", "6 SH + 6 LGS (GLS)"),
-    "pwfs_ltao": ("black", "-", "6 PWFS + 6 LGS (GLS)"),
-    "pwfs_ltao_subelectron": ("black", "--", "6 PWFS + 6 LGS, sub-electron RON"),
-    "ingot_ltao": ("tab:purple", ":", "6 'Ingot' (1″ round spot) + 6 LGS"),
+    "sh_ltao": ("tab:cyan", "-", "6 SH + 6 LGS"),
+    "pwfs_ltao": ("black", "-", "6 PWFS + 6 LGS"),
+    "ingot_ltao": ("tab:purple", "-", "6 'Ingot' (1″ round spot) + 6 LGS"),
+    "sh_ltao_per_noise": ("tab:cyan", ":", "6 SH + 6 LGS, per-noise GLS (paper App. C)"),
+    "pwfs_single_slopes": ("tab:red", ":", "PWFS, 1 LGS, slopes (paper's LTAO route)"),
+    "pwfs_ltao_slopes": ("black", ":", "6 PWFS + 6 LGS, slopes (paper's route)"),
+    "ingot_ltao_slopes": ("tab:purple", ":", "6 'Ingot' + 6 LGS, slopes (paper's route)"),
 }
+"""Colour, line style and label of each system of :mod:`lgswfs.stages.ltao`: solid the single
+sensors' estimators (like for like), dotted the paper's routes."""
 
 
 def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = None) -> None:
-    """fig_CL_LTAO: model SR of the single sensors and of the LTAO approximations (left), and
-    the LTAO limiting magnitudes against RON (right)."""
-    fig, (ax, ax2) = plt.subplots(
-        1, 2, figsize=(13, 4.4), layout="constrained", width_ratios=[1.6, 1]
+    """fig_CL_LTAO: model SR of the single sensors, the LTAO systems (like for like) and the
+    sub-electron pyramid system (left); the LTAO limiting magnitudes against RON, in both
+    routes (middle); every system's limiting magnitude at each threshold (right)."""
+    fig, (ax, ax2, ax3) = plt.subplots(
+        1, 3, figsize=(16, 4.8), layout="constrained", width_ratios=[1.5, 1, 0.9]
     )
     m = ds["magnitude"].values
+    systems = list(ds["sensor_system"].values)
+    thr = ds["threshold"].values
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
-    for i, name in enumerate(ds["sensor_system"].values):
+    for name in systems:
         colour, style, label = LTAO_STYLE[name]
-        if name == "pwfs_ltao_subelectron":
-            label = f"{label} ({ds.attrs['sub_electron_ron']:g} e⁻)"
-        lim = float(ds["limiting_magnitude"][i])
-        ax.plot(m, ds["model_strehl"][i], style, color=colour, label=f"{label}: limit {lim:.2f}")
+        if style != "-":
+            continue
+        lim = float(ds["limiting_magnitude"].sel(sensor_system=name)[0])
+        ax.plot(
+            m,
+            ds["model_strehl"].sel(sensor_system=name),
+            style,
+            color=colour,
+            label=f"{label}: limit {lim:.2f}",
+        )
+    sub = ds["sub_electron_ron"].values
+    lo, hi = (
+        ds["model_strehl_subelectron"].min("sub_electron_ron"),
+        ds["model_strehl_subelectron"].max("sub_electron_ron"),
+    )
+    ax.fill_between(
+        m,
+        lo,
+        hi,
+        color="0.6",
+        alpha=0.5,
+        label=f"6 PWFS + 6 LGS, RON {sub.min():g}–{sub.max():g} e⁻",
+    )
     ax.set_xlabel("LGS magnitude")
     ax.set_ylabel("Strehl ratio at 589 nm")
     ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
     ax.set_title(
-        f"{ds.attrs['diameter_m']:g} m, LTAO approximation, RON {ds.attrs['ron_electrons']:g} e⁻ (model)"
+        f"{ds.attrs['diameter_m']:g} m LTAO approximation, RON {ds.attrs['ron_electrons']:g} e⁻"
+        f" (model; limits at SR = {thr[0]:g} × noise-free)",
+        fontsize=10,
     )
     ax.legend(fontsize=7, loc="lower left")
     r = ds["ron"].values
-    for k, name in enumerate(ds["ltao"].values):
-        colour, _, label = LTAO_STYLE[name]
-        ax2.plot(r, ds["limiting_magnitude_vs_ron"][k], "-", color=colour, label=label)
-    cross = ds.attrs["ron_pwfs_overtakes_sh"]
-    note = ds.attrs.get("ron_crossing_note", "")
+    for name in ds["ltao"].values:
+        colour, style, label = LTAO_STYLE[name]
+        ax2.plot(
+            r,
+            ds["limiting_magnitude_vs_ron"].sel(ltao=name)[:, 0],
+            style,
+            color=colour,
+            label=label,
+        )
+    ax2.axvspan(sub.min(), sub.max(), color="0.6", alpha=0.3, label="sub-electron RON")
+    cross = float(ds["ron_pwfs_overtakes_sh"][0])
+    note = str(ds["ron_crossing_note"].values[0])
     if np.isfinite(cross) and cross > r[0]:
-        ax2.axvline(cross, color="0.4", ls=":", label=f"PWFS ahead above {cross:.2f} e⁻")
-    elif note:
+        ax2.axvline(cross, color="0.4", ls="--", lw=0.8, label=f"PWFS ahead above {cross:.2f} e⁻")
+    else:
         ax2.text(0.03, 0.04, note, transform=ax2.transAxes, fontsize=8, color="0.3")
     ax2.set_xlabel("read-out noise [e⁻/pix/frame]")
     ax2.set_ylabel("limiting magnitude")
     ax2.grid(alpha=0.3)
-    ax2.set_title("LTAO limiting magnitude against RON")
-    ax2.legend(fontsize=8)
+    ax2.set_title(
+        f"LTAO limiting magnitude against RON (SR = {thr[0]:g} × noise-free)", fontsize=10
+    )
+    ax2.legend(fontsize=7)
+    y = np.arange(len(systems))[::-1]
+    markers = ("o", "s", "^", "D")
+    for k, t in enumerate(thr):
+        ax3.plot(
+            ds["limiting_magnitude"][:, k],
+            y,
+            markers[k % len(markers)],
+            mfc="none" if k else None,
+            color="black",
+            label=f"SR = {t:g} × noise-free",
+        )
+    ax3.set_yticks(y, [LTAO_STYLE[n][2] for n in systems], fontsize=7)
+    ax3.set_xlabel("limiting magnitude")
+    ax3.grid(alpha=0.3)
+    ax3.set_title("each system at each threshold", fontsize=10)
+    ax3.legend(fontsize=7)
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
@@ -136,9 +189,10 @@ def plot_conclusions_study(
     w = [i for i, k in enumerate(kind) if k in ("baseline", "weighting") and np.isfinite(width[i])]
     wx = width[w]
     order = np.argsort(wx)
+    first = float(ds["threshold"].values[0]) if "threshold" in ds.coords else None
     for c in [v for v in ds.data_vars if "paper_value" in ds[v].attrs]:
         paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
-        y = ds[c].values
+        y = (ds[c].sel(threshold=first) if "threshold" in ds[c].dims else ds[c]).values
         a1.plot(range(len(na)), y[na], "o", ms=7, color=colours[c], label=label)
         a2.plot(wx[order], y[np.array(w)[order]], "o-", color=colours[c], label=label)
         for ax in (a1, a2):
@@ -165,9 +219,10 @@ def plot_conclusions_study(
     )
     a2.set_title("vs SH weighting width (dashed: paper)")
     a2.legend(fontsize=8)
+    at = f", limiting magnitude at SR = {first:g} × its noise-free value" if first else ""
     fig.suptitle(
         f"{ds.attrs['diameter_m']:g} m, model: red > 0 the single PWFS is ahead, "
-        "cyan > 0 the SH LTAO system is ahead",
+        f"cyan > 0 the SH LTAO system is ahead{at}",
         fontsize=10,
     )
     fig.savefig(path, dpi=130)

@@ -28,13 +28,15 @@ def plot_prediction(
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
     for i, case in enumerate(ds["case"].values):
         colour, label = CL_STYLE[case]
-        lim = float(ds["limiting_magnitude"][i])
+        lims = np.atleast_1d(ds["limiting_magnitude"][i].values)
+        lim = float(lims[0])
+        at = ", ".join(f"{x:.1f}" for x in lims)
         ax.plot(
             m,
             ds["model_strehl"][i],
             "-",
             color=colour,
-            label=f"{label}: photon + RON (limit {lim:.1f})",
+            label=f"{label}: photon + RON (limit {at})",
         )
         ax.plot(m, ds["model_strehl_photon"][i], "--", color=colour, label=f"{label}: photon only")
         if np.isfinite(lim):
@@ -43,7 +45,10 @@ def plot_prediction(
     ax.set_ylabel("Strehl ratio at 589 nm")
     ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
-    ax.set_title(title)
+    if "threshold" in ds.coords:
+        fr = ", ".join(f"{t:g}" for t in ds["threshold"].values)
+        title = f"{title}\nlimits: SR = {fr} × noise-free (dotted: the first)"
+    ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7, loc="lower left")
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -121,16 +121,51 @@ def plot_sron(sh: list[xr.Dataset], pw: list[xr.Dataset], labels: list[str], pat
     plt.close(fig)
 
 
-def plot_harmoni(datasets: list[xr.Dataset], labels: list[str], path: str) -> None:
-    """fig_SH_HARMONI: sensitivities of the 80×80 PWFS, the 80×80 SH and HARMONI's 68×68 SH."""
-    fig, axes = plt.subplots(2, 1, figsize=(6.5, 7.5), sharex=True, layout="constrained")
-    for ds, lab, c in zip(datasets, labels, ["tab:red", "tab:blue", "tab:green"], strict=True):
-        axes[0].loglog(ds["mode"], ds["s_ron"], color=c, lw=1, label=lab)
-        axes[1].loglog(ds["mode"], ds["s_gamma"], color=c, lw=1, label=lab)
+HARMONI_STYLE = {
+    "pyramid": ("tab:red", "-", "PWFS"),
+    "reference": ("tab:blue", "-", "SH"),
+    "shack_hartmann": ("tab:green", "-", "HARMONI SH"),
+    "cropped": ("tab:green", ":", "HARMONI SH, cropping field"),
+}
+"""Colour, line style and label of each role of ``studies.harmoni``."""
+
+
+def _sh_label(ds: xr.Dataset) -> str:
+    a = ds.attrs
+    n = int(a["n_subapertures"])
+    fov = a["n_pixels"] * a["pixel_scale_arcsec"]
+    return f"{n}×{n}, {a['pixel_scale_arcsec']:g}″/pix, {fov:.3g}″ field"
+
+
+def plot_harmoni(datasets: dict[str, xr.Dataset], path: str) -> None:
+    """fig_SH_HARMONI: s_RON (top) and s_γ (bottom) per mode at 40 m of HARMONI's SH, the
+    80×80 SH that differs from it only in its sampling (same modes, weighting and
+    interaction-matrix method), the pyramid, and HARMONI's SH with a cropping field (dotted).
+
+    Parameters
+    ----------
+    datasets : dict
+        Role of ``studies.harmoni`` (``shack_hartmann``, ``reference``, ``cropped``,
+        ``pyramid``) → its LGS sensitivity dataset.
+    path : str
+        Output image file (PNG).
+    """
+    fig, axes = plt.subplots(2, 1, figsize=(7, 7.8), sharex=True, layout="constrained")
+    for role in ("pyramid", "reference", "shack_hartmann", "cropped"):
+        if role not in datasets:
+            continue
+        ds = datasets[role]
+        colour, style, name = HARMONI_STYLE[role]
+        label = name if role == "pyramid" else f"{name} {_sh_label(ds)}"
+        for ax, v in zip(axes, ("s_ron", "s_gamma"), strict=True):
+            ax.loglog(ds["mode"], ds[v], style, color=colour, lw=1, label=label)
     axes[0].set_ylabel(r"$s_{RON}$")
     axes[1].set_ylabel(r"$s_\gamma$")
     axes[1].set_xlabel("mode number")
-    axes[0].set_title("40 m with the LGS: PWFS, SH and the HARMONI SH", fontsize=10)
+    axes[0].set_title(
+        "40 m with the LGS: HARMONI's SH against an SH that differs only in its sampling",
+        fontsize=10,
+    )
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)

@@ -5,7 +5,10 @@ angle from the configured one), the per-subaperture 2 × 2 covariances of a sens
 with the design's weighting and optical gains; pyramid slopes of the local model), for RON
 (Σ_RON = 1 e⁻, N_ph = 1) and photon noise (N_ph = 1); their GLS combination
 (:mod:`lgswfs.gls`); and the same quantities for a non-elongated 1″ spot (one sodium slice, the
-launcher on axis), by which the paper normalises (tab_SignalVariances).
+launcher on axis), by which the paper normalises (tab_SignalVariances). For the pyramid also the
+covariances of each pixel's score J_kᵀ ΔI_k, from which the LTAO stage estimates the modes from
+all the sensors' intensities, as the single pyramid does from its own
+(:func:`lgswfs.performance.score_noise_sums`).
 
 The covariances are in the pupil's x/y axes: rotating each sensor's axes to its elongation
 (App. C) does not change the GLS result (``tests/test_gls.py``).
@@ -74,16 +77,32 @@ def sh_covariances(cfg: Mapping[str, Any], lgs: LaserGuideStar) -> tuple[np.ndar
 
 def pyramid_covariances(
     cfg: Mapping[str, Any], lgs: LaserGuideStar
-) -> tuple[np.ndarray, np.ndarray]:
-    """Slopes covariance blocks of a pyramid design (local model) with a given LGS, arcsec²."""
-    return local_model(cfg, lgs).slope_covariances()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Blocks of a pyramid design (local model) with a given LGS: the covariances of its slopes
+    (RON, photon; arcsec²) and of its per-pixel scores J_kᵀ ΔI_k (RON, photon; arcsec⁻²), each
+    (n_pixels, 2, 2)."""
+    lp = local_model(cfg, lgs)
+    return (*lp.slope_covariances(), *lp.score_covariances())
+
+
+BLOCKS = {
+    "shack_hartmann": ("ron", "photon"),
+    "pyramid": ("ron", "photon", "score_ron", "score_photon"),
+}
+"""The per-launcher blocks of each sensor, in the order its covariances function returns them."""
+
+SENSITIVITY_BLOCKS = {
+    "shack_hartmann": ("centroid_cov_ron", "centroid_cov_photon"),
+    "pyramid": ("slope_cov_ron", "slope_cov_photon", "score_cov_ron", "score_cov_photon"),
+}
+"""The names of :data:`BLOCKS` in the sensor's LGS sensitivity dataset (the first launcher's)."""
 
 
 def combined_variances(
     sensor: str,
     cfg: Mapping[str, Any],
     n_lgs: int,
-    first: tuple[np.ndarray, np.ndarray] | None = None,
+    first: tuple[np.ndarray, ...] | None = None,
     workers: int = 1,
 ) -> dict[str, np.ndarray | float]:
     """GLS-combined covariances of ``n_lgs`` launchers and the normalisation by a 1″ round spot.
@@ -96,9 +115,9 @@ def combined_variances(
         :func:`lgswfs.config.pyramid_slice`).
     n_lgs : int
         Launchers around the pupil.
-    first : (numpy.ndarray, numpy.ndarray), optional
-        The RON and photon covariance blocks (n_sub, 2, 2) of the configured launcher (the
-        first of the asterism), as the sensitivity stage stored them (the pipeline reads them);
+    first : tuple of numpy.ndarray, optional
+        The blocks (n_sub, 2, 2) of the configured launcher (the first of the asterism), in the
+        order of :data:`BLOCKS`, as the sensitivity stage stored them (the pipeline reads them);
         computed here if None, like the other launchers and the round spot.
     workers : int
         Threads sharing the launchers and the round spot (each is independent; numpy and
@@ -107,13 +126,16 @@ def combined_variances(
     Returns
     -------
     dict
-        ``angles_deg`` (n_lgs,), ``single_ron``/``single_photon`` (n_lgs, n_sub, 2, 2),
-        ``gls_ron``/``gls_photon`` (n_sub, 2, 2), ``round_ron``/``round_photon`` (the round spot's
-        mean x/y variance, arcsec²), ``round_blocks_ron``/``round_blocks_photon`` (its
-        covariance blocks, n_sub × 2 × 2), and the normalised mean variances ``ratio_ron`` and
-        ``ratio_photon`` (mean over subapertures and axes of GLS / round; paper Table 2).
+        ``angles_deg`` (n_lgs,); per block name b of :data:`BLOCKS` (``ron``, ``photon``, and
+        for the pyramid ``score_ron``, ``score_photon``) ``single_<b>`` (n_lgs, n_sub, 2, 2) and
+        the round spot's ``round_blocks_<b>`` (n_sub, 2, 2); ``gls_ron``/``gls_photon``
+        (n_sub, 2, 2, each noise with its own GLS weights, paper App. C); ``round_ron``/
+        ``round_photon`` (the round spot's mean x/y variance, arcsec²) and the normalised mean
+        variances ``ratio_ron`` and ``ratio_photon`` (mean over subapertures and axes of GLS /
+        round; paper Table 2).
     """
     covariances = {"shack_hartmann": sh_covariances, "pyramid": pyramid_covariances}[sensor]
+    names = BLOCKS[sensor]
     D = cfg["telescope_config"]["diameter_m"]
     angles = launch_angles(cfg["lgs"].get("launch", {}).get("position_angle_deg", -90.0), n_lgs)
     sources = [round_spot(lgs_from_config(cfg["lgs"], D))] + [
@@ -124,27 +146,22 @@ def combined_variances(
     blas = threadpool_limits(1) if workers > 1 else contextlib.nullcontext()
     with blas, ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         blocks = list(pool.map(lambda lgs: covariances(cfg, lgs), sources))
-    (r0, p0), launchers = blocks[0], blocks[1:]
+    round_blocks, launchers = blocks[0], blocks[1:]
     if first is not None:
+        if len(first) != len(names):
+            raise ValueError(f"first: {len(names)} blocks expected ({', '.join(names)})")
         launchers = [first, *launchers]
-    ron = np.stack([np.asarray(b[0]) for b in launchers])
-    ph = np.stack([np.asarray(b[1]) for b in launchers])
-    ref_ron = float(np.mean(np.diagonal(r0, axis1=1, axis2=2)))
-    ref_ph = float(np.mean(np.diagonal(p0, axis1=1, axis2=2)))
-    g_ron, g_ph = gls_covariance(ron), gls_covariance(ph)
-    return {
-        "angles_deg": angles,
-        "single_ron": ron,
-        "single_photon": ph,
-        "gls_ron": g_ron,
-        "gls_photon": g_ph,
-        "round_ron": ref_ron,
-        "round_photon": ref_ph,
-        "round_blocks_ron": r0,
-        "round_blocks_photon": p0,
-        "ratio_ron": float(np.mean(np.diagonal(g_ron, axis1=1, axis2=2)) / ref_ron),
-        "ratio_photon": float(np.mean(np.diagonal(g_ph, axis1=1, axis2=2)) / ref_ph),
-    }
+    out: dict[str, np.ndarray | float] = {"angles_deg": angles}
+    for k, b in enumerate(names):
+        out[f"single_{b}"] = np.stack([np.asarray(blk[k]) for blk in launchers])
+        out[f"round_blocks_{b}"] = np.asarray(round_blocks[k])
+    for noise in ("ron", "photon"):
+        g = gls_covariance(out[f"single_{noise}"])
+        ref = float(np.mean(np.diagonal(out[f"round_blocks_{noise}"], axis1=1, axis2=2)))
+        out[f"gls_{noise}"] = g
+        out[f"round_{noise}"] = ref
+        out[f"ratio_{noise}"] = float(np.mean(np.diagonal(g, axis1=1, axis2=2)) / ref)
+    return out
 
 
 def dataset(
@@ -167,8 +184,7 @@ def dataset(
         v = geom.valid()
         xs, ys = (c[v] for c in geom.subaperture_centres())
     else:
-        what = "centroid" if sensor == "shack_hartmann" else "slope"
-        first = (sensitivity[f"{what}_cov_ron"].values, sensitivity[f"{what}_cov_photon"].values)
+        first = tuple(sensitivity[name].values for name in SENSITIVITY_BLOCKS[sensor])
         r = combined_variances(sensor, cfg, n_lgs, first, workers=workers)
         where = "subaperture" if sensor == "shack_hartmann" else "pupil"
         xs, ys = (sensitivity[f"{where}_{ax}"].values for ax in "xy")
@@ -182,6 +198,12 @@ def dataset(
         "round_cov_ron": variable("round_cov_ron", dims3, r["round_blocks_ron"]),
         "round_cov_photon": variable("round_cov_photon", dims3, r["round_blocks_photon"]),
     }
+    if sensor == "pyramid":
+        for noise in ("ron", "photon"):
+            name = f"single_score_cov_{noise}"
+            data[name] = variable(name, dims4, r[f"single_score_{noise}"])
+            name = f"round_score_cov_{noise}"
+            data[name] = variable(name, dims3, r[f"round_blocks_score_{noise}"])
     for noise in ("ron", "photon"):
         g = r[f"gls_{noise}"]
         for k, ax in enumerate("xy"):

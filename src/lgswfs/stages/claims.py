@@ -7,6 +7,7 @@ written in the row), and computes its value from the pipeline's datasets. The ve
 - ``agrees`` when the computed value, widened by 3 of its standard errors (E2E quantities only),
   meets the interval;
 - ``differs`` otherwise (the row's note gives the known cause);
+- ``reported`` for a quantity the paper does not give (no interval: the value is reported);
 - ``not computed`` when an input is missing — the configuration has no telescope of the claim's
   diameter, or a dataset was not made — with the reason; never a placeholder.
 
@@ -79,9 +80,22 @@ class Inputs:
     """The datasets and the config slice a claim reads, with lookups that raise
     :class:`NotComputedError` with the reason."""
 
-    def __init__(self, cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> None:
+    def __init__(
+        self,
+        cfg: Mapping[str, Any],
+        datasets: Mapping[str, xr.Dataset],
+        fraction: float | None = None,
+    ) -> None:
         self.cfg = cfg
         self.datasets = datasets
+        self.fraction = float(cfg["limiting_fractions"][0] if fraction is None else fraction)
+        """The limiting-magnitude threshold (fraction of the noise-free SR) claims read at."""
+
+    def limit(self, ds: xr.Dataset, variable: str = "limiting_magnitude", **sel: str) -> float:
+        """A limiting magnitude of a prediction or LTAO dataset at :attr:`fraction`."""
+        if "threshold" not in ds[variable].dims:
+            return float(ds[variable].sel(**sel))
+        return float(ds[variable].sel(threshold=self.fraction, **sel))
 
     def get(self, key: str) -> xr.Dataset:
         """The dataset ``key`` (e.g. ``closed_loop/8m/sh_lgs``)."""
@@ -119,10 +133,21 @@ STUDY_ROWS = {
 
 
 def verdict(value: float, sem: float, low: float, high: float) -> str:
-    """``agrees`` if [value − 3 sem, value + 3 sem] meets [low, high], else ``differs``."""
+    """``agrees`` if [value − 3 sem, value + 3 sem] meets [low, high], else ``differs``;
+    ``reported`` for a row without an interval (a quantity the paper does not give)."""
+    if np.isnan(low) and np.isnan(high):
+        return "reported"
     if not np.isfinite(value):
         return "differs"
     return "agrees" if value + 3 * sem >= low and value - 3 * sem <= high else "differs"
+
+
+def _value(claim: Claim, inputs: Inputs) -> float:
+    """The claim's value with these inputs, NaN if not computed."""
+    try:
+        return float(claim.compute(inputs)[0])
+    except NotComputedError:
+        return float("nan")
 
 
 def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Dataset:
@@ -133,7 +158,8 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
     ----------
     cfg : mapping
         :func:`lgswfs.config.claims_slice`: names → diameters of the ``sensitivity``,
-        ``closed_loop`` and ``predictions`` systems; ``photometry``; ``limiting_fraction``.
+        ``closed_loop`` and ``predictions`` systems; ``photometry``; ``limiting_fractions`` (each
+        claim is computed at each; the verdict uses the first).
     datasets : mapping
         Key → dataset, for whatever this configuration computed: ``ratios``,
         ``sensitivity/{sh,pwfs}/<design>``, ``sensitivity/sh/harmoni``,
@@ -143,19 +169,35 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
     """
     from .claims_registry import CLAIMS  # here, not at the top: the registry imports this module
 
-    inp = Inputs(cfg, datasets)
+    fractions = [float(f) for f in cfg["limiting_fractions"]]
+    inputs = [Inputs(cfg, datasets, f) for f in fractions]
     rows = []
+    at_threshold = []
     for cl in CLAIMS:
+        values = [_value(cl, i) for i in inputs]
+        at_threshold.append(values)
         try:
-            value, sem, detail = cl.compute(inp)
+            value, sem, detail = cl.compute(inputs[0])
             v = verdict(value, sem, cl.low, cl.high)
-            note = "; ".join(x for x in (detail, cl.note if v == "differs" else "") if x)
+            others = [
+                f"{x:.3g} at SR fraction {f:g}"
+                for f, x in zip(fractions[1:], values[1:], strict=True)
+                if not np.isclose(x, value, rtol=1e-9, atol=1e-12, equal_nan=True)
+            ]
+            if others:
+                others[0] = (
+                    f"{value:.3g} at SR fraction {fractions[0]:g} (the verdict), " + others[0]
+                )
+            note = "; ".join(
+                x for x in (detail, ", ".join(others), cl.note if v == "differs" else "") if x
+            )
         except NotComputedError as err:
             value, sem, v, note = np.nan, np.nan, "not computed", str(err)
         lo = hi = np.nan
         study_verdict = ""
         if cl.id in STUDY_ROWS and "conclusions" in datasets and v != "not computed":
-            y = datasets["conclusions"][STUDY_ROWS[cl.id]].values
+            y = datasets["conclusions"][STUDY_ROWS[cl.id]]
+            y = (y.sel(threshold=fractions[0]) if "threshold" in y.dims else y).values
             lo, hi = float(np.nanmin(y)), float(np.nanmax(y))
             n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
             study_verdict = f"agrees in {n_agree} of {y.size} configurations"
@@ -176,6 +218,9 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
             "tolerance": col("tolerance", [r[0].tolerance for r in rows]),
             "computed": col("computed", [r[1] for r in rows]),
             "computed_sem": col("computed_sem", [r[2] for r in rows]),
+            "computed_at_threshold": variable(
+                "computed_at_threshold", ("claim", "threshold"), np.array(at_threshold, dtype=float)
+            ),
             "unit": col("unit", [r[0].unit for r in rows]),
             "verdict": col("verdict", [r[3] for r in rows]),
             "note": col("note", [r[4] for r in rows]),
@@ -185,11 +230,22 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
         },
         coords={
             "claim": variable("claim", "claim", np.array([r[0].id for r in rows], dtype=object)),
+            "threshold": variable("threshold", "threshold", np.array(fractions)),
         },
         attrs={
             "n_claims": n,
             "n_agree": sum(r[3] == "agrees" for r in rows),
             "n_differ": sum(r[3] == "differs" for r in rows),
+            "n_reported": sum(r[3] == "reported" for r in rows),
             "n_not_computed": sum(r[3] == "not computed" for r in rows),
         },
     )
+
+
+def as_dataframe(ds: xr.Dataset) -> Any:
+    """The claims table as a pandas DataFrame, one row per claim (the CSV): the value at each
+    threshold in a column ``computed_at_<fraction>``."""
+    df = ds.drop_vars(["computed_at_threshold", "threshold"]).to_dataframe()
+    for t in ds["threshold"].values:
+        df[f"computed_at_{t:g}"] = ds["computed_at_threshold"].sel(threshold=t).values
+    return df

@@ -71,7 +71,7 @@ def _cl_limit(
     ds = inp.get(f"closed_loop/{inp.named('closed_loop', d)}/{case}")
     own = variable in ("e2e_strehl", "model_strehl_own_noiseless")
     noise_free = ds.attrs["noiseless_residual" if own else "fit_alias"]
-    f = inp.cfg["limiting_fraction"] if fraction is None else fraction
+    f = inp.fraction if fraction is None else fraction
     return _limit(ds, variable, f * np.exp(-noise_free))
 
 
@@ -80,7 +80,7 @@ def _prediction(inp: Inputs, d: float) -> xr.Dataset:
 
 
 def _ltao_lim(inp: Inputs, system: str, d: float = 40.0) -> float:
-    return float(inp.on_telescope("ltao", d)["limiting_magnitude"].sel(sensor_system=system))
+    return inp.limit(inp.on_telescope("ltao", d), sensor_system=system)
 
 
 def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
@@ -103,8 +103,10 @@ def _sensitivity_trend(inp: Inputs, family: str) -> tuple[float, float, str]:
     return _mean_ratio(big, small, "s_ron")
 
 
-def _harmoni(inp: Inputs, variable: str) -> tuple[float, float, str]:
-    h, ref = inp.get("sensitivity/sh/harmoni"), inp.get("sensitivity/sh/harmoni_reference")
+def _harmoni(inp: Inputs, variable: str, role: str = "shack_hartmann") -> tuple[float, float, str]:
+    """Mean per-mode ratio of ``variable`` of the HARMONI study's ``role`` SH to that of its
+    like-for-like reference (``studies.harmoni``: same modes, weighting and IM method)."""
+    h, ref = inp.get(f"sensitivity/sh/harmoni_{role}"), inp.get("sensitivity/sh/harmoni_reference")
     return _mean_ratio(h, ref, variable)
 
 
@@ -184,35 +186,94 @@ def _e2e_drop(inp: Inputs, d: float) -> tuple[float, float, str]:
 
 
 def _scao_gain(inp: Inputs, d: float) -> tuple[float, float, str]:
-    lim = _prediction(inp, d)["limiting_magnitude"]
-    sh, pw = float(lim.sel(case="sh_lgs")), float(lim.sel(case="pwfs_lgs"))
+    p = _prediction(inp, d)
+    sh, pw = inp.limit(p, case="sh_lgs"), inp.limit(p, case="pwfs_lgs")
     return pw - sh, 0.0, f"SH {sh:.2f}, PWFS {pw:.2f}"
 
 
-def _harmoni_like_80(inp: Inputs) -> tuple[float, float, str]:
-    name = inp.cfg.get("harmoni_prediction")
+def _harmoni_limit(inp: Inputs, role: str) -> float:
+    name = inp.cfg["harmoni"].get(role)
     if name is None:
-        raise NotComputedError("no predictions system uses the 'harmoni' SH design")
-    h = float(inp.get(f"prediction/{name}")["limiting_magnitude"].sel(case="sh_lgs"))
-    ref = float(_prediction(inp, 40.0)["limiting_magnitude"].sel(case="sh_lgs"))
-    return h - ref, 0.0, f"HARMONI SH {h:.2f}, 80×80 SH {ref:.2f}"
+        raise NotComputedError(f"no predictions system uses the studies.harmoni {role} SH design")
+    return inp.limit(inp.get(f"prediction/{name}"), case="sh_lgs")
+
+
+def _harmoni_like_80(inp: Inputs) -> tuple[float, float, str]:
+    """HARMONI's SH minus its like-for-like 80×80 SH (limiting magnitude); the note gives the
+    paper's comparison too (against fig_CL_40m's SH, which also differs by its weighting,
+    modes and IM method)."""
+    h, ref = _harmoni_limit(inp, "shack_hartmann"), _harmoni_limit(inp, "reference")
+    note = f"HARMONI SH {h:.2f}, 80×80 SH {ref:.2f} (same modes, weighting, IM method)"
+    try:
+        cl = inp.limit(_prediction(inp, 40.0), case="sh_lgs")
+        note += f"; against fig_CL_40m's SH ({cl:.2f}) {h - cl:+.2f}"
+    except NotComputedError:
+        pass
+    return h - ref, 0.0, note
+
+
+def _harmoni_cropping(inp: Inputs) -> tuple[float, float, str]:
+    """HARMONI's SH with its cropping field minus the same SH with a field that does not crop."""
+    c, h = _harmoni_limit(inp, "cropped"), _harmoni_limit(inp, "shack_hartmann")
+    r_ron = _harmoni(inp, "s_ron", "cropped")[0] / _harmoni(inp, "s_ron")[0]
+    r_g = _harmoni(inp, "s_gamma", "cropped")[0] / _harmoni(inp, "s_gamma")[0]
+    return (
+        c - h,
+        0.0,
+        f"cropped {c:.2f}, uncropped {h:.2f}; s_RON × {r_ron:.3f}, s_γ × {r_g:.3f} "
+        "(mean per-mode ratios, cropped / uncropped)",
+    )
 
 
 def _ron_loss(inp: Inputs, d: float, case: str) -> float:
     p = _prediction(inp, d)
-    return float(
-        p["limiting_magnitude_photon"].sel(case=case) - p["limiting_magnitude"].sel(case=case)
-    )
+    return inp.limit(p, "limiting_magnitude_photon", case=case) - inp.limit(p, case=case)
+
+
+PAPER_ROUTE = {
+    "sh_ltao": "sh_ltao_per_noise",
+    "pwfs_ltao": "pwfs_ltao_slopes",
+    "ingot_ltao": "ingot_ltao_slopes",
+}
+"""The LTAO systems in the paper's routes (lgswfs.stages.ltao): each noise with its own GLS
+weights; the pyramid in slope space. The single sensors are the same in both."""
 
 
 def _ltao_diff(inp: Inputs, a: str, b: str) -> tuple[float, float, str]:
+    """Limiting magnitude of LTAO system ``a`` minus ``b``, like for like (the same estimator as
+    the single sensors); the note gives the paper's routes too."""
     la, lb = _ltao_lim(inp, a), _ltao_lim(inp, b)
-    return la - lb, 0.0, f"{a} {la:.2f}, {b} {lb:.2f}"
+    note = f"{a} {la:.2f}, {b} {lb:.2f}"
+    pa, pb = PAPER_ROUTE.get(a, a), PAPER_ROUTE.get(b, b)
+    systems = inp.on_telescope("ltao", 40.0)["sensor_system"].values
+    if (pa, pb) != (a, b) and pa in systems and pb in systems:
+        note += (
+            f"; in the paper's routes ({pa} − {pb}) {_ltao_lim(inp, pa) - _ltao_lim(inp, pb):.2f}"
+        )
+    return la - lb, 0.0, note
 
 
 def _crossing(inp: Inputs) -> tuple[float, float, str]:
     ds = inp.on_telescope("ltao", 40.0)
-    return float(ds.attrs["ron_pwfs_overtakes_sh"]), 0.0, str(ds.attrs.get("ron_crossing_note", ""))
+    note = str(ds["ron_crossing_note"].sel(threshold=inp.fraction).values)
+    if "ron_pwfs_overtakes_sh_paper_routes" in ds:
+        paper = inp.limit(ds, "ron_pwfs_overtakes_sh_paper_routes")
+        note += f"; in the paper's routes {paper:.2f} e⁻" if np.isfinite(paper) else ""
+    return inp.limit(ds, "ron_pwfs_overtakes_sh"), 0.0, note
+
+
+def _subelectron(inp: Inputs) -> tuple[float, float, str]:
+    """SH LTAO minus the pyramid LTAO system with a sub-electron RON: the largest difference
+    over the configured sub-electron RONs (the claim must hold over the range)."""
+    ds = inp.on_telescope("ltao", 40.0)
+    sh = _ltao_lim(inp, "sh_ltao")
+    rons = ds["sub_electron_ron"].values
+    diff = np.array(
+        [sh - inp.limit(ds, "limiting_magnitude_subelectron", sub_electron_ron=r) for r in rons]
+    )
+    k = int(np.nanargmax(np.abs(diff)))
+    each = ", ".join(f"{d:+.2f} at {r:g} e⁻" for r, d in zip(rons, diff, strict=True))
+    return float(diff[k]), 0.0, f"largest over the sweep: {each}"
 
 
 def _table2(inp: Inputs, family: str, noise: str) -> tuple[float, float, str]:
@@ -302,7 +363,7 @@ CLAIMS: tuple[Claim, ...] = (
         paper="almost identical (0)",
         **_approx(0.0, 0.25, "almost identical"),
         unit="mag",
-        compute=lambda i: _ltao_diff(i, "sh_ltao", "pwfs_ltao_subelectron"),
+        compute=_subelectron,
         note="follows the 0.3 mag difference above",
     ),
     Claim(
@@ -682,11 +743,7 @@ CLAIMS: tuple[Claim, ...] = (
         high=9.5,
         tolerance="the band ± 0.5 mag (its edges are not sharp)",
         unit="mag",
-        compute=lambda i: (
-            float(_prediction(i, 40.0)["limiting_magnitude"].sel(case="sh_lgs")),
-            0.0,
-            "",
-        ),
+        compute=lambda i: (i.limit(_prediction(i, 40.0), case="sh_lgs"), 0.0, ""),
     ),
     Claim(
         id="sec3.2.pwfs_lgs_in_return_band",
@@ -698,11 +755,7 @@ CLAIMS: tuple[Claim, ...] = (
         high=9.5,
         tolerance="the band ± 0.5 mag (its edges are not sharp)",
         unit="mag",
-        compute=lambda i: (
-            float(_prediction(i, 40.0)["limiting_magnitude"].sel(case="pwfs_lgs")),
-            0.0,
-            "",
-        ),
+        compute=lambda i: (i.limit(_prediction(i, 40.0), case="pwfs_lgs"), 0.0, ""),
     ),
     Claim(
         id="sec3.2.harmoni_like_80x80",
@@ -713,6 +766,19 @@ CLAIMS: tuple[Claim, ...] = (
         **_approx(0.0, 0.5, "a similar way"),
         unit="mag",
         compute=_harmoni_like_80,
+    ),
+    Claim(
+        id="sec2.3.harmoni_cropping",
+        section="§2.3",
+        statement="HARMONI's SH with a field that crops the most elongated spots (studies.harmoni "
+        "cropped) against the same SH with a field that does not (limiting magnitude, cropped − "
+        "uncropped)",
+        paper="not modelled",
+        low=float("nan"),
+        high=float("nan"),
+        tolerance="the paper does not model cropping: reported, no verdict",
+        unit="mag",
+        compute=_harmoni_cropping,
     ),
     # §3.3 and App. C: LTAO
     Claim(

@@ -4,7 +4,10 @@ The two conclusions (paper abstract, §3.2, §3.3) are differences of limiting m
 LTAO system's telescope (40 m in the paper's configuration):
 
 - ``scao_pwfs_minus_sh``: a single pyramid against a single SH, both with the LGS (paper: ≈ +1);
-- ``ltao_sh_minus_pwfs``: 6 SH against 6 pyramids combined by GLS (paper: +0.3).
+- ``ltao_sh_minus_pwfs``: 6 SH against 6 pyramids combined by GLS (paper: +0.3), each with the
+  single sensor's estimator (:mod:`lgswfs.stages.ltao`).
+
+Both at each limiting-magnitude threshold (``threshold``).
 
 A *variant* is a named override of the configuration (:func:`lgswfs.config.variant_overrides`):
 the ``conclusions_study`` section makes one per sodium profile (``lgs.sodium_profile``, both
@@ -31,11 +34,13 @@ from ..variables import variable
 SYSTEMS = (
     "sh_single",
     "pwfs_single",
-    "pwfs_single_slopes",
     "sh_ltao",
     "pwfs_ltao",
     "ingot_ltao",
-    "pwfs_ltao_subelectron",
+    "sh_ltao_per_noise",
+    "pwfs_single_slopes",
+    "pwfs_ltao_slopes",
+    "ingot_ltao_slopes",
 )
 """Limiting magnitudes stored per variant (the systems of fig_CL_LTAO)."""
 
@@ -118,7 +123,7 @@ def _variant_dataset(lt_ds: xr.Dataset, table: xr.Dataset, **attrs: Any) -> xr.D
         {
             "limiting_magnitude": variable(
                 "limiting_magnitude",
-                ("sensor_system",),
+                ("sensor_system", "threshold"),
                 lt_ds["limiting_magnitude"].sel(sel).values,
             ),
             **{
@@ -139,6 +144,7 @@ def _variant_dataset(lt_ds: xr.Dataset, table: xr.Dataset, **attrs: Any) -> xr.D
                 "sensor_system", "sensor_system", np.array(SYSTEMS, dtype=object)
             ),
             "sensor": variable("sensor", "sensor", table["sensor"].values),
+            "threshold": variable("threshold", "threshold", lt_ds["threshold"].values),
         },
         attrs=attrs,
     )
@@ -191,10 +197,10 @@ def study(
     lim = ds["limiting_magnitude"]
     for c, (a, b, paper) in CONCLUSIONS.items():
         diff = (lim.sel(sensor_system=a) - lim.sel(sensor_system=b)).values
-        ds[c] = variable(c, "variant", diff, paper_value=paper)
+        ds[c] = variable(c, ("variant", "threshold"), diff, paper_value=paper)
     # the single-sensor limiting magnitudes of the baseline must be fig_CL_40m's
     single = baseline_prediction["limiting_magnitude"].sel(case=["sh_lgs", "pwfs_lgs"]).values
-    if not np.allclose(single, base["limiting_magnitude"].values[:2], atol=1e-9):
+    if not np.allclose(single, base["limiting_magnitude"].values[:2], atol=1e-9, equal_nan=True):
         raise ValueError("fig_CL_LTAO's single-sensor limiting magnitudes differ from fig_CL_40m's")
     ds.attrs = {"diameter_m": float(baseline_ltao.attrs["diameter_m"])}
     return ds

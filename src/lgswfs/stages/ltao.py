@@ -1,21 +1,38 @@
-"""LTAO approximations (paper §3.3): the noise of each sensor's slopes replaced by the GLS
-combination of an asterism (:mod:`lgswfs.stages.asterism`), propagated through the same modal
-least-squares reconstructor as the single sensor; a RON sweep; a sub-electron pyramid; the ideal
-"Ingot" (a pyramid that sees a non-elongated 1″ spot from every LGS).
+"""LTAO approximations (paper §3.3): the noise of each sensor replaced by the combination of an
+asterism's LGS (:mod:`lgswfs.stages.asterism`), with the same estimator as the single sensor, so
+that single and LTAO differ only by the number of LGS; a RON sweep; a sub-electron pyramid; the
+ideal "Ingot" (a pyramid that sees a non-elongated 1″ spot from every LGS).
 
-Both sensors are combined in slope space, as in paper App. C: the SH's interaction matrix is in
-centroids; the pyramid's is S·D_I, with S the local model's slopes operator (unit response to a
-pixel's own tilt) and D_I its reduced-intensity matrix. The single pyramid stays the sensitivity
-stage's (reduced intensity, validated by the loops); ``pwfs_single_slopes`` is the same sensor in
-the slopes route of its GLS, which keeps less information (0.4 mag at 40 m with the stand-in
-profile). Scaling the GLS result by the single sensor's intensity/slopes ratio is not done: that
-ratio depends on the spot (0.61–0.66 with the stand-in profile, 0.11 with a double-peaked one,
-whose slope gains vanish at the focus), so it does not carry over to the GLS combination or to the
-Ingot's round spot.
+The systems (``sensor_system`` of ``results/predictions/ltao.nc``):
+
+- ``sh_single``, ``pwfs_single``: the single sensors of the prediction stage (SH: WCoG centroids
+  with the design's weighting and optical gains, least squares on the centroids; pyramid: least
+  squares D⁺ on the reduced intensity, paper Eq. 1).
+- ``sh_ltao``: the same centroids of every LGS combined per subaperture by the GLS weighted with
+  their RON covariances (paper App. C), then the same least squares. Both noises go through this
+  one estimator (photon noise with the RON weights).
+- ``pwfs_ltao``: the single pyramid's estimator on the intensities of all the LGS: the least
+  squares of the stacked reduced intensities, i.e. per pupil pixel the GLS of its tilt from the
+  4 N intensities (Jacobians J_i, RON covariance 𝟙) and a modal least squares weighted by each
+  pixel's information Σ_i J_iᵀJ_i (:func:`lgswfs.performance.score_noise_sums`). One LGS gives
+  ``pwfs_single`` exactly (checked on every run); N identical LGS 1/N of it.
+- ``ingot_ltao``: ``pwfs_ltao`` with the round spot's Jacobians for every LGS.
+- the paper's routes, kept as labelled variants: ``sh_ltao_per_noise`` (each noise combined with
+  its own GLS weights, as paper App. C and Table 2: the RON and photon variances then come from
+  two different estimators); ``pwfs_ltao_slopes``, ``pwfs_single_slopes`` and
+  ``ingot_ltao_slopes`` (the pyramid in slope space, S·D_I with S the local model's slopes
+  operator, unit response to a pixel's own tilt, and per-noise GLS of the slopes). The slopes
+  give every pixel the same weight whatever its noise, which loses information (0.4 mag at 40 m
+  with the stand-in profile).
+
+The pyramid's routes need the local model's relation D = J T (T: the modes' local tilts), which
+holds for the ``local`` and ``local_corrected`` models (the corrected columns are T c); T is
+recovered from the stored D with the per-pixel least-squares tilt estimator
+(:func:`lgswfs.pyramid_local.tilt_estimator`).
 
 Per-frame noise for N_ph photons and a RON σ: σ²(N_ph, σ) = V_RON σ² / N_ph² + V_γ / N_ph,
-V = Σ over the controlled modes of (D⁺ C D⁺ᵀ)_ii for the 2 × 2 block covariances C (RON: σ = 1,
-N_ph = 1; photon: N_ph = 1).
+V = Σ over the controlled modes of the estimator's modal covariance for RON (σ = 1, N_ph = 1) and
+photon noise (N_ph = 1).
 """
 
 from __future__ import annotations
@@ -27,10 +44,50 @@ import numpy as np
 import xarray as xr
 
 from ..control import noise_propagation_factor
-from ..performance import block_noise_sums, limiting_magnitude
+from ..gls import gls_covariance
+from ..performance import block_noise_sums, first_crossing, limiting_magnitudes, score_noise_sums
 from ..photometry import photons
-from ..pyramid_local import slopes_matrix
+from ..pyramid_local import slopes_matrix, tilt_estimator
 from ..variables import variable
+
+CONSISTENCY_RTOL = 1e-6
+"""Largest relative difference allowed between a single sensor's sums as the prediction stage
+computed them and as the LTAO route computes them for one LGS."""
+
+
+def _same(route: tuple[float, ...], stored: tuple[float, ...], what: str) -> None:
+    r, s = np.asarray(route[:2]), np.asarray(stored[:2])
+    if not np.allclose(r, s, rtol=CONSISTENCY_RTOL, atol=0):
+        raise ValueError(
+            f"{what}: the LTAO route with one LGS gives V_RON, V_γ = {r[0]:.6g}, {r[1]:.6g}, the "
+            f"prediction stage {s[0]:.6g}, {s[1]:.6g}: the single sensor and the asterism's "
+            "first LGS are not the same sensor"
+        )
+
+
+def local_tilts(pw_sensitivity: xr.Dataset) -> np.ndarray:
+    """T, the local tilts of the modes (arcsec per rad RMS, (2 n_pix, n_modes)), from the LGS
+    pyramid's interaction matrix D = J T and its tilt Jacobian J.
+
+    Raises
+    ------
+    ValueError
+        If D is not of that form (an exact diffractive model): the LTAO routes need the local
+        model.
+    """
+    D = pw_sensitivity["interaction_matrix"].values
+    J = pw_sensitivity["tilt_jacobian"].values  # (n, 4, 2)
+    T = np.asarray(slopes_matrix(tilt_estimator(J)) @ D)
+    n = J.shape[0]
+    back = np.einsum("kqa,akm->qkm", J, T.reshape(2, n, -1)).reshape(D.shape)
+    err = float(np.linalg.norm(back - D) / np.linalg.norm(D))
+    if err > CONSISTENCY_RTOL:
+        raise ValueError(
+            f"the pyramid's interaction matrix is not J T of its local model (relative residual "
+            f"{err:.2g}; lgs_model {pw_sensitivity.attrs.get('lgs_model')!r}): the LTAO routes "
+            "need lgs_model local or local_corrected"
+        )
+    return T
 
 
 def systems(
@@ -41,94 +98,157 @@ def systems(
     sh_asterism: xr.Dataset,
     pw_asterism: xr.Dataset,
 ) -> dict[str, tuple[float, float, float]]:
-    """(V_RON, V_γ, photon fraction) of the single sensors (read from the ``prediction``
-    dataset, which computed them for fig_CL_40m), the LTAO approximations and Ingot."""
+    """(V_RON, V_γ, photon fraction) of every system of the module's list."""
     single = {
         c: tuple(float(prediction[v].sel(case=c)) for v in ("v_ron", "v_photon", "photon_fraction"))
         for c in ("sh_lgs", "pwfs_lgs")
     }
-    D_sh = sh_calibration["interaction_matrix"].values
-    S = slopes_matrix(pw_sensitivity["slopes_coefficient"].values)
-    D_pw = np.asarray(S @ pw_sensitivity["interaction_matrix"].values)
-    r_ron, r_ph = pw_asterism["round_cov_ron"].values, pw_asterism["round_cov_photon"].values
     n = pw_asterism.sizes["lgs"]
-    fraction = single["pwfs_lgs"][2]  # the slopes are formed from the same pixels
+    fraction = single["pwfs_lgs"][2]  # every route uses the same pixels
 
-    # the pyramid's three systems share D_pw: one factorisation for the six covariances
-    pw = block_noise_sums(
-        D_pw,
+    # SH: one factorisation for the single sensor (check) and the three combinations
+    a_ron, a_ph = sh_asterism["single_cov_ron"].values, sh_asterism["single_cov_photon"].values
+    sh = block_noise_sums(
+        sh_calibration["interaction_matrix"].values,
+        a_ron[0],
+        a_ph[0],
+        sh_asterism["gls_cov_ron"].values,
+        gls_covariance(a_ph, weighting=a_ron),
+        sh_asterism["gls_cov_photon"].values,
+    )
+    _same(sh[0:2], single["sh_lgs"], "SH")
+
+    # pyramid, the single sensor's estimator (the scores of the pixels)
+    T = local_tilts(pw_sensitivity)
+    w_ron = pw_asterism["single_score_cov_ron"].values
+    w_ph = pw_asterism["single_score_cov_photon"].values
+    one = score_noise_sums(T, w_ron[0], w_ron[0], w_ph[0])
+    _same(one, single["pwfs_lgs"], "PWFS")
+    ltao = score_noise_sums(T, w_ron.sum(0), w_ron.sum(0), w_ph.sum(0))
+    r_ron = pw_asterism["round_score_cov_ron"].values
+    ingot = score_noise_sums(T, r_ron, r_ron, pw_asterism["round_score_cov_photon"].values)
+
+    # pyramid, the paper's slopes route: its three systems share S·D_I (one factorisation)
+    S = slopes_matrix(pw_sensitivity["slopes_coefficient"].values)
+    slopes = block_noise_sums(
+        np.asarray(S @ pw_sensitivity["interaction_matrix"].values),
         pw_sensitivity["slope_cov_ron"].values,
         pw_sensitivity["slope_cov_photon"].values,
         pw_asterism["gls_cov_ron"].values,
         pw_asterism["gls_cov_photon"].values,
-        r_ron / n,
-        r_ph / n,
-    )
-    sh_ltao = block_noise_sums(
-        D_sh, sh_asterism["gls_cov_ron"].values, sh_asterism["gls_cov_photon"].values
+        pw_asterism["round_cov_ron"].values / n,
+        pw_asterism["round_cov_photon"].values / n,
     )
     return {
         "sh_single": single["sh_lgs"],
-        "sh_ltao": (*sh_ltao, 1.0),
+        "sh_ltao": (*sh[2:4], 1.0),
         "pwfs_single": single["pwfs_lgs"],
-        "pwfs_single_slopes": (*pw[0:2], fraction),
-        "pwfs_ltao": (*pw[2:4], fraction),
-        "ingot_ltao": (*pw[4:6], fraction),
+        "pwfs_ltao": (*ltao, fraction),
+        "ingot_ltao": (ingot[0] / n, ingot[1] / n, fraction),
+        "sh_ltao_per_noise": (sh[2], sh[4], 1.0),
+        "pwfs_single_slopes": (*slopes[0:2], fraction),
+        "pwfs_ltao_slopes": (*slopes[2:4], fraction),
+        "ingot_ltao_slopes": (*slopes[4:6], fraction),
     }
+
+
+HEADLINE = ("sh_ltao", "pwfs_ltao")
+"""The LTAO systems whose difference is the paper's conclusion (§3.3), like for like."""
+
+PAPER_ROUTES = ("sh_ltao_per_noise", "pwfs_ltao_slopes")
+"""The same comparison in the paper's routes (per-noise GLS; the pyramid's slopes)."""
+
+
+def ron_crossing(rons: np.ndarray, pwfs_minus_sh: np.ndarray) -> tuple[float, str]:
+    """The RON above which the pyramid system's limiting magnitude is above the SH one's, and
+    what the value means."""
+    x = first_crossing(rons, pwfs_minus_sh)
+    if np.isnan(x):
+        return x, "the SH system is ahead over the whole sweep"
+    if x == rons[0]:
+        return x, "the pyramid system is ahead over the whole sweep"
+    return x, "RON above which the pyramid system is ahead"
 
 
 def curves(
     cfg: Mapping[str, Any], sums: Mapping[str, tuple[float, float, float]], fit_alias: float
 ) -> xr.Dataset:
-    """SR curves of the systems at the configured RON (and the sub-electron pyramid), limiting
-    magnitudes, and the limiting magnitudes of the LTAO systems against RON."""
+    """SR curves of the systems at the configured RON, their limiting magnitudes at each
+    threshold, the pyramid LTAO system at each sub-electron RON, and the limiting magnitudes of
+    the LTAO systems against RON, with the RON where the pyramid system overtakes the SH one.
+
+    Parameters
+    ----------
+    cfg : mapping
+        :func:`lgswfs.config.ltao_slice`: ``magnitudes``, ``photometry``, ``diameter_m``,
+        ``loop``, ``limiting_fractions`` (thresholds, fractions of the noise-free SR),
+        ``ron_electrons``, ``sub_electron_ron`` (list, e⁻), ``ron_sweep_electrons``.
+    sums : mapping
+        System → (V_RON, V_γ, photon fraction) (:func:`systems`).
+    fit_alias : float
+        σ²_fit+alias, rad².
+    """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
-    thr = cfg["limiting_fraction"] * np.exp(-fit_alias)
-    ron0, ron_sub = cfg["ron_electrons"], cfg["sub_electron_ron"]
-    cases = [*sums, "pwfs_ltao_subelectron"]
-    sr = np.empty((len(cases), mags.size))
-    lim = np.empty(len(cases))
+    fractions = np.asarray(cfg["limiting_fractions"], dtype=float)
+    thresholds = fractions * np.exp(-fit_alias)
+    ron0 = cfg["ron_electrons"]
+    subs = np.asarray(cfg["sub_electron_ron"], dtype=float)
+    rons = np.asarray(cfg["ron_sweep_electrons"], dtype=float)
+    cases = list(sums)
 
     def strehl(name: str, ron: float) -> np.ndarray:
         v_ron, v_ph, frac = sums[name]
         n = n_ph * frac
         return np.exp(-fit_alias - delta * (v_ron * ron**2 / n**2 + v_ph / n))
 
-    for i, c in enumerate(cases):
-        sr[i] = strehl("pwfs_ltao", ron_sub) if c == "pwfs_ltao_subelectron" else strehl(c, ron0)
-        lim[i] = limiting_magnitude(mags, sr[i], thr)
-    rons = np.asarray(cfg["ron_sweep_electrons"], dtype=float)
+    sr = np.array([strehl(c, ron0) for c in cases])
+    lim = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr])
+    sr_sub = np.array([strehl("pwfs_ltao", r) for r in subs])
+    lim_sub = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr_sub])
+    ltao = [c for c in (*HEADLINE, *PAPER_ROUTES) if c in sums]
     sweep = np.array(
-        [
-            [limiting_magnitude(mags, strehl(c, r), thr) for r in rons]
-            for c in ("sh_ltao", "pwfs_ltao")
-        ]
+        [[limiting_magnitudes(mags, strehl(c, r), thresholds) for r in rons] for c in ltao]
+    )  # (ltao, ron, threshold)
+
+    def crossings(pair: tuple[str, str]) -> list[tuple[float, str]]:
+        sh, pw = (sweep[ltao.index(c)] for c in pair)
+        return [ron_crossing(rons, pw[:, k] - sh[:, k]) for k in range(fractions.size)]
+
+    like = crossings(HEADLINE)
+    paper = (
+        crossings(PAPER_ROUTES) if set(PAPER_ROUTES) <= set(ltao) else [(np.nan, "")] * len(like)
     )
-    diff = sweep[1] - sweep[0]  # PWFS − SH
-    cross, note = np.nan, "the SH system is ahead over the whole sweep"
-    if diff[0] > 0:
-        cross, note = float(rons[0]), "the pyramid system is ahead over the whole sweep"
-    else:
-        k = np.flatnonzero((diff[:-1] <= 0) & (diff[1:] > 0))
-        if k.size:
-            j = int(k[0])
-            cross = float(rons[j] - diff[j] * (rons[j + 1] - rons[j]) / (diff[j + 1] - diff[j]))
-            note = "RON above which the pyramid system is ahead"
     return xr.Dataset(
         {
             "model_strehl": variable("model_strehl", ("sensor_system", "magnitude"), sr),
-            "limiting_magnitude": variable("limiting_magnitude", ("sensor_system",), lim),
-            "v_ron": variable(
-                "v_ron", ("sensor_system",), [sums.get(c, sums["pwfs_ltao"])[0] for c in cases]
+            "limiting_magnitude": variable(
+                "limiting_magnitude", ("sensor_system", "threshold"), lim
             ),
-            "v_photon": variable(
-                "v_photon", ("sensor_system",), [sums.get(c, sums["pwfs_ltao"])[1] for c in cases]
+            "v_ron": variable("v_ron", ("sensor_system",), [sums[c][0] for c in cases]),
+            "v_photon": variable("v_photon", ("sensor_system",), [sums[c][1] for c in cases]),
+            "photon_fraction": variable(
+                "photon_fraction", ("sensor_system",), [sums[c][2] for c in cases]
+            ),
+            "model_strehl_subelectron": variable(
+                "model_strehl_subelectron", ("sub_electron_ron", "magnitude"), sr_sub
+            ),
+            "limiting_magnitude_subelectron": variable(
+                "limiting_magnitude_subelectron", ("sub_electron_ron", "threshold"), lim_sub
             ),
             "limiting_magnitude_vs_ron": variable(
-                "limiting_magnitude_vs_ron", ("ltao", "ron"), sweep
+                "limiting_magnitude_vs_ron", ("ltao", "ron", "threshold"), sweep
+            ),
+            "ron_pwfs_overtakes_sh": variable(
+                "ron_pwfs_overtakes_sh", ("threshold",), [c[0] for c in like]
+            ),
+            "ron_crossing_note": variable(
+                "ron_crossing_note", ("threshold",), np.array([c[1] for c in like], dtype=object)
+            ),
+            "ron_pwfs_overtakes_sh_paper_routes": variable(
+                "ron_pwfs_overtakes_sh_paper_routes", ("threshold",), [c[0] for c in paper]
             ),
         },
         coords={
@@ -136,16 +256,15 @@ def curves(
                 "sensor_system", "sensor_system", np.array(cases, dtype=object)
             ),
             "magnitude": variable("magnitude", "magnitude", mags),
-            "ltao": variable("ltao", "ltao", np.array(["sh_ltao", "pwfs_ltao"], dtype=object)),
+            "threshold": variable("threshold", "threshold", fractions),
+            "sub_electron_ron": variable("sub_electron_ron", "sub_electron_ron", subs),
+            "ltao": variable("ltao", "ltao", np.array(ltao, dtype=object)),
             "ron": variable("ron", "ron", rons),
         },
         attrs={
             "fit_alias": fit_alias,
             "delta": delta,
             "ron_electrons": ron0,
-            "sub_electron_ron": ron_sub,
-            "ron_pwfs_overtakes_sh": cross,
-            "ron_crossing_note": note,
             "diameter_m": cfg["diameter_m"],
         },
     )

@@ -9,8 +9,10 @@ of a closed-loop system (``fit_alias_from``): the 40 m system has the same pitch
 16 m ones, and the paper notes that the performance is then nearly independent of the diameter
 (an ASSUMPTION: the 40 m loops are not run).
 
-Limiting magnitude (one definition, configurable): where SR falls to ``limiting_fraction`` of its
-noise-free value exp(−σ²_fit+alias).
+Limiting magnitude (the paper does not define it): where SR falls to each of the
+``limiting_fractions`` of its noise-free value exp(−σ²_fit+alias); RON- and photon-limited curves
+have different slopes, so differences between systems depend on the threshold (a ``threshold``
+dimension).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from ..control import noise_propagation_factor
-from ..performance import limiting_magnitude, noise_variances
+from ..performance import limiting_magnitudes, noise_variances
 from ..photometry import photons
 from ..variables import variable
 from .common import CASES, noise_sums
@@ -38,7 +40,7 @@ def curves(
     Parameters
     ----------
     cfg : mapping
-        ``magnitudes`` (grid), ``limiting_fraction``, ``ron_electrons``, ``photometry``, ``loop``,
+        ``magnitudes`` (grid), ``limiting_fractions``, ``ron_electrons``, ``photometry``, ``loop``,
         ``diameter_m``.
     sensor_ds : mapping
         Per case, the datasets :func:`lgswfs.stages.closed_loop.noise_model` reads.
@@ -53,39 +55,40 @@ def curves(
     cases = [c for c in CASES if c in sensor_ds]
     sr = np.empty((len(cases), mags.size))
     sr_ph = np.empty_like(sr)
-    lim = np.empty(len(cases))
-    lim_ph = np.empty(len(cases))
-    threshold = cfg["limiting_fraction"] * np.exp(-fa)
+    fractions = np.asarray(cfg["limiting_fractions"], dtype=float)
+    thresholds = fractions * np.exp(-fa)
     sums = np.empty((len(cases), 3))
     for i, case in enumerate(cases):
         sums[i] = noise_sums(case, sensor_ds[case])
         ron, ph = noise_variances(tuple(sums[i]), n_ph, cfg["ron_electrons"])
         sr[i] = np.exp(-fa - delta * (ron + ph))
         sr_ph[i] = np.exp(-fa - delta * ph)
-        lim[i] = limiting_magnitude(mags, sr[i], threshold)
-        lim_ph[i] = limiting_magnitude(mags, sr_ph[i], threshold)
+    lim = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr])
+    lim_ph = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr_ph])
     dims = ("case", "magnitude")
     return xr.Dataset(
         {
             "model_strehl": variable("model_strehl", dims, sr),
             "model_strehl_photon": variable("model_strehl_photon", dims, sr_ph),
             "n_photons": variable("n_photons", ("magnitude",), n_ph),
-            "limiting_magnitude": variable("limiting_magnitude", ("case",), lim),
+            "limiting_magnitude": variable("limiting_magnitude", ("case", "threshold"), lim),
             "v_ron": variable("v_ron", ("case",), sums[:, 0]),
             "v_photon": variable("v_photon", ("case",), sums[:, 1]),
             "photon_fraction": variable("photon_fraction", ("case",), sums[:, 2]),
-            "limiting_magnitude_photon": variable("limiting_magnitude_photon", ("case",), lim_ph),
+            "limiting_magnitude_photon": variable(
+                "limiting_magnitude_photon", ("case", "threshold"), lim_ph
+            ),
         },
         coords={
             "case": variable("case", "case", np.array(cases, dtype=object)),
             "magnitude": variable("magnitude", "magnitude", mags),
+            "threshold": variable("threshold", "threshold", fractions),
         },
         attrs={
             "diameter_m": cfg["diameter_m"],
             "fit_alias": fa,
             "fit_alias_system": fit_alias_ds.attrs.get("system", ""),
             "delta": delta,
-            "limiting_fraction": cfg["limiting_fraction"],
             "ron_electrons": cfg["ron_electrons"],
         },
     )

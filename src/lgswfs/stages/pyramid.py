@@ -58,8 +58,8 @@ def sensitivity(
       study, :mod:`lgswfs.pyramid_correction`), f the mode's spatial frequency;
     - ``local``: the local geometric model as it is.
 
-    The LGS dataset also holds the per-pixel slopes covariances of the local model, which the
-    GLS stage combines, and the measured error of its model (attributes ``lgs_model_error_*``).
+    The LGS dataset also holds the local model's per-pixel tilt Jacobian and the covariances
+    of its slopes and of its scores J_kᵀ ΔI_k, which the asterism and LTAO stages combine, and the measured error of its model (attributes ``lgs_model_error_*``).
     """
     if source == "ngs":
         return _ngs_sensitivity(cfg, modes_ds, workers)
@@ -113,12 +113,17 @@ def sensitivity(
     if kind == "local_corrected":
         ds["correction_factor"] = variable("correction_factor", "mode", factor)
     cov_ron, cov_ph = lp.slope_covariances()
+    score_ron, score_ph = lp.score_covariances()
+    blocks = ("pixel", "axis", "axis2")
     return ds.assign(
-        slope_cov_ron=variable("slope_cov_ron", ("pixel", "axis", "axis2"), cov_ron),
-        slope_cov_photon=variable("slope_cov_photon", ("pixel", "axis", "axis2"), cov_ph),
+        slope_cov_ron=variable("slope_cov_ron", blocks, cov_ron),
+        slope_cov_photon=variable("slope_cov_photon", blocks, cov_ph),
+        score_cov_ron=variable("score_cov_ron", blocks, score_ron),
+        score_cov_photon=variable("score_cov_photon", blocks, score_ph),
         slopes_coefficient=variable(
             "slopes_coefficient", ("axis", "face", "pixel"), lp.slopes_coefficients()
         ),
+        tilt_jacobian=variable("tilt_jacobian", ("pixel", "face", "axis"), lp.jacobian_blocks()),
     ).assign_coords(
         axis=variable("axis", "axis", np.array(["x", "y"], dtype=object)),
         axis2=variable("axis2", "axis2", np.array(["x", "y"], dtype=object)),
