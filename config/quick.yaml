@@ -35,10 +35,19 @@ shack_hartmann:
   12m: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0}
   12m_image: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0,
               weighting: {kind: image}}
+  # studies.harmoni in miniature: coarse pixels, the like-for-like reference, a cropping field
+  12m_coarse: {telescope: 12m, n_subapertures: 20, pixel_scale_arcsec: 1.15, fov_arcsec: 9.2,
+               n_modes: 150, interaction_matrix: geometric}
+  12m_coarse_reference: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5,
+                         fov_arcsec: 8.0, n_modes: 150, interaction_matrix: geometric}
+  12m_coarse_cropped: {telescope: 12m, n_subapertures: 20, pixel_scale_arcsec: 1.15,
+                       fov_arcsec: 3.45, n_modes: 150, interaction_matrix: geometric}
 
 studies:
   lgs_centroiding: {shack_hartmann: 8m, n_draws: 2000}
   open_loop: {shack_hartmann: 12m_image, n_realisations: 50}
+  harmoni: {shack_hartmann: 12m_coarse, reference: 12m_coarse_reference,
+            cropped: 12m_coarse_cropped, pyramid: 12m}
   pwfs_lgs_convergence: {sizes_lambda_over_d: [2, 3], n_kl: 2}
   pwfs_source_size: {pyramid: 4m, fwhm_arcsec: [0.5, 1.0], convergence_modes: 5}
   single_spot:
@@ -49,12 +58,16 @@ studies:
 predictions:
   systems:
     12m: {shack_hartmann: 12m, pyramid: 12m, fit_alias_from: 4m}
+    12m_coarse: {shack_hartmann: 12m_coarse, pyramid: 12m, fit_alias_from: 4m}
+    12m_coarse_reference: {shack_hartmann: 12m_coarse_reference, pyramid: 12m, fit_alias_from: 4m}
+    12m_coarse_cropped: {shack_hartmann: 12m_coarse_cropped, pyramid: 12m, fit_alias_from: 4m}
 
 ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m, prediction: 12m}
 
 conclusions_study:
   sodium_profiles:
-    gaussian_10km: {kind: gaussian, altitude_km: 90.0, fwhm_km: 10.0, n_altitudes: 21}
+    sor_mean: {kind: file, path: config/sodium_profiles/sor_mean_1998_2000.csv, n_altitudes: 21}
+  peak_fractions: [0.1]
   weighting_fwhm_arcsec: [1.5]
 
 closed_loop:
