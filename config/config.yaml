@@ -234,9 +234,11 @@ ltao:                               # §3.3, App. C: 6 LGS around the pupil, com
   sub_electron_ron: [0.1, 0.2, 0.3, 0.4, 0.5]   # "sub-electron RON" (§3.3) swept over its range, e⁻
 
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
-  sodium_profiles:                  # ASSUMPTION: two common alternatives to the stand-in (lgs.sodium_profile)
-    gaussian_10km: {kind: gaussian, altitude_km: 90.0, fwhm_km: 10.0, n_altitudes: 41}
-    double_peak: {kind: multi_peak, altitudes_km: [85.0, 94.0], fwhms_km: [3.0, 3.0], weights: [0.5, 0.5], n_altitudes: 41}
+  sodium_profiles:                  # alternatives to the stand-in (lgs.sodium_profile)
+    sor_mean: {kind: file, path: config/sodium_profiles/sor_mean_1998_2000.csv, n_altitudes: 41}   # a measured mean (Starfire Optical Range), see the file
+    double_peak: {kind: multi_peak, altitudes_km: [85.0, 94.0], fwhms_km: [3.0, 3.0], weights: [0.5, 0.5], n_altitudes: 41}   # ASSUMPTION: a common two-layer shape
+  peak_fractions: [0.0, 0.1, 0.3]   # the stand-in's peak: a sharp peak raises the pyramid's gain along the streak (0.3: the baseline)
+  peak_fwhms_km: [1.0, 3.0]         # (1 km: the baseline)
   weighting_fwhm_arcsec: [0.25, 1.0, 2.0]   # around §3.2's 0.5″ (§2.3 uses 1″)
 
 loop:
