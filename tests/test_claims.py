@@ -15,7 +15,10 @@ from lgswfs.stages import claims, claims_registry
 def test_claim_ids_are_unique_and_intervals_ordered():
     ids = [c.id for c in claims_registry.CLAIMS]
     assert len(ids) == len(set(ids))
-    assert all(c.low <= c.high for c in claims_registry.CLAIMS)
+    # an interval, or none at all (a reported quantity the paper does not give)
+    reported = [c for c in claims_registry.CLAIMS if np.isnan(c.low) and np.isnan(c.high)]
+    assert all(c.low <= c.high for c in claims_registry.CLAIMS if c not in reported)
+    assert all(claims.verdict(0.0, 0.0, c.low, c.high) == "reported" for c in reported)
 
 
 @pytest.mark.parametrize(

@@ -43,7 +43,11 @@ rule fig_conclusions_study:
     params:
         profiles={
             "baseline": config["lgs"]["sodium_profile"],
-            **config["conclusions_study"]["sodium_profiles"],
+            **{
+                v: VARIANTS[v]["lgs"]["sodium_profile"]
+                for v in CONCLUSION_VARIANTS
+                if VARIANTS[v]["lgs"]["sodium_profile"] != config["lgs"]["sodium_profile"]
+            },
         },
     log:
         "logs/figures/fig_conclusions_study.log",

@@ -138,7 +138,7 @@ def _sh_label(ds: xr.Dataset) -> str:
 
 
 def plot_harmoni(datasets: dict[str, xr.Dataset], path: str) -> None:
-    """fig_SH_HARMONI: s_RON (top) and s_γ (bottom) per mode at 40 m of HARMONI's SH, the
+    """fig_SH_HARMONI: s_RON (top) and s_γ (bottom) per mode of HARMONI's SH, the
     80×80 SH that differs from it only in its sampling (same modes, weighting and
     interaction-matrix method), the pyramid, and HARMONI's SH with a cropping field (dotted).
 
@@ -162,8 +162,9 @@ def plot_harmoni(datasets: dict[str, xr.Dataset], path: str) -> None:
     axes[0].set_ylabel(r"$s_{RON}$")
     axes[1].set_ylabel(r"$s_\gamma$")
     axes[1].set_xlabel("mode number")
+    d = next(iter(datasets.values())).attrs["diameter_m"]
     axes[0].set_title(
-        "40 m with the LGS: HARMONI's SH against an SH that differs only in its sampling",
+        f"{d:g} m with the LGS: HARMONI's SH against an SH that differs only in its sampling",
         fontsize=10,
     )
     for ax in axes:

@@ -192,7 +192,7 @@ def _scao_gain(inp: Inputs, d: float) -> tuple[float, float, str]:
 
 
 def _harmoni_limit(inp: Inputs, role: str) -> float:
-    name = inp.cfg["harmoni"].get(role)
+    name = inp.cfg.get("harmoni", {}).get(role)
     if name is None:
         raise NotComputedError(f"no predictions system uses the studies.harmoni {role} SH design")
     return inp.limit(inp.get(f"prediction/{name}"), case="sh_lgs")
@@ -557,6 +557,19 @@ CLAIMS: tuple[Claim, ...] = (
         unit="1",
         compute=lambda i: _harmoni(i, "s_gamma"),
     ),
+    Claim(
+        id="sec2.3.harmoni_cropping",
+        section="§2.3",
+        statement="HARMONI's SH with a field that crops the most elongated spots (studies.harmoni "
+        "cropped) against the same SH with a field that does not (limiting magnitude, cropped − "
+        "uncropped)",
+        paper="not modelled",
+        low=float("nan"),
+        high=float("nan"),
+        tolerance="the paper does not model cropping: reported, no verdict",
+        unit="mag",
+        compute=_harmoni_cropping,
+    ),
     # §3.1 end-to-end
     Claim(
         id="sec3.1.fitting_strehl_8m",
@@ -766,19 +779,6 @@ CLAIMS: tuple[Claim, ...] = (
         **_approx(0.0, 0.5, "a similar way"),
         unit="mag",
         compute=_harmoni_like_80,
-    ),
-    Claim(
-        id="sec2.3.harmoni_cropping",
-        section="§2.3",
-        statement="HARMONI's SH with a field that crops the most elongated spots (studies.harmoni "
-        "cropped) against the same SH with a field that does not (limiting magnitude, cropped − "
-        "uncropped)",
-        paper="not modelled",
-        low=float("nan"),
-        high=float("nan"),
-        tolerance="the paper does not model cropping: reported, no verdict",
-        unit="mag",
-        compute=_harmoni_cropping,
     ),
     # §3.3 and App. C: LTAO
     Claim(
