@@ -34,6 +34,7 @@ include: "workflow/rules/pyramid.smk"
 include: "workflow/rules/closed_loop.smk"
 include: "workflow/rules/ltao.smk"
 include: "workflow/rules/claims.smk"
+include: "workflow/rules/cluster.smk"
 
 
 # Rules that only draw (or collect) run on the submitting node on a cluster.
@@ -54,6 +55,11 @@ localrules:
     fig_GLS,
     fig_CL_LTAO,
     fig_conclusions_study,
+
+
+# A cluster job must fit one node (workflow/rules/cluster.smk): checked before anything is submitted.
+onstart:
+    check_node_limits()
 
 
 rule all:
