@@ -1,5 +1,10 @@
 """Dataset contract: attributes enforced, one catalogued name per quantity, provenance stored,
-identical inputs give identical bytes."""
+identical inputs give identical bytes, no partial file left by a killed writer."""
+
+import signal
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -43,6 +48,46 @@ def test_missing_attribute_is_refused(tmp_path, attr):
     with pytest.raises(ValueError, match=f"s_ron.{attr}"):
         write_dataset(ds, tmp_path / "x.nc", stage="t", config_slice={}, model="m")
     assert not (tmp_path / "x.nc").exists()
+
+
+def test_a_killed_writers_temporary_file_is_removed_by_the_next_writer(tmp_path):
+    """A writer killed outright (SIGKILL) leaves `.x.nc.<random>.tmp`; writing x.nc again removes
+    it, and leaves another dataset's temporary file alone."""
+    (tmp_path / ".x.nc.k1ll3d.tmp").write_bytes(b"half a file")
+    (tmp_path / ".y.nc.k1ll3d.tmp").write_bytes(b"being written")
+    write_dataset(_dataset(), tmp_path / "x.nc", stage="t", config_slice={}, model="m")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".y.nc.k1ll3d.tmp", "x.nc"]
+
+
+def test_sigterm_during_a_write_leaves_neither_the_dataset_nor_a_partial_file(tmp_path):
+    """A cancelled cluster job gets SIGTERM: inside `logged` the stage exits with 143 (128 +
+    SIGTERM) through its `finally` clauses, which remove the temporary file; the log says so."""
+    script = textwrap.dedent(
+        f"""
+        import os, signal, time
+        import numpy as np, xarray as xr
+        from lgswfs.datasets import write_dataset
+        from lgswfs.runtime import logged
+        from lgswfs.variables import variable
+
+        to_netcdf = xr.Dataset.to_netcdf
+        def killed_while_writing(self, path, *args, **kwargs):
+            to_netcdf(self, path, *args, **kwargs)  # the temporary file is there
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(30)
+        xr.Dataset.to_netcdf = killed_while_writing
+        ds = xr.Dataset(
+            {{"s_ron": variable("s_ron", ("mode",), np.ones(3))}},
+            coords={{"mode": variable("mode", "mode", np.arange(1, 4))}},
+        )
+        with logged({str(tmp_path / "x.log")!r}, "t"):
+            write_dataset(ds, {str(tmp_path / "x.nc")!r}, stage="t", config_slice={{}}, model="m")
+        """
+    )
+    run = subprocess.run([sys.executable, "-c", script], timeout=60)
+    assert run.returncode == 128 + signal.SIGTERM
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.log"]
+    assert "failed after" in (tmp_path / "x.log").read_text()
 
 
 def test_dimension_without_coordinate_is_refused(tmp_path):

@@ -11,6 +11,7 @@ Every dataset written here carries, by contract (DESIGN §4):
 
 from __future__ import annotations
 
+import glob
 import hashlib
 import json
 import os
@@ -139,7 +140,11 @@ def write_dataset(
             encoding[name] = {"zlib": True, "complevel": 4, "shuffle": True}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".nc.tmp", dir=path.parent)
+    # A writer killed outright (SIGKILL, a node lost) leaves its temporary file: the next writer
+    # of the same dataset removes it (one job writes a given output at a time).
+    for stale in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+        stale.unlink(missing_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)

@@ -1,15 +1,22 @@
-"""What a pipeline script needs around a stage: logging to the rule's log file, thread counts."""
+"""What a pipeline script needs around a stage: logging to the rule's log file, thread counts,
+a clean exit on SIGTERM."""
 
 from __future__ import annotations
 
 import contextlib
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Iterator
 
 from threadpoolctl import threadpool_limits
+
+
+def _terminated(signum, frame):
+    raise SystemExit(128 + signum)
 
 
 @contextlib.contextmanager
@@ -18,6 +25,10 @@ def logged(
 ) -> Iterator[logging.Logger]:
     """Send logging and stderr (tqdm progress bars) to ``log_path`` for the duration of a stage,
     with the BLAS and OpenMP pools limited to the rule's threads.
+
+    SIGTERM (a cancelled or timed-out cluster job, a stopped run) exits through ``SystemExit``,
+    so that the stage's ``finally`` clauses run (``write_dataset`` removes its temporary file)
+    and the log says where the stage was.
 
     Parameters
     ----------
@@ -47,6 +58,8 @@ def logged(
     t0 = time.perf_counter()
     limits = threadpool_limits(threads) if threads else contextlib.nullcontext()
     logger.info("start" + (f" ({threads} threads)" if threads else ""))
+    main = threading.current_thread() is threading.main_thread()
+    old_sigterm = signal.signal(signal.SIGTERM, _terminated) if main else None
     try:
         with limits:
             yield logger
@@ -55,6 +68,8 @@ def logged(
         logger.exception("failed after %.1f s", time.perf_counter() - t0)
         raise
     finally:
+        if main:
+            signal.signal(signal.SIGTERM, old_sigterm)
         root.removeHandler(handler)
         sys.stderr = old_stderr
         if log_path:
