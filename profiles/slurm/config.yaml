@@ -19,8 +19,8 @@ show-failed-logs: true
 
 # Job status from squeue, not sacct (the plugin's default): sacct needs the cluster's accounting
 # database; without it sacct answers nothing and Snakemake waits forever for jobs that have ended.
-# squeue works everywhere while it keeps finished jobs long enough (MinJobAge, default 300 s; the
-# plugin itself falls back to sacct if MinJobAge < 3 status intervals). On a cluster with
+# squeue works everywhere that keeps finished jobs longer than the longest status interval, 180 s
+# (`scontrol show config | grep MinJobAge`; SLURM's default is 300 s). On a cluster with
 # accounting you may delete this line: sacct also gives the reason a job failed.
 slurm-status-command: squeue
 # Seconds to the first status check, and between checks after a job has ended (+10 s per check
