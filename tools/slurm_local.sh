@@ -11,7 +11,8 @@
 # 20000 MB or the machine's memory less 2 GB if that is smaller) in one partition
 # (SLURM_LOCAL_PARTITION, default "batch", the one profiles/slurm asks for). No accounting
 # (no slurmdbd): the profile's status command is squeue for that reason. Everything talks over
-# the loopback address. It writes /etc/slurm/slurm.conf and refuses to touch one it did not write.
+# the loopback address. It writes /etc/slurm/slurm.conf (start) and removes it (stop), and refuses
+# to touch one it did not write.
 set -euo pipefail
 
 PARTITION=${SLURM_LOCAL_PARTITION:-batch}
@@ -84,7 +85,7 @@ write_config() { # the slurm.conf of this cluster, on stdout
     # CPUs, sockets, cores and threads as slurmd sees them; the memory is ours (below the machine's)
     topology=$(slurmd -C | head -n 1 | grep -o 'CPUs=[0-9]* Boards=[0-9]* SocketsPerBoard=[0-9]* CoresPerSocket=[0-9]* ThreadsPerCore=[0-9]*')
     cat <<EOF
-$MARK; stop the cluster and delete this file to replace it.
+$MARK (stop removes it).
 ClusterName=lgswfs-local
 SlurmctldHost=$host(127.0.0.1)
 SlurmUser=slurm
@@ -237,9 +238,19 @@ stop_slurm() {
     stop_pidfile "$STATE/slurmctld.pid"
 }
 
+remove_config() {
+    # Without a controller, a slurm.conf makes every `scontrol` wait ~10 s for it, and the
+    # executor plugin runs `scontrol show config` whenever Snakemake starts (any run, local too):
+    # the configuration goes with the cluster (start writes it again).
+    if [[ -e $CONF ]] && grep -qF "$MARK" "$CONF"; then
+        rm -f "$CONF"
+    fi
+}
+
 cmd_stop() {
     [[ $(id -u) -eq 0 ]] || die "run as root"
     if [[ ! -d $STATE ]]; then
+        remove_config
         say "not running"
         return 0
     fi
@@ -248,6 +259,7 @@ cmd_stop() {
     # munged only if this script started it
     stop_pidfile "$STATE/munged.pid"
     rmdir "$STATE" 2>/dev/null || true
+    remove_config
     say "stopped"
 }
 
