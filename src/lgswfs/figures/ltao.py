@@ -197,7 +197,13 @@ def plot_conclusions_study(
         a2.plot(wx[order], y[np.array(w)[order]], "o-", color=colours[c], label=label)
         for ax in (a1, a2):
             ax.axhline(paper, color=colours[c], ls="--", lw=0.9)
-    a1.set_xticks(range(len(na)), [str(names[i]) for i in na], fontsize=8)
+    a1.set_xticks(
+        range(len(na)),
+        [str(names[i]).removeprefix("na_") for i in na],
+        fontsize=8,
+        rotation=30,
+        ha="right",
+    )
     a1.set_xlim(-0.5, len(na) - 0.5)
     a1.set_xlabel(
         "variant: sodium profile or other override"
