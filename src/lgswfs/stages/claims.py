@@ -174,10 +174,10 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
     rows = []
     at_threshold = []
     for cl in CLAIMS:
-        values = [_value(cl, i) for i in inputs]
-        at_threshold.append(values)
+        others_values = [_value(cl, i) for i in inputs[1:]]
         try:
             value, sem, detail = cl.compute(inputs[0])
+            values = [float(value), *others_values]
             v = verdict(value, sem, cl.low, cl.high)
             others = [
                 f"{x:.3g} at SR fraction {f:g}"
@@ -193,6 +193,8 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
             )
         except NotComputedError as err:
             value, sem, v, note = np.nan, np.nan, "not computed", str(err)
+            values = [np.nan, *others_values]
+        at_threshold.append(values)
         lo = hi = np.nan
         study_verdict = ""
         if cl.id in STUDY_ROWS and "conclusions" in datasets and v != "not computed":
