@@ -33,6 +33,7 @@ include: "workflow/rules/sh_studies.smk"
 include: "workflow/rules/pyramid.smk"
 include: "workflow/rules/closed_loop.smk"
 include: "workflow/rules/ltao.smk"
+include: "workflow/rules/estimators.smk"
 include: "workflow/rules/claims.smk"
 include: "workflow/rules/cluster.smk"
 
@@ -55,6 +56,7 @@ localrules:
     fig_GLS,
     fig_CL_LTAO,
     fig_conclusions_study,
+    fig_estimators,
 
 
 # A cluster job must fit one node (workflow/rules/cluster.smk): checked before anything is submitted.

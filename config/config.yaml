@@ -122,6 +122,28 @@ shack_hartmann:
     fov_arcsec: 10.0
     centroiding: wcog
     weighting: {kind: image}
+  # estimators (NOT in the paper): the same sensors with the matched filter of a design flux
+  8m_mf:
+    telescope: 8m
+    n_subapertures: 16
+    pixel_scale_arcsec: 0.5
+    fov_arcsec: 5.0
+    centroiding: matched_filter
+    matched_filter: {design_magnitude: 11.0}   # ASSUMPTION: near the knee of the 8 m SH's SR curve
+  16m_mf:
+    telescope: 16m
+    n_subapertures: 32
+    pixel_scale_arcsec: 0.5
+    fov_arcsec: 10.0
+    centroiding: matched_filter
+    matched_filter: {design_magnitude: 10.0}   # ASSUMPTION: near the knee
+  40m_mf:
+    telescope: 40m
+    n_subapertures: 80
+    pixel_scale_arcsec: 0.5
+    fov_arcsec: 25.0
+    centroiding: matched_filter
+    matched_filter: {design_magnitude: 8.5}    # ASSUMPTION: near the knee (WCoG 8.3, pyramid 9.3 at SR/SR0 = 0.5)
   # studies.harmoni (fig_SH_HARMONI, §2.3, §3.2): HARMONI's SH against an 80 × 80 SH that
   # differs from it only in its sampling; the cropping of HARMONI's field separately
   harmoni:
@@ -232,6 +254,15 @@ ltao:                               # §3.3, App. C: 6 LGS around the pupil, com
   pyramid: 40m
   prediction: 40m                   # magnitudes, fit + alias and limiting magnitude of fig_CL_40m
   sub_electron_ron: [0.1, 0.2, 0.3, 0.4, 0.5]   # "sub-electron RON" (§3.3) swept over its range, e⁻
+
+estimators:                         # NOT in the paper (results/estimators, fig_estimators_40m): each sensor at its
+  systems:                          # best linear estimator and at the Cramér-Rao bound of its pixels
+    8m: {shack_hartmann: 8m, matched_filter: 8m_mf, pyramid: 8m, fit_alias_from: 8m,
+         loop: {closed_loop: 8m, magnitudes: [10, 11, 12]}}   # E2E matched-filter loops around its knee (10.6)
+    16m: {shack_hartmann: 16m, matched_filter: 16m_mf, pyramid: 16m, fit_alias_from: 16m}
+    40m: {shack_hartmann: 40m_cl, matched_filter: 40m_mf, pyramid: 40m, fit_alias_from: 16m}
+  bound_magnitude_step: 1.0         # the bounds' Fisher matrices every magnitude (and at the design one), interpolated
+  linear_range_samples: 40
 
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
   sodium_profiles:                  # alternatives to the stand-in (lgs.sodium_profile)

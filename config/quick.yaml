@@ -33,6 +33,10 @@ shack_hartmann:
   4m: {telescope: 4m, n_subapertures: 8, pixel_scale_arcsec: 0.5, fov_arcsec: 4.0}
   8m: {telescope: 8m, n_subapertures: 16, pixel_scale_arcsec: 0.5, fov_arcsec: 5.0}
   12m: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0}
+  4m_mf: {telescope: 4m, n_subapertures: 8, pixel_scale_arcsec: 0.5, fov_arcsec: 4.0,
+          centroiding: matched_filter, matched_filter: {design_magnitude: 11.0}}
+  12m_mf: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0,
+           centroiding: matched_filter, matched_filter: {design_magnitude: 10.0}}
   12m_image: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0,
               weighting: {kind: image}}
   # studies.harmoni in miniature: coarse pixels, the like-for-like reference, a cropping field
@@ -61,6 +65,13 @@ predictions:
     12m_coarse: {shack_hartmann: 12m_coarse, pyramid: 12m, fit_alias_from: 4m}
     12m_coarse_reference: {shack_hartmann: 12m_coarse_reference, pyramid: 12m, fit_alias_from: 4m}
     12m_coarse_cropped: {shack_hartmann: 12m_coarse_cropped, pyramid: 12m, fit_alias_from: 4m}
+
+estimators:
+  systems:
+    12m: {shack_hartmann: 12m, matched_filter: 12m_mf, pyramid: 12m, fit_alias_from: 4m}
+    4m: {shack_hartmann: 4m, matched_filter: 4m_mf, pyramid: 4m, fit_alias_from: 4m,
+         loop: {closed_loop: 4m, magnitudes: [10, 12]}}
+  linear_range_samples: 16
 
 ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m, prediction: 12m}
 

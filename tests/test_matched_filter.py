@@ -7,7 +7,8 @@ import pytest
 from scipy.special import erf
 
 from lgswfs.centroiding import centroider, covariance_blocks
-from lgswfs.matched_filter import cramer_rao, matched_filter, pixel_variance
+from lgswfs.estimators import pixel_variances
+from lgswfs.matched_filter import cramer_rao, matched_filter
 
 
 def pixel_gaussian(n_pix, pixel, sigma_x, sigma_y=None, x0=0.0, y0=0.0):
@@ -30,7 +31,7 @@ def pixel_gaussian(n_pix, pixel, sigma_x, sigma_y=None, x0=0.0, y0=0.0):
 
 def mf_covariance(I0, gx, gy, n, ron, **kw):
     cent = matched_filter(I0, gx, gy, n, ron, **kw)
-    var = pixel_variance(I0, n, ron)
+    var = pixel_variances(I0, n, ron)
     M = cent.matrix
     return cent, (M.multiply(var.ravel()[None, :]) @ M.T).toarray()
 

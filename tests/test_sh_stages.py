@@ -12,6 +12,7 @@ from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
 from lgswfs.stages import modes as modes_stage
 from lgswfs.stages import sh_studies
 from lgswfs.stages import shack_hartmann as sh_stage
+from lgswfs.stages.common import centroider_from
 
 pytestmark = pytest.mark.slow  # every test needs the reduced 8 m case: 4–12 s to build
 
@@ -50,12 +51,66 @@ def test_datasets_follow_the_contract_through_files(case, tmp_path):
     np.testing.assert_allclose(sens["s_ron"], direct["s_ron"], rtol=1e-10)
 
 
+def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(case):
+    """centroiding: matched_filter through the calibration stage: M I0 = 0, optical gains 1 (its
+    tilt derivatives are the gains' push-pull), the design flux stated; at its design flux its
+    per-subaperture covariance (photon + RON) is below the WCoG's in every subaperture, in the
+    Loewner order (Gauss-Markov: both are unbiased once the WCoG's 2 × 2 response is inverted;
+    measured: the trace 3.4 % lower in the median subaperture, 22 % in the most elongated)."""
+    from lgswfs.photometry import photons
+
+    cfg, spots, calib = case
+    mf_cfg = copy.deepcopy(shack_hartmann_slice(cfg, "8m"))
+    mf_cfg.update(
+        centroiding="matched_filter",
+        matched_filter={
+            "design_magnitude": 11.0,
+            "constrain_flux": True,
+            "derivative_arcsec": 0.05,
+        },
+        photometry=cfg["photometry"],
+        ron_electrons=2.0,
+    )
+    modes = modes_stage.compute(telescope_slice(cfg, "8m"), progress=False)
+    mf = sh_stage.calibration(mf_cfg, spots, modes, progress=False)
+    assert mf.attrs["centroiding"] == "matched_filter"
+    n = float(photons(cfg["photometry"], [11.0], 8.0)[0])
+    assert mf.attrs["design_photons"] == pytest.approx(n)
+    np.testing.assert_allclose(mf["optical_gain"].values, 1.0, atol=1e-4)
+    cent = sh_stage.centroider_from_calibration(mf)
+    ref = spots["reference_image"].values.astype(float)
+    assert np.abs(cent.slopes(ref)).max() < 1e-9
+    # Gauss-Markov per subaperture: any unbiased tilt estimator from these pixels has a
+    # covariance ≥ the matched filter's at its design flux (Loewner order); the WCoG is unbiased
+    # once its 2 × 2 response R = M G (cross-coupling included) is inverted
+    from lgswfs.centroiding import covariance_blocks
+    from lgswfs.matched_filter import derivative_images
+    from lgswfs.sh_design import model_of
+
+    gx, gy = derivative_images(model_of(mf_cfg), 0.05)
+    w = sh_stage.centroider_from_calibration(calib["push_pull"])
+    k = ref.shape[0]
+    R = np.stack([w.slopes(gx).reshape(2, k), w.slopes(gy).reshape(2, k)], axis=1)  # (2, 2, k)
+    R = np.moveaxis(R, -1, 0)  # R[k] = [[∂s_x/∂α_x, ∂s_x/∂α_y], [∂s_y/∂α_x, ∂s_y/∂α_y]]
+
+    def noise(c):
+        return covariance_blocks(c) * (2.0 / n) ** 2 + covariance_blocks(c, ref) / n
+
+    Rinv = np.linalg.inv(R)
+    wcog = Rinv @ noise(w) @ np.swapaxes(Rinv, 1, 2)
+    gap = np.linalg.eigvalsh(wcog - noise(cent))
+    assert gap.min() > -1e-9 * np.abs(wcog).max()
+    # the gain is small for the round spots near the launcher, large for the elongated ones
+    ratio = np.trace(noise(cent), axis1=1, axis2=2) / np.trace(wcog, axis1=1, axis2=2)
+    assert np.median(ratio) < 0.99 and ratio.min() < 0.85
+
+
 def test_stored_centroider_is_the_calibrated_one(case):
     """M rebuilt from the stored rows equals M built afresh from the spots with the stored gains,
     and it still gives zero slopes on the reference."""
     _, spots, calib = case
     stored = sh_stage.centroider_from_calibration(calib["push_pull"])
-    fresh = sh_stage.centroider_from(spots, calib["push_pull"]["optical_gain"].values)
+    fresh = centroider_from(spots, calib["push_pull"]["optical_gain"].values)
     assert abs(stored.matrix - fresh.matrix).max() < 1e-12 * abs(fresh.matrix).max()
     assert np.abs(stored.slopes(spots["reference_image"].values.astype(float))).max() < 1e-9
 

@@ -104,15 +104,20 @@ class ShackHartmannSensor:
         Image model; images are I/N_ph with N_ph the photons on the pupil.
     centroider : Centroider
         The calibrated centroider (reference centroids and optical gains).
-    weights : numpy.ndarray
-        Weighting masks of the calibration, (n_sub, n_pix, n_pix) (ones for CoG).
+    weights : numpy.ndarray or None
+        Weighting masks of the calibration, (n_sub, n_pix, n_pix) (ones for CoG); None for a
+        matched filter (``centroider`` from :func:`lgswfs.matched_filter.matched_filter`),
+        which is linear in the frame: its slopes are M I of each frame, I in units of the mean
+        flux N_ph the real-time computer knows, with no per-frame normalisation (it has no
+        response to the spot's flux). The frames are still diffractive, so the loop tests the
+        filter's linearity in the tilt and its noise at every flux, not only at its design flux.
     reference : numpy.ndarray
         Noiseless images I0/N_ph of the calibration, (n_sub, n_pix, n_pix).
     """
 
     model: SpotModel
     centroider: Centroider
-    weights: np.ndarray
+    weights: np.ndarray | None
     reference: np.ndarray
 
     @property
@@ -126,6 +131,8 @@ class ShackHartmannSensor:
 
     @property
     def estimator(self) -> str:
+        if self.weights is None:
+            return "matched_filter"
         kind = "cog" if np.all(self.weights == self.weights.flat[0]) else "wcog"
         return f"{kind}_per_frame_denominator"
 
@@ -134,6 +141,8 @@ class ShackHartmannSensor:
         img = self.model.images(sub).astype(np.float64)
         if n_photons is not None:
             img = detector_frame(img * n_photons, ron, rng) / n_photons
+        if self.weights is None:
+            return self.centroider.slopes(img)
         return self.centroider.slopes_nonlinear(img, self.weights, self.reference, invalid=0.0)
 
 

@@ -270,6 +270,50 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
             )
+    for name, system in cfg.get("estimators", {}).get("systems", {}).items():
+        key = f"estimators.systems.{name}"
+        for role, family in (
+            ("shack_hartmann", "shack_hartmann"),
+            ("matched_filter", "shack_hartmann"),
+            ("pyramid", "pyramid"),
+        ):
+            if system[role] not in cfg.get(family, {}):
+                raise ConfigError(f"{key}.{role}", f"unknown {family} design '{system[role]}'")
+        wcog, mf = (cfg["shack_hartmann"][system[r]] for r in ("shack_hartmann", "matched_filter"))
+        if mf["centroiding"] != "matched_filter":
+            raise ConfigError(
+                f"{key}.matched_filter",
+                f"design '{system['matched_filter']}' has centroiding {mf['centroiding']!r}, "
+                "not matched_filter",
+            )
+        for k in ("telescope", "n_subapertures", "pixel_scale_arcsec", "fov_arcsec"):
+            if wcog[k] != mf[k]:
+                raise ConfigError(
+                    f"{key}.matched_filter",
+                    f"design '{system['matched_filter']}' is not the sensor of "
+                    f"'{system['shack_hartmann']}' ({k} {mf[k]} against {wcog[k]})",
+                )
+        if cfg["pyramid"][system["pyramid"]]["telescope"] != wcog["telescope"]:
+            raise ConfigError(
+                f"{key}.pyramid", "the SH and pyramid designs are on different telescopes"
+            )
+        if system["fit_alias_from"] not in cfg.get("closed_loop", {}).get("systems", {}):
+            raise ConfigError(
+                f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
+            )
+        loop = system.get("loop")
+        if loop is not None:
+            cl = cfg.get("closed_loop", {}).get("systems", {}).get(loop["closed_loop"])
+            if cl is None:
+                raise ConfigError(
+                    f"{key}.loop.closed_loop",
+                    f"'{loop['closed_loop']}' is not a closed_loop system",
+                )
+            if cfg["shack_hartmann"][cl["shack_hartmann"]]["telescope"] != wcog["telescope"]:
+                raise ConfigError(
+                    f"{key}.loop.closed_loop",
+                    f"'{loop['closed_loop']}' is not on the telescope {wcog['telescope']}",
+                )
     lt = cfg.get("ltao", {})
     if "prediction" in lt and lt["prediction"] not in cfg.get("predictions", {}).get("systems", {}):
         raise ConfigError("ltao.prediction", f"'{lt['prediction']}' is not a predictions system")
@@ -433,15 +477,22 @@ def lgs_model_slice(cfg: Mapping) -> dict:
 
 def shack_hartmann_slice(cfg: Mapping, name: str) -> dict:
     """The config slice of the Shack-Hartmann stages of design ``name``: the design, its
-    telescope, the LGS and the sensing wavelength."""
+    telescope, the LGS and the sensing wavelength (and for a matched filter the photometry and
+    the detector's RON: its design flux)."""
     sh = cfg["shack_hartmann"][name]
-    return {
+    out = {
         "design": name,
         **sh,
         "telescope_config": {"name": sh["telescope"], **cfg["telescopes"][sh["telescope"]]},
         "lgs": lgs_model_slice(cfg),
         "wavelength_sensing_m": cfg["wavelength_sensing_m"],
     }
+    if sh["centroiding"] == "matched_filter":  # its design flux
+        out["photometry"] = cfg["photometry"]
+        out["ron_electrons"] = cfg["detector"]["ron_electrons"]
+    else:  # the matched filter's settings do not change a (W)CoG design's datasets
+        out.pop("matched_filter", None)
+    return out
 
 
 def pyramid_slice(cfg: Mapping, name: str) -> dict:
@@ -501,17 +552,60 @@ def prediction_slice(cfg: Mapping, name: str) -> dict:
     p = cfg["predictions"]
     system = p["systems"][name]
     tel = cfg["shack_hartmann"][system["shack_hartmann"]]["telescope"]
-    first, last, step = p["magnitude_range"]
     return {
         "system": name,
         **system,
         "diameter_m": cfg["telescopes"][tel]["diameter_m"],
-        "magnitudes": [round(float(m), 6) for m in np.arange(first, last + step / 2, step)],
+        "magnitudes": _grid(*p["magnitude_range"]),
         "limiting_fractions": p["limiting_fractions"],
         "lgs_return_magnitudes": p["lgs_return_magnitudes"],
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "photometry": cfg["photometry"],
         "loop": cfg["loop"],
+    }
+
+
+def _grid(first: float, last: float, step: float) -> list[float]:
+    """first, first + step, … up to last (included), rounded to 1e-6."""
+    return [round(float(m), 6) for m in np.arange(first, last + step / 2, step)]
+
+
+def estimators_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice of the estimators of one system: its designs' slices, the predictions'
+    magnitude grid and thresholds, the coarse grid of the bounds and the tilts of the linear
+    range (geometric, from 0.02″ to half the SH's field of view)."""
+    e = cfg["estimators"]
+    system = e["systems"][name]
+    p = cfg["predictions"]
+    sh = shack_hartmann_slice(cfg, system["shack_hartmann"])
+    first, last, _ = p["magnitude_range"]
+    half_field = sh["fov_arcsec"] / 2
+    n = e["linear_range_samples"]
+    return {
+        "system": name,
+        **system,
+        "diameter_m": sh["telescope_config"]["diameter_m"],
+        "magnitudes": _grid(*p["magnitude_range"]),
+        "bound_magnitudes": _grid(first, last, e["bound_magnitude_step"]),
+        "limiting_fractions": p["limiting_fractions"],
+        "ron_electrons": cfg["detector"]["ron_electrons"],
+        "photometry": cfg["photometry"],
+        "loop": cfg["loop"],
+        "shack_hartmann_config": sh,
+        "matched_filter_config": shack_hartmann_slice(cfg, system["matched_filter"]),
+        "linear_range_tilts": [round(float(t), 6) for t in np.geomspace(0.02, half_field, n)],
+    }
+
+
+def estimators_loop_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice of the matched-filter SH's end-to-end loops of estimators system
+    ``name``: its ``loop.closed_loop`` system's slice (screens, controller, seed: the WCoG
+    loops' own) with the matched-filter design as the SH."""
+    system = cfg["estimators"]["systems"][name]
+    return {
+        **closed_loop_slice(cfg, system["loop"]["closed_loop"]),
+        "estimators_system": name,
+        "shack_hartmann": shack_hartmann_slice(cfg, system["matched_filter"]),
     }
 
 
@@ -540,7 +634,8 @@ def telescope_slice(cfg: Mapping, name: str) -> dict:
 
 def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
     """The config slice of the claims table: the diameter of every system a claim may read
-    (claims find their systems by diameter; the LTAO's prediction system first), the prediction
+    (claims find their systems by diameter; the LTAO's prediction system first; the estimators
+    systems), the prediction
     systems of the HARMONI study's SH designs, the photometry and the limiting-magnitude
     thresholds."""
 
@@ -575,6 +670,10 @@ def claims_slice(cfg: Mapping, sensitivity_designs: Iterable[str]) -> dict:
                 (r, cfg["studies"]["harmoni"].get(r))
                 for r in ("shack_hartmann", "reference", "cropped")
             )
+        },
+        "estimators": {
+            s: diameter("shack_hartmann", v["shack_hartmann"])
+            for s, v in cfg.get("estimators", {}).get("systems", {}).items()
         },
         "photometry": cfg["photometry"],
         "limiting_fractions": cfg["predictions"]["limiting_fractions"],

@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .centroiding import Centroider
+from .estimators import pixel_variances
 from .sh_calibration import tilt_phases
 from .shack_hartmann import SpotModel
 
@@ -51,14 +52,6 @@ def derivative_images(
         minus = model.images(tilt_phases(model, -ax, -ay)).astype(float)
         out.append((plus - minus) / (2 * a))
     return out[0], out[1]
-
-
-def pixel_variance(reference: np.ndarray, n_photons: float, ron_electrons: float) -> np.ndarray:
-    """Per-pixel noise variance of I/N_ph at N photons per frame and RON σ: I0/N + σ²/N²."""
-    if n_photons <= 0:
-        raise ValueError(f"the design flux must be positive, got {n_photons} photons")
-    ref = np.clip(np.asarray(reference, dtype=float), 0.0, None)
-    return ref / n_photons + (ron_electrons / n_photons) ** 2
 
 
 def _normal_matrices(
@@ -105,7 +98,7 @@ def matched_filter(
         the slopes of an image I are M I, of the reference 0 (with the flux constraint).
     """
     ref = np.asarray(reference, dtype=float)
-    var = pixel_variance(ref, n_photons, ron_electrons)
+    var = pixel_variances(ref, n_photons, ron_electrons)
     G, A = _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, constrain_flux)
     n, npx = ref.shape[0], ref.shape[1]
     # M' = A⁻¹ G'ᵀ C⁻¹, rows x and y
@@ -126,7 +119,7 @@ def cramer_rao(
         Shape (n_sub, 2, 2).
     """
     ref = np.asarray(reference, dtype=float)
-    var = pixel_variance(ref, n_photons, ron_electrons)
+    var = pixel_variances(ref, n_photons, ron_electrons)
     _, A = _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, False)
     return np.linalg.inv(A)
 
@@ -137,5 +130,5 @@ def tilt_information(
     """Gᵀ C⁻¹ G per subaperture, arcsec⁻²: the Fisher information of its tilt (the inverse of
     :func:`cramer_rao`), shape (n_sub, 2, 2)."""
     ref = np.asarray(reference, dtype=float)
-    var = pixel_variance(ref, n_photons, ron_electrons)
+    var = pixel_variances(ref, n_photons, ron_electrons)
     return _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, False)[1]

@@ -1,7 +1,8 @@
 """A configured Shack-Hartmann design: the sensor and its image model with a guide star.
 
 A design is its config slice (:func:`lgswfs.config.shack_hartmann_slice`: the design's keys, its
-telescope, the LGS and the sensing wavelength).
+telescope, the LGS and the sensing wavelength; for a matched filter also the photometry and the
+detector's RON, which set its design flux).
 """
 
 from __future__ import annotations
@@ -9,7 +10,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
+from .centroiding import Centroider, centroider
 from .lgs import from_config as lgs_from_config
+from .matched_filter import derivative_images, matched_filter
+from .photometry import photons
+from .sh_calibration import optical_gains
 from .shack_hartmann import ShackHartmann, SpotModel, spot_model
 
 
@@ -34,3 +41,39 @@ def model_of(cfg: Mapping[str, Any], source: str = "lgs") -> SpotModel:
     sh = sensor(cfg)
     lgs = lgs_from_config(cfg["lgs"], sh.diameter) if source == "lgs" else None
     return spot_model(sh, lgs)
+
+
+def design_photons(cfg: Mapping[str, Any]) -> float:
+    """Photons per frame on the pupil at the matched filter's design magnitude
+    (``matched_filter.design_magnitude``, with the slice's ``photometry``)."""
+    mag = cfg["matched_filter"]["design_magnitude"]
+    return float(photons(cfg["photometry"], [mag], cfg["telescope_config"]["diameter_m"])[0])
+
+
+def design_centroider(
+    cfg: Mapping[str, Any], model: SpotModel, reference: np.ndarray, weights: np.ndarray
+) -> Centroider:
+    """The centroider of a design with its optical gains: the (W)CoG of ``weights`` or, for
+    ``centroiding: matched_filter``, the matched filter at the design flux
+    (:func:`design_photons`, the slice's ``ron_electrons``) from the image's tilt derivatives
+    through ``model``. The gains make the response to a ±0.05″ tilt unitary in both cases (for
+    the matched filter, whose derivatives are that same push-pull at the default step, they are
+    1 to rounding).
+
+    Parameters
+    ----------
+    reference : numpy.ndarray
+        Noiseless images I0/N_ph of ``model``, (n_sub, n_pix, n_pix).
+    weights : numpy.ndarray
+        The WCoG's weighting masks, same shape (unused by the matched filter).
+    """
+    ref = np.asarray(reference, dtype=float)
+    if cfg["centroiding"] == "matched_filter":
+        mf = cfg["matched_filter"]
+        gx, gy = derivative_images(model, mf["derivative_arcsec"])
+        cent = matched_filter(
+            ref, gx, gy, design_photons(cfg), cfg["ron_electrons"], mf["constrain_flux"]
+        )
+    else:
+        cent = centroider(ref, np.asarray(weights, dtype=float), model.sensor.pixel_scale_arcsec)
+    return cent.with_gains(optical_gains(model, cent))

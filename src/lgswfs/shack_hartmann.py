@@ -240,7 +240,10 @@ class SpotModel:
         return k.transpose(1, 0, 2)
 
     def images(
-        self, subaperture_phases: np.ndarray | None = None, return_cropped: bool = False
+        self,
+        subaperture_phases: np.ndarray | None = None,
+        return_cropped: bool = False,
+        shift_arcsec: tuple[float, float] | None = None,
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Noiseless detector images of the valid subapertures.
 
@@ -251,6 +254,12 @@ class SpotModel:
             None for a flat wavefront.
         return_cropped : bool
             Also return the fraction of each subaperture's light outside its field of view.
+        shift_arcsec : (float, float), optional
+            Move every image by (α_x, α_y) arcsec, as a tilt of that many arcsec does, by the
+            shift theorem on the image's spectrum. Unlike a tilt phase it does not alias beyond
+            pupil_samples λ/(2d) (the period of the sampled PSF); the light it moves further than
+            the model's reach wraps around the focal grid (build the model with
+            :func:`spot_model`'s ``margin_arcsec`` ≥ the largest shift).
 
         Returns
         -------
@@ -280,6 +289,10 @@ class SpotModel:
             k = self._kernels(sl)
             if k is not None:
                 spec *= k
+            if shift_arcsec is not None:
+                sx, sy = shift_arcsec
+                ramp = np.exp(-2j * np.pi * (self._fx * sx + self._fy * sy))  # (n_fy, n_fx)
+                spec *= ramp.astype(np.complex64)[:, None, :]
             u = (self._inv_y @ spec.reshape(ny, b * nx)).reshape(npx * b, nx)
             img = (u @ self._inv_x.T).real.reshape(npx, b, npx).transpose(1, 0, 2)
             out[sl] = img
@@ -290,12 +303,16 @@ class SpotModel:
 
 
 def spot_model(
-    sensor: ShackHartmann, lgs: LaserGuideStar | None = None, batch: int = 512
+    sensor: ShackHartmann,
+    lgs: LaserGuideStar | None = None,
+    batch: int = 512,
+    margin_arcsec: float = 0.0,
 ) -> SpotModel:
     """Build the image model of ``sensor`` with an LGS (None: a point source at infinity).
 
     The focal grid holds the field of view plus the reach of the widest spot (kernel extent +
-    3σ of the beam + half the PSF period) so that the FFT convolution cannot wrap light into the
+    3σ of the beam + half the PSF period) plus ``margin_arcsec`` (room for images moved by
+    ``SpotModel.images(shift_arcsec=…)``) so that the FFT convolution cannot wrap light into the
     field of view.
     """
     dth = sensor.focal_step_arcsec
@@ -309,7 +326,7 @@ def spot_model(
         rho, _ = lgs.baselines(xs[v], ys[v])
         ell = np.abs(lgs.offsets_arcsec_per_m).max()
         reach += rho.max() * ell + 3 * lgs.beam_fwhm_arcsec * FWHM_TO_SIGMA
-    size = max(fov / 2 + reach, fov, psf_n * dth) / dth
+    size = max(fov / 2 + reach + margin_arcsec, fov, psf_n * dth) / dth
     nf = scipy.fft.next_fast_len(int(np.ceil(size)) + 2)
     if (nf - npx * m) % 2:
         nf += 1

@@ -248,7 +248,7 @@ CATALOGUE: dict[str, Variable] = {
     "fitting": Variable("rad2", "sigma^2_fit: mean over the screens"),
     "fitting_sem": Variable("rad2", "standard error of sigma^2_fit over the screens"),
     "sensor_model": Variable("1", "frame model of the loop's sensor"),
-    "estimator": Variable("1", "estimator the loop applies to each frame"),
+    "estimator": Variable("1", "estimator of the measurement from the detector frame"),
     "sensitivity_model": Variable("1", "model of the sensitivity the noise model is computed from"),
     "validation": Variable(
         "1", "independent_test or consistency_check (same frame model as the sensitivity)"
@@ -287,6 +287,22 @@ CATALOGUE: dict[str, Variable] = {
         "sensor system of fig_CL_LTAO (single sensors, LTAO combinations, Ingot; lgswfs.stages.ltao)",
     ),
     "v_ron": Variable("rad2", "summed modal RON variance for RON = 1 e-, N_ph = 1"),
+    # --- estimators (beyond the paper: each sensor at its best estimator, Cramér-Rao bounds)
+    "strehl": Variable("1", "model SR = exp(-fit_alias - delta sigma^2_noise) of the estimator"),
+    "modal_noise": Variable(
+        "rad2", "noise variance per frame summed over the controlled modes (photon + RON)"
+    ),
+    "bound_magnitude": Variable("mag", "magnitudes at which the Cramer-Rao bounds are computed"),
+    "bound_modal_noise": Variable(
+        "rad2", "Cramer-Rao bound per frame summed over the controlled modes, at bound_magnitude"
+    ),
+    "centroider": Variable("1", "Shack-Hartmann centroiding"),
+    "bound": Variable("1", "Cramer-Rao bound of a sensor's pixels"),
+    "tilt": Variable("arcsec", "tilt of the spot"),
+    "response": Variable("arcsec", "centroider's slope for the tilt (noiseless, diffractive)"),
+    "linear_range": Variable(
+        "arcsec", "tilt at which the centroider's response departs 10 % from linear"
+    ),
     "v_photon": Variable("rad2", "summed modal photon variance for N_ph = 1"),
     "limiting_magnitude_vs_ron": Variable(
         "mag", "limiting magnitude of the LTAO systems against RON"

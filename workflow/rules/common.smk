@@ -7,6 +7,8 @@ from snakemake.exceptions import WorkflowError
 from lgswfs.config import (
     claims_slice,
     closed_loop_slice,
+    estimators_loop_slice,
+    estimators_slice,
     ltao_slice,
     prediction_slice,
     ConfigError,
@@ -246,12 +248,16 @@ def cl_sensor_inputs(wildcards):
 
 
 def cl_mem_mb(wildcards):
-    """Science grid, influence matrix and the sensor model of a system."""
-    system = config["closed_loop"]["systems"][wildcards.system]
+    """Science grid, influence matrix and the sensor model of a system (for the estimators'
+    matched-filter loops: of their closed-loop system)."""
+    name = wildcards.system
+    if name not in config["closed_loop"]["systems"]:
+        name = config["estimators"]["systems"][name]["loop"]["closed_loop"]
+    system = config["closed_loop"]["systems"][name]
     tel = config["telescopes"][config["pyramid"][system["pyramid"]]["telescope"]]
     n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
     mem = 1500 + 2e-3 * n**2 * 8 * 4 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6
-    if cl_exact_pyramid(wildcards.system, wildcards.get("case", "")):
+    if cl_exact_pyramid(name, wildcards.get("case", "")):
         mem += 2500  # the exact pyramid's stored f_Δ (0.6 GB at 8 m) and FFT buffers
     return int(mem)
 
@@ -286,6 +292,9 @@ def harmoni_inputs(wildcards):
 
 
 PWFS_SOURCE_SIZE = config["studies"]["pwfs_source_size"].get("pyramid")
+# Beyond the paper: the systems whose estimators are compared (workflow/rules/estimators.smk)
+ESTIMATOR_SYSTEMS = list(config["estimators"]["systems"])
+ESTIMATOR_LOOPS = [s for s in ESTIMATOR_SYSTEMS if "loop" in config["estimators"]["systems"][s]]
 PWFS_SOURCE_TRANSFER = config["studies"]["pwfs_source_size"].get("transfer_from")
 
 
@@ -456,6 +465,43 @@ def claims_inputs(wildcards):
         out["ltao"] = ltao_path("")
         if CONCLUSION_VARIANTS:
             out["conclusions"] = "results/studies/conclusions.nc"
+    for s in ESTIMATOR_SYSTEMS:
+        out[f"estimators__{s}"] = f"results/estimators/{s}.nc"
+    return out
+
+
+def estimators_inputs(wildcards):
+    """The system's WCoG and matched-filter SH datasets, the pyramid's LGS sensitivity and
+    fit + alias."""
+    system = config["estimators"]["systems"][wildcards.system]
+    out = {}
+    for role in ("shack_hartmann", "matched_filter"):
+        d = system[role]
+        out[f"{role}_spots"] = sh_spots_path("", d)
+        out[f"{role}_calibration"] = sh_calibration_path("", d)
+        out[f"{role}_sensitivity"] = sh_sensitivity_path("", d)
+    out["pwfs"] = pwfs_sensitivity_path("", system["pyramid"])
+    out["fit_alias"] = fit_alias_path(system["fit_alias_from"])
+    return out
+
+
+def estimators_loop_inputs(wildcards):
+    """The matched-filter SH loops of an estimators system: the telescope's modes and the
+    matched-filter design's spots, calibration and sensitivity."""
+    design = config["estimators"]["systems"][wildcards.system]["matched_filter"]
+    return {
+        "modes": modes_of_sh("", design),
+        "spots": sh_spots_path("", design),
+        "calibration": sh_calibration_path("", design),
+        "sensitivity": sh_sensitivity_path("", design),
+    }
+
+
+def fig_estimators_inputs(wildcards):
+    """The estimators dataset of a system and its matched-filter loops' summary, if any."""
+    out = {"estimators": f"results/estimators/{wildcards.system}.nc"}
+    if wildcards.system in ESTIMATOR_LOOPS:
+        out["loop"] = f"results/estimators/{wildcards.system}/loop.nc"
     return out
 
 
@@ -488,5 +534,6 @@ def all_outputs():
         out.append("results/figures/fig_CL_LTAO.png")
         if CONCLUSION_VARIANTS:
             out.append("results/figures/fig_conclusions_study.png")
+    out += expand("results/figures/fig_estimators_{s}.png", s=ESTIMATOR_SYSTEMS)
     out.append("results/claims.csv")
     return out

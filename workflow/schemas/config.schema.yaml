@@ -252,6 +252,52 @@ properties:
         minItems: 2
         items: {type: number, minimum: 0}
         default: [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 12.0]
+  estimators:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      beyond the paper: each sensor with the LGS at its best linear estimator (matched filter,
+      noise-weighted pyramid) and at the Cramér-Rao bound of its pixels
+      (results/estimators/<system>.nc, fig_estimators_<system>)
+    properties:
+      systems:
+        type: object
+        default: {}
+        propertyNames: {$ref: "#/$defs/name"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [shack_hartmann, matched_filter, pyramid, fit_alias_from]
+          properties:
+            shack_hartmann: {$ref: "#/$defs/name", description: "SH design with the (W)CoG"}
+            matched_filter: {$ref: "#/$defs/name", description: "the same sensor with centroiding matched_filter; its design flux is also the weighted pyramid's"}
+            pyramid: {$ref: "#/$defs/name"}
+            fit_alias_from: {$ref: "#/$defs/name", description: "closed_loop system whose noiseless NGS loops give sigma^2_fit+alias"}
+            loop:
+              type: object
+              additionalProperties: false
+              required: [closed_loop, magnitudes]
+              description: >
+                end-to-end loops of the matched-filter SH (noiseless and at these magnitudes),
+                with the screens, controller and convergence of a closed_loop system on the
+                same telescope, against its model curve
+              properties:
+                closed_loop: {$ref: "#/$defs/name"}
+                magnitudes: {type: array, minItems: 1, items: {type: number}}
+      bound_magnitude_step:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+        description: >
+          the Cramér-Rao bounds are computed every this many magnitudes over the predictions'
+          range and at the design magnitude (one Fisher matrix each: ~10 s at 40 m) and
+          interpolated
+      linear_range_samples:
+        type: integer
+        minimum: 4
+        default: 40
+        description: tilts, geometrically spaced from 0.02″ to half the SH's field, at which the linear range is measured
   conclusions_study:
     type: object
     additionalProperties: false
@@ -437,7 +483,35 @@ $defs:
       n_subapertures: {type: integer, minimum: 1}
       pixel_scale_arcsec: {type: number, exclusiveMinimum: 0, maximum: 10}
       fov_arcsec: {type: number, exclusiveMinimum: 0, maximum: 120}
-      centroiding: {enum: [cog, wcog], default: wcog}
+      centroiding:
+        enum: [cog, wcog, matched_filter]
+        default: wcog
+        description: >
+          centre of gravity, weighted centre of gravity (weighting), or the matched filter
+          (matched_filter: the least-variance linear estimator of the tilt at a design flux,
+          not in the paper)
+      matched_filter:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the matched filter of centroiding matched_filter (Gilles & Ellerbroek 2006)
+        properties:
+          design_magnitude:
+            type: number
+            default: 10.0
+            description: >
+              LGS magnitude whose flux (photometry, detector RON) the filter is optimal for; at
+              another flux its noise is M C(N) Mᵀ
+          constrain_flux:
+            type: boolean
+            default: true
+            description: no response to the spot's flux (M I0 = 0) as well as unit response to tilt
+          derivative_arcsec:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.05
+            description: half-step of the central differences of the image's tilt derivatives, arcsec
       pupil_samples:
         type: integer
         minimum: 2

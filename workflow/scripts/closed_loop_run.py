@@ -6,7 +6,9 @@ from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "closed_loop_run", threads=snakemake.threads):
     cfg = snakemake.params.cfg
-    case, label = snakemake.wildcards.case, snakemake.wildcards.magnitude
+    # the case: the rule's wildcard, or its params (the estimators' matched-filter loops)
+    case = snakemake.params.get("case") or snakemake.wildcards.case
+    label = snakemake.wildcards.magnitude
     magnitude = None if label == "noiseless" else float(label[1:])
     inputs = {k: open_dataset(v) for k, v in snakemake.input.items() if k != "modes"}
     ds = closed_loop.run(

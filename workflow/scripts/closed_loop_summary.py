@@ -6,7 +6,8 @@ from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "closed_loop_summary", threads=snakemake.threads):
     cfg = snakemake.params.cfg
-    case = snakemake.wildcards.case
+    # the case: the rule's wildcard, or its params (the estimators' matched-filter loops)
+    case = snakemake.params.get("case") or snakemake.wildcards.case
     sensors = {
         k: open_dataset(snakemake.input[k])
         for k in ("calibration", "sensitivity")

@@ -26,13 +26,13 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from ..centroiding import centroider, covariance_blocks
+from ..centroiding import covariance_blocks
 from ..gls import gls_covariance
 from ..lgs import LaserGuideStar
 from ..lgs import from_config as lgs_from_config
 from ..paper import TABLE_2
 from ..pyramid_design import local_model
-from ..sh_calibration import optical_gains
+from ..sh_design import design_centroider
 from ..sh_design import sensor as sh_sensor
 from ..shack_hartmann import spot_model
 from ..variables import variable
@@ -58,8 +58,9 @@ def round_spot(lgs: LaserGuideStar) -> LaserGuideStar:
 
 
 def sh_covariances(cfg: Mapping[str, Any], lgs: LaserGuideStar) -> tuple[np.ndarray, np.ndarray]:
-    """Centroid covariance blocks of a SH design with a given LGS: the design's weighting, the
-    optical gains making the tilt response unitary (as the calibration stage), arcsec².
+    """Centroid covariance blocks of a SH design with a given LGS: the design's centroider (its
+    weighting, or its matched filter for this LGS's images) with the optical gains making the
+    tilt response unitary (as the calibration stage), arcsec².
 
     Returns
     -------
@@ -67,11 +68,9 @@ def sh_covariances(cfg: Mapping[str, Any], lgs: LaserGuideStar) -> tuple[np.ndar
         (n_subapertures, 2, 2) for Σ_RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1.
     """
     model = spot_model(sh_sensor(cfg), lgs)
-    sh = model.sensor
     ref = model.images().astype(float)
-    w = design_weighting(cfg, ref, sh.pixel_scale_arcsec).astype(float)
-    cent = centroider(ref, w, sh.pixel_scale_arcsec)
-    cent = cent.with_gains(optical_gains(model, cent))
+    w = design_weighting(cfg, ref, model.sensor.pixel_scale_arcsec)
+    cent = design_centroider(cfg, model, ref, w)
     return covariance_blocks(cent), covariance_blocks(cent, ref)
 
 

@@ -116,10 +116,10 @@ class Inputs:
     def named(self, kind: str, diameter: float) -> str:
         """The name of the configured ``kind`` (``closed_loop``, ``predictions``,
         ``sensitivity``) system on a telescope of ``diameter`` m."""
-        for name, d in self.cfg[kind].items():
+        for name, d in self.cfg.get(kind, {}).items():
             if abs(d - diameter) < 1e-6:
                 return name
-        have = ", ".join(f"{n} ({d:g} m)" for n, d in self.cfg[kind].items()) or "none"
+        have = ", ".join(f"{n} ({d:g} m)" for n, d in self.cfg.get(kind, {}).items()) or "none"
         raise NotComputedError(
             f"no {diameter:g} m {kind} system in this configuration (configured: {have})"
         )

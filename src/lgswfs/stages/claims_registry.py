@@ -230,6 +230,31 @@ def _ron_loss(inp: Inputs, d: float, case: str) -> float:
     return inp.limit(p, "limiting_magnitude_photon", case=case) - inp.limit(p, case=case)
 
 
+def _best(inp: Inputs, d: float, sh: str, pw: str) -> tuple[float, float, str]:
+    """PWFS − SH limiting magnitude of a ``d`` m estimators system with estimators ``sh`` and
+    ``pw`` (beyond the paper: lgswfs.stages.estimators); the note gives the paper's pair too."""
+    e = inp.get(f"estimators/{inp.named('estimators', d)}")
+
+    def lim(name: str) -> float:
+        return inp.limit(e, estimator=name)
+
+    a, b = lim(sh), lim(pw)
+    return (
+        b - a,
+        0.0,
+        f"SH {sh} {a:.2f}, PWFS {pw} {b:.2f}; with the paper's estimators (sh_wcog, pwfs) "
+        f"{lim('pwfs') - lim('sh_wcog'):.2f}, at the design magnitude "
+        f"{e.attrs['design_magnitude']:g}",
+    )
+
+
+BEYOND = {
+    "low": 0.0,
+    "high": INF,
+    "tolerance": "beyond the paper: the paper's conclusion (the PWFS ahead) survives if > 0",
+}
+
+
 PAPER_ROUTE = {
     "sh_ltao": "sh_ltao_per_noise",
     "pwfs_ltao": "pwfs_ltao_slopes",
@@ -935,5 +960,37 @@ CLAIMS: tuple[Claim, ...] = (
         unit="mag",
         compute=lambda i: (min(_ltao_lim(i, "sh_ltao"), _ltao_lim(i, "pwfs_ltao")), 0.0, ""),
     ),
+    # beyond the paper (results/estimators): each sensor at its best linear estimator
+    Claim(
+        id="beyond.scao_40m_pwfs_minus_sh_best",
+        section="beyond (abstract, §3.2)",
+        statement="single WFS at 40 m, each sensor at its best linear estimator of a design flux "
+        "(SH: matched filter + noise-weighted modal reconstruction; PWFS: noise-weighted least "
+        "squares): PWFS − SH limiting magnitude",
+        paper="around 1 (with WCoG and least squares)",
+        **BEYOND,
+        unit="mag",
+        compute=lambda i: _best(i, 40.0, "sh_matched_filter_weighted", "pwfs_weighted"),
+    ),
+    Claim(
+        id="beyond.scao_40m_pwfs_minus_sh_matched_filter",
+        section="beyond (abstract, §3.2)",
+        statement="single WFS at 40 m, the SH with the matched filter and the pipeline's modal "
+        "least squares against the paper's PWFS: PWFS − SH limiting magnitude",
+        paper="around 1 (with WCoG)",
+        **BEYOND,
+        unit="mag",
+        compute=lambda i: _best(i, 40.0, "sh_matched_filter", "pwfs"),
+    ),
+    Claim(
+        id="beyond.scao_40m_pwfs_minus_sh_bound",
+        section="beyond (abstract, §3.2)",
+        statement="single WFS at 40 m, each sensor at the Cramér-Rao bound of its pixels (the SH "
+        "in the tilt-only approximation): PWFS − SH limiting magnitude",
+        paper="around 1 (with WCoG and least squares)",
+        **BEYOND,
+        unit="mag",
+        compute=lambda i: _best(i, 40.0, "sh_crb", "pwfs_crb"),
+    ),
 )
-"""Every claim, in the paper's order."""
+"""Every claim, in the paper's order; the rows ``beyond.*`` (not in the paper) last."""

@@ -102,7 +102,9 @@ def sensor_and_matrix(
 
     The SH estimates with the true WCoG of each frame (:class:`ShackHartmannSensor`): the
     weighting masks and reference images of the ``spots`` dataset, the reference centroids and
-    optical gains of the ``calibration`` (which was built from those spots: checked).
+    optical gains of the ``calibration`` (which was built from those spots: checked); or, for a
+    design with ``centroiding: matched_filter``, with the calibration's matched filter applied
+    to each frame.
 
     Parameters
     ----------
@@ -127,13 +129,16 @@ def sensor_and_matrix(
         calib, spots = sensor_ds["calibration"], sensor_ds["spots"]
         model = model_of(cfg["shack_hartmann"], "lgs")
         cent = centroider_from_calibration(calib)
-        weights = spots["weight"].values.astype(np.float64)
         reference = spots["reference_image"].values.astype(np.float64)
-        own = centroider_from(spots).reference_centroid
-        if not np.allclose(own, cent.reference_centroid, rtol=0, atol=1e-9):
-            raise ValueError(
-                "the SH calibration was not made from these spots (reference centroids differ)"
-            )
+        if calib.attrs.get("centroiding") == "matched_filter":
+            weights = None
+        else:
+            weights = spots["weight"].values.astype(np.float64)
+            own = centroider_from(spots).reference_centroid
+            if not np.allclose(own, cent.reference_centroid, rtol=0, atol=1e-9):
+                raise ValueError(
+                    "the SH calibration was not made from these spots (reference centroids differ)"
+                )
         flat = model.images().astype(np.float64)
         if flat.shape != reference.shape or not np.allclose(
             flat, reference, rtol=1e-4, atol=1e-7 * reference.max()

@@ -2,7 +2,8 @@
 
 - :func:`spots`: the sensor's noiseless LGS images I0 (normalised by the pupil's flux), the
   weighting masks, the elongation map and the flux cropped by the field of view;
-- :func:`calibration`: the centroiding matrix M (as its per-pixel coefficients), the optical gains
+- :func:`calibration`: the centroiding matrix M (as its per-pixel coefficients: the design's
+  (W)CoG or matched filter), the optical gains
   and the modal interaction matrix D (diffractive push-pull of every mode, or the paper's shift
   shortcut: one actuator's response, shifted, then D = D_zonal · M2C);
 - :func:`sensitivity`: s_RON and s_γ per mode (paper Eq. 9-10) and the per-subaperture centroid
@@ -22,11 +23,11 @@ from ..centroiding import Centroider, covariance_blocks
 from ..datasets import inherited_attrs
 from ..kl_basis import ModalBasis
 from ..sensitivity import block_diagonal, least_squares_variances
-from ..sh_calibration import gradient_operator, optical_gains, push_pull, shift_shortcut
-from ..sh_design import model_of
+from ..sh_calibration import gradient_operator, push_pull, shift_shortcut
+from ..sh_design import design_centroider, design_photons, model_of
 from ..shack_hartmann import SpotModel
 from ..variables import variable
-from .common import centroider_from, centroider_from_calibration, design_weighting
+from .common import centroider_from_calibration, design_weighting
 
 log = logging.getLogger(__name__)
 
@@ -178,9 +179,28 @@ def calibration(
 ) -> xr.Dataset:
     """Optical gains, the centroiding matrix (as coefficients) and the modal interaction matrix."""
     model = model_of(cfg, spots_ds.attrs["guide_star"])
-    cent = centroider_from(spots_ds)
-    gains = optical_gains(model, cent)
-    cent = cent.with_gains(gains)
+    ref = spots_ds["reference_image"].values.astype(float)
+    cent = design_centroider(cfg, model, ref, spots_ds["weight"].values)
+    gains = cent.gains
+    if cfg["centroiding"] == "matched_filter":
+        mf = cfg["matched_filter"]
+        estimator_attrs = {
+            "design_magnitude": mf["design_magnitude"],
+            "design_photons": design_photons(cfg),
+            "design_ron_electrons": cfg["ron_electrons"],
+            "constrain_flux": int(mf["constrain_flux"]),
+        }
+        log.info(
+            "matched filter at magnitude %g (%.4g photons per frame on the pupil, RON %g e-), "
+            "optical gains %.4f ... %.4f",
+            mf["design_magnitude"],
+            estimator_attrs["design_photons"],
+            cfg["ron_electrons"],
+            gains.min(),
+            gains.max(),
+        )
+    else:
+        estimator_attrs = {}
     method = _interaction_method(cfg)
     D = interaction_matrix(cfg, model, cent, modes_ds, method, progress=progress)
     n = model.n_valid
@@ -209,6 +229,8 @@ def calibration(
             **inherited_attrs(spots_ds),
             "interaction_method": method,
             "push_amplitude_rad": cfg["push_amplitude_rad"],
+            "centroiding": cfg["centroiding"],
+            **estimator_attrs,
         },
     )
     return ds
