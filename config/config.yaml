@@ -260,9 +260,11 @@ estimators:                         # NOT in the paper (results/estimators, fig_
     8m: {shack_hartmann: 8m, matched_filter: 8m_mf, pyramid: 8m, fit_alias_from: 8m,
          loop: {closed_loop: 8m, magnitudes: [10, 11, 12]}}   # E2E matched-filter loops around its knee (10.6)
     16m: {shack_hartmann: 16m, matched_filter: 16m_mf, pyramid: 16m, fit_alias_from: 16m}
-    40m: {shack_hartmann: 40m_cl, matched_filter: 40m_mf, pyramid: 40m, fit_alias_from: 16m}
+    40m: {shack_hartmann: 40m_cl, matched_filter: 40m_mf, pyramid: 40m, fit_alias_from: 16m,
+          n_lgs: 6}                 # and LTAO with 6 LGS (§3.3)
   bound_magnitude_step: 1.0         # the bounds' Fisher matrices every magnitude (and at the design one), interpolated
-  linear_range_samples: 40
+  linear_range_samples: 32          # tilts from 0.02″ to 6″ (or half the field), geometric
+  linear_range_max_arcsec: 6.0
 
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
   sodium_profiles:                  # alternatives to the stand-in (lgs.sodium_profile)

@@ -68,7 +68,7 @@ predictions:
 
 estimators:
   systems:
-    12m: {shack_hartmann: 12m, matched_filter: 12m_mf, pyramid: 12m, fit_alias_from: 4m}
+    12m: {shack_hartmann: 12m, matched_filter: 12m_mf, pyramid: 12m, fit_alias_from: 4m, n_lgs: 6}
     4m: {shack_hartmann: 4m, matched_filter: 4m_mf, pyramid: 4m, fit_alias_from: 4m,
          loop: {closed_loop: 4m, magnitudes: [10, 12]}}
   linear_range_samples: 16

@@ -188,3 +188,24 @@ def test_block_bound_is_the_score_route():
     assert block_fisher_bound_sum(T, info) == pytest.approx(
         score_noise_sums(T, info, info)[0], rel=1e-10
     )
+
+
+def test_pyramid_bound_by_pixel_blocks_is_the_dense_bound():
+    """The local pyramid's D = J T: the bound from the per-pixel 2 × 2 informations
+    (jacobian_gram, block_fisher_bound_sum: the LTAO route) equals the dense (Dᵀ C⁻¹ D)⁻¹ of the
+    single sensor, and jacobian_gram with unit and I0 weights gives the score covariances."""
+    from lgswfs.estimators import block_fisher_bound_sum, jacobian_gram
+    from lgswfs.pyramid_local import local_pyramid, local_tilts, score_covariances
+
+    lp = local_pyramid(4.0, 8, 589e-9, top_hat_lgs(4.0))
+    J, i0 = lp.jacobian_blocks(), lp.reference()
+    T = np.random.default_rng(4).normal(size=(2 * lp.n_valid, 10))
+    D = np.asarray(lp.tilt_jacobian() @ T)
+    np.testing.assert_allclose(local_tilts(D, J), T, rtol=1e-8, atol=1e-10)
+    var = pixel_variances(i0, 800.0, 1.5)
+    dense = fisher_bound_sum(D, var.ravel())
+    blocks = block_fisher_bound_sum(T, jacobian_gram(J, 1.0 / var))
+    assert blocks == pytest.approx(dense, rel=1e-9)
+    ron, photon = score_covariances(J, i0)
+    np.testing.assert_allclose(jacobian_gram(J, np.ones_like(i0)), ron, rtol=1e-12)
+    np.testing.assert_allclose(jacobian_gram(J, i0), photon, rtol=1e-12)

@@ -573,13 +573,13 @@ def _grid(first: float, last: float, step: float) -> list[float]:
 def estimators_slice(cfg: Mapping, name: str) -> dict:
     """The config slice of the estimators of one system: its designs' slices, the predictions'
     magnitude grid and thresholds, the coarse grid of the bounds and the tilts of the linear
-    range (geometric, from 0.02″ to half the SH's field of view)."""
+    range (geometric, from 0.02″ to half the SH's field of view or ``linear_range_max_arcsec``)."""
     e = cfg["estimators"]
     system = e["systems"][name]
     p = cfg["predictions"]
     sh = shack_hartmann_slice(cfg, system["shack_hartmann"])
     first, last, _ = p["magnitude_range"]
-    half_field = sh["fov_arcsec"] / 2
+    top = min(sh["fov_arcsec"] / 2, e["linear_range_max_arcsec"])
     n = e["linear_range_samples"]
     return {
         "system": name,
@@ -593,7 +593,9 @@ def estimators_slice(cfg: Mapping, name: str) -> dict:
         "loop": cfg["loop"],
         "shack_hartmann_config": sh,
         "matched_filter_config": shack_hartmann_slice(cfg, system["matched_filter"]),
-        "linear_range_tilts": [round(float(t), 6) for t in np.geomspace(0.02, half_field, n)],
+        "pyramid_config": pyramid_slice(cfg, system["pyramid"]),
+        "n_lgs": system.get("n_lgs"),
+        "linear_range_tilts": [round(float(t), 6) for t in np.geomspace(0.02, top, n)],
     }
 
 

@@ -22,8 +22,10 @@ noise of covariance C. At a flux of n photons per frame in the measurement pixel
 For the SH, the pixels of subaperture k see its tilt only (the tilt-only approximation the
 interaction matrix's shift shortcut makes too), so its information about the modes is
 Tᵀ F T with F the per-subaperture 2 × 2 tilt information (:func:`lgswfs.matched_filter.tilt_information`)
-and T the local tilts of the modes (:func:`lgswfs.performance.score_noise_sums` with score
-covariance = information).
+and T the local tilts of the modes (:func:`block_fisher_bound_sum`). The pyramid's local model
+has the same structure, D = J T, with F_k = Σ_q J_kqᵀ J_kq / c_kq (:func:`jacobian_gram`). Both
+add over the LGS of an asterism that see the same turbulence (LTAO's approximation in
+:mod:`lgswfs.stages.ltao`): the information of N sensors is the sum of theirs.
 
 The modal sums are over the controlled modes (:func:`lgswfs.performance.controlled_modes`): the
 estimator reconstructs these only, as the pipeline's D⁺ does.
@@ -115,6 +117,27 @@ def block_fisher_bound_sum(T: np.ndarray, information: np.ndarray, source: str =
     wx = L[:, 0, 0, None] * x + L[:, 1, 0, None] * y
     wy = L[:, 1, 1, None] * y
     return fisher_bound_sum(np.concatenate([wx, wy]), np.ones(2 * n), source=source)
+
+
+def jacobian_gram(jacobian: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Σ_q w_qk J_kqᵀ J_kq per pupil pixel k of a pyramid (local model): with w = 1/c its
+    information about its local tilt (arcsec⁻²), with w = v/c_d² the covariance of its weighted
+    score Σ_q J_kqᵀ ΔI_kq / c_d,kq under a noise of variance v.
+
+    Parameters
+    ----------
+    jacobian : numpy.ndarray
+        J, reduced intensity per arcsec, (n, 4, 2) (:meth:`LocalPyramid.jacobian_blocks`).
+    weights : numpy.ndarray
+        (4, n), faces first as the reference intensities.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 2, 2).
+    """
+    J = np.asarray(jacobian, dtype=float)
+    return np.einsum("kqa,qk,kqb->kab", J, np.asarray(weights, dtype=float), J)
 
 
 def interpolate_log(x_coarse: np.ndarray, y_coarse: np.ndarray, x: np.ndarray) -> np.ndarray:

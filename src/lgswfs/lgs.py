@@ -26,6 +26,7 @@ Angles are arcsec, spatial frequencies cycles/arcsec.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -356,3 +357,15 @@ def from_config(
         launch_position=(float(radius * np.cos(pa)), float(radius * np.sin(pa))),
         beam_fwhm_arcsec=float(lgs["beam_fwhm_arcsec"]),
     )
+
+
+def launch_angles(first_deg: float, n_lgs: int) -> np.ndarray:
+    """Position angles of ``n_lgs`` launchers evenly spaced from ``first_deg``, deg."""
+    return (first_deg + 360.0 / n_lgs * np.arange(n_lgs)) % 360.0
+
+
+def with_launch_angle(lgs_cfg: Mapping[str, Any], angle_deg: float) -> dict:
+    """The ``lgs`` config section with the launcher moved to position angle ``angle_deg``."""
+    out = copy.deepcopy(dict(lgs_cfg))
+    out.setdefault("launch", {})["position_angle_deg"] = float(angle_deg)
+    return out

@@ -254,6 +254,28 @@ def tilt_estimator(jacobian: np.ndarray) -> np.ndarray:
     return np.transpose(pinv, (1, 2, 0))
 
 
+def local_tilts(D: np.ndarray, jacobian: np.ndarray, rtol: float = 1e-6) -> np.ndarray:
+    """T, the local tilts of the modes (arcsec per rad RMS, (2 n, n_modes)), from an interaction
+    matrix D = J T of the local model (any column scaling included: a corrected model's T c)
+    and its tilt Jacobian J (n, 4, 2), by :func:`tilt_estimator`.
+
+    Raises
+    ------
+    ValueError
+        If D is not of that form to ``rtol`` (an exact diffractive model's D).
+    """
+    J = np.asarray(jacobian, dtype=float)
+    T = np.asarray(slopes_matrix(tilt_estimator(J)) @ D)
+    n = J.shape[0]
+    back = np.einsum("kqa,akm->qkm", J, T.reshape(2, n, -1)).reshape(D.shape)
+    err = float(np.linalg.norm(back - D) / np.linalg.norm(D))
+    if err > rtol:
+        raise ValueError(
+            f"the interaction matrix is not J T of the local model (relative residual {err:.2g})"
+        )
+    return T
+
+
 def local_pyramid(
     diameter: float,
     n_subapertures: int,

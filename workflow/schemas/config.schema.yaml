@@ -274,6 +274,13 @@ properties:
             matched_filter: {$ref: "#/$defs/name", description: "the same sensor with centroiding matched_filter; its design flux is also the weighted pyramid's"}
             pyramid: {$ref: "#/$defs/name"}
             fit_alias_from: {$ref: "#/$defs/name", description: "closed_loop system whose noiseless NGS loops give sigma^2_fit+alias"}
+            n_lgs:
+              type: integer
+              minimum: 2
+              maximum: 24
+              description: >
+                also the LTAO estimators of this many LGS around the pupil (ltao_*; the pyramid
+                needs lgs_model local or local_corrected)
             loop:
               type: object
               additionalProperties: false
@@ -296,8 +303,13 @@ properties:
       linear_range_samples:
         type: integer
         minimum: 4
-        default: 40
-        description: tilts, geometrically spaced from 0.02″ to half the SH's field, at which the linear range is measured
+        default: 32
+        description: tilts, geometrically spaced from 0.02″ to half the SH's field (at most linear_range_max_arcsec), at which the linear range is measured
+      linear_range_max_arcsec:
+        type: number
+        exclusiveMinimum: 0.02
+        default: 6.0
+        description: the largest tilt of the linear range (a range beyond it is reported as NaN, "> this")
   conclusions_study:
     type: object
     additionalProperties: false

@@ -15,9 +15,31 @@ ESTIMATOR_STYLE = {
     "pwfs_weighted": ("tab:purple", "-", "PWFS, noise-weighted"),
     "pwfs_crb": ("tab:red", ":", "PWFS, Cramér-Rao bound"),
 }
-"""Estimator → (colour, line style, label)."""
+"""Estimator → (colour, line style, label); an LTAO estimator ``ltao_<e>`` is drawn as ``<e>``."""
 
 CENTROIDER_STYLE = {"wcog": "tab:green", "matched_filter": "tab:olive"}
+
+
+def _bound_of(ds: xr.Dataset, est: str) -> str:
+    """The Cramér-Rao bound of an estimator's sensor and number of LGS."""
+    prefix = "ltao_" if est.startswith("ltao_") else ""
+    sensor = str(ds["sensor"].sel(estimator=est).values)
+    return prefix + ("sh_crb" if sensor == "shack_hartmann" else "pwfs_crb")
+
+
+def _sr_panel(ax, ds, estimators, shade, title) -> None:
+    m = ds["magnitude"].values
+    if shade is not None:
+        ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
+    for est in estimators:
+        colour, ls, label = ESTIMATOR_STYLE[est.removeprefix("ltao_")]
+        lims = np.atleast_1d(ds["limiting_magnitude"].sel(estimator=est).values)
+        at = ", ".join(f"{x:.2f}" for x in lims)
+        ax.plot(m, ds["strehl"].sel(estimator=est), ls, color=colour, label=f"{label} ({at})")
+    ax.set_ylabel("Strehl ratio at 589 nm (model)")
+    ax.set_ylim(0, None)
+    fr = ", ".join(f"{t:g}" for t in ds["threshold"].values)
+    ax.set_title(f"{title}; legend: limiting magnitude at SR = {fr} × noise-free", fontsize=9)
 
 
 def plot_estimators(
@@ -27,40 +49,30 @@ def plot_estimators(
     shade: tuple[float, float] | None = None,
     loop: xr.Dataset | None = None,
 ) -> None:
-    """Three panels: SR against magnitude per estimator (limiting magnitudes in the legend;
-    with ``loop``, the matched-filter SH's E2E points and its model with the loop's own
-    noiseless residual), each estimator's modal noise over its sensor's Cramér-Rao bound, and
-    the WCoG's and matched filter's noiseless response to a tilt (most elongated
-    subaperture)."""
-    fig, axes = plt.subplots(
-        1, 3, figsize=(15, 4.8), layout="constrained", gridspec_kw={"width_ratios": [1.3, 1, 1]}
-    )
-    ax, ax_eff, ax_lin = axes
-    m = ds["magnitude"].values
-    if shade is not None:
-        ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
-    bounds = {"shack_hartmann": "sh_crb", "pyramid": "pwfs_crb"}
-    for est in ds["estimator"].values:
-        colour, ls, label = ESTIMATOR_STYLE[str(est)]
-        lims = np.atleast_1d(ds["limiting_magnitude"].sel(estimator=est).values)
-        at = ", ".join(f"{x:.2f}" for x in lims)
-        ax.plot(m, ds["strehl"].sel(estimator=est), ls, color=colour, label=f"{label} ({at})")
-        bound = bounds[str(ds["sensor"].sel(estimator=est).values)]
-        ratio = ds["modal_noise"].sel(estimator=est) / ds["modal_noise"].sel(estimator=bound)
-        ax_eff.plot(m, ratio, ls, color=colour, label=label)
+    """SR against magnitude per estimator of the single sensors (with ``loop``, the
+    matched-filter SH's E2E points and its model with the loop's own noiseless residual) and,
+    if the dataset has them, of the LTAO system; each estimator's modal noise over its sensor's
+    Cramér-Rao bound; the WCoG's and matched filter's noiseless response to a tilt (most
+    elongated subaperture)."""
+    names = [str(e) for e in ds["estimator"].values]
+    single = [e for e in names if not e.startswith("ltao_")]
+    ltao = [e for e in names if e.startswith("ltao_")]
+    fig, axes = plt.subplots(2, 2, figsize=(13, 9.5), layout="constrained")
+    ax, ax_lt, ax_eff, ax_lin = axes.ravel()
+    _sr_panel(ax, ds, single, shade, "single sensor")
     if loop is not None:
         colour = ESTIMATOR_STYLE["sh_matched_filter"][0]
         lm, sr = loop["magnitude"].values, loop["e2e_strehl"].values
-        err = sr * loop["e2e_residual_sem"].values
+        noiseless = np.exp(-loop.attrs["noiseless_residual"])
         ax.errorbar(
             lm,
             sr,
-            yerr=err,
+            yerr=sr * loop["e2e_residual_sem"].values,
             fmt="o",
             color=colour,
             ms=5,
             capsize=2,
-            label=f"E2E, matched filter (noiseless SR {np.exp(-loop.attrs['noiseless_residual']):.3f})",
+            label=f"E2E, matched filter (noiseless E2E SR {noiseless:.3f})",
         )
         ax.plot(
             lm,
@@ -68,23 +80,33 @@ def plot_estimators(
             "s",
             mfc="none",
             color=colour,
-            ms=6,
+            ms=7,
             label="its model, with the loop's noiseless residual",
         )
+    ax.legend(fontsize=7, loc="lower left")
+    if ltao:
+        _sr_panel(ax_lt, ds, ltao, shade, f"LTAO, {int(ds['n_lgs'].max())} LGS")
+        ax_lt.legend(fontsize=7, loc="lower left")
+    else:
+        ax_lt.set_axis_off()
+    m = ds["magnitude"].values
+    for est in names:
+        colour, ls, label = ESTIMATOR_STYLE[est.removeprefix("ltao_")]
+        if est.startswith("ltao_"):
+            ls, label = "--" if ls == "-" else ls, f"LTAO: {label}"
+        ratio = ds["modal_noise"].sel(estimator=est) / ds["modal_noise"].sel(
+            estimator=_bound_of(ds, est)
+        )
+        ax_eff.plot(m, ratio, ls, color=colour, label=label, lw=1.0 if "ltao" in est else 1.5)
     dm = ds.attrs["design_magnitude"]
-    for a in (ax, ax_eff):
+    for a in (ax, ax_lt, ax_eff) if ltao else (ax, ax_eff):
         a.axvline(dm, color="0.4", lw=0.7, ls="--")
         a.set_xlabel("LGS magnitude")
         a.grid(alpha=0.3)
-    ax.text(dm, 0.02, " design flux", rotation=90, fontsize=7, color="0.3", va="bottom")
-    ax.set_ylabel("Strehl ratio at 589 nm (model)")
-    ax.set_ylim(0, None)
-    fr = ", ".join(f"{t:g}" for t in ds["threshold"].values)
-    ax.set_title(f"SR; legend: limiting magnitude at SR = {fr} × noise-free", fontsize=9)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.text(dm, 0.01, " design flux", rotation=90, fontsize=7, color="0.3", va="bottom")
     ax_eff.set_ylabel("modal noise / Cramér-Rao bound of the sensor")
-    ax_eff.set_title("efficiency (1 = the bound)", fontsize=9)
-    ax_eff.legend(fontsize=7, loc="upper left")
+    ax_eff.set_title("efficiency (1 = the bound; dashed: LTAO)", fontsize=9)
+    ax_eff.legend(fontsize=6.5, loc="upper left", ncol=2)
 
     tilt = ds["tilt"].values
     ax_lin.axhspan(0.9, 1.1, color="0.88", label="±10 % of linear")
@@ -97,17 +119,23 @@ def plot_estimators(
             ax_lin.plot(
                 tilt, r, ls, color=CENTROIDER_STYLE[str(c)], label=f"{c}, {axis}: linear to {at}"
             )
+    med = {
+        str(c): np.nanmedian(ds["linear_range"].sel(centroider=c).values, axis=0)
+        for c in ds["centroider"].values
+    }
+    note = "; ".join(f"{c} {v[0]:.2f}″, {v[1]:.2f}″" for c, v in med.items())
     ax_lin.set_xscale("log")
     ax_lin.set_ylim(0, 1.4)
     ax_lin.set_xlabel("tilt of the spot (arcsec)")
     ax_lin.set_ylabel("slope / tilt (noiseless)")
     ax_lin.set_title(
         "linear range, most elongated subaperture "
-        f"({ds.attrs['response_subaperture_elongation_arcsec']:.1f}″ long)",
+        f"({ds.attrs['response_subaperture_elongation_arcsec']:.1f}″ long)\n"
+        f"median over subapertures (x, y): {note}",
         fontsize=9,
     )
     ax_lin.grid(alpha=0.3)
     ax_lin.legend(fontsize=7, loc="lower left")
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -17,7 +17,6 @@ The covariances are in the pupil's x/y axes: rotating each sensor's axes to its 
 from __future__ import annotations
 
 import contextlib
-import copy
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -28,7 +27,7 @@ from threadpoolctl import threadpool_limits
 
 from ..centroiding import covariance_blocks
 from ..gls import gls_covariance
-from ..lgs import LaserGuideStar
+from ..lgs import LaserGuideStar, launch_angles, with_launch_angle
 from ..lgs import from_config as lgs_from_config
 from ..paper import TABLE_2
 from ..pyramid_design import local_model
@@ -37,18 +36,6 @@ from ..sh_design import sensor as sh_sensor
 from ..shack_hartmann import spot_model
 from ..variables import variable
 from .common import design_weighting
-
-
-def launch_angles(first_deg: float, n_lgs: int) -> np.ndarray:
-    """Position angles of ``n_lgs`` launchers evenly spaced from ``first_deg``, deg."""
-    return (first_deg + 360.0 / n_lgs * np.arange(n_lgs)) % 360.0
-
-
-def with_launch_angle(lgs_cfg: Mapping[str, Any], angle_deg: float) -> dict:
-    """The ``lgs`` config section with the launcher moved to position angle ``angle_deg``."""
-    out = copy.deepcopy(dict(lgs_cfg))
-    out.setdefault("launch", {})["position_angle_deg"] = float(angle_deg)
-    return out
 
 
 def round_spot(lgs: LaserGuideStar) -> LaserGuideStar:

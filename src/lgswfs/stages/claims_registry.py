@@ -248,10 +248,31 @@ def _best(inp: Inputs, d: float, sh: str, pw: str) -> tuple[float, float, str]:
     )
 
 
+def _best_ltao(inp: Inputs, sh: str, pw: str) -> tuple[float, float, str]:
+    """SH − PWFS limiting magnitude of the 40 m estimators system's LTAO estimators (the
+    paper's sign for LTAO); the note gives the LTAO stage's like-for-like pair too."""
+    e = inp.get(f"estimators/{inp.named('estimators', 40.0)}")
+    if "ltao_sh_crb" not in e["estimator"].values:
+        raise NotComputedError("the 40 m estimators system has no n_lgs (no LTAO estimators)")
+    a, b = inp.limit(e, estimator=sh), inp.limit(e, estimator=pw)
+    note = f"SH {sh} {a:.2f}, PWFS {pw} {b:.2f} ({e.attrs['ltao_n_lgs']} LGS)"
+    try:
+        note += f"; with the paper's estimators (LTAO stage) {_ltao_diff(inp, 'sh_ltao', 'pwfs_ltao')[0]:.2f}"
+    except NotComputedError:
+        pass
+    return a - b, 0.0, note
+
+
 BEYOND = {
     "low": 0.0,
     "high": INF,
     "tolerance": "beyond the paper: the paper's conclusion (the PWFS ahead) survives if > 0",
+}
+
+BEYOND_LTAO = {
+    "low": 0.0,
+    "high": INF,
+    "tolerance": "beyond the paper: the paper's conclusion (the SH system ahead) survives if > 0",
 }
 
 
@@ -991,6 +1012,28 @@ CLAIMS: tuple[Claim, ...] = (
         **BEYOND,
         unit="mag",
         compute=lambda i: _best(i, 40.0, "sh_crb", "pwfs_crb"),
+    ),
+    Claim(
+        id="beyond.ltao_sh_minus_pwfs_best",
+        section="beyond (abstract, §3.3)",
+        statement="6 LGS at 40 m, each sensor at its best linear estimator of a design flux, the "
+        "pixels of all the LGS used together (SH: each LGS's matched filter, slopes combined "
+        "with their noise weights; PWFS: all intensities, noise-weighted least squares): SH − "
+        "PWFS limiting magnitude",
+        paper="0.3 (with WCoG + GLS and the pyramid's slopes)",
+        **BEYOND_LTAO,
+        unit="mag",
+        compute=lambda i: _best_ltao(i, "ltao_sh_matched_filter_weighted", "ltao_pwfs_weighted"),
+    ),
+    Claim(
+        id="beyond.ltao_sh_minus_pwfs_bound",
+        section="beyond (abstract, §3.3)",
+        statement="6 LGS at 40 m, each sensor at the Cramér-Rao bound of the pixels of all its "
+        "LGS: SH − PWFS limiting magnitude",
+        paper="0.3 (with WCoG + GLS and the pyramid's slopes)",
+        **BEYOND_LTAO,
+        unit="mag",
+        compute=lambda i: _best_ltao(i, "ltao_sh_crb", "ltao_pwfs_crb"),
     ),
 )
 """Every claim, in the paper's order; the rows ``beyond.*`` (not in the paper) last."""

@@ -44,19 +44,25 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..centroiding import Centroider
+from ..centroiding import Centroider, covariance_blocks
 from ..control import noise_propagation_factor
 from ..estimators import (
     block_fisher_bound_sum,
     fisher_bound_sum,
     interpolate_log,
+    jacobian_gram,
     pixel_variances,
     weighted_noise_sums,
 )
+from ..lgs import from_config as lgs_from_config
+from ..lgs import launch_angles, with_launch_angle
 from ..matched_filter import derivative_images, tilt_information
 from ..performance import limiting_magnitudes, noise_variances, score_noise_sums
 from ..photometry import photons
-from ..sh_design import model_of
+from ..pyramid_design import local_model
+from ..pyramid_local import local_tilts
+from ..sh_design import design_centroider, model_of
+from ..sh_design import sensor as sh_sensor
 from ..shack_hartmann import SpotModel, spot_model
 from ..variables import variable
 from .common import centroider_from_calibration, noise_sums
@@ -74,7 +80,6 @@ ESTIMATORS = (
 )
 """The estimators of a system, SH first."""
 
-BOUNDS = ("sh_crb", "pwfs_crb")
 LINEARITY_TOLERANCE = 0.1
 """The response departs from linear when |s(α) − α| > 0.1 |α| (its small-signal slope is 1)."""
 
@@ -146,6 +151,127 @@ def responses(
                 s = cent.slopes_nonlinear(img, weights, reference)
             out[name][:, axis, j] = s[axis * n : (axis + 1) * n]
     return out
+
+
+LTAO_ESTIMATORS = (
+    "ltao_sh_matched_filter_weighted",
+    "ltao_sh_crb",
+    "ltao_pwfs",
+    "ltao_pwfs_weighted",
+    "ltao_pwfs_crb",
+)
+"""The estimators of the LTAO system (``n_lgs`` LGS around the pupil, the same turbulence)."""
+
+
+def ltao(
+    cfg: Mapping[str, Any],
+    T_sh: np.ndarray,
+    pwfs: xr.Dataset,
+    design_photons: float,
+    bound_photons: np.ndarray,
+    progress: bool = True,
+) -> tuple[dict[str, tuple[float, float, float]], np.ndarray, dict[str, float]]:
+    """The estimators of an asterism of ``cfg["n_lgs"]`` LGS, each sensor's pixels of every LGS
+    used together (LTAO's approximation of :mod:`lgswfs.stages.ltao`: every LGS sees the same
+    phase).
+
+    - SH: each LGS's matched filter (its own spots), the slopes of all LGS combined by least
+      squares weighted by their noise at the design flux (per subaperture Σ_i Σ_i⁻¹, scores
+      Σ_i Σ_i⁻¹ t̂_i); the bound Tᵀ (Σ_i F_i(N)) T.
+    - pyramid: least squares on all the LGS's intensities (``ltao_pwfs``: the LTAO stage's
+      ``pwfs_ltao``), the same weighted by the pixels' noise at the design flux, and the bound
+      Tᵀ (Σ_i Σ_q J_iqᵀ J_iq / c_iq(N)) T, with T the local tilts of the pyramid's D (which holds
+      the measured correction of a ``local_corrected`` model).
+
+    The first launcher is the configured one: with it alone the routes give the single sensors'
+    values, which the caller checks.
+
+    Returns
+    -------
+    sums : dict
+        Estimator → (V_RON, V_γ, photon fraction) of the linear ones, and of the first
+        launcher alone (keys ``first_*``).
+    bounds : numpy.ndarray
+        (2, n_bound): the SH and pyramid bounds at ``bound_photons``, rad².
+    attrs : dict
+        Launch angles.
+    """
+    mf_cfg, pw_cfg = cfg["matched_filter_config"], cfg["pyramid_config"]
+    n_lgs = int(cfg["n_lgs"])
+    ron = float(cfg["ron_electrons"])
+    nd = float(design_photons)
+    lgs_cfg = mf_cfg["lgs"]
+    diameter = mf_cfg["telescope_config"]["diameter_m"]
+    angles = launch_angles(lgs_cfg.get("launch", {}).get("position_angle_deg", -90.0), n_lgs)
+    sensor = sh_sensor(mf_cfg)
+    step = mf_cfg["matched_filter"]["derivative_arcsec"]
+    T_pw = local_tilts(pwfs["interaction_matrix"].values, pwfs["tilt_jacobian"].values)
+    fraction = float(pwfs.attrs["photon_fraction"])
+    nb = len(bound_photons)
+    acc: dict[str, np.ndarray] = {}
+    out: dict[str, tuple[float, float, float]] = {}
+    bounds = np.zeros((2, nb))
+
+    def add(name: str, value: np.ndarray) -> None:
+        acc[name] = acc.get(name, 0.0) + value
+
+    for i, angle in enumerate(tqdm(angles, desc="LTAO launchers", disable=not progress)):
+        lgs = lgs_from_config(with_launch_angle(lgs_cfg, angle), diameter)
+        model = spot_model(sensor, lgs)
+        ref = model.images().astype(float)
+        cent = design_centroider(mf_cfg, model, ref, np.ones_like(ref))
+        b_ron, b_ph = covariance_blocks(cent), covariance_blocks(cent, ref)
+        W = np.linalg.inv(b_ron * (ron / nd) ** 2 + b_ph / nd)
+        add("sh_w", W)
+        add("sh_ron", W @ b_ron @ W)
+        add("sh_ph", W @ b_ph @ W)
+        gx, gy = derivative_images(model, step)
+        add(
+            "sh_info",
+            np.stack([tilt_information(ref, gx, gy, float(n), ron) for n in bound_photons]),
+        )
+        lp = local_model(pw_cfg, lgs)
+        J, i0 = lp.jacobian_blocks(), lp.reference()
+        cd = pixel_variances(i0, nd * fraction, ron)
+        add("pw_ls", jacobian_gram(J, np.ones_like(i0)))
+        add("pw_ls_ph", jacobian_gram(J, i0))
+        add("pw_w", jacobian_gram(J, 1.0 / cd))
+        add("pw_ron", jacobian_gram(J, 1.0 / cd**2))
+        add("pw_ph", jacobian_gram(J, i0 / cd**2))
+        add(
+            "pw_info",
+            np.stack(
+                [
+                    jacobian_gram(J, 1.0 / pixel_variances(i0, float(n) * fraction, ron))
+                    for n in bound_photons
+                ]
+            ),
+        )
+        if i == 0:  # the configured launcher alone: the single sensors, to check the routes
+            out["first_sh_matched_filter_weighted"] = (
+                *score_noise_sums(T_sh, acc["sh_w"], acc["sh_ron"], acc["sh_ph"]),
+                1.0,
+            )
+            out["first_pwfs_weighted"] = (
+                *score_noise_sums(T_pw, acc["pw_w"], acc["pw_ron"], acc["pw_ph"]),
+                fraction,
+            )
+    for j in tqdm(range(nb), desc="LTAO Cramer-Rao bounds", disable=not progress):
+        bounds[0, j] = block_fisher_bound_sum(T_sh, acc["sh_info"][j])
+        bounds[1, j] = block_fisher_bound_sum(T_pw, acc["pw_info"][j])
+    out["ltao_sh_matched_filter_weighted"] = (
+        *score_noise_sums(T_sh, acc["sh_w"], acc["sh_ron"], acc["sh_ph"]),
+        1.0,
+    )
+    out["ltao_pwfs"] = (
+        *score_noise_sums(T_pw, acc["pw_ls"], acc["pw_ls"], acc["pw_ls_ph"]),
+        fraction,
+    )
+    out["ltao_pwfs_weighted"] = (
+        *score_noise_sums(T_pw, acc["pw_w"], acc["pw_ron"], acc["pw_ph"]),
+        fraction,
+    )
+    return out, bounds, {"ltao_launch_angles_deg": angles}
 
 
 def _check_same_sensor(cfg: Mapping[str, Any]) -> None:
@@ -237,45 +363,62 @@ def curves(
     gx, gy = derivative_images(
         model, cfg["matched_filter_config"]["matched_filter"]["derivative_arcsec"]
     )
-    bound = np.empty((2, bmags.size))
+    bounds: dict[str, np.ndarray] = {b: np.empty(bmags.size) for b in ("sh_crb", "pwfs_crb")}
     for j in tqdm(range(bmags.size), desc="Cramer-Rao bounds (magnitudes)", disable=not progress):
         info = tilt_information(ref, gx, gy, float(n_ph_b[j]), ron)
-        bound[0, j] = block_fisher_bound_sum(T, info)
-        bound[1, j] = fisher_bound_sum(D_pw, pixel_variances(i0, n_ph_b[j] * fraction, ron))
+        bounds["sh_crb"][j] = block_fisher_bound_sum(T, info)
+        bounds["pwfs_crb"][j] = fisher_bound_sum(
+            D_pw, pixel_variances(i0, n_ph_b[j] * fraction, ron)
+        )
+    estimators = ESTIMATORS
+    attrs: dict[str, Any] = {}
+    if cfg.get("n_lgs"):
+        lt_sums, lt_bounds, attrs = ltao(cfg, T, pwfs, design_ph, n_ph_b, progress)
+        for est in ("sh_matched_filter_weighted", "pwfs_weighted"):
+            got, want = np.array(lt_sums.pop(f"first_{est}")[:2]), np.array(sums[est][:2])
+            if not np.allclose(got, want, rtol=1e-6, atol=0):
+                raise AssertionError(
+                    f"{est}: the LTAO route with the configured launcher alone gives V_RON, V_γ "
+                    f"= {got}, the single sensor {want}"
+                )
+        sums.update(lt_sums)
+        bounds["ltao_sh_crb"], bounds["ltao_pwfs_crb"] = lt_bounds
+        estimators = ESTIMATORS + LTAO_ESTIMATORS
+        attrs["ltao_n_lgs"] = int(cfg["n_lgs"])
 
-    noise = np.empty((len(ESTIMATORS), mags.size))
-    v_ron = np.full(len(ESTIMATORS), np.nan)
-    v_ph = np.full(len(ESTIMATORS), np.nan)
-    for i, name in enumerate(ESTIMATORS):
-        if name in BOUNDS:
-            noise[i] = interpolate_log(bmags, bound[BOUNDS.index(name)], mags)
+    noise = np.empty((len(estimators), mags.size))
+    v_ron = np.full(len(estimators), np.nan)
+    v_ph = np.full(len(estimators), np.nan)
+    for i, name in enumerate(estimators):
+        if name in bounds:
+            noise[i] = interpolate_log(bmags, bounds[name], mags)
             continue
         r, p = noise_variances(sums[name], n_ph, ron)
         noise[i] = r + p
         v_ron[i], v_ph[i] = sums[name][:2]
 
-    # the identities at the design magnitude (when it is on the coarse grid)
+    # the identities at the design magnitude (on the bounds' grid)
+    j = int(np.flatnonzero(np.isclose(bmags, design_mag))[0])
     checks: dict[str, float] = {}
-    on_grid = np.flatnonzero(np.isclose(bmags, design_mag))
-    if on_grid.size:
-        j = int(on_grid[0])
-        nd = float(n_ph_b[j])
-        for est, b in (
-            ("pwfs_weighted", 1),
-            ("sh_matched_filter", 0),
-            ("sh_matched_filter_weighted", 0),
-        ):
-            r, p = noise_variances(sums[est], np.array([nd]), ron)
-            checks[f"{est}_over_bound_at_design"] = float((r + p)[0] / bound[b, j])
-        log.info("at the design magnitude, estimator / bound: %s", checks)
-        if abs(checks["pwfs_weighted_over_bound_at_design"] - 1) > 1e-6:
+    for est, b in (
+        ("pwfs_weighted", "pwfs_crb"),
+        ("sh_matched_filter", "sh_crb"),
+        ("sh_matched_filter_weighted", "sh_crb"),
+        ("ltao_pwfs_weighted", "ltao_pwfs_crb"),
+        ("ltao_sh_matched_filter_weighted", "ltao_sh_crb"),
+    ):
+        if est in sums:
+            r, p = noise_variances(sums[est], n_ph_b[j : j + 1], ron)
+            checks[f"{est}_over_bound_at_design"] = float((r + p)[0] / bounds[b][j])
+    log.info("at the design magnitude, estimator / bound: %s", checks)
+    for est, ratio in checks.items():
+        if "pwfs_weighted" in est and abs(ratio - 1) > 1e-6:
             raise AssertionError(
-                "the weighted pyramid at its design flux must reach its Cramér-Rao bound: "
-                f"ratio {checks['pwfs_weighted_over_bound_at_design']}"
+                f"the weighted pyramid at its design flux must reach its Cramér-Rao bound: {est} "
+                f"{ratio}"
             )
-        for est in ("sh_matched_filter", "sh_matched_filter_weighted"):
-            if checks[f"{est}_over_bound_at_design"] < 1 - 1e-6:
-                raise AssertionError(f"{est} beats the Cramér-Rao bound of its pixels")
+        if ratio < 1 - 1e-6:
+            raise AssertionError(f"{est} beats the Cramér-Rao bound of its pixels")
 
     sr = np.exp(-fa - delta * noise)
     fractions = np.asarray(cfg["limiting_fractions"], dtype=float)
@@ -302,7 +445,8 @@ def curves(
             *r[k_el],
         )
 
-    sensor = np.array(["shack_hartmann" if e.startswith("sh") else "pyramid" for e in ESTIMATORS])
+    sensor = np.array(["shack_hartmann" if "sh_" in e else "pyramid" for e in estimators])
+    n_lgs = np.array([int(cfg["n_lgs"]) if e.startswith("ltao_") else 1 for e in estimators])
     cal = sh_wcog["calibration"]
     return xr.Dataset(
         {
@@ -311,7 +455,9 @@ def curves(
             "limiting_magnitude": variable("limiting_magnitude", ("estimator", "threshold"), lim),
             "v_ron": variable("v_ron", ("estimator",), v_ron),
             "v_photon": variable("v_photon", ("estimator",), v_ph),
-            "bound_modal_noise": variable("bound_modal_noise", ("bound", "bound_magnitude"), bound),
+            "bound_modal_noise": variable(
+                "bound_modal_noise", ("bound", "bound_magnitude"), np.stack(list(bounds.values()))
+            ),
             "n_photons": variable("n_photons", ("magnitude",), n_ph),
             "linear_range": variable("linear_range", ("centroider", "subaperture", "axis"), ranges),
             "response": variable(
@@ -321,9 +467,10 @@ def curves(
             ),
         },
         coords={
-            "estimator": variable("estimator", "estimator", np.array(ESTIMATORS, dtype=object)),
+            "estimator": variable("estimator", "estimator", np.array(estimators, dtype=object)),
             "sensor": variable("sensor", "estimator", sensor.astype(object)),
-            "bound": variable("bound", "bound", np.array(BOUNDS, dtype=object)),
+            "bound": variable("bound", "bound", np.array(list(bounds), dtype=object)),
+            "n_lgs": variable("n_lgs", "estimator", n_lgs),
             "magnitude": variable("magnitude", "magnitude", mags),
             "bound_magnitude": variable("bound_magnitude", "bound_magnitude", bmags),
             "threshold": variable("threshold", "threshold", fractions),
@@ -352,5 +499,6 @@ def curves(
             "response_subaperture_elongation_arcsec": float(elong[k_el]),
             "sh_crb_approximation": "tilt-only: each subaperture's pixels see its tilt",
             **checks,
+            **attrs,
         },
     )

@@ -43,11 +43,12 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from .. import pyramid_local
 from ..control import noise_propagation_factor
 from ..gls import gls_covariance
 from ..performance import block_noise_sums, first_crossing, limiting_magnitudes, score_noise_sums
 from ..photometry import photons
-from ..pyramid_local import slopes_matrix, tilt_estimator
+from ..pyramid_local import slopes_matrix
 from ..variables import variable
 
 CONSISTENCY_RTOL = 1e-6
@@ -67,7 +68,8 @@ def _same(route: tuple[float, ...], stored: tuple[float, ...], what: str) -> Non
 
 def local_tilts(pw_sensitivity: xr.Dataset) -> np.ndarray:
     """T, the local tilts of the modes (arcsec per rad RMS, (2 n_pix, n_modes)), from the LGS
-    pyramid's interaction matrix D = J T and its tilt Jacobian J.
+    pyramid's interaction matrix D = J T and its tilt Jacobian J
+    (:func:`lgswfs.pyramid_local.local_tilts`).
 
     Raises
     ------
@@ -75,19 +77,17 @@ def local_tilts(pw_sensitivity: xr.Dataset) -> np.ndarray:
         If D is not of that form (an exact diffractive model): the LTAO routes need the local
         model.
     """
-    D = pw_sensitivity["interaction_matrix"].values
-    J = pw_sensitivity["tilt_jacobian"].values  # (n, 4, 2)
-    T = np.asarray(slopes_matrix(tilt_estimator(J)) @ D)
-    n = J.shape[0]
-    back = np.einsum("kqa,akm->qkm", J, T.reshape(2, n, -1)).reshape(D.shape)
-    err = float(np.linalg.norm(back - D) / np.linalg.norm(D))
-    if err > CONSISTENCY_RTOL:
-        raise ValueError(
-            f"the pyramid's interaction matrix is not J T of its local model (relative residual "
-            f"{err:.2g}; lgs_model {pw_sensitivity.attrs.get('lgs_model')!r}): the LTAO routes "
-            "need lgs_model local or local_corrected"
+    try:
+        return pyramid_local.local_tilts(
+            pw_sensitivity["interaction_matrix"].values,
+            pw_sensitivity["tilt_jacobian"].values,
+            CONSISTENCY_RTOL,
         )
-    return T
+    except ValueError as err:
+        raise ValueError(
+            f"the pyramid's {err} (lgs_model {pw_sensitivity.attrs.get('lgs_model')!r}): the "
+            "LTAO routes need lgs_model local or local_corrected"
+        ) from None
 
 
 def systems(
