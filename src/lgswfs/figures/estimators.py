@@ -57,8 +57,12 @@ def plot_estimators(
     names = [str(e) for e in ds["estimator"].values]
     single = [e for e in names if not e.startswith("ltao_")]
     ltao = [e for e in names if e.startswith("ltao_")]
-    fig, axes = plt.subplots(2, 2, figsize=(13, 9.5), layout="constrained")
-    ax, ax_lt, ax_eff, ax_lin = axes.ravel()
+    if ltao:
+        fig, axes = plt.subplots(2, 2, figsize=(13, 9.5), layout="constrained")
+        ax, ax_lt, ax_eff, ax_lin = axes.ravel()
+    else:
+        fig, axes = plt.subplots(1, 3, figsize=(17, 5.2), layout="constrained")
+        (ax, ax_eff, ax_lin), ax_lt = axes, None
     _sr_panel(ax, ds, single, shade, "single sensor")
     if loop is not None:
         colour = ESTIMATOR_STYLE["sh_matched_filter"][0]
@@ -84,11 +88,9 @@ def plot_estimators(
             label="its model, with the loop's noiseless residual",
         )
     ax.legend(fontsize=7, loc="lower left")
-    if ltao:
+    if ax_lt is not None:
         _sr_panel(ax_lt, ds, ltao, shade, f"LTAO, {int(ds['n_lgs'].max())} LGS")
         ax_lt.legend(fontsize=7, loc="lower left")
-    else:
-        ax_lt.set_axis_off()
     m = ds["magnitude"].values
     for est in names:
         colour, ls, label = ESTIMATOR_STYLE[est.removeprefix("ltao_")]
@@ -99,14 +101,18 @@ def plot_estimators(
         )
         ax_eff.plot(m, ratio, ls, color=colour, label=label, lw=1.0 if "ltao" in est else 1.5)
     dm = ds.attrs["design_magnitude"]
-    for a in (ax, ax_lt, ax_eff) if ltao else (ax, ax_eff):
+    for a in (ax, ax_lt, ax_eff) if ax_lt is not None else (ax, ax_eff):
         a.axvline(dm, color="0.4", lw=0.7, ls="--")
         a.set_xlabel("LGS magnitude")
         a.grid(alpha=0.3)
     ax.text(dm, 0.01, " design flux", rotation=90, fontsize=7, color="0.3", va="bottom")
+    ax_eff.set_yscale("log")
+    ticks = [t for t in (1, 1.2, 1.5, 2, 3, 5, 10, 20, 50) if t <= ax_eff.get_ylim()[1]]
+    ax_eff.set_yticks(ticks, [f"{t:g}" for t in ticks])
+    ax_eff.minorticks_off()
     ax_eff.set_ylabel("modal noise / Cramér-Rao bound of the sensor")
-    ax_eff.set_title("efficiency (1 = the bound; dashed: LTAO)", fontsize=9)
-    ax_eff.legend(fontsize=6.5, loc="upper left", ncol=2)
+    ax_eff.set_title("efficiency (1 = the bound" + ("; dashed: LTAO)" if ltao else ")"), fontsize=9)
+    ax_eff.legend(fontsize=6.5, loc="center right", ncol=2)
 
     tilt = ds["tilt"].values
     ax_lin.axhspan(0.9, 1.1, color="0.88", label="±10 % of linear")
