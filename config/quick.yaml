@@ -65,6 +65,8 @@ predictions:
     12m_coarse: {shack_hartmann: 12m_coarse, pyramid: 12m, fit_alias_from: 4m}
     12m_coarse_reference: {shack_hartmann: 12m_coarse_reference, pyramid: 12m, fit_alias_from: 4m}
     12m_coarse_cropped: {shack_hartmann: 12m_coarse_cropped, pyramid: 12m, fit_alias_from: 4m}
+    # each sensor with its best linear estimator as a design choice (results/estimators compares them)
+    12m_best: {shack_hartmann: 12m_mf, pyramid: 12m_weighted, fit_alias_from: 4m}
 
 estimators:
   systems:
@@ -91,3 +93,5 @@ pyramid:
   4m: {telescope: 4m, n_subapertures: 8, lgs_model: diffractive}
   8m: {telescope: 8m, n_subapertures: 16}
   12m: {telescope: 12m, n_subapertures: 24}
+  12m_weighted: {telescope: 12m, n_subapertures: 24, estimator: weighted,
+                 weighted: {design_magnitude: 10.0}}

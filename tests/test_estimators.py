@@ -209,3 +209,49 @@ def test_pyramid_bound_by_pixel_blocks_is_the_dense_bound():
     ron, photon = score_covariances(J, i0)
     np.testing.assert_allclose(jacobian_gram(J, np.ones_like(i0)), ron, rtol=1e-12)
     np.testing.assert_allclose(jacobian_gram(J, i0), photon, rtol=1e-12)
+
+
+def test_weighted_pyramid_design_through_the_sensitivity_stage():
+    """``estimator: weighted`` on a pyramid design: its sensitivity dataset holds the weights and
+    the weighted sensitivities; the noise sums the predictions and loops read are the weighted
+    least squares, which reaches the Cramér-Rao bound at its design flux and beats D⁺ there;
+    the loops' reconstructor is that estimator (unit response on the controlled modes)."""
+    from conftest import small_config
+
+    from lgswfs.config import pyramid_slice
+    from lgswfs.photometry import photons
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import pyramid as pw_stage
+    from lgswfs.stages.common import noise_sums, pyramid_reconstructor
+
+    cfg = small_config()
+    cfg["pyramid"]["4m_w"] = {
+        **cfg["pyramid"]["4m"],
+        "estimator": "weighted",
+        "weighted": {"design_magnitude": 11.0},
+    }
+    from lgswfs.config import telescope_slice
+
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    ls = pw_stage.sensitivity(pyramid_slice(cfg, "4m"), modes, progress=False)
+    w = pw_stage.sensitivity(pyramid_slice(cfg, "4m_w"), modes, progress=False)
+    assert "noise_weight" not in ls and w.attrs["estimator"] == "weighted"
+    np.testing.assert_allclose(w["interaction_matrix"], ls["interaction_matrix"])
+    n = float(photons(cfg["photometry"], [11.0], 4.0)[0]) * w.attrs["photon_fraction"]
+    ron = cfg["detector"]["ron_electrons"]
+
+    def noise(sums):
+        r, p = noise_variances((*sums[:2], 1.0), np.array([n]), ron)
+        return (r + p)[0]
+
+    i0 = w["reference_intensity"].values.ravel()
+    bound = fisher_bound_sum(w["interaction_matrix"].values, pixel_variances(i0, n, ron))
+    assert noise(noise_sums("pwfs_lgs", {"sensitivity": w})) == pytest.approx(bound, rel=1e-9)
+    assert noise(noise_sums("pwfs_lgs", {"sensitivity": ls})) > bound * (1 + 1e-4)
+    D = w["interaction_matrix"].values
+    R = pyramid_reconstructor(w, D, "lgs")
+    np.testing.assert_allclose(R @ D[:, 3:], np.eye(D.shape[1] - 3), atol=1e-8)
+    # the s_RON and s_γ of the dataset are the weighted estimator's (of all the modes, as D⁺'s)
+    v = weighted_noise_sums(D, w["noise_weight"].values.ravel(), [np.ones_like(i0), i0], "ngs")
+    assert np.sum(w.attrs["n_sap"] / w["s_ron"].values ** 2) == pytest.approx(v[0], rel=1e-9)
+    assert np.sum(1 / w["s_gamma"].values ** 2) == pytest.approx(v[1], rel=1e-9)

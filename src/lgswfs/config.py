@@ -315,6 +315,13 @@ def check_consistency(cfg: Mapping) -> None:
                     f"'{loop['closed_loop']}' is not on the telescope {wcog['telescope']}",
                 )
     lt = cfg.get("ltao", {})
+    pw_lt = cfg.get("pyramid", {}).get(lt.get("pyramid"), {})
+    if pw_lt.get("estimator", "least_squares") != "least_squares":
+        raise ConfigError(
+            "ltao.pyramid",
+            f"design '{lt['pyramid']}' has estimator {pw_lt['estimator']!r}: the LTAO stage "
+            "combines least-squares pyramids (the weighted LTAO pyramid is in results/estimators)",
+        )
     if "prediction" in lt and lt["prediction"] not in cfg.get("predictions", {}).get("systems", {}):
         raise ConfigError("ltao.prediction", f"'{lt['prediction']}' is not a predictions system")
     cl = cfg.get("closed_loop", {})
@@ -498,13 +505,20 @@ def shack_hartmann_slice(cfg: Mapping, name: str) -> dict:
 def pyramid_slice(cfg: Mapping, name: str) -> dict:
     """The config slice of the pyramid stages of design ``name``."""
     pw = cfg["pyramid"][name]
-    return {
+    out = {
         "design": name,
         **pw,
         "telescope_config": {"name": pw["telescope"], **cfg["telescopes"][pw["telescope"]]},
         "lgs": lgs_model_slice(cfg),
         "wavelength_sensing_m": cfg["wavelength_sensing_m"],
     }
+    if pw.get("estimator", "least_squares") == "weighted":  # its design flux
+        out["photometry"] = cfg["photometry"]
+        out["ron_electrons"] = cfg["detector"]["ron_electrons"]
+    else:  # the least-squares designs' datasets do not depend on the weighting's settings
+        out.pop("estimator", None)
+        out.pop("weighted", None)
+    return out
 
 
 def study_slice(cfg: Mapping, study: str) -> dict:

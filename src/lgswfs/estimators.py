@@ -55,6 +55,38 @@ def _gram(D: np.ndarray, w: np.ndarray) -> np.ndarray:
     return D.T @ (w[:, None] * D)
 
 
+def weighted_reconstructor(D: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """R = (DᵀWD)⁻¹DᵀW, W = diag(weights): modes (rad RMS) per measurement unit,
+    (n_modes, n_meas)."""
+    D = np.asarray(D, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    factor = scipy.linalg.cho_factor(_gram(D, w))
+    return scipy.linalg.cho_solve(factor, (D * w[:, None]).T)
+
+
+def weighted_variances(
+    D: np.ndarray, weights: np.ndarray, variances: Sequence[np.ndarray]
+) -> list[np.ndarray]:
+    """diag(R V Rᵀ) per mode for R = (DᵀWD)⁻¹DᵀW (:func:`weighted_reconstructor`) and each
+    diagonal covariance V = diag(v), without forming R: with A = DᵀWD, R V Rᵀ =
+    A⁻¹ (Dᵀ W V W D) A⁻¹.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        (n_modes,) each, rad² for D in measurement units per rad RMS.
+    """
+    D = np.asarray(D, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    factor = scipy.linalg.cho_factor(_gram(D, w))
+    out = []
+    for v in variances:
+        X = _gram(D, w * w * np.asarray(v, dtype=float))
+        Y = scipy.linalg.cho_solve(factor, X)
+        out.append(np.diag(scipy.linalg.cho_solve(factor, Y.T)).copy())
+    return out
+
+
 def weighted_noise_sums(
     D: np.ndarray, weights: np.ndarray, variances: Sequence[np.ndarray], source: str = "lgs"
 ) -> tuple[float, ...]:
@@ -78,14 +110,7 @@ def weighted_noise_sums(
         One sum per variance, rad².
     """
     Dc = np.asarray(D, dtype=float)[:, controlled_modes(source, D.shape[1])]
-    w = np.asarray(weights, dtype=float)
-    factor = scipy.linalg.cho_factor(_gram(Dc, w))
-    out = []
-    for v in variances:
-        X = _gram(Dc, w * w * np.asarray(v, dtype=float))
-        Y = scipy.linalg.cho_solve(factor, X)
-        out.append(float(np.trace(scipy.linalg.cho_solve(factor, Y.T))))
-    return tuple(out)
+    return tuple(float(v.sum()) for v in weighted_variances(Dc, weights, variances))
 
 
 def fisher_bound_sum(D: np.ndarray, variance: np.ndarray, source: str = "lgs") -> float:

@@ -298,6 +298,11 @@ CATALOGUE: dict[str, Variable] = {
     ),
     "centroider": Variable("1", "Shack-Hartmann centroiding"),
     "bound": Variable("1", "Cramer-Rao bound of a sensor's pixels"),
+    "noise_weight": Variable(
+        "1",
+        "weight of each pixel in the weighted least squares: 1 / its noise variance at the "
+        "design flux, relative to the mean",
+    ),
     "tilt": Variable("arcsec", "tilt of the spot"),
     "response": Variable("arcsec", "centroider's slope for the tilt (noiseless, diffractive)"),
     "linear_range": Variable(

@@ -605,6 +605,24 @@ $defs:
             exclusiveMaximum: 1
             default: 1.0e-4
             description: "smallest beam coherence factor C(Δ) kept in the mutual-intensity sum (1e-4: |Δ| ≤ 0.195 m for a 1″ beam; frames converged to 1e-5 of their peak)"
+      estimator:
+        enum: [least_squares, weighted]
+        default: least_squares
+        description: >
+          modes from the reduced intensities: least squares D⁺ (the paper), or least squares
+          weighted by the pixels' noise at a design flux, (DᵀC⁻¹D)⁻¹DᵀC⁻¹ (not in the paper; its
+          noise at another flux is R C(N) Rᵀ). Sensitivities, predictions and the E2E loops'
+          reconstructor follow; the LTAO stage needs least_squares (its weighted counterpart is in
+          results/estimators)
+      weighted:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          design_magnitude:
+            type: number
+            default: 10.0
+            description: guide-star magnitude whose pixel noise (photometry, detector RON) weights estimator weighted
       lgs_model:
         enum: [local, local_corrected, diffractive]
         default: local_corrected

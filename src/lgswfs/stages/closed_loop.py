@@ -62,6 +62,7 @@ from .common import (
     centroider_from_calibration,
     loop_matrix,
     noise_sums,
+    pyramid_reconstructor,
     source_of,
 )
 
@@ -167,9 +168,13 @@ def sensor_and_matrix(
     return sensor, loop_matrix(ds)
 
 
-def sensor_attrs(sensor: LoopSensor) -> dict[str, str]:
-    """The dataset attributes naming a loop sensor's frame model and estimator."""
-    return {"sensor_model": sensor.sensor_model, "estimator": sensor.estimator}
+def sensor_attrs(sensor: LoopSensor, sensor_ds: Mapping[str, xr.Dataset]) -> dict[str, str]:
+    """The dataset attributes naming a loop sensor's frame model and estimator (a pyramid's
+    least squares weighted by its pixels' noise when its sensitivity has ``noise_weight``)."""
+    estimator = sensor.estimator
+    if "noise_weight" in sensor_ds.get("sensitivity", {}):
+        estimator = estimator.replace("least_squares", "weighted_least_squares")
+    return {"sensor_model": sensor.sensor_model, "estimator": estimator}
 
 
 EXACT_FRAME_MODELS = frozenset({"pyramid_exact_diffractive_lgs"})
@@ -220,7 +225,10 @@ def build_loop(
     sensor, D = sensor_and_matrix(case, cfg, sensor_ds, threads=threads)
     n_modes = D.shape[1]
     ctrl = controlled_modes(source_of(case), n_modes)
-    R = np.linalg.pinv(D[:, ctrl])
+    if case == "sh_lgs":
+        R = np.linalg.pinv(D[:, ctrl])
+    else:
+        R = pyramid_reconstructor(sensor_ds["sensitivity"], D, source_of(case))
     F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
 
@@ -349,7 +357,7 @@ def run(
         "n_modes": loop.n_modes,
         "n_controlled": int(loop.controlled.size),
         "diameter_m": D_m,
-        **sensor_attrs(loop.sensor),
+        **sensor_attrs(loop.sensor, sensor_ds),
     }
     return _result_dataset(res, attrs)
 
@@ -411,7 +419,7 @@ def fit_alias(
             "system": cfg["system"],
             "diameter_m": float(modes_ds.attrs["diameter_m"]),
             "case": "pwfs_ngs",
-            **sensor_attrs(loop.sensor),
+            **sensor_attrs(loop.sensor, {"sensitivity": pwfs_ngs_ds}),
         },
     )
 

@@ -13,6 +13,7 @@ import scipy.sparse as sp
 import xarray as xr
 
 from ..centroiding import Centroider, centroider, weighting
+from ..estimators import weighted_noise_sums, weighted_reconstructor
 from ..performance import block_noise_sums, controlled_modes, modal_noise_sums
 
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
@@ -69,7 +70,8 @@ def loop_matrix(ds: xr.Dataset) -> np.ndarray:
 def noise_sums(
     case: str, sensor_ds: Mapping[str, xr.Dataset], loop: bool = False
 ) -> tuple[float, float, float]:
-    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of D⁺ for
+    """(V_RON, V_γ, photon fraction) of a case: the summed modal variances of D⁺ (or, for a
+    pyramid with ``estimator: weighted``, of its noise-weighted least squares) for
     RON = 1 e⁻, N_ph = 1 and for photon noise with N_ph = 1, and the share of the pupil's
     photons its measurement pixels receive (1 for the SH, whose images are I/N_ph of the pupil).
 
@@ -86,7 +88,22 @@ def noise_sums(
         )
     s = sensor_ds["sensitivity"]
     D = loop_matrix(s) if loop else s["interaction_matrix"].values
-    i0 = s["reference_intensity"].values.ravel()
+    i0 = s["reference_intensity"].values.ravel().astype(float)
+    fraction = float(s.attrs["photon_fraction"])
+    if "noise_weight" in s:  # estimator: weighted
+        w = s["noise_weight"].values.ravel()
+        sums = weighted_noise_sums(D, w, [np.ones_like(i0), i0], source=source_of(case))
+        return (*sums, fraction)
     ctrl = controlled_modes(source_of(case), D.shape[1])
-    covs = [sp.identity(i0.size, format="csr"), sp.diags(i0.astype(float))]
-    return (*modal_noise_sums(D[:, ctrl], covs), float(s.attrs["photon_fraction"]))
+    covs = [sp.identity(i0.size, format="csr"), sp.diags(i0)]
+    return (*modal_noise_sums(D[:, ctrl], covs), fraction)
+
+
+def pyramid_reconstructor(sensitivity: xr.Dataset, D: np.ndarray, source: str) -> np.ndarray:
+    """The reconstructor of a pyramid's controlled modes from its reduced intensities: D⁺, or
+    the noise-weighted least squares of its sensitivity dataset's ``noise_weight``
+    (``estimator: weighted``). Shape (n_controlled, n_measurements)."""
+    Dc = D[:, controlled_modes(source, D.shape[1])]
+    if "noise_weight" in sensitivity:
+        return weighted_reconstructor(Dc, sensitivity["noise_weight"].values.ravel())
+    return np.linalg.pinv(Dc)

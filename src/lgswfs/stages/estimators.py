@@ -336,11 +336,12 @@ def curves(
     sums: dict[str, tuple[float, float, float]] = {
         "sh_wcog": noise_sums("sh_lgs", sh_wcog),
         "sh_matched_filter": noise_sums("sh_lgs", sh_mf),
-        "pwfs": noise_sums("pwfs_lgs", {"sensitivity": pwfs}),
     }
     D_pw = pwfs["interaction_matrix"].values
     i0 = pwfs["reference_intensity"].values.ravel().astype(float)
     fraction = float(pwfs.attrs["photon_fraction"])
+    # the paper's least squares whatever the design's estimator
+    sums["pwfs"] = (*weighted_noise_sums(D_pw, np.ones_like(i0), [np.ones_like(i0), i0]), fraction)
     w_design = 1.0 / pixel_variances(i0, design_ph * fraction, ron)
     log.info("pwfs_weighted: least squares weighted at magnitude %g", design_mag)
     sums["pwfs_weighted"] = (

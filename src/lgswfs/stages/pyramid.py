@@ -21,7 +21,9 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
+from ..estimators import pixel_variances, weighted_variances
 from ..kl_basis import ModalBasis
+from ..photometry import photons
 from ..pyramid import mode_phases
 from ..pyramid_correction import fit_correction
 from ..pyramid_design import (
@@ -107,8 +109,7 @@ def sensitivity(
                 factor.min(),
                 factor.max(),
             )
-    ds = _dataset(cfg, modes_ds, D, I0, xs[v], ys[v], "lgs")
-    ds.attrs["photon_fraction"] = fraction
+    ds = _dataset(cfg, modes_ds, D, I0, xs[v], ys[v], "lgs", fraction)
     ds.attrs.update(attrs)
     if kind == "local_corrected":
         ds["correction_factor"] = variable("correction_factor", "mode", factor)
@@ -182,10 +183,10 @@ def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int)
     cx = (np.arange(pyr.n_subapertures) - (pyr.n_subapertures - 1) / 2) * pyr.pitch
     X, Y = np.meshgrid(cx, cx)
     v = model.valid_pixels
-    ds = _dataset(cfg, modes_ds, D, model.i0.reshape(4, -1), X[v], Y[v], "ngs")
+    fraction = model.detector_fraction * (1 - model.outside_valid_fraction)
+    ds = _dataset(cfg, modes_ds, D, model.i0.reshape(4, -1), X[v], Y[v], "ngs", fraction)
     ds.attrs["n_modulation_points"] = pyr.n_points
     ds.attrs["outside_valid_fraction"] = model.outside_valid_fraction
-    ds.attrs["photon_fraction"] = model.detector_fraction * (1 - model.outside_valid_fraction)
     return ds
 
 
@@ -197,10 +198,26 @@ def _dataset(
     x: np.ndarray,
     y: np.ndarray,
     source: str,
+    fraction: float,
 ) -> xr.Dataset:
-    """Sensitivities (least squares on D with 𝟙 and diag(I0)), I0 and D as a dataset."""
+    """Sensitivities (least squares on D with 𝟙 and diag(I0), or for ``estimator: weighted``
+    the least squares weighted by the pixels' noise at the design flux), I0 and D as a dataset;
+    ``fraction``: the share of the pupil's photons in the measurement pixels."""
     n = I0.shape[1]
-    s_ron, s_gamma = sensitivities_of(D, I0)
+    extra: dict[str, Any] = {}
+    attrs: dict[str, Any] = {"photon_fraction": fraction, "estimator": "least_squares"}
+    if cfg.get("estimator", "least_squares") == "weighted":
+        mag = cfg["weighted"]["design_magnitude"]
+        n_d = float(photons(cfg["photometry"], [mag], cfg["telescope_config"]["diameter_m"])[0])
+        w = 1.0 / pixel_variances(I0, n_d * fraction, cfg["ron_electrons"])
+        w = w / w.mean()  # the reconstructor depends on the weights' ratios only
+        v_ron, v_ph = weighted_variances(D, w.ravel(), [np.ones(I0.size), np.ravel(I0)])
+        s_ron, s_gamma = np.sqrt(n / v_ron), 1.0 / np.sqrt(v_ph)
+        extra["noise_weight"] = variable("noise_weight", ("face", "pixel"), w)
+        attrs.update(estimator="weighted", design_magnitude=mag, design_photons=n_d)
+        log.info("weighted least squares at magnitude %g (%.4g photons on the pupil)", mag, n_d)
+    else:
+        s_ron, s_gamma = sensitivities_of(D, I0)
     return xr.Dataset(
         {
             "s_ron": variable("s_ron", "mode", s_ron),
@@ -209,6 +226,7 @@ def _dataset(
             "interaction_matrix": variable(
                 "interaction_matrix", ("measurement", "mode"), D, units="rad-1"
             ),
+            **extra,
         },
         coords={
             "mode": ("mode", modes_ds["mode"].values, modes_ds["mode"].attrs),
@@ -225,5 +243,6 @@ def _dataset(
             "n_subapertures": cfg["n_subapertures"],
             "n_sap": n,
             "modulation_lambda_over_d": cfg["modulation_lambda_over_d"] if source == "ngs" else 0.0,
+            **attrs,
         },
     )
