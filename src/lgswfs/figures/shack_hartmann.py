@@ -63,16 +63,19 @@ def plot_spots(ds: xr.Dataset, path: str) -> None:
 
 
 def plot_sensitivity(datasets: list[xr.Dataset], labels: list[str], path: str) -> None:
-    """s_RON (top) and s_γ (bottom) against mode number for several SH designs."""
+    """s_RON (top) and s_γ (bottom) against mode number for several SH designs (dashed: a
+    matched-filter design, at its design flux)."""
     fig, axes = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True, layout="constrained")
     for ds, lab in zip(datasets, labels, strict=True):
         j = ds["mode"].values
-        axes[0].loglog(j, ds["s_ron"].values, label=lab)
-        axes[1].loglog(j, ds["s_gamma"].values, label=lab)
+        mf = ds.attrs.get("centroiding") == "matched_filter"
+        style = {"ls": "--", "label": f"{lab} (matched filter)"} if mf else {"label": lab}
+        axes[0].loglog(j, ds["s_ron"].values, **style)
+        axes[1].loglog(j, ds["s_gamma"].values, **style)
     axes[0].set_ylabel(r"$s_{RON}$")
     axes[1].set_ylabel(r"$s_\gamma$")
     axes[1].set_xlabel("mode number (1-3: tip, tilt, focus; then KL)")
-    axes[0].set_title("Shack-Hartmann with the LGS: sensitivities (WCoG)")
+    axes[0].set_title("SH with the LGS: sensitivities (WCoG; dashed: matched filter)")
     for a in axes:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=8)
