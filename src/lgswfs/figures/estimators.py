@@ -125,11 +125,13 @@ def plot_estimators(
             ax_lin.plot(
                 tilt, r, ls, color=CENTROIDER_STYLE[str(c)], label=f"{c}, {axis}: linear to {at}"
             )
-    med = {
-        str(c): np.nanmedian(ds["linear_range"].sel(centroider=c).values, axis=0)
-        for c in ds["centroider"].values
-    }
-    note = "; ".join(f"{c} {v[0]:.2f}″, {v[1]:.2f}″" for c, v in med.items())
+
+    def median(c) -> list[str]:  # a NaN range is beyond the largest tilt
+        r = ds["linear_range"].sel(centroider=c).values
+        m = np.median(np.where(np.isnan(r), np.inf, r), axis=0)
+        return [f"{v:.2f}″" if np.isfinite(v) else f"> {tilt[-1]:.1f}″" for v in m]
+
+    note = "; ".join(f"{c} {', '.join(median(c))}" for c in ds["centroider"].values)
     ax_lin.set_xscale("log")
     ax_lin.set_ylim(0, 1.4)
     ax_lin.set_xlabel("tilt of the spot (arcsec)")

@@ -442,7 +442,7 @@ def curves(
             "linear range of the %s (x, y): median %.3g, %.3g arcsec; most elongated "
             "subaperture %.3g, %.3g arcsec",
             name,
-            *np.nanmedian(r, axis=0),
+            *np.median(np.where(np.isnan(r), np.inf, r), axis=0),  # NaN: beyond the tilts
             *r[k_el],
         )
 
