@@ -120,3 +120,29 @@ def test_monte_carlo_of_poisson_and_read_out_noise_frames():
     sample = np.cov(s.T)
     for a in (0, 1):
         assert sample[a, a] / cov[a, a] == pytest.approx(1, abs=4 * np.sqrt(2 / draws))
+
+
+def test_monte_carlo_of_displaced_spots_and_the_linear_range():
+    """Poisson + RON frames of spots displaced by α (not the reference the filter was built on):
+    the estimate's mean is the noiseless response M I(α), within 2.5 % of α inside the linear range
+    (α ≤ 0.3σ here) and below it by more than 10 % at α = 1.5σ (the matched filter's known
+    weakness); its variance is M C(I(α)) Mᵀ within the sampling error (4σ)."""
+    sigma, n, ron, draws = 0.5, 300.0, 2.0, 20000
+    I0, gx, gy = pixel_gaussian(16, 0.3, sigma, 1.2 * sigma)
+    cent = matched_filter(I0, gx, gy, n, ron)
+    M = cent.matrix
+    rng = np.random.default_rng(3)
+    for alpha, inside in ((0.3 * sigma, True), (1.5 * sigma, False)):
+        img = pixel_gaussian(16, 0.3, sigma, 1.2 * sigma, x0=alpha)[0].ravel()
+        frames = (
+            rng.poisson(img * n, (draws, img.size)) + rng.normal(0, ron, (draws, img.size))
+        ) / n
+        s = (M @ frames.T).T[:, 0]
+        noiseless = float((M @ img)[0])
+        var = float((M.multiply(pixel_variances(img, n, ron)[None, :]) @ M.T).toarray()[0, 0])
+        assert s.mean() == pytest.approx(noiseless, abs=4 * np.sqrt(var / draws))
+        assert s.var() / var == pytest.approx(1, abs=4 * np.sqrt(2 / draws))
+        if inside:
+            assert noiseless == pytest.approx(alpha, rel=0.025)  # 1.6 %
+        else:
+            assert noiseless < 0.9 * alpha
