@@ -51,7 +51,53 @@ def test_datasets_follow_the_contract_through_files(case, tmp_path):
     np.testing.assert_allclose(sens["s_ron"], direct["s_ron"], rtol=1e-10)
 
 
-def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(case):
+@pytest.fixture(scope="module")
+def matched_filter_case(case):
+    """The paper config's 8m_mf design (the 8 m SH with the matched filter of magnitude 11) on
+    the reduced case's modes: its slice, the modes and its calibration (push-pull)."""
+    cfg, spots, _ = case
+    mf_cfg = shack_hartmann_slice(cfg, "8m_mf")
+    modes = modes_stage.compute(telescope_slice(cfg, "8m"), progress=False)
+    return mf_cfg, modes, sh_stage.calibration(mf_cfg, spots, modes, progress=False)
+
+
+def test_tilt_only_bound_is_the_full_pixel_bound_at_8m(case, matched_filter_case):
+    """The SH's Cramér-Rao bound of the estimators stage assumes each subaperture's pixels see
+    its tilt only (Tᵀ F T with the tilt information F). Against the Fisher information of all
+    the pixels about every mode (the diffractive images' push-pull derivatives, which hold the
+    modes' defocus and astigmatism within a subaperture): within 1 % at magnitudes 6-14
+    (measured 0.04-0.4 %)."""
+    from lgswfs.estimators import block_fisher_bound_sum, fisher_bound_sum, pixel_variances
+    from lgswfs.kl_basis import ModalBasis
+    from lgswfs.matched_filter import derivative_images, tilt_information
+    from lgswfs.photometry import photons
+    from lgswfs.sh_design import model_of
+
+    cfg, spots, _ = case
+    mf_cfg, modes, mf = matched_filter_case
+    model = model_of(mf_cfg)
+    sh = model.sensor
+    ref = spots["reference_image"].values.astype(float)
+    F = ModalBasis.from_dataset(modes).mirror.influence_matrix(sh.pupil_grid.coordinates)
+    m2c, a = modes["m2c"].values, 0.05
+    cols = []
+    for i in range(m2c.shape[1]):
+        sub = sh.subaperture_phases((F @ m2c[:, i]).reshape(sh.pupil_grid.n_pixels, -1))
+        plus, minus = model.images(a * sub), model.images(-a * sub)
+        cols.append(((plus.astype(float) - minus) / (2 * a)).ravel())
+    D_pix = np.stack(cols, axis=1)
+    gx, gy = derivative_images(model, 0.05)
+    T = mf["interaction_matrix"].values
+    for mag in (6.0, 10.0, 14.0):
+        n = float(photons(cfg["photometry"], [mag], 8.0)[0])
+        full = fisher_bound_sum(D_pix, pixel_variances(ref, n, 2.0).ravel())
+        tilt = block_fisher_bound_sum(T, tilt_information(ref, gx, gy, n, 2.0))
+        assert tilt == pytest.approx(full, rel=0.01)
+
+
+def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(
+    case, matched_filter_case
+):
     """centroiding: matched_filter through the calibration stage: M I0 = 0, optical gains 1 (its
     tilt derivatives are the gains' push-pull), the design flux stated; at its design flux its
     per-subaperture covariance (photon + RON) is below the WCoG's in every subaperture, in the
@@ -60,19 +106,8 @@ def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(case)
     from lgswfs.photometry import photons
 
     cfg, spots, calib = case
-    mf_cfg = copy.deepcopy(shack_hartmann_slice(cfg, "8m"))
-    mf_cfg.update(
-        centroiding="matched_filter",
-        matched_filter={
-            "design_magnitude": 11.0,
-            "constrain_flux": True,
-            "derivative_arcsec": 0.05,
-        },
-        photometry=cfg["photometry"],
-        ron_electrons=2.0,
-    )
-    modes = modes_stage.compute(telescope_slice(cfg, "8m"), progress=False)
-    mf = sh_stage.calibration(mf_cfg, spots, modes, progress=False)
+    mf_cfg, _, mf = matched_filter_case
+    assert mf_cfg["matched_filter"]["design_magnitude"] == 11.0 and mf_cfg["ron_electrons"] == 2.0
     assert mf.attrs["centroiding"] == "matched_filter"
     n = float(photons(cfg["photometry"], [11.0], 8.0)[0])
     assert mf.attrs["design_photons"] == pytest.approx(n)
