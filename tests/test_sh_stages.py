@@ -66,7 +66,7 @@ def test_tilt_only_bound_is_the_full_pixel_bound_at_8m(case, matched_filter_case
     its tilt only (Tᵀ F T with the tilt information F). Against the Fisher information of all
     the pixels about every mode (the diffractive images' push-pull derivatives, which hold the
     modes' defocus and astigmatism within a subaperture): within 1 % at magnitudes 6-14
-    (measured 0.04-0.4 %)."""
+    (measured 0.40, 0.09 and 0.17 % at 6, 10 and 14)."""
     from lgswfs.estimators import block_fisher_bound_sum, fisher_bound_sum, pixel_variances
     from lgswfs.kl_basis import ModalBasis
     from lgswfs.matched_filter import derivative_images, tilt_information
