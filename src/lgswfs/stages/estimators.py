@@ -170,7 +170,7 @@ def ltao(
     design_photons: float,
     bound_photons: np.ndarray,
     progress: bool = True,
-) -> tuple[dict[str, tuple[float, float, float]], np.ndarray, dict[str, float]]:
+) -> tuple[dict[str, tuple[float, float, float]], np.ndarray, dict[str, Any]]:
     """The estimators of an asterism of ``cfg["n_lgs"]`` LGS, each sensor's pixels of every LGS
     used together (LTAO's approximation of :mod:`lgswfs.stages.ltao`: every LGS sees the same
     phase).
