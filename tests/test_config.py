@@ -232,3 +232,29 @@ def test_peak_variants_of_the_conclusions_study(paper):
     cfg["lgs"]["sodium_profile"] = {"kind": "gaussian", "altitude_km": 90.0, "fwhm_km": 10.0}
     with pytest.raises(ConfigError, match="only be varied for top_hat_peak"):
         variant_configs(validate_config(cfg))
+
+
+@pytest.mark.parametrize(
+    ("change", "key"),
+    [
+        # the matched-filter design of an estimators system must be the WCoG design's sensor
+        (
+            ("shack_hartmann", "8m_mf", "pixel_scale_arcsec", 0.25),
+            "estimators.systems.8m.matched_filter",
+        ),
+        (("shack_hartmann", "8m_mf", "pupil_samples", 8), "estimators.systems.8m.matched_filter"),
+        (
+            ("shack_hartmann", "8m_mf", "centroiding", "wcog"),
+            "estimators.systems.8m.matched_filter",
+        ),
+        # the LTAO stage combines least-squares pyramids
+        (("pyramid", "40m", "estimator", "weighted"), "ltao.pyramid"),
+    ],
+)
+def test_estimator_designs_are_checked(paper, change, key):
+    cfg = copy.deepcopy(paper)
+    family, design, name, value = change
+    cfg[family][design][name] = value
+    with pytest.raises(ConfigError) as exc:
+        validate_config(cfg)
+    assert exc.value.key == key

@@ -37,11 +37,25 @@ def random_problem(n_meas=60, n_modes=8, seed=1):
     return D, i0
 
 
-def test_unit_weights_give_the_least_squares_of_the_paper():
-    """weighted_noise_sums with W = 𝟙 is D⁺: the same sums as the pipeline's modal_noise_sums
-    (another code path: the sparse covariances of lgswfs.sensitivity)."""
+def explicit_sums(D, w, variances):
+    """Σ_i (R V Rᵀ)_ii with R formed explicitly from D⁺ of the whitened D (numpy's SVD), the
+    reference the estimators' factorised routes are checked against."""
+    sw = np.sqrt(w)
+    R = np.linalg.pinv(sw[:, None] * D) * sw[None, :]
+    return [float(np.einsum("ip,p,ip->", R, v, R)) for v in variances]
+
+
+def test_weighted_sums_against_the_explicit_reconstructor():
+    """weighted_noise_sums (a factorisation, R never formed) against R formed explicitly; with
+    W = 𝟙 it is D⁺, the pipeline's modal_noise_sums (paper Eq. 1)."""
     D, i0 = random_problem()
-    ours = weighted_noise_sums(D, np.ones_like(i0), [np.ones_like(i0), i0], source="ngs")
+    vs = [np.ones_like(i0), i0]
+    w = 1.0 / pixel_variances(i0, 40.0, 1.5)
+    np.testing.assert_allclose(
+        weighted_noise_sums(D, w, vs, source="ngs"), explicit_sums(D, w, vs), rtol=1e-9
+    )
+    ours = weighted_noise_sums(D, np.ones_like(i0), vs, source="ngs")
+    np.testing.assert_allclose(ours, explicit_sums(D, np.ones_like(i0), vs), rtol=1e-9)
     ref = modal_noise_sums(D, [sp.identity(i0.size), sp.diags(i0)])
     np.testing.assert_allclose(ours, ref, rtol=1e-10)
 
@@ -251,7 +265,8 @@ def test_weighted_pyramid_design_through_the_sensitivity_stage():
     D = w["interaction_matrix"].values
     R = pyramid_reconstructor(w, D, "lgs")
     np.testing.assert_allclose(R @ D[:, 3:], np.eye(D.shape[1] - 3), atol=1e-8)
-    # the s_RON and s_γ of the dataset are the weighted estimator's (of all the modes, as D⁺'s)
-    v = weighted_noise_sums(D, w["noise_weight"].values.ravel(), [np.ones_like(i0), i0], "ngs")
+    # the s_RON and s_γ of the dataset are the weighted estimator's (of all the modes, as D⁺'s),
+    # against the explicitly formed reconstructor
+    v = explicit_sums(D, w["noise_weight"].values.ravel(), [np.ones_like(i0), i0])
     assert np.sum(w.attrs["n_sap"] / w["s_ron"].values ** 2) == pytest.approx(v[0], rel=1e-9)
     assert np.sum(1 / w["s_gamma"].values ** 2) == pytest.approx(v[1], rel=1e-9)

@@ -286,7 +286,8 @@ def check_consistency(cfg: Mapping) -> None:
                 f"design '{system['matched_filter']}' has centroiding {mf['centroiding']!r}, "
                 "not matched_filter",
             )
-        for k in ("telescope", "n_subapertures", "pixel_scale_arcsec", "fov_arcsec"):
+        same = ("telescope", "n_subapertures", "pixel_scale_arcsec", "fov_arcsec", "pupil_samples")
+        for k in (*same, "valid_subaperture_threshold"):
             if wcog[k] != mf[k]:
                 raise ConfigError(
                     f"{key}.matched_filter",
@@ -608,7 +609,6 @@ def estimators_slice(cfg: Mapping, name: str) -> dict:
         "shack_hartmann_config": sh,
         "matched_filter_config": shack_hartmann_slice(cfg, system["matched_filter"]),
         "pyramid_config": pyramid_slice(cfg, system["pyramid"]),
-        "n_lgs": system.get("n_lgs"),
         "linear_range_tilts": [round(float(t), 6) for t in np.geomspace(0.02, top, n)],
     }
 

@@ -37,8 +37,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse as sp
 
 from .performance import controlled_modes
+from .sensitivity import least_squares_variances
 
 
 def pixel_variances(reference: np.ndarray, n_photons: float, ron_electrons: float) -> np.ndarray:
@@ -68,23 +70,20 @@ def weighted_variances(
     D: np.ndarray, weights: np.ndarray, variances: Sequence[np.ndarray]
 ) -> list[np.ndarray]:
     """diag(R V Rᵀ) per mode for R = (DᵀWD)⁻¹DᵀW (:func:`weighted_reconstructor`) and each
-    diagonal covariance V = diag(v), without forming R: with A = DᵀWD, R V Rᵀ =
-    A⁻¹ (Dᵀ W V W D) A⁻¹.
+    diagonal covariance V = diag(v). With D_w = W^½ D, R = D_w⁺ W^½, so R V Rᵀ is the least
+    squares of D_w propagating the covariance diag(w v)
+    (:func:`lgswfs.sensitivity.least_squares_variances`, without forming R).
 
     Returns
     -------
     list of numpy.ndarray
         (n_modes,) each, rad² for D in measurement units per rad RMS.
     """
-    D = np.asarray(D, dtype=float)
     w = np.asarray(weights, dtype=float)
-    factor = scipy.linalg.cho_factor(_gram(D, w))
-    out = []
-    for v in variances:
-        X = _gram(D, w * w * np.asarray(v, dtype=float))
-        Y = scipy.linalg.cho_solve(factor, X)
-        out.append(np.diag(scipy.linalg.cho_solve(factor, Y.T)).copy())
-    return out
+    Dw = np.sqrt(w)[:, None] * np.asarray(D, dtype=float)
+    return least_squares_variances(
+        Dw, [sp.diags(w * np.asarray(v, dtype=float)) for v in variances]
+    )
 
 
 def weighted_noise_sums(

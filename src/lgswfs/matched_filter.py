@@ -125,10 +125,37 @@ def cramer_rao(
 
 
 def tilt_information(
-    reference: np.ndarray, gx: np.ndarray, gy: np.ndarray, n_photons: float, ron_electrons: float
+    reference: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    n_photons: float | np.ndarray,
+    ron_electrons: float,
 ) -> np.ndarray:
     """Gᵀ C⁻¹ G per subaperture, arcsec⁻²: the Fisher information of its tilt (the inverse of
-    :func:`cramer_rao`), shape (n_sub, 2, 2)."""
-    ref = np.asarray(reference, dtype=float)
-    var = pixel_variances(ref, n_photons, ron_electrons)
-    return _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, False)[1]
+    :func:`cramer_rao`), at one flux or several.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_sub, 2, 2) for a scalar ``n_photons``, (n_flux, n_sub, 2, 2) for an array of them.
+        The per-pixel buffers are allocated once for all the fluxes (at 40 m a fresh 100 MB
+        temporary costs more than the arithmetic on it).
+    """
+    ref = np.clip(np.asarray(reference, dtype=float), 0.0, None)
+    n = ref.shape[0]
+    ref = ref.reshape(n, -1)
+    g = [np.asarray(gx, dtype=float).reshape(n, -1), np.asarray(gy, dtype=float).reshape(n, -1)]
+    fluxes = np.atleast_1d(np.asarray(n_photons, dtype=float))
+    if np.any(fluxes <= 0):
+        raise ValueError(f"the flux must be positive, got {fluxes.min()} photons")
+    out = np.empty((fluxes.size, n, 2, 2))
+    w, gw = np.empty_like(ref), np.empty_like(ref)
+    for f, n_ph in enumerate(fluxes):
+        np.divide(ref, n_ph, out=w)  # w = 1 / (I0/N + σ²/N²), :func:`pixel_variances`
+        w += (ron_electrons / n_ph) ** 2
+        np.reciprocal(w, out=w)
+        for a in (0, 1):
+            np.multiply(g[a], w, out=gw)
+            for b in range(a, 2):
+                out[f, :, a, b] = out[f, :, b, a] = np.einsum("kp,kp->k", gw, g[b])
+    return out[0] if np.ndim(n_photons) == 0 else out

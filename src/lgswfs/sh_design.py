@@ -51,7 +51,11 @@ def design_photons(cfg: Mapping[str, Any]) -> float:
 
 
 def design_centroider(
-    cfg: Mapping[str, Any], model: SpotModel, reference: np.ndarray, weights: np.ndarray
+    cfg: Mapping[str, Any],
+    model: SpotModel,
+    reference: np.ndarray,
+    weights: np.ndarray | None = None,
+    derivatives: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Centroider:
     """The centroider of a design with its optical gains: the (W)CoG of ``weights`` or, for
     ``centroiding: matched_filter``, the matched filter at the design flux
@@ -64,16 +68,22 @@ def design_centroider(
     ----------
     reference : numpy.ndarray
         Noiseless images I0/N_ph of ``model``, (n_sub, n_pix, n_pix).
-    weights : numpy.ndarray
-        The WCoG's weighting masks, same shape (unused by the matched filter).
+    weights : numpy.ndarray, optional
+        The WCoG's weighting masks, same shape (required for a (W)CoG, unused by the matched
+        filter).
+    derivatives : (numpy.ndarray, numpy.ndarray), optional
+        The images' tilt derivatives (:func:`lgswfs.matched_filter.derivative_images` at the
+        design's ``derivative_arcsec``) if the caller has them; computed otherwise.
     """
     ref = np.asarray(reference, dtype=float)
     if cfg["centroiding"] == "matched_filter":
         mf = cfg["matched_filter"]
-        gx, gy = derivative_images(model, mf["derivative_arcsec"])
+        gx, gy = derivatives or derivative_images(model, mf["derivative_arcsec"])
         cent = matched_filter(
             ref, gx, gy, design_photons(cfg), cfg["ron_electrons"], mf["constrain_flux"]
         )
     else:
+        if weights is None:
+            raise ValueError(f"a {cfg['centroiding']} design needs its weighting masks")
         cent = centroider(ref, np.asarray(weights, dtype=float), model.sensor.pixel_scale_arcsec)
     return cent.with_gains(optical_gains(model, cent))

@@ -219,17 +219,14 @@ def ltao(
         lgs = lgs_from_config(with_launch_angle(lgs_cfg, angle), diameter)
         model = spot_model(sensor, lgs)
         ref = model.images().astype(float)
-        cent = design_centroider(mf_cfg, model, ref, np.ones_like(ref))
+        gx, gy = derivative_images(model, step)
+        cent = design_centroider(mf_cfg, model, ref, derivatives=(gx, gy))
         b_ron, b_ph = covariance_blocks(cent), covariance_blocks(cent, ref)
         W = np.linalg.inv(b_ron * (ron / nd) ** 2 + b_ph / nd)
         add("sh_w", W)
         add("sh_ron", W @ b_ron @ W)
         add("sh_ph", W @ b_ph @ W)
-        gx, gy = derivative_images(model, step)
-        add(
-            "sh_info",
-            np.stack([tilt_information(ref, gx, gy, float(n), ron) for n in bound_photons]),
-        )
+        add("sh_info", tilt_information(ref, gx, gy, np.asarray(bound_photons), ron))
         lp = local_model(pw_cfg, lgs)
         J, i0 = lp.jacobian_blocks(), lp.reference()
         cd = pixel_variances(i0, nd * fraction, ron)
@@ -274,17 +271,6 @@ def ltao(
     return out, bounds, {"ltao_launch_angles_deg": angles}
 
 
-def _check_same_sensor(cfg: Mapping[str, Any]) -> None:
-    a, b = cfg["shack_hartmann_config"], cfg["matched_filter_config"]
-    keys = ("telescope", "n_subapertures", "pixel_scale_arcsec", "fov_arcsec", "pupil_samples")
-    diff = [k for k in keys if a[k] != b[k]]
-    if diff:
-        raise ValueError(
-            f"estimators.systems.{cfg['system']}: the WCoG design {a['design']} and the matched "
-            f"filter {b['design']} must be the same sensor; they differ in {diff}"
-        )
-
-
 def curves(
     cfg: Mapping[str, Any],
     sh_wcog: Mapping[str, xr.Dataset],
@@ -310,7 +296,6 @@ def curves(
     fit_alias_ds : xarray.Dataset
         A ``fit_alias`` dataset.
     """
-    _check_same_sensor(cfg)
     if sh_mf["calibration"].attrs.get("centroiding") != "matched_filter":
         raise ValueError(
             f"{cfg['matched_filter']}: its calibration is not a matched filter "
@@ -365,9 +350,9 @@ def curves(
         model, cfg["matched_filter_config"]["matched_filter"]["derivative_arcsec"]
     )
     bounds: dict[str, np.ndarray] = {b: np.empty(bmags.size) for b in ("sh_crb", "pwfs_crb")}
+    info = tilt_information(ref, gx, gy, n_ph_b, ron)
     for j in tqdm(range(bmags.size), desc="Cramer-Rao bounds (magnitudes)", disable=not progress):
-        info = tilt_information(ref, gx, gy, float(n_ph_b[j]), ron)
-        bounds["sh_crb"][j] = block_fisher_bound_sum(T, info)
+        bounds["sh_crb"][j] = block_fisher_bound_sum(T, info[j])
         bounds["pwfs_crb"][j] = fisher_bound_sum(
             D_pw, pixel_variances(i0, n_ph_b[j] * fraction, ron)
         )
