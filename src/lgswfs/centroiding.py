@@ -99,12 +99,15 @@ class Centroider:
         unit of I/N_ph; row k of M is non-zero on subaperture k's pixels only)."""
         n_sub, npx, _ = mx.shape
         npix2 = npx * npx
-        cols = np.arange(n_sub * npix2)
-        rows = np.repeat(np.arange(n_sub), npix2)
+        # CSR directly: row k (x) and row n_sub + k (y) hold subaperture k's pixels, which are
+        # the contiguous columns k npix2 … (k + 1) npix2 − 1, already sorted (a COO matrix of
+        # 25 M entries at 40 m took 6 s to convert)
+        cols = np.arange(n_sub * npix2, dtype=np.int32)
         M = sp.csr_matrix(
             (
                 np.concatenate([mx.ravel(), my.ravel()]),
-                (np.concatenate([rows, rows + n_sub]), np.concatenate([cols, cols])),
+                np.concatenate([cols, cols]),
+                np.arange(2 * n_sub + 1, dtype=np.int64) * npix2,
             ),
             shape=(2 * n_sub, n_sub * npix2),
         )

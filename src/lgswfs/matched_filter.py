@@ -56,15 +56,21 @@ def derivative_images(
 
 def _normal_matrices(
     reference: np.ndarray, gx: np.ndarray, gy: np.ndarray, variance: np.ndarray, flux: bool
-) -> tuple[np.ndarray, np.ndarray]:
-    """G' (n_sub, n_pix², 2 or 3) and G'ᵀ C⁻¹ G' (n_sub, k, k)."""
+) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """The columns of G' (each (n_sub, n_pix²): ∂I/∂α_x, ∂I/∂α_y and, with ``flux``, I0), the
+    weights C⁻¹ (n_sub, n_pix²) and G'ᵀ C⁻¹ G' (n_sub, k, k), column pair by column pair (at
+    40 m a stacked G' and a three-operand einsum cost seconds of 100 MB temporaries)."""
     n = reference.shape[0]
     cols = [gx.reshape(n, -1), gy.reshape(n, -1)]
     if flux:
         cols.append(reference.reshape(n, -1))
-    G = np.stack(cols, axis=-1)
     w = 1.0 / variance.reshape(n, -1)
-    return G, np.einsum("kpa,kp,kpb->kab", G, w, G)
+    A = np.empty((n, len(cols), len(cols)))
+    for a, ca in enumerate(cols):
+        cw = ca * w
+        for b in range(a, len(cols)):
+            A[:, a, b] = A[:, b, a] = np.einsum("kp,kp->k", cw, cols[b])
+    return cols, w, A
 
 
 def matched_filter(
@@ -99,11 +105,16 @@ def matched_filter(
     """
     ref = np.asarray(reference, dtype=float)
     var = pixel_variances(ref, n_photons, ron_electrons)
-    G, A = _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, constrain_flux)
+    cols, w, A = _normal_matrices(
+        ref, np.asarray(gx, float), np.asarray(gy, float), var, constrain_flux
+    )
     n, npx = ref.shape[0], ref.shape[1]
-    # M' = A⁻¹ G'ᵀ C⁻¹, rows x and y
-    rows = np.linalg.solve(A, np.swapaxes(G, 1, 2) / var.reshape(n, 1, -1))[:, :2]
-    mx, my = (rows[:, a].reshape(n, npx, npx) for a in (0, 1))
+    # M' = A⁻¹ G'ᵀ C⁻¹, rows x and y: row a = (Σ_b (A⁻¹)_ab G'_b) C⁻¹
+    Ainv = np.linalg.inv(A)
+    mx, my = (
+        (sum(Ainv[:, a, b, None] * c for b, c in enumerate(cols)) * w).reshape(n, npx, npx)
+        for a in (0, 1)
+    )
     return Centroider.from_coefficients(mx, my, np.zeros((n, 2)), np.ones((n, 2)))
 
 
@@ -120,7 +131,7 @@ def cramer_rao(
     """
     ref = np.asarray(reference, dtype=float)
     var = pixel_variances(ref, n_photons, ron_electrons)
-    _, A = _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, False)
+    A = _normal_matrices(ref, np.asarray(gx, float), np.asarray(gy, float), var, False)[2]
     return np.linalg.inv(A)
 
 
