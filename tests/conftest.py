@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lgswfs.deformable_mirror import DeformableMirror
-from lgswfs.kl_basis import kl_basis
-from lgswfs.pupil import PupilGrid
-from lgswfs.turbulence import r0_at_wavelength
+from lgswfs.atmosphere.turbulence import r0_at_wavelength
+from lgswfs.optics.deformable_mirror import DeformableMirror
+from lgswfs.optics.modal_basis import kl_basis
+from lgswfs.optics.pupil import PupilGrid
 
 REPO = Path(__file__).resolve().parents[1]
 R0_SENSING = r0_at_wavelength(0.15, 500e-9, 589e-9)
@@ -37,7 +37,7 @@ def basis_8m():
 
 def top_hat_lgs(diameter: float, position_angle_deg: float = -90.0):
     """A side-launched LGS with a uniform 80-100 km sodium layer and a 1″ beam (41 slices)."""
-    from lgswfs.lgs import from_config
+    from lgswfs.lgs.guide_star import from_config
 
     cfg = {
         "sodium_profile": {
@@ -55,7 +55,7 @@ def top_hat_lgs(diameter: float, position_angle_deg: float = -90.0):
 def small_config(**sections):
     """The validated configuration of a 4 m telescope (8 × 8 subapertures, 40 modes, 4 pupil
     samples per subaperture) with an SH and a pyramid named ``4m``; ``sections`` are added."""
-    from lgswfs.config import validate_config
+    from lgswfs.pipeline.config import validate_config
 
     return validate_config(
         {

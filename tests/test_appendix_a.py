@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from scipy.special import sici
 
-from lgswfs import cog_theory as cog
-from lgswfs.centroiding import centroider
-from lgswfs.datasets import missing_attributes
 from lgswfs.figures.appendix_a import plot_single_spot
-from lgswfs.sh_calibration import tilt_phases
-from lgswfs.shack_hartmann import spot_model
+from lgswfs.pipeline.datasets import missing_attributes
+from lgswfs.shack_hartmann import cog_theory as cog
+from lgswfs.shack_hartmann.calibration import tilt_phases
+from lgswfs.shack_hartmann.centroiding import centroider
+from lgswfs.shack_hartmann.diffractive import spot_model
 from lgswfs.stages import appendix_a as aa
 
 N_DRAWS = 20_000

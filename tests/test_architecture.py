@@ -1,9 +1,11 @@
 """The package's layers import one way (import-linter contracts in pyproject.toml, checked here
-and by CI's `lint-imports`): physics modules never import the stages, the figures or the CLI;
-figures never import the stages; a stage imports physics and ``stages.common``, never another
-stage. Every module is under its contract; stages describe their variables only through the
-catalogue (lgswfs.variables); no module of the package picks a matplotlib backend (the
-Snakefile, the tests and MPLBACKEND do)."""
+and by CI's `lint-imports`): the physics packages are layers (loop > pyramid > shack_hartmann >
+estimation > lgs | optics > atmosphere > units), the pipeline machinery above them, the stages and
+figures above it, the CLI on top; no package has an import circle among its modules; figures never
+import the stages; a stage imports physics and what the stages share, never another stage. Every
+package is under the contracts; stages describe their variables only through the catalogue
+(lgswfs.pipeline.variables); no module of the package picks a matplotlib backend (the Snakefile,
+the tests and MPLBACKEND do)."""
 
 from __future__ import annotations
 
@@ -21,10 +23,9 @@ import lgswfs
 import lgswfs.stages
 
 ROOT = Path(__file__).resolve().parents[1]
-NOT_PHYSICS = ("lgswfs.stages", "lgswfs.figures", "lgswfs.cli")
-SHARED = {"lgswfs.stages.common", "lgswfs.stages.claims_registry"}
+SHARED = {"lgswfs.stages.common", "lgswfs.stages.claim", "lgswfs.stages.claims_registry"}
 """Stage modules outside the independence contract: what the stages share, and the claims
-stage's registry (the data of ``stages.claims``)."""
+stage's types and registry (the data of ``stages.claims``)."""
 
 
 def _contracts() -> list[dict]:
@@ -32,30 +33,57 @@ def _contracts() -> list[dict]:
         return tomllib.load(fh)["tool"]["importlinter"]["contracts"]
 
 
-def test_every_physics_module_is_under_the_contract():
-    physics = _contracts()[0]
-    assert physics["type"] == "forbidden"
-    modules = {
-        m.name
-        for m in pkgutil.walk_packages(lgswfs.__path__, "lgswfs.")
-        if not m.name.startswith(NOT_PHYSICS)
+def _contract(kind: str) -> dict:
+    (found,) = [c for c in _contracts() if c["type"] == kind]
+    return found
+
+
+def _children(package) -> set[str]:
+    return {m.name for m in pkgutil.iter_modules(package.__path__)}
+
+
+def test_every_top_level_module_is_a_layer():
+    layers = _contract("layers")
+    assert layers["containers"] == ["lgswfs"] and layers["exhaustive"]
+    named = {name.strip() for layer in layers["layers"] for name in layer.split("|")}
+    assert named == _children(lgswfs)
+
+
+def test_every_package_is_checked_for_import_circles():
+    packages = {m.name for m in pkgutil.walk_packages(lgswfs.__path__, "lgswfs.") if m.ispkg} | {
+        "lgswfs"
     }
-    assert modules == set(physics["source_modules"])
+    assert packages == set(_contract("acyclic_siblings")["ancestors"])
 
 
 def test_every_stage_is_under_the_independence_contract():
-    (stages,) = [c for c in _contracts() if c["type"] == "independence"]
     found = {
         m.name
         for m in pkgutil.iter_modules(lgswfs.stages.__path__, "lgswfs.stages.")
         if m.name not in SHARED
     }
-    assert found == set(stages["modules"])
+    assert found == set(_contract("independence")["modules"])
+
+
+def test_every_subpackage_states_its_public_names():
+    """Each physics package's ``__init__`` re-exports the names its docstring lists, one line
+    each (``- :func:`name` — …``), and nothing else."""
+    import importlib
+    import re
+
+    for layer in _contract("layers")["layers"][3:]:
+        for name in (n.strip() for n in layer.split("|")):
+            package = importlib.import_module(f"lgswfs.{name}")
+            if not hasattr(package, "__path__"):
+                continue
+            listed = re.findall(r"^- :\w+:`(\w+)`", package.__doc__, flags=re.MULTILINE)
+            assert sorted(listed) == sorted(package.__all__), name
+            assert all(hasattr(package, n) for n in package.__all__), name
 
 
 def test_stages_describe_variables_only_through_the_catalogue():
     """No stage writes a units/long_name pair by hand: every variable is
-    ``lgswfs.variables.variable(name, …)``, so a quantity has one name and one description."""
+    ``lgswfs.pipeline.variables.variable(name, …)``, so a quantity has one name and one description."""
     offenders = []
     for path in sorted((ROOT / "src" / "lgswfs" / "stages").glob("*.py")):
         for node in ast.walk(ast.parse(path.read_text())):

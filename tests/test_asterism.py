@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import small_config
 
-from lgswfs.config import pyramid_slice, shack_hartmann_slice
+from lgswfs.pipeline.config import pyramid_slice, shack_hartmann_slice
 from lgswfs.stages import asterism
 
 
@@ -39,7 +39,7 @@ def test_round_spots_combine_as_one_over_n(sensor):
 
 
 def test_dataset_is_complete():
-    from lgswfs.datasets import missing_attributes
+    from lgswfs.pipeline.datasets import missing_attributes
 
     cfg = config(10.0)
     ds = asterism.dataset("pyramid", pyramid_slice(cfg, "4m"), 6)

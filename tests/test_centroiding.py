@@ -7,11 +7,12 @@ import pytest
 from conftest import direct_wcog, top_hat_lgs
 from scipy.special import erf
 
-from lgswfs.centroiding import centroider, covariance_blocks, weighting
-from lgswfs.lgs import FWHM_TO_SIGMA, LaserGuideStar
-from lgswfs.sensitivity import block_diagonal, sensitivities
-from lgswfs.sh_calibration import optical_gains, tilt_phases
-from lgswfs.shack_hartmann import ShackHartmann, detector_frame, spot_model
+from lgswfs.estimation.sensitivity import block_diagonal, sensitivities
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.shack_hartmann.calibration import optical_gains, tilt_phases
+from lgswfs.shack_hartmann.centroiding import centroider, covariance_blocks, weighting
+from lgswfs.shack_hartmann.diffractive import ShackHartmann, detector_frame, spot_model
+from lgswfs.units import FWHM_TO_SIGMA
 
 WL = 589e-9
 PIX = 0.1  # arcsec
@@ -140,7 +141,7 @@ def test_block_sensitivities_equal_brute_force():
 
 
 def test_least_squares_variances_equal_pseudo_inverse():
-    from lgswfs.sensitivity import least_squares_variances, propagated_variance
+    from lgswfs.estimation.sensitivity import least_squares_variances, propagated_variance
 
     rng = np.random.default_rng(4)
     D = rng.normal(size=(60, 12))

@@ -22,10 +22,10 @@ import pytest
 import xarray as xr
 from conftest import small_config
 
-from lgswfs.closed_loop import ClosedLoop
-from lgswfs.config import closed_loop_slice
-from lgswfs.control import Integrator
-from lgswfs.datasets import missing_attributes
+from lgswfs.loop.controller import Integrator
+from lgswfs.loop.end_to_end import ClosedLoop
+from lgswfs.pipeline.config import closed_loop_slice
+from lgswfs.pipeline.datasets import missing_attributes
 from lgswfs.stages import asterism
 from lgswfs.stages import closed_loop as cl
 
@@ -375,7 +375,7 @@ def test_fit_alias_of_the_4m_pyramid_is_above_the_least_squares_fit():
     """The real 4 m NGS pyramid: no mirror shape leaves less than the least-squares fit of the
     modes to the same screen (:func:`closed_loop.fitting_error`), so σ²_fit+alias ≥ σ²_fit screen
     by screen; aliasing and the loop's finite convergence make it strictly larger."""
-    from lgswfs.config import telescope_slice
+    from lgswfs.pipeline.config import telescope_slice
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pyramid as pyramid_stage
 
@@ -440,7 +440,7 @@ def test_signal_variances_table_of_round_spots_is_one_over_n():
     """A sodium layer 0.1 m thick does not elongate the spots: 6 LGS with the round spot's
     covariance combine by GLS to 1/6 of it, for both sensors and both noises (rel. 2e-3: the
     residual elongation, as in test_asterism); beside it the paper's Table 2 as printed."""
-    from lgswfs.config import pyramid_slice, shack_hartmann_slice
+    from lgswfs.pipeline.config import pyramid_slice, shack_hartmann_slice
 
     cfg = small_config(
         lgs={

@@ -8,7 +8,7 @@ import pytest
 import xarray as xr
 from conftest import CLAIMS_CONFIG as CFG
 
-from lgswfs.photometry import photons
+from lgswfs.optics.photometry import photons
 from lgswfs.stages import claims, claims_registry
 
 

@@ -11,9 +11,9 @@ import xarray as xr
 from conftest import CLAIMS_CONFIG as CFG
 
 from lgswfs import cli
-from lgswfs.datasets import write_dataset
+from lgswfs.pipeline.datasets import write_dataset
+from lgswfs.pipeline.variables import variable
 from lgswfs.stages import claims
-from lgswfs.variables import variable
 
 
 @pytest.fixture

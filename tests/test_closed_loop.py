@@ -10,10 +10,10 @@ import pytest
 import xarray as xr
 from conftest import direct_wcog, small_config
 
-from lgswfs.closed_loop import ClosedLoop, Convergence
-from lgswfs.control import Integrator
-from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
-from lgswfs.kl_basis import ModalBasis
+from lgswfs.loop.controller import Integrator
+from lgswfs.loop.end_to_end import ClosedLoop, Convergence
+from lgswfs.pipeline.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.stages.common import modal_basis
 
 N = 32
 
@@ -110,7 +110,7 @@ def test_unstable_or_wrong_sign_loop_is_reported_as_diverged(gain, sign):
 def test_pyramid_lgs_system_through_the_stages():
     """A 4 m, 8 × 8 pyramid with the LGS: the noiseless loop corrects most of the screen, a
     faint star adds noise, the dataset is complete."""
-    from lgswfs.config import closed_loop_slice, telescope_slice
+    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
     from lgswfs.stages import closed_loop as cl
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pyramid as pyramid_stage
@@ -158,7 +158,7 @@ def test_bootstrap_hands_a_fitted_mirror_to_the_sensor():
 def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
     """σ²_fit from the Gram route equals a dense least-squares fit of the mode maps, and a
     screen made of the modes is fitted exactly."""
-    from lgswfs.config import closed_loop_slice, telescope_slice
+    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
     from lgswfs.stages import closed_loop as cl
     from lgswfs.stages import modes as modes_stage
 
@@ -172,7 +172,7 @@ def test_fitting_error_is_the_least_squares_residual_of_the_modes(monkeypatch):
     modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
     grid = cl.science_grid(modes, c["science_samples"])
     mask = grid.mask()
-    F = ModalBasis.from_dataset(modes).mirror.influence_matrix(grid.coordinates, mask).toarray()
+    F = modal_basis(modes).mirror.influence_matrix(grid.coordinates, mask).toarray()
     B = F @ modes["m2c"].values
     ds = cl.fitting_error(c, modes)
     for i in range(2):
@@ -206,7 +206,7 @@ def _through_file(ds: xr.Dataset, path, stage: str, cfg, model: str) -> xr.Datas
 def sh_system(tmp_path_factory):
     """The 4 m SH with the LGS through spots, calibration and sensitivity, each through its file
     as in the pipeline: (closed-loop config slice, modes, {spots, calibration, sensitivity})."""
-    from lgswfs.config import closed_loop_slice, telescope_slice
+    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import shack_hartmann as sh_stage
 
@@ -233,7 +233,7 @@ def test_sh_loop_sensor_takes_the_wcog_of_each_noisy_frame(sh_system):
     spots dataset, its own denominator Σ W I) minus the reference centroid, times the calibrated
     gains, computed directly from the same frame; a subaperture without positive weighted flux
     gives 0."""
-    from lgswfs.shack_hartmann import detector_frame
+    from lgswfs.shack_hartmann.diffractive import detector_frame
     from lgswfs.stages import closed_loop as cl
 
     c, _, datasets = sh_system
@@ -279,7 +279,7 @@ def test_sh_lgs_system_through_the_stages(sh_system):
     """The SH-LGS loop corrects most of the screen noiselessly, a faint star adds noise; runs and
     summary name the frame model and estimator, the summary calls the comparison an independent
     test; its model curves on the loop's own noiseless residual start from that residual."""
-    from lgswfs.control import Integrator
+    from lgswfs.loop.controller import Integrator
     from lgswfs.stages import closed_loop as cl
 
     c, modes, datasets = sh_system
@@ -350,8 +350,8 @@ PHOTOMETRY = {
 def synthetic_summary(case: str, magnitudes: list[float], sums=(3e3, 40.0, 1.0)) -> xr.Dataset:
     """A summary dataset of the 4 m system whose model noise is σ²_RON = V_RON RON²/N²,
     σ²_γ = V_γ/N (``sums``) at ``magnitudes``; E2E = model on its noiseless residual."""
-    from lgswfs.performance import noise_variances
-    from lgswfs.photometry import photons
+    from lgswfs.estimation.performance import noise_variances
+    from lgswfs.optics.photometry import photons
 
     m = np.asarray(magnitudes, dtype=float)
     n = photons(PHOTOMETRY["photometry"], m, 4.0)
@@ -389,9 +389,9 @@ def synthetic_summary(case: str, magnitudes: list[float], sums=(3e3, 40.0, 1.0))
 def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
     """Between the summary's magnitudes the drawn model is exp(−σ²_0 − δ(σ²_RON + σ²_γ)) of the
     photometry (σ²_RON ∝ N⁻², σ²_γ ∝ N⁻¹), on either baseline; at them it is the stored curves."""
+    from lgswfs.estimation.performance import noise_variances
     from lgswfs.figures import closed_loop as cl_figures
-    from lgswfs.performance import noise_variances
-    from lgswfs.photometry import photons
+    from lgswfs.optics.photometry import photons
     from lgswfs.stages.common import CASES
 
     ds = synthetic_summary("sh_lgs", [6.0, 10.0, 14.0])
@@ -421,9 +421,9 @@ def test_linearised_local_pyramid_is_the_first_order_of_the_local_model():
     """The diagnostic sensor's ΔI = J G φ is the tangent of the local model's non-linear ΔI: the
     remainder of a phase a φ is second order (halving a quarters it) and is small at a small a;
     it refuses noisy frames."""
-    from lgswfs.closed_loop import LinearisedLocalPyramidSensor, LocalPyramidSensor
-    from lgswfs.config import pyramid_slice
-    from lgswfs.pyramid_design import local_model
+    from lgswfs.loop.end_to_end import LinearisedLocalPyramidSensor, LocalPyramidSensor
+    from lgswfs.pipeline.config import pyramid_slice
+    from lgswfs.pyramid.design import local_model
 
     cfg = small_config()
     model = local_model(pyramid_slice(cfg, "4m"))

@@ -16,7 +16,7 @@ import xarray as xr
 import yaml
 from conftest import small_config
 
-from lgswfs.config import (
+from lgswfs.pipeline.config import (
     ConfigError,
     ltao_slice,
     prediction_slice,

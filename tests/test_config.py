@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from lgswfs.config import ConfigError, telescope_slice, validate_config
+from lgswfs.pipeline.config import ConfigError, telescope_slice, validate_config
 
 
 @pytest.fixture(scope="module")
@@ -221,7 +221,7 @@ def test_a_profile_file_is_read_into_the_config_and_a_bad_one_named(paper, tmp_p
 def test_peak_variants_of_the_conclusions_study(paper):
     """peak_fractions and peak_fwhms_km change one parameter of the baseline's top_hat_peak each;
     the baseline's own value makes no variant."""
-    from lgswfs.config import variant_configs
+    from lgswfs.pipeline.config import variant_configs
 
     cfg = copy.deepcopy(paper)
     cfg["conclusions_study"] = {"peak_fractions": [0.0, 0.3], "peak_fwhms_km": [3.0]}

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from lgswfs.config import validate_config
+from lgswfs.pipeline.config import validate_config
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "config" / "examples").glob("*.yaml"))
 

@@ -4,7 +4,7 @@ Monte Carlo loop, stability."""
 import numpy as np
 import pytest
 
-from lgswfs.control import Integrator, noise_propagation_factor, simulate_scalar_loop
+from lgswfs.loop.controller import Integrator, noise_propagation_factor, simulate_scalar_loop
 
 
 def test_one_frame_delay_matches_the_closed_form():

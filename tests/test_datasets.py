@@ -12,8 +12,8 @@ import xarray as xr
 
 from lgswfs import __version__
 from lgswfs.cli import main
-from lgswfs.datasets import config_hash, dataset_config, open_dataset, write_dataset
-from lgswfs.variables import CATALOGUE, attrs, variable
+from lgswfs.pipeline.datasets import config_hash, dataset_config, open_dataset, write_dataset
+from lgswfs.pipeline.variables import CATALOGUE, attrs, variable
 
 
 def _dataset() -> xr.Dataset:
@@ -66,9 +66,9 @@ def test_sigterm_during_a_write_leaves_neither_the_dataset_nor_a_partial_file(tm
         f"""
         import os, signal, time
         import numpy as np, xarray as xr
-        from lgswfs.datasets import write_dataset
-        from lgswfs.runtime import logged
-        from lgswfs.variables import variable
+        from lgswfs.pipeline.datasets import write_dataset
+        from lgswfs.pipeline.runtime import logged
+        from lgswfs.pipeline.variables import variable
 
         to_netcdf = xr.Dataset.to_netcdf
         def killed_while_writing(self, path, *args, **kwargs):

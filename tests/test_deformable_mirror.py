@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lgswfs.deformable_mirror import DeformableMirror
+from lgswfs.optics.deformable_mirror import DeformableMirror
 
 
 @pytest.mark.parametrize("coupling", [0.15, 0.35, 0.6])

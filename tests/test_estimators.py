@@ -1,4 +1,4 @@
-"""Best linear estimators and Cramér-Rao bounds (lgswfs.estimators, lgswfs.stages.estimators):
+"""Best linear estimators and Cramér-Rao bounds (lgswfs.estimation.best_estimators, lgswfs.stages.estimators):
 analytic cases, Gauss-Markov orderings, two independent routes to the SH bound, a Monte Carlo of
 the weighted estimator, the shift theorem of the spot model and the linear range."""
 
@@ -8,14 +8,14 @@ import scipy.sparse as sp
 from conftest import top_hat_lgs
 from test_matched_filter import pixel_gaussian
 
-from lgswfs.estimators import (
+from lgswfs.estimation.best_estimators import (
     fisher_bound_sum,
     interpolate_log,
     pixel_variances,
     weighted_noise_sums,
 )
-from lgswfs.matched_filter import matched_filter, tilt_information
-from lgswfs.performance import modal_noise_sums, noise_variances, score_noise_sums
+from lgswfs.estimation.performance import modal_noise_sums, noise_variances, score_noise_sums
+from lgswfs.shack_hartmann.matched_filter import matched_filter, tilt_information
 from lgswfs.stages.estimators import linear_range
 
 
@@ -23,7 +23,7 @@ from lgswfs.stages.estimators import linear_range
 def sh_model_8m():
     """The paper's 8 m SH (16 × 16, 0.5″ pixels, 5″ field, 16 pupil samples per subaperture)
     with a side-launched top-hat LGS, its focal grid 1″ larger to move images."""
-    from lgswfs.shack_hartmann import ShackHartmann, spot_model
+    from lgswfs.shack_hartmann.diffractive import ShackHartmann, spot_model
 
     sh = ShackHartmann(8.0, 16, 0.5, 5.0, 589e-9, pupil_samples=16)
     return spot_model(sh, top_hat_lgs(8.0), margin_arcsec=1.0)
@@ -132,7 +132,7 @@ def test_sh_bound_two_routes():
     gls = score_noise_sums(T, W, W @ blocks @ W)[0]
     assert gls == pytest.approx(bound, rel=1e-8)
     # unweighted D⁺ of the same slopes is worse: the spots differ
-    from lgswfs.performance import block_noise_sums
+    from lgswfs.estimation.performance import block_noise_sums
 
     assert block_noise_sums(T, blocks)[0] > bound * 1.001
 
@@ -163,8 +163,8 @@ def test_shifted_images_are_the_tilted_images(sh_model_8m):
     folded in, moves its folded wings less than the shift does: with 8 pupil samples instead of
     16 the WCoG's responses differ by 5 %.) And against the same image moved by exactly one
     detector pixel."""
-    from lgswfs.centroiding import centroider, weighting
-    from lgswfs.sh_calibration import tilt_phases
+    from lgswfs.shack_hartmann.calibration import tilt_phases
+    from lgswfs.shack_hartmann.centroiding import centroider, weighting
 
     m = sh_model_8m
     p = m.sensor.pixel_scale_arcsec
@@ -197,7 +197,7 @@ def test_block_bound_is_the_score_route():
     T = rng.normal(size=(2 * n_sub, 12))
     A = rng.normal(size=(n_sub, 2, 2))
     info = A @ np.swapaxes(A, 1, 2) + 0.1 * np.eye(2)
-    from lgswfs.estimators import block_fisher_bound_sum
+    from lgswfs.estimation.best_estimators import block_fisher_bound_sum
 
     assert block_fisher_bound_sum(T, info) == pytest.approx(
         score_noise_sums(T, info, info)[0], rel=1e-10
@@ -208,8 +208,8 @@ def test_pyramid_bound_by_pixel_blocks_is_the_dense_bound():
     """The local pyramid's D = J T: the bound from the per-pixel 2 × 2 informations
     (jacobian_gram, block_fisher_bound_sum: the LTAO route) equals the dense (Dᵀ C⁻¹ D)⁻¹ of the
     single sensor, and jacobian_gram with unit and I0 weights gives the score covariances."""
-    from lgswfs.estimators import block_fisher_bound_sum, jacobian_gram
-    from lgswfs.pyramid_local import local_pyramid, local_tilts, score_covariances
+    from lgswfs.estimation.best_estimators import block_fisher_bound_sum, jacobian_gram
+    from lgswfs.pyramid.local import local_pyramid, local_tilts, score_covariances
 
     lp = local_pyramid(4.0, 8, 589e-9, top_hat_lgs(4.0))
     J, i0 = lp.jacobian_blocks(), lp.reference()
@@ -232,8 +232,8 @@ def test_weighted_pyramid_design_through_the_sensitivity_stage():
     the loops' reconstructor is that estimator (unit response on the controlled modes)."""
     from conftest import small_config
 
-    from lgswfs.config import pyramid_slice
-    from lgswfs.photometry import photons
+    from lgswfs.optics.photometry import photons
+    from lgswfs.pipeline.config import pyramid_slice
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pyramid as pw_stage
     from lgswfs.stages.common import noise_sums, pyramid_reconstructor
@@ -244,7 +244,7 @@ def test_weighted_pyramid_design_through_the_sensitivity_stage():
         "estimator": "weighted",
         "weighted": {"design_magnitude": 11.0},
     }
-    from lgswfs.config import telescope_slice
+    from lgswfs.pipeline.config import telescope_slice
 
     modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
     ls = pw_stage.sensitivity(pyramid_slice(cfg, "4m"), modes, progress=False)

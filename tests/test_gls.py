@@ -5,7 +5,7 @@ Carlo of combined noisy measurements has the predicted covariance."""
 import numpy as np
 import pytest
 
-from lgswfs.gls import gls_covariance, gls_estimate, normalised_variances, rotation
+from lgswfs.estimation.gls import gls_covariance, gls_estimate, normalised_variances, rotation
 
 
 def elongated(n_sub, rng, ratio=4.0):

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from lgswfs.deformable_mirror import DeformableMirror
-from lgswfs.kl_basis import evaluate_modes, influence_covariance, kl_basis
-from lgswfs.phase_screens import phase_screens
-from lgswfs.pupil import PupilGrid
-from lgswfs.turbulence import phase_covariance, r0_at_wavelength
-from lgswfs.zernike import zernike
+from lgswfs.atmosphere.phase_screens import phase_screens
+from lgswfs.atmosphere.turbulence import phase_covariance, r0_at_wavelength
+from lgswfs.optics.deformable_mirror import DeformableMirror
+from lgswfs.optics.modal_basis import evaluate_modes, influence_covariance, kl_basis
+from lgswfs.optics.pupil import PupilGrid
+from lgswfs.optics.zernike import zernike
 
 R0_SENSING = r0_at_wavelength(0.15, 500e-9, 589e-9)  # as the basis_8m fixture
 L0 = 25.0
@@ -111,20 +111,3 @@ def test_deterministic():
     a = kl_basis(dm, PupilGrid(2.0, 16), 0.1, 20.0, 12, progress=False)
     b = kl_basis(dm, PupilGrid(2.0, 16), 0.1, 20.0, 12, progress=False)
     np.testing.assert_array_equal(a.m2c, b.m2c)
-
-
-def test_stored_basis_reads_back_the_same(basis_8m):
-    """The modes dataset is the basis's stored form: from_dataset(to_dataset(b)) gives the same
-    commands, mirror and pupil, hence the same mode maps."""
-    from lgswfs.datasets import missing_attributes
-    from lgswfs.kl_basis import ModalBasis
-
-    _, _, basis = basis_8m
-    ds = basis.to_dataset({"L0_m": 25.0})
-    assert missing_attributes(ds) == [] and ds.attrs["L0_m"] == 25.0
-    back = ModalBasis.from_dataset(ds)
-    np.testing.assert_array_equal(back.m2c, basis.m2c)
-    np.testing.assert_array_equal(back.variance, basis.variance)
-    assert back.kind == basis.kind and back.mirror == basis.mirror
-    assert back.pupil_grid() == basis.pupil_grid()
-    np.testing.assert_array_equal(back.maps(slice(0, 3)), basis.maps(slice(0, 3)))

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from lgswfs.lgs import RAD_TO_ARCSEC, from_config, sodium_density
+from lgswfs.lgs.guide_star import from_config
+from lgswfs.lgs.sodium_profile import sodium_density
+from lgswfs.units import RAD_TO_ARCSEC
 
 TOP_HAT = {"kind": "top_hat", "bottom_km": 80.0, "top_km": 100.0}
 
@@ -160,7 +162,7 @@ def test_a_measured_profile_file_gives_the_lgs_of_its_analytic_shape(tmp_path, r
     0.5 km table: < 1e-3 relative)."""
     import xarray as xr
 
-    from lgswfs.lgs import read_profile
+    from lgswfs.lgs.sodium_profile import read_profile
 
     h, d = read_profile(repo / "config" / "sodium_profiles" / "sor_mean_1998_2000.csv")
     nc = tmp_path / "sor.nc"
@@ -195,7 +197,7 @@ def test_a_measured_profile_file_gives_the_lgs_of_its_analytic_shape(tmp_path, r
 def test_a_bad_profile_file_is_refused_naming_the_file_and_the_problem(
     tmp_path, h, d, header, words
 ):
-    from lgswfs.lgs import read_profile
+    from lgswfs.lgs.sodium_profile import read_profile
 
     path = _write_csv(tmp_path / "bad.csv", h, d, header)
     with pytest.raises(ValueError, match="bad.csv") as err:

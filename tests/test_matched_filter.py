@@ -1,4 +1,4 @@
-"""Matched-filter centroiding and the Cramér-Rao bound of the tilt (lgswfs.matched_filter):
+"""Matched-filter centroiding and the Cramér-Rao bound of the tilt (lgswfs.shack_hartmann.matched_filter):
 against the analytic bound of a Gaussian spot in photon and in read-out noise, its constraints,
 a Monte Carlo of Poisson + RON frames, and the ordering bound ≤ matched filter ≤ WCoG."""
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.special import erf
 
-from lgswfs.centroiding import centroider, covariance_blocks
-from lgswfs.estimators import pixel_variances
-from lgswfs.matched_filter import cramer_rao, matched_filter
+from lgswfs.estimation.best_estimators import pixel_variances
+from lgswfs.shack_hartmann.centroiding import centroider, covariance_blocks
+from lgswfs.shack_hartmann.matched_filter import cramer_rao, matched_filter
 
 
 def pixel_gaussian(n_pix, pixel, sigma_x, sigma_y=None, x0=0.0, y0=0.0):

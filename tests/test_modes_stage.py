@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
-from lgswfs.kl_basis import ModalBasis
+from lgswfs.pipeline.datasets import missing_attributes, open_dataset, write_dataset
 from lgswfs.stages import modes
+from lgswfs.stages.common import modal_basis
+from lgswfs.stages.modes import basis_dataset
 
 CFG = {
     "telescope": "4m",
@@ -32,12 +33,12 @@ def dataset(tmp_path_factory):
 def test_contract(dataset):
     assert missing_attributes(dataset) == []
     assert dataset.sizes["mode"] == 30 and dataset.sizes["x"] == 48
-    assert dataset.sizes["actuator"] == ModalBasis.from_dataset(dataset).mirror.n_valid
+    assert dataset.sizes["actuator"] == modal_basis(dataset).mirror.n_valid
     assert list(dataset["mode_kind"].values[:4]) == ["tip", "tilt", "focus", "KL"]
 
 
 def test_modes_from_file_are_orthonormal(dataset):
-    maps = ModalBasis.from_dataset(dataset).maps()
+    maps = modal_basis(dataset).maps()
     mask = dataset["pupil"].values.astype(bool)
     A = maps[:, mask]
     assert np.abs(A @ A.T / mask.sum() - np.eye(30)).max() < 1e-6
@@ -45,8 +46,8 @@ def test_modes_from_file_are_orthonormal(dataset):
 
 def test_modes_on_a_finer_grid_stay_nearly_orthonormal(dataset):
     """On another sampling the pupil edge is discretised differently: orthonormal to ~1 %."""
-    maps = ModalBasis.from_dataset(dataset).maps(pixels_per_subaperture=16)
-    mask = ModalBasis.from_dataset(dataset).pupil_grid(16).mask()
+    maps = modal_basis(dataset).maps(pixels_per_subaperture=16)
+    mask = modal_basis(dataset).pupil_grid(16).mask()
     A = maps[:, mask]
     assert np.abs(A @ A.T / mask.sum() - np.eye(30)).max() < 0.02
 
@@ -54,3 +55,17 @@ def test_modes_on_a_finer_grid_stay_nearly_orthonormal(dataset):
 def test_variance_is_rad2_at_sensing_wavelength(dataset):
     assert dataset["turbulence_variance"].attrs["units"] == "rad2"
     assert dataset.attrs["r0_sensing_m"] == pytest.approx(0.15 * (589 / 500) ** 1.2)
+
+
+def test_stored_basis_reads_back_the_same(basis_8m):
+    """The modes dataset is the basis's stored form: modal_basis(basis_dataset(b)) gives the same
+    commands, mirror and pupil, hence the same mode maps."""
+    _, _, basis = basis_8m
+    ds = basis_dataset(basis, {"L0_m": 25.0})
+    assert missing_attributes(ds) == [] and ds.attrs["L0_m"] == 25.0
+    back = modal_basis(ds)
+    np.testing.assert_array_equal(back.m2c, basis.m2c)
+    np.testing.assert_array_equal(back.variance, basis.variance)
+    assert back.kind == basis.kind and back.mirror == basis.mirror
+    assert back.pupil_grid() == basis.pupil_grid()
+    np.testing.assert_array_equal(back.maps(slice(0, 3)), basis.maps(slice(0, 3)))

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lgswfs.phase_screens import phase_screens
-from lgswfs.turbulence import structure_function
+from lgswfs.atmosphere.phase_screens import phase_screens
+from lgswfs.atmosphere.turbulence import structure_function
 
 R0, L0, DX, N_PIX, N_SCREENS = 0.15, 25.0, 1 / 16, 256, 200
 LAGS = [1, 2, 4, 8, 16, 32, 64]  # pixels: 6 cm to 4 m (a quarter of the 16 m screen)

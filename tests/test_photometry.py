@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lgswfs.photometry import collecting_area, magnitude_from_photons, photons_per_frame
+from lgswfs.optics.photometry import collecting_area, magnitude_from_photons, photons_per_frame
 
 
 def test_paper_reference_flux():

@@ -4,8 +4,8 @@ CI's small-profile pipeline)."""
 import numpy as np
 import pytest
 
-from lgswfs.performance import limiting_magnitude
-from lgswfs.photometry import photons
+from lgswfs.estimation.performance import limiting_magnitude
+from lgswfs.optics.photometry import photons
 
 
 def test_limiting_magnitude_of_an_analytic_curve():

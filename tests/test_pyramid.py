@@ -4,8 +4,7 @@ convergence in modulation points and pupil sampling, and the geometric-optics ga
 import numpy as np
 import pytest
 
-from lgswfs.kl_basis import ModalBasis
-from lgswfs.pyramid import (
+from lgswfs.pyramid.diffractive import (
     Pyramid,
     default_modulation_points,
     mode_phases,
@@ -13,6 +12,7 @@ from lgswfs.pyramid import (
     pyramid_model,
 )
 from lgswfs.stages import modes
+from lgswfs.stages.common import modal_basis
 
 WL = 589e-9
 D_TEL = 8.0
@@ -178,7 +178,7 @@ def test_response_is_linear(modes_ds):
     a = 0.05 rad RMS (the default calibration amplitude, 0.01 rad, is 25× more linear)."""
     pyr = sensor()
     model = pyramid_model(pyr)
-    phases = mode_phases(ModalBasis.from_dataset(modes_ds), pyr)
+    phases = mode_phases(modal_basis(modes_ds), pyr)
     d1 = model.interaction_matrix(phases, 0.05)
     d2 = model.interaction_matrix(phases, 0.1)
     assert d1.shape == (model.n_valid, 60)
@@ -199,7 +199,7 @@ def test_default_modulation_points_are_converged(modes_ds):
         pyr = sensor(modulation_lambda_over_d=radius, n_modulation_points=k)
         model = pyramid_model(pyr)
         return model.sensitivities(
-            model.interaction_matrix(mode_phases(ModalBasis.from_dataset(modes_ds), pyr))
+            model.interaction_matrix(mode_phases(modal_basis(modes_ds), pyr))
         )
 
     for radius in (3.0, 4.0):
@@ -220,9 +220,7 @@ def test_pupil_sampling_is_converged_for_low_orders(modes_ds):
         pyr = sensor(pupil_samples=p)
         model = pyramid_model(pyr)
         out.append(
-            model.sensitivities(
-                model.interaction_matrix(mode_phases(ModalBasis.from_dataset(modes_ds), pyr))
-            )
+            model.sensitivities(model.interaction_matrix(mode_phases(modal_basis(modes_ds), pyr)))
         )
     for a, b in zip(out[0], out[1], strict=True):
         assert np.abs(b[:3] / a[:3] - 1).max() < 0.01
@@ -274,7 +272,7 @@ def test_unmodulated_pyramid_is_more_sensitive_for_low_orders(modes_ds):
         pyr = sensor(modulation_lambda_over_d=radius)
         model = pyramid_model(pyr)
         out[radius] = model.sensitivities(
-            model.interaction_matrix(mode_phases(ModalBasis.from_dataset(modes_ds), pyr))
+            model.interaction_matrix(mode_phases(modal_basis(modes_ds), pyr))
         )
     for k in (0, 1):
         ratio = out[0.0][k] / out[4.0][k]
@@ -287,7 +285,7 @@ def test_invalid_geometry_is_refused(modes_ds):
     with pytest.raises(ValueError):
         Pyramid(D_TEL, 15, WL, pupil_samples=1)  # an odd pupil cannot be centred
     with pytest.raises(ValueError):
-        mode_phases(ModalBasis.from_dataset(modes_ds), Pyramid(D_TEL, 8, WL))
+        mode_phases(modal_basis(modes_ds), Pyramid(D_TEL, 8, WL))
     with pytest.raises(ValueError):
         pyramid_model(sensor()).frame(np.zeros((3, 3)))
 

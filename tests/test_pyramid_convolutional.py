@@ -11,14 +11,15 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from lgswfs import pyramid_convolutional as pc
-from lgswfs.kl_basis import ModalBasis
-from lgswfs.lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from lgswfs.pupil import PupilGrid
-from lgswfs.pyramid import Pyramid, mode_phases, pupil_images, pyramid_model
-from lgswfs.pyramid_lgs import lgs_signal, reference_frame
-from lgswfs.sensitivity import least_squares_variances
+from lgswfs.estimation.sensitivity import least_squares_variances
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.optics.pupil import PupilGrid
+from lgswfs.pyramid import convolutional as pc
+from lgswfs.pyramid.diffractive import Pyramid, mode_phases, pupil_images, pyramid_model
+from lgswfs.pyramid.reference import lgs_signal, reference_frame
 from lgswfs.stages import modes
+from lgswfs.stages.common import modal_basis
+from lgswfs.units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 
 WL = 589e-9
 
@@ -54,7 +55,7 @@ def modes_2m():
 def small_2m(modes_2m):
     """Unmodulated 2 m pyramid, 4 pupil samples per pixel, its modes and exact point-source D."""
     model = pyramid_model(Pyramid(2.0, 8, WL, 0.0, pupil_samples=4), batch=16, workers=1)
-    phases = mode_phases(ModalBasis.from_dataset(modes_2m), model.sensor)
+    phases = mode_phases(modal_basis(modes_2m), model.sensor)
     return model, phases, model.jacobian(phases)
 
 
@@ -215,7 +216,7 @@ def test_point_source_gains_are_one(small_2m):
 def test_round_source_symmetry_sign_and_gains_below_one(small_2m):
     """A round source keeps the x ↔ y symmetry (tilt = transposed tip with the faces (+x, −y) and
     (−x, +y) swapped; equal gains), a +x tilt sends light to the +x images (the convention of
-    lgswfs.pyramid), and the gains are < 1 and fall as the source grows."""
+    lgswfs.pyramid.diffractive), and the gains are < 1 and fall as the source grows."""
     model, phases, _ = small_2m
     pyr = model.sensor
     assert np.abs(phases[0].T - phases[1]).max() < 1e-12  # KL tip and tilt are transposes
@@ -271,7 +272,7 @@ def test_ring_gains_on_the_unmodulated_matrix_against_the_modulated_pyramid(
     m0 = pyramid_model(p0, workers=1)
     pm = Pyramid(8.0, 16, WL, radius, pupil_samples=2)
     mm = pyramid_model(pm, workers=1, valid_pixels=m0.valid_pixels)
-    phases = mode_phases(ModalBasis.from_dataset(modes_8m), p0)
+    phases = mode_phases(modal_basis(modes_8m), p0)
     D_mod = mm.jacobian(phases)
     f_mod = (1 - mm.outside_valid_fraction) * mm.detector_fraction
     ring = pc.source_from_points(p0, pm.modulation_points())
@@ -300,7 +301,7 @@ def test_ring_gains_on_the_unmodulated_matrix_against_the_modulated_pyramid(
 )
 def test_round_gaussian_against_the_brute_force_reference(small_2m, fwhm, tol):
     """ω = a round Gaussian of FWHM 4 and 8 λ/D on 2 m, 8 × 8 pixels: the route's D against the
-    brute-force diffractive reference (:func:`lgswfs.pyramid_lgs.reference_frame`, push-pull of
+    brute-force diffractive reference (:func:`lgswfs.pyramid.reference.reference_frame`, push-pull of
     ±0.05 rad, its own I0 and valid fraction).
 
     Measured, per pupil photon, route / reference, modes 4–8: s_RON 0.93 (4 λ/D), 0.96 (8 λ/D)
@@ -364,14 +365,14 @@ def test_route_at_the_8m_operating_point_against_the_reference(repo):
     The local (geometric) model gives 2.5 here (1.6 at 0.2″)."""
     import yaml
 
-    from lgswfs.config import telescope_slice, validate_config
+    from lgswfs.pipeline.config import telescope_slice, validate_config
 
     with open(repo / "config" / "config.yaml") as fh:
         cfg = validate_config(yaml.safe_load(fh))
     mds = modes.compute(telescope_slice(cfg, "8m"), workers=1, progress=False)
     pyr = Pyramid(8.0, 16, WL, 0.0, pupil_samples=2)
     model = pyramid_model(pyr, batch=16, workers=1)
-    phases = mode_phases(ModalBasis.from_dataset(mds), pyr)
+    phases = mode_phases(modal_basis(mds), pyr)
     lgs = LaserGuideStar.gaussian_spot(0.1)
     f0 = reference_frame(model, lgs)
     a = 0.05

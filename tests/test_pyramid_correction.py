@@ -4,9 +4,10 @@ it is applied as, the stage's corrected dataset, and the exact sensor of the E2E
 import numpy as np
 import pytest
 
-from lgswfs.pupil import PupilGrid
-from lgswfs.pyramid_correction import LocalModelCorrection, fit_correction, spatial_frequency
-from lgswfs.pyramid_design import sensitivities_of
+from lgswfs.optics.pupil import PupilGrid
+from lgswfs.pyramid.correction import LocalModelCorrection, fit_correction, spatial_frequency
+from lgswfs.pyramid.design import sensitivities_of
+from lgswfs.stages.common import modal_basis
 
 
 def test_spatial_frequency_of_a_cosine():
@@ -51,7 +52,7 @@ def small_study():
     """The source-size study of a 4 m design (round 1″ and the configured LGS, 12 modes)."""
     from conftest import small_config
 
-    from lgswfs.config import pyramid_slice, telescope_slice
+    from lgswfs.pipeline.config import pyramid_slice, telescope_slice
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pwfs_source_size
 
@@ -103,13 +104,12 @@ def test_exact_loop_sensor_reads_the_residual_on_its_finer_grid(small_study):
     """The E2E sensor interpolates the loop's phase onto the exact model's grid: a tilt stays the
     same tilt inside the pupil, and its noiseless measurement is the exact model's signal of it
     to ≤ 2 % of the signal."""
-    from lgswfs import pyramid_design
-    from lgswfs.closed_loop import ExactLGSPyramidSensor
-    from lgswfs.kl_basis import ModalBasis
+    from lgswfs.loop.end_to_end import ExactLGSPyramidSensor
+    from lgswfs.pyramid import design as pyramid_design
 
     _, c, modes, _ = small_study
     exact = pyramid_design.exact_lgs_response(
-        c, ModalBasis.from_dataset(modes), modes=np.arange(2), progress=False
+        c, modal_basis(modes), modes=np.arange(2), progress=False
     )
     model = pyramid_design.exact_lgs_sensor(c, exact.pupil_samples)
     sensor = ExactLGSPyramidSensor(model, samples=8)

@@ -5,9 +5,10 @@ truncation of the offsets, symmetry and the sign of a tilt."""
 import numpy as np
 import pytest
 
-from lgswfs.lgs import LaserGuideStar
-from lgswfs.pyramid import Pyramid, pupil_images, pyramid_model
-from lgswfs.pyramid_extended import (
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.optics.zernike import zernike
+from lgswfs.pyramid.diffractive import Pyramid, pupil_images, pyramid_model
+from lgswfs.pyramid.extended_source import (
     ExtendedSourcePyramid,
     choose_method,
     coherence_radius,
@@ -15,8 +16,7 @@ from lgswfs.pyramid_extended import (
     point_sum_pyramid,
     required_pupil_samples,
 )
-from lgswfs.pyramid_lgs import lgs_signal, reference_frame, scaled_lgs
-from lgswfs.zernike import zernike
+from lgswfs.pyramid.reference import lgs_signal, reference_frame, scaled_lgs
 
 WL = 589e-9
 D_TEL = 2.0
@@ -143,7 +143,7 @@ def test_round_source_agrees_with_the_point_sum():
 
 def test_round_source_is_symmetric_and_tilt_moves_light_right():
     """x ↔ y symmetry of I0 for a round source (the pyramid and pupil are symmetric), and the
-    sign convention of lgswfs.pyramid: a positive x-tilt moves light to the +x images."""
+    sign convention of lgswfs.pyramid.diffractive: a positive x-tilt moves light to the +x images."""
     lgs = LaserGuideStar.gaussian_spot(0.8)
     ex = extended_source_pyramid(D_TEL, N, WL, lgs)
     img = pupil_images(ex.i0_frame)  # (−x,−y), (+x,−y), (−x,+y), (+x,+y)

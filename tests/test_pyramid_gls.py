@@ -1,6 +1,6 @@
 """The pyramid's estimator on the intensities of one or several LGS (issue 13: the LTAO pyramid
 on the single pyramid's estimator): the least squares of the stacked reduced intensities,
-computed per pixel from the scores J_iᵀ ΔI_i (:func:`lgswfs.performance.score_noise_sums`).
+computed per pixel from the scores J_iᵀ ΔI_i (:func:`lgswfs.estimation.performance.score_noise_sums`).
 
 Checked against the direct D⁺ of the sensitivity stage (one sensor), exactly 1/N for N identical
 sensors, and a Monte Carlo of the stacked least squares on noisy frames of three launchers."""
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from lgswfs.lgs import LaserGuideStar
-from lgswfs.performance import block_noise_sums, modal_noise_sums, score_noise_sums
-from lgswfs.pyramid_local import local_pyramid, score_covariances, slopes_matrix, tilt_estimator
+from lgswfs.estimation.performance import block_noise_sums, modal_noise_sums, score_noise_sums
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.pyramid.local import local_pyramid, score_covariances, slopes_matrix, tilt_estimator
 
 WL = 589e-9
 

@@ -4,10 +4,11 @@ size of the slices' local tilts, and the refusals."""
 import numpy as np
 import pytest
 
-from lgswfs.lgs import RAD_TO_ARCSEC, LaserGuideStar
-from lgswfs.pyramid import Pyramid, pupil_images, pyramid_model
-from lgswfs.pyramid_lgs import reference_frame, scaled_lgs, slice_phase
-from lgswfs.pyramid_local import local_pyramid
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.pyramid.diffractive import Pyramid, pupil_images, pyramid_model
+from lgswfs.pyramid.local import local_pyramid
+from lgswfs.pyramid.reference import reference_frame, scaled_lgs, slice_phase
+from lgswfs.units import RAD_TO_ARCSEC
 
 WL = 589e-9
 D_TEL = 2.0

@@ -4,8 +4,9 @@ and the LGS geometry."""
 import numpy as np
 import pytest
 
-from lgswfs.lgs import RAD_TO_ARCSEC, LaserGuideStar
-from lgswfs.pyramid_local import local_pyramid, modulated_source
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.pyramid.local import local_pyramid, modulated_source
+from lgswfs.units import RAD_TO_ARCSEC
 
 WL = 589e-9
 
@@ -66,7 +67,7 @@ def test_elongated_lgs_lowers_the_gain_away_from_the_launcher():
 def test_pyramid_stage_dataset_and_source_size(tmp_path):
     """The stage's dataset follows the contract; the modulated NGS (4 λ/D ≈ 0.06″ at 8 m) is far
     more sensitive than the ≥1″ LGS (the extension acts as a larger modulation)."""
-    from lgswfs.datasets import missing_attributes, write_dataset
+    from lgswfs.pipeline.datasets import missing_attributes, write_dataset
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pyramid as pyramid_stage
 

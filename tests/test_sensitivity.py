@@ -4,7 +4,7 @@ both curves hold, not the ratio of their means."""
 import numpy as np
 import pytest
 
-from lgswfs.sensitivity import mean_ratio
+from lgswfs.estimation.sensitivity import mean_ratio
 
 
 def test_mean_ratio_is_the_mean_of_per_mode_ratios():

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import yaml
 
-from lgswfs.config import shack_hartmann_slice, telescope_slice, validate_config
-from lgswfs.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.pipeline.config import shack_hartmann_slice, telescope_slice, validate_config
+from lgswfs.pipeline.datasets import missing_attributes, open_dataset, write_dataset
 from lgswfs.stages import modes as modes_stage
 from lgswfs.stages import sh_studies
 from lgswfs.stages import shack_hartmann as sh_stage
-from lgswfs.stages.common import centroider_from
+from lgswfs.stages.common import centroider_from, modal_basis
 
 pytestmark = pytest.mark.slow  # every test needs the reduced 8 m case: 4–12 s to build
 
@@ -67,18 +67,21 @@ def test_tilt_only_bound_is_the_full_pixel_bound_at_8m(case, matched_filter_case
     the pixels about every mode (the diffractive images' push-pull derivatives, which hold the
     modes' defocus and astigmatism within a subaperture): within 1 % at magnitudes 6-14
     (measured 0.40, 0.09 and 0.17 % at 6, 10 and 14)."""
-    from lgswfs.estimators import block_fisher_bound_sum, fisher_bound_sum, pixel_variances
-    from lgswfs.kl_basis import ModalBasis
-    from lgswfs.matched_filter import derivative_images, tilt_information
-    from lgswfs.photometry import photons
-    from lgswfs.sh_design import model_of
+    from lgswfs.estimation.best_estimators import (
+        block_fisher_bound_sum,
+        fisher_bound_sum,
+        pixel_variances,
+    )
+    from lgswfs.optics.photometry import photons
+    from lgswfs.shack_hartmann.design import model_of
+    from lgswfs.shack_hartmann.matched_filter import derivative_images, tilt_information
 
     cfg, spots, _ = case
     mf_cfg, modes, mf = matched_filter_case
     model = model_of(mf_cfg)
     sh = model.sensor
     ref = spots["reference_image"].values.astype(float)
-    F = ModalBasis.from_dataset(modes).mirror.influence_matrix(sh.pupil_grid.coordinates)
+    F = modal_basis(modes).mirror.influence_matrix(sh.pupil_grid.coordinates)
     m2c, a = modes["m2c"].values, 0.05
     cols = []
     for i in range(m2c.shape[1]):
@@ -103,7 +106,7 @@ def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(
     per-subaperture covariance (photon + RON) is below the WCoG's in every subaperture, in the
     Loewner order (Gauss-Markov: both are unbiased once the WCoG's 2 × 2 response is inverted;
     measured: the trace 3.4 % lower in the median subaperture, 22 % in the most elongated)."""
-    from lgswfs.photometry import photons
+    from lgswfs.optics.photometry import photons
 
     cfg, spots, calib = case
     mf_cfg, _, mf = matched_filter_case
@@ -118,9 +121,9 @@ def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(
     # Gauss-Markov per subaperture: any unbiased tilt estimator from these pixels has a
     # covariance ≥ the matched filter's at its design flux (Loewner order); the WCoG is unbiased
     # once its 2 × 2 response R = M G (cross-coupling included) is inverted
-    from lgswfs.centroiding import covariance_blocks
-    from lgswfs.matched_filter import derivative_images
-    from lgswfs.sh_design import model_of
+    from lgswfs.shack_hartmann.centroiding import covariance_blocks
+    from lgswfs.shack_hartmann.design import model_of
+    from lgswfs.shack_hartmann.matched_filter import derivative_images
 
     gx, gy = derivative_images(model_of(mf_cfg), 0.05)
     w = sh_stage.centroider_from_calibration(calib["push_pull"])

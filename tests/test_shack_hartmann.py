@@ -5,10 +5,11 @@ import pytest
 from conftest import top_hat_lgs
 from scipy.special import erf, sici
 
-from lgswfs.centroiding import centroider
-from lgswfs.lgs import FWHM_TO_SIGMA, LaserGuideStar
-from lgswfs.sh_calibration import tilt_phases
-from lgswfs.shack_hartmann import ShackHartmann, detector_frame, spot_model
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.shack_hartmann.calibration import tilt_phases
+from lgswfs.shack_hartmann.centroiding import centroider
+from lgswfs.shack_hartmann.diffractive import ShackHartmann, detector_frame, spot_model
+from lgswfs.units import FWHM_TO_SIGMA
 
 WL = 589e-9
 

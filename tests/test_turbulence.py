@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import j0
 
-from lgswfs.turbulence import (
+from lgswfs.atmosphere.turbulence import (
     PSD_CONSTANT,
     phase_covariance,
     phase_psd,

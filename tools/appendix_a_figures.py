@@ -98,7 +98,7 @@ def main() -> None:
         path = out / f"{label}.png"
         plot_single_spot(ds, str(path), title)
         if args.netcdf:
-            from lgswfs.datasets import write_dataset
+            from lgswfs.pipeline.datasets import write_dataset
 
             write_dataset(
                 ds,

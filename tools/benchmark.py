@@ -12,7 +12,7 @@ Usage (from the repository root, with the lgswfs environment)::
                                   [--frames 20] [--repeats 5] [--magnitude 10]
                                   [--oopao-python PYTHON] [--json out.json]
 
-``kl`` times :func:`lgswfs.kl_basis.kl_basis` (2 FFT workers) for each case, each in a fresh
+``kl`` times :func:`lgswfs.optics.modal_basis.kl_basis` (2 FFT workers) for each case, each in a fresh
 subprocess so that its peak resident memory is its own:
 
 ====  ===  ====  =========  =====
@@ -29,7 +29,7 @@ sampling by ``tools/oopao_kl_basis.py``, and the speed and memory ratios are pri
 of the KL computation only; peak RSS is in GB (10⁹ bytes) and includes the set-up.
 
 ``sh`` times one noiseless diffractive Shack-Hartmann detector frame,
-:meth:`lgswfs.shack_hartmann.SpotModel.images` with a flat wavefront, for the 16 m design of
+:meth:`lgswfs.shack_hartmann.diffractive.SpotModel.images` with a flat wavefront, for the 16 m design of
 ``config/config.yaml`` (D = 16 m, 32 × 32 subapertures, 8 pupil samples per subaperture, 0.5″
 pixels, 10″ field of view, 589 nm), once with a natural guide star and once with the configured
 sodium LGS, each in a fresh subprocess: the median over ``--repeats`` frames after one warm-up
@@ -38,7 +38,7 @@ frame, and the set-up time (sensor, LGS and spot model). With ``--oopao-python``
 multiple of λ/(2d): 0.486″, field of view 9.72″) and the same sodium slices, and the ratios
 OOPAO / lgswfs are printed.
 
-``pwfs`` times one noiseless modulated pyramid frame, :meth:`lgswfs.pyramid.PyramidModel.frame`
+``pwfs`` times one noiseless modulated pyramid frame, :meth:`lgswfs.pyramid.diffractive.PyramidModel.frame`
 (2 FFT workers), in a fresh subprocess: the median over ``--repeats`` frames after one warm-up
 frame, and the set-up time (the model, its flat frame and valid pixels). The setting is that of
 OOPAO's reference time on this machine: D = 16 m, 32 × 32 pixels per pupil image, 8 pupil samples
@@ -49,17 +49,17 @@ frame at this setting, and the ratio reference / lgswfs is printed. Note that 20
 few at 3 λ/D for a converged tip (3.3 % off, ``tests/test_pyramid.py``); lgswfs's default is 40.
 
 ``pwfs-lgs`` times the exact diffractive pyramid with the configured 3D LGS
-(:mod:`lgswfs.pyramid_extended`, the mutual-intensity sum, 2 FFT threads) on 4, 8 or 16 m
+(:mod:`lgswfs.pyramid.extended_source`, the mutual-intensity sum, 2 FFT threads) on 4, 8 or 16 m
 telescopes with 0.5 m pupil pixels, each in a fresh subprocess: the set-up (pupil grid holding
 the source, offsets, the stored flat-wavefront f_Δ, I0), one frame with an aberrated wavefront
 (median of ``--repeats``), the flat frame, and ``--modes`` columns of the exact Jacobian, with the
 projected time of a 200-mode interaction matrix and the number of point-source propagations the
-brute-force sum (:func:`lgswfs.pyramid_lgs.reference_frame`) would need per frame.
+brute-force sum (:func:`lgswfs.pyramid.reference.reference_frame`) would need per frame.
 
 ``e2e`` times one iteration of the end-to-end closed loop of the pipeline (``fig_CL``), each
 (system, case) in a fresh subprocess, with the real pipeline objects: the loop is built by
 :func:`lgswfs.stages.closed_loop.build_loop` from the config slice
-:func:`lgswfs.config.closed_loop_slice` of ``config/config.yaml`` and the pipeline's datasets
+:func:`lgswfs.pipeline.config.closed_loop_slice` of ``config/config.yaml`` and the pipeline's datasets
 (those of ``cl_inputs`` in ``workflow/rules/common.smk``: ``results/modes/{8m,16m}.nc``, and
 ``results/calibration/sh_*_lgs.nc`` + ``results/sensitivity/sh_*_lgs.nc`` for ``sh_lgs`` or
 ``results/sensitivity/pwfs_*_{lgs,ngs}.nc`` for the pyramids; they must exist: run the pipeline
@@ -187,10 +187,10 @@ def kl_worker(diameter: float, n_subapertures: int, pixels: int, n_modes: int) -
     dict
         ``tool``, ``n_actuators``, ``n_modes``, ``seconds`` (KL computation), ``peak_rss_gb``.
     """
-    from lgswfs.deformable_mirror import DeformableMirror
-    from lgswfs.kl_basis import kl_basis
-    from lgswfs.pupil import PupilGrid
-    from lgswfs.turbulence import r0_at_wavelength
+    from lgswfs.atmosphere.turbulence import r0_at_wavelength
+    from lgswfs.optics.deformable_mirror import DeformableMirror
+    from lgswfs.optics.modal_basis import kl_basis
+    from lgswfs.optics.pupil import PupilGrid
 
     dm = DeformableMirror(diameter, n_subapertures, 0.35, 0.3)
     grid = PupilGrid(diameter, n_subapertures * pixels)
@@ -213,7 +213,7 @@ def load_config() -> dict:
     """The validated lgswfs configuration :data:`CONFIG`."""
     import yaml
 
-    from lgswfs.config import validate_config
+    from lgswfs.pipeline.config import validate_config
 
     with CONFIG.open() as f:
         return validate_config(yaml.safe_load(f))
@@ -240,8 +240,8 @@ def sh_worker(source: str, repeats: int, warmup: int = 1) -> dict:
     """
     import numpy as np
 
-    from lgswfs.lgs import from_config
-    from lgswfs.shack_hartmann import ShackHartmann, spot_model
+    from lgswfs.lgs.guide_star import from_config
+    from lgswfs.shack_hartmann.diffractive import ShackHartmann, spot_model
 
     cfg = load_config()
     t0 = time.perf_counter()
@@ -298,7 +298,7 @@ def pwfs_worker(repeats: int, warmup: int = 1) -> dict:
     """
     import numpy as np
 
-    from lgswfs.pyramid import Pyramid, pyramid_model
+    from lgswfs.pyramid.diffractive import Pyramid, pyramid_model
 
     D, N, wl, radius, n_points, samples = PWFS_DESIGN
     t0 = time.perf_counter()
@@ -343,7 +343,7 @@ def pwfs_worker(repeats: int, warmup: int = 1) -> dict:
 
 
 def pwfs_lgs_worker(diameter: float, n_subapertures: int, modes: int, repeats: int) -> dict:
-    """Build the exact 3D-LGS pyramid (:mod:`lgswfs.pyramid_extended`) of the configured LGS on a
+    """Build the exact 3D-LGS pyramid (:mod:`lgswfs.pyramid.extended_source`) of the configured LGS on a
     telescope of ``diameter`` m, in this process, and time one frame with an aberrated wavefront,
     the flat frame and ``modes`` columns of the exact Jacobian (2 FFT threads).
 
@@ -357,10 +357,10 @@ def pwfs_lgs_worker(diameter: float, n_subapertures: int, modes: int, repeats: i
     """
     import numpy as np
 
-    from lgswfs.config import validate_config
-    from lgswfs.lgs import from_config
-    from lgswfs.pyramid_extended import extended_source_pyramid
-    from lgswfs.pyramid_lgs import n_propagations
+    from lgswfs.lgs.guide_star import from_config
+    from lgswfs.pipeline.config import validate_config
+    from lgswfs.pyramid.extended_source import extended_source_pyramid
+    from lgswfs.pyramid.reference import n_propagations
 
     cfg = validate_config(load_config())
     wl = cfg["wavelength_sensing_m"]
@@ -432,10 +432,10 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
     import numpy as np
     from _results import closed_loop_inputs
 
-    from lgswfs.closed_loop import Convergence
-    from lgswfs.config import closed_loop_slice
-    from lgswfs.datasets import open_dataset
-    from lgswfs.photometry import photons
+    from lgswfs.loop.end_to_end import Convergence
+    from lgswfs.optics.photometry import photons
+    from lgswfs.pipeline.config import closed_loop_slice
+    from lgswfs.pipeline.datasets import open_dataset
     from lgswfs.stages.closed_loop import build_loop
 
     full = load_config()
@@ -507,7 +507,7 @@ def write_sodium_profile(path: Path) -> None:
     path : pathlib.Path
         Output file: ``{"altitudes_m": [...], "weights": [...]}``.
     """
-    from lgswfs.lgs import from_config
+    from lgswfs.lgs.guide_star import from_config
 
     guide_star = from_config(load_config()["lgs"], SH_DESIGN[0])
     data = {"altitudes_m": guide_star.altitudes.tolist(), "weights": guide_star.weights.tolist()}

@@ -1,4 +1,4 @@
-"""Time one OOPAO closed-loop iteration, for comparison with ``lgswfs.closed_loop``.
+"""Time one OOPAO closed-loop iteration, for comparison with ``lgswfs.loop.end_to_end``.
 
 Run it with the interpreter of a separate virtual environment that has OOPAO installed (never
 install OOPAO into the lgswfs environment)::

@@ -1,4 +1,4 @@
-"""Time OOPAO's KL modal basis, for comparison with ``lgswfs.kl_basis``.
+"""Time OOPAO's KL modal basis, for comparison with ``lgswfs.optics.modal_basis``.
 
 Run it with the interpreter of a separate virtual environment that has OOPAO installed (never
 install OOPAO into the lgswfs environment)::

@@ -1,4 +1,4 @@
-"""Time one OOPAO Shack-Hartmann detector frame, for comparison with ``lgswfs.shack_hartmann``.
+"""Time one OOPAO Shack-Hartmann detector frame, for comparison with ``lgswfs.shack_hartmann.diffractive``.
 
 Run it with the interpreter of a separate virtual environment that has OOPAO installed (never
 install OOPAO into the lgswfs environment)::
@@ -76,7 +76,7 @@ def peak_rss_gb() -> float:
 
 
 def stand_in_profile(n_slices: int = 41) -> tuple[np.ndarray, np.ndarray]:
-    """lgswfs's stand-in sodium profile, sliced as ``lgswfs.lgs.from_config`` slices it.
+    """lgswfs's stand-in sodium profile, sliced as ``lgswfs.lgs.guide_star.from_config`` slices it.
 
     Uniform density over 80-100 km plus 30 % of the column in a Gaussian peak (FWHM 1 km) at
     90 km; ``n_slices`` equal slices of 80-100 km, each weighted by the density integrated over

@@ -1,6 +1,6 @@
 """Sensitivities of the 8 m pyramid with round Gaussian sources by the paper's route: the
 unmodulated point-source interaction matrix times convolutional optical gains
-(:mod:`lgswfs.pyramid_convolutional`), with the convolutional I_c as I0.
+(:mod:`lgswfs.pyramid.convolutional`), with the convolutional I_c as I0.
 
 Usage: ``python tools/pwfs_convolutional.py [--config config/config.yaml] [--telescope 8m]
 [--fwhm 0.1 0.2 0.5 1.0] [--pupil-samples N] [--no-local] [--no-ngs]``.
@@ -29,14 +29,15 @@ import numpy as np
 import scipy.sparse as sp
 import yaml
 
-from lgswfs import pyramid_convolutional as pc
-from lgswfs.config import telescope_slice, validate_config
-from lgswfs.kl_basis import ModalBasis
-from lgswfs.lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from lgswfs.pyramid import Pyramid, mode_phases, pyramid_model
-from lgswfs.pyramid_local import local_pyramid
-from lgswfs.sensitivity import least_squares_variances
+from lgswfs.estimation.sensitivity import least_squares_variances
+from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.pipeline.config import telescope_slice, validate_config
+from lgswfs.pyramid import convolutional as pc
+from lgswfs.pyramid.diffractive import Pyramid, mode_phases, pyramid_model
+from lgswfs.pyramid.local import local_pyramid
 from lgswfs.stages import modes as modes_stage
+from lgswfs.stages.common import modal_basis
+from lgswfs.units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 
 LOST = 1e-3  # largest share of a source outside the focal field
 
@@ -103,7 +104,7 @@ def main() -> None:
     valid_threshold = design.get("valid_pixel_threshold", 0.5)
     t0 = time.perf_counter()
     model = pyramid_model(pyr, valid_threshold=valid_threshold, workers=1)
-    phases = mode_phases(ModalBasis.from_dataset(mds), pyr)
+    phases = mode_phases(modal_basis(mds), pyr)
     t_setup = time.perf_counter() - t0
     print(
         f"{args.telescope}: D = {diameter:g} m, {n_sub} × {n_sub} pixels, {n_modes} modes, "
@@ -133,7 +134,7 @@ def main() -> None:
             f"over modes 4…{n_modes}"
         )
 
-    dm = None if args.no_local else ModalBasis.from_dataset(mds).mirror
+    dm = None if args.no_local else modal_basis(mds).mirror
     rows: dict[str, dict[float, tuple]] = {name: {} for name in calibrations}
     for fwhm in args.fwhm:
         lgs = LaserGuideStar.gaussian_spot(fwhm)

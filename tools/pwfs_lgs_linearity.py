@@ -2,8 +2,8 @@
 
 The noiseless E2E loop of the pyramid with the LGS (local model) is run twice on the system's
 E2E screen: once with the model's non-linear face intensities (the pipeline's
-:class:`~lgswfs.closed_loop.LocalPyramidSensor`), once with its linearisation ΔI = J · G · φ
-(:class:`~lgswfs.closed_loop.LinearisedLocalPyramidSensor`), with the same reconstructor,
+:class:`~lgswfs.loop.end_to_end.LocalPyramidSensor`), once with its linearisation ΔI = J · G · φ
+(:class:`~lgswfs.loop.end_to_end.LinearisedLocalPyramidSensor`), with the same reconstructor,
 controller, start-up and stopping rule. The linearised loop converges to the residual that the
 interaction matrix itself leaves (fitting + the local model's linear aliasing); the difference
 is what the non-linearity costs. Two references on the same screen: a loop that senses the bare
@@ -32,12 +32,12 @@ import xarray as xr
 import yaml
 from _results import closed_loop_inputs
 
-from lgswfs.closed_loop import LinearisedLocalPyramidSensor
-from lgswfs.config import closed_loop_slice, validate_config
-from lgswfs.datasets import open_dataset
-from lgswfs.kl_basis import ModalBasis
-from lgswfs.sh_calibration import gradient_operator
+from lgswfs.loop.end_to_end import LinearisedLocalPyramidSensor
+from lgswfs.pipeline.config import closed_loop_slice, validate_config
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.shack_hartmann.calibration import gradient_operator
 from lgswfs.stages import closed_loop as cl
+from lgswfs.stages.common import modal_basis
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,7 +67,7 @@ def noiseless_residuals(
     Parameters
     ----------
     cfg : mapping
-        The system's closed-loop config slice (:func:`lgswfs.config.closed_loop_slice`).
+        The system's closed-loop config slice (:func:`lgswfs.pipeline.config.closed_loop_slice`).
     modes_ds, sensitivity_ds : xarray.Dataset
         The modes and the pyramid-LGS sensitivity datasets of the system.
 
@@ -83,15 +83,13 @@ def noiseless_residuals(
     cv = cl.convergence(cfg)
     local = loop.sensor.model
     G = gradient_operator(local.geometry)
-    F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(
-        local.geometry.pupil_grid.coordinates
-    )
+    F = modal_basis(modes_ds).mirror.influence_matrix(local.geometry.pupil_grid.coordinates)
     n_modes = loop.n_modes
     m2c = modes_ds["m2c"].values[:, :n_modes]
     D_g = np.asarray((G @ F) @ m2c)
     fine = replace(local.geometry, pupil_samples=cfg["science_samples"])
     G_fine = gradient_operator(fine)
-    F_fine = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(fine.pupil_grid.coordinates)
+    F_fine = modal_basis(modes_ds).mirror.influence_matrix(fine.pupil_grid.coordinates)
     D_fine = np.asarray((G_fine @ F_fine) @ m2c)
     variants = {
         "nonlinear": (loop.sensor, loop.reconstructor),

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from lgswfs.config import ltao_slice, prediction_slice, validate_config
-from lgswfs.datasets import open_dataset
+from lgswfs.pipeline.config import ltao_slice, prediction_slice, validate_config
+from lgswfs.pipeline.datasets import open_dataset
 from lgswfs.stages import ltao, predictions
 from lgswfs.stages.closed_loop import loop_matrix
 

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from lgswfs.config import shack_hartmann_slice, validate_config
-from lgswfs.datasets import open_dataset
-from lgswfs.lgs import from_config as lgs_from_config
+from lgswfs.lgs.guide_star import from_config as lgs_from_config
+from lgswfs.pipeline.config import shack_hartmann_slice, validate_config
+from lgswfs.pipeline.datasets import open_dataset
 from lgswfs.stages import asterism
 
 REPO = Path(__file__).resolve().parents[1]

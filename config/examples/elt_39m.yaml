@@ -31,7 +31,7 @@
 #   - the pupil is a circle (src/lgswfs/pupil.py): no hexagonal segmented outline, no spiders;
 #   - telescopes.elt.central_obstruction is 0.0, not the ELT's 0.28 [ESO-D, TIPTOP]: the modes,
 #     the SH and the NGS pyramid honour it, but the pyramid-with-LGS models do not (the local
-#     model's geometry in lgswfs.pyramid_local.local_pyramid and the exact model's Pyramid in
+#     model's geometry in lgswfs.pyramid.local.local_pyramid and the exact model's Pyramid in
 #     lgswfs.stages.pyramid.exact_lgs_response are built without it) nor does the photometry
 #     (lgswfs.stages.closed_loop.photons uses the unobstructed area): a non-zero value would
 #     give the SH an annular pupil and the LGS pyramid a full one;

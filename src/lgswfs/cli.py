@@ -18,7 +18,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from .datasets import describe, open_dataset
+from .pipeline.datasets import describe, open_dataset
 
 AGREES = "agrees"
 """The verdict of a claim that agrees with the paper (:func:`lgswfs.stages.claims.verdict`);

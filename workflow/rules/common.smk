@@ -4,7 +4,7 @@ import re
 
 from snakemake.exceptions import WorkflowError
 
-from lgswfs.config import (
+from lgswfs.pipeline.config import (
     claims_slice,
     closed_loop_slice,
     estimators_loop_slice,

@@ -3,7 +3,7 @@ title: lgswfs configuration
 description: >
   Configuration of the lgswfs pipeline. Units are in the key names. Defaults are filled in at
   start-up; unknown keys are refused. Cross-key checks (a sensor's telescope exists, more modes
-  than actuators, a field of view smaller than a pixel, ...) are in lgswfs.config.check_consistency.
+  than actuators, a field of view smaller than a pixel, ...) are in lgswfs.pipeline.config.check_consistency.
 type: object
 additionalProperties: false
 required: [telescopes]
@@ -190,7 +190,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: frames per loop, by convergence (lgswfs.closed_loop.Convergence)
+        description: frames per loop, by convergence (lgswfs.loop.end_to_end.Convergence)
         properties:
           block: {type: integer, minimum: 2, default: 20, description: frames per block of the batch-means standard error}
           min_blocks: {type: integer, minimum: 3, default: 5}
@@ -398,7 +398,7 @@ $defs:
     properties:
       kind:
         enum: [top_hat_peak, top_hat, gaussian, multi_peak, file, tabulated]
-        description: "a family member, a measured profile from a file (CSV or NetCDF, lgswfs.lgs.read_profile: altitude in km, relative density; read at start-up into 'tabulated'), or a table given inline"
+        description: "a family member, a measured profile from a file (CSV or NetCDF, lgswfs.lgs.sodium_profile.read_profile: altitude in km, relative density; read at start-up into 'tabulated'), or a table given inline"
       n_altitudes: {type: integer, minimum: 3, default: 41}
     allOf:
       - if: {properties: {kind: {const: top_hat_peak}}}
@@ -592,7 +592,7 @@ $defs:
         type: object
         additionalProperties: false
         default: {}
-        description: "the exact diffractive pyramid with the LGS (lgswfs.pyramid_extended)"
+        description: "the exact diffractive pyramid with the LGS (lgswfs.pyramid.extended_source)"
         properties:
           min_pupil_samples:
             type: integer
@@ -626,4 +626,4 @@ $defs:
       lgs_model:
         enum: [local, local_corrected, diffractive]
         default: local_corrected
-        description: "model of the pyramid with the LGS: the exact diffractive model (lgswfs.pyramid_extended; fits up to 8 m), the local geometric model corrected by the exact/local ratio measured in studies.pwfs_source_size (lgswfs.pyramid_correction), or the local model as it is (over-estimates the sensitivities: fig_pwfs_source_size)"
+        description: "model of the pyramid with the LGS: the exact diffractive model (lgswfs.pyramid.extended_source; fits up to 8 m), the local geometric model corrected by the exact/local ratio measured in studies.pwfs_source_size (lgswfs.pyramid.correction), or the local model as it is (over-estimates the sensitivities: fig_pwfs_source_size)"

@@ -1,7 +1,7 @@
 """Rule `asterism`: per-subaperture covariances of each LGS of the asterism and their GLS."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import asterism
 
 with logged(snakemake.log[0], "asterism", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `claims`: every headline number of the paper next to what the pipeline computed."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import claims
 
 with logged(snakemake.log[0], "claims", threads=snakemake.threads) as log:

@@ -1,7 +1,7 @@
 """Rule `closed_loop_run`: one end-to-end loop of a case at one magnitude (or noiseless)."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "closed_loop_run", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `closed_loop_summary`: E2E runs of a case against the noise model; δ measured."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "closed_loop_summary", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `conclusions`: the two main conclusions for the baseline and every variant."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import conclusions
 
 with logged(snakemake.log[0], "conclusions", threads=snakemake.threads):

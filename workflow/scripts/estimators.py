@@ -1,7 +1,7 @@
 """Rule `estimators`: each sensor at its best linear estimator and at its Cramér-Rao bound."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import estimators
 
 with logged(snakemake.log[0], "estimators", threads=snakemake.threads):

@@ -1,8 +1,8 @@
 """Rule `fig_CL`: Strehl against magnitude, model curves and E2E markers; the noise validation."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures import closed_loop as cl_figures
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 with logged(snakemake.log[0], "fig_CL", threads=snakemake.threads):
     systems, cases = list(snakemake.params.systems), list(snakemake.params.cases)

@@ -1,9 +1,9 @@
 """Rule `fig_CL_prediction`: model SR curves and limiting magnitudes of a system (fig_CL_40m)."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures import predictions as prediction_figures
 from lgswfs.figures.pyramid import pwfs_lgs_model_note
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 with logged(snakemake.log[0], "fig_CL_prediction", threads=snakemake.threads):
     cfg = snakemake.params.cfg

@@ -1,8 +1,8 @@
 """Rule `fig_GLS`: GLS variance maps of both sensors and tab_SignalVariances as a table."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures import ltao as ltao_figures
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 with logged(snakemake.log[0], "fig_GLS", threads=snakemake.threads):
     ltao_figures.plot_gls_maps(open_dataset(snakemake.input.sh), snakemake.output.sh)

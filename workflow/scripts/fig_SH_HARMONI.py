@@ -1,9 +1,9 @@
 """Rule `fig_SH_HARMONI`: HARMONI's SH against its like-for-like 80×80 SH (and the pyramid, and
 HARMONI's cropping field) at 40 m."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures import sh_studies as sh_figures
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 with logged(snakemake.log[0], "fig_SH_HARMONI", threads=snakemake.threads):
     i = snakemake.input

@@ -1,8 +1,8 @@
 """Rule `fig_conclusions_study`: the two main conclusions for the baseline and every variant."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures import ltao as ltao_figures
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import conclusions
 
 with logged(snakemake.log[0], "fig_conclusions_study", threads=snakemake.threads):

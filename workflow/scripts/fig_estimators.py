@@ -1,8 +1,8 @@
 """Rule `fig_estimators`: the estimators of a system (fig_estimators_40m)."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures.estimators import plot_estimators
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 with logged(snakemake.log[0], "fig_estimators", threads=snakemake.threads):
     ds = open_dataset(snakemake.input.estimators)

@@ -1,7 +1,7 @@
 """Rule `fit_alias`: σ²_fit+alias from noiseless NGS pyramid loops on independent screens."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "fit_alias", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `fitting_error`: the modal basis fitted to the fit + alias screens, without a sensor."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "fitting_error", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `lgs_centroiding`: per-subaperture centroid variances, Monte Carlo vs model (App. A)."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import sh_studies
 
 with logged(snakemake.log[0], "lgs_centroiding", threads=snakemake.threads):

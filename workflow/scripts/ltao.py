@@ -1,8 +1,8 @@
 """Rule `ltao`: LTAO approximations (the asterism's LGS combined with the single sensors'
 estimators, and the paper's routes) against the single sensors."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import ltao
 
 with logged(snakemake.log[0], "ltao", threads=snakemake.threads):

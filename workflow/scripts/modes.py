@@ -1,7 +1,7 @@
 """Rule `modes`: compute the modal basis of one telescope and write its dataset."""
 
-from lgswfs.datasets import write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import modes
 
 with logged(snakemake.log[0], "modes", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `noise_propagation`: the noise propagation factor δ measured in the E2E loops."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import closed_loop
 
 with logged(snakemake.log[0], "noise_propagation", threads=snakemake.threads):

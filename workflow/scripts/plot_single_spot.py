@@ -1,8 +1,8 @@
 """Rule `plot_single_spot`: figure of an App. A single-spot study."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures.appendix_a import plot_single_spot
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 TITLES = {
     "fig_SH_DL_test": "CoG, diffraction-limited spot: photon noise vs field of view",

@@ -1,8 +1,8 @@
 """Rules `fig_*` of the SH studies: the figure named after the paper's label."""
 
-from lgswfs.datasets import open_dataset
 from lgswfs.figures import sh_studies as sh_figures
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset
+from lgswfs.pipeline.runtime import logged
 
 PLOTS = {
     "fig_LGS_Centroiding": sh_figures.plot_lgs_centroiding,

@@ -1,7 +1,7 @@
 """Rule `prediction`: model SR curves and limiting magnitudes of a system (fig_CL_40m)."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import predictions
 
 with logged(snakemake.log[0], "prediction", threads=snakemake.threads):

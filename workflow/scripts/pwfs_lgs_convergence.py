@@ -1,7 +1,7 @@
 """Rule `pwfs_lgs_convergence`: local vs diffractive reference pyramid model with the LGS."""
 
-from lgswfs.datasets import write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages.pwfs_lgs_convergence import convergence_study, extrapolate_convergence
 
 with logged(snakemake.log[0], "pwfs_lgs_convergence", threads=snakemake.threads):

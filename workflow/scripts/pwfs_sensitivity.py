@@ -1,7 +1,7 @@
 """Rule `pwfs_sensitivity`: interaction matrix and sensitivities of a pyramid design."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import pyramid
 
 with logged(snakemake.log[0], "pwfs_sensitivity", threads=snakemake.threads):

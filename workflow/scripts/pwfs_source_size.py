@@ -1,7 +1,7 @@
 """Rule `pwfs_source_size`: exact diffractive vs fast pyramid models with the LGS (8 m design)."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import pwfs_source_size
 
 with logged(snakemake.log[0], "pwfs_source_size", threads=snakemake.threads):

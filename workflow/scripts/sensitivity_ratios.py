@@ -1,7 +1,7 @@
 """Rule `sensitivity_ratios`: mean PWFS / SH sensitivity ratios per telescope (fig_SH_sRON)."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages.sh_studies import sensitivity_ratios
 
 with logged(snakemake.log[0], "sensitivity_ratios", threads=snakemake.threads):

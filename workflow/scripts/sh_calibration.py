@@ -1,7 +1,7 @@
 """Rule `sh_calibration`: optical gains, centroiding matrix and modal interaction matrix."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import shack_hartmann as sh
 
 with logged(snakemake.log[0], "sh_calibration", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `sh_open_loop`: open-loop residual phase variance from noise vs the model (fig_SH_OL_16m)."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import sh_studies
 
 with logged(snakemake.log[0], "sh_open_loop", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `sh_sensitivity`: s_RON, s_gamma per mode and centroid covariances per subaperture."""
 
-from lgswfs.datasets import dataset_config, open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import dataset_config, open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import shack_hartmann as sh
 
 with logged(snakemake.log[0], "sh_sensitivity", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `sh_spots`: noiseless images, weights and elongation map of a Shack-Hartmann design."""
 
-from lgswfs.datasets import write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import shack_hartmann as sh
 
 with logged(snakemake.log[0], "sh_spots", threads=snakemake.threads):

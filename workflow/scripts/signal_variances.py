@@ -1,7 +1,7 @@
 """Rule `signal_variances`: tab_SignalVariances, the GLS variances of both sensors normalised."""
 
-from lgswfs.datasets import open_dataset, write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import asterism
 
 with logged(snakemake.log[0], "signal_variances", threads=snakemake.threads):

@@ -1,7 +1,7 @@
 """Rule `single_spot`: one of the App. A single-spot CoG studies (MC vs model vs theory)."""
 
-from lgswfs.datasets import write_dataset
-from lgswfs.runtime import logged
+from lgswfs.pipeline.datasets import write_dataset
+from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import appendix_a
 
 with logged(snakemake.log[0], "single_spot", threads=snakemake.threads):

@@ -7,6 +7,7 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 import xarray as xr
+from matplotlib.axes import Axes
 
 
 def plot_gls_maps(ds: xr.Dataset, path: str) -> None:
@@ -58,19 +59,13 @@ LTAO_STYLE = {
 sensors' estimators (like for like), dotted the paper's routes."""
 
 
-def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = None) -> None:
-    """fig_CL_LTAO: model SR of the single sensors, the LTAO systems (like for like) and the
-    sub-electron pyramid system (left); the LTAO limiting magnitudes against RON, in both
-    routes (middle); every system's limiting magnitude at each threshold (right)."""
-    fig, (ax, ax2, ax3) = plt.subplots(
-        1, 3, figsize=(16, 4.8), layout="constrained", width_ratios=[1.5, 1, 0.9]
-    )
+def _panel_strehl(ax: Axes, ds: xr.Dataset, shade: tuple[float, float] | None) -> None:
+    """Model SR of the like-for-like systems and the band of the sub-electron pyramid system."""
     m = ds["magnitude"].values
-    systems = list(ds["sensor_system"].values)
     thr = ds["threshold"].values
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
-    for name in systems:
+    for name in ds["sensor_system"].values:
         colour, style, label = LTAO_STYLE[name]
         if style != "-":
             continue
@@ -105,34 +100,45 @@ def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = Non
         fontsize=10,
     )
     ax.legend(fontsize=7, loc="lower left")
+
+
+def _panel_limit_vs_ron(ax: Axes, ds: xr.Dataset) -> None:
+    """LTAO limiting magnitudes against RON in both routes, and where the PWFS gets ahead."""
     r = ds["ron"].values
+    sub = ds["sub_electron_ron"].values
     for name in ds["ltao"].values:
         colour, style, label = LTAO_STYLE[name]
-        ax2.plot(
+        ax.plot(
             r,
             ds["limiting_magnitude_vs_ron"].sel(ltao=name)[:, 0],
             style,
             color=colour,
             label=label,
         )
-    ax2.axvspan(sub.min(), sub.max(), color="0.6", alpha=0.3, label="sub-electron RON")
+    ax.axvspan(sub.min(), sub.max(), color="0.6", alpha=0.3, label="sub-electron RON")
     cross = float(ds["ron_pwfs_overtakes_sh"][0])
     note = str(ds["ron_crossing_note"].values[0])
     if np.isfinite(cross) and cross > r[0]:
-        ax2.axvline(cross, color="0.4", ls="--", lw=0.8, label=f"PWFS ahead above {cross:.2f} e⁻")
+        ax.axvline(cross, color="0.4", ls="--", lw=0.8, label=f"PWFS ahead above {cross:.2f} e⁻")
     else:
-        ax2.text(0.03, 0.04, note, transform=ax2.transAxes, fontsize=8, color="0.3")
-    ax2.set_xlabel("read-out noise [e⁻/pix/frame]")
-    ax2.set_ylabel("limiting magnitude")
-    ax2.grid(alpha=0.3)
-    ax2.set_title(
-        f"LTAO limiting magnitude against RON (SR = {thr[0]:g} × noise-free)", fontsize=10
+        ax.text(0.03, 0.04, note, transform=ax.transAxes, fontsize=8, color="0.3")
+    ax.set_xlabel("read-out noise [e⁻/pix/frame]")
+    ax.set_ylabel("limiting magnitude")
+    ax.grid(alpha=0.3)
+    ax.set_title(
+        f"LTAO limiting magnitude against RON (SR = {ds['threshold'].values[0]:g} × noise-free)",
+        fontsize=10,
     )
-    ax2.legend(fontsize=7)
+    ax.legend(fontsize=7)
+
+
+def _panel_limits_per_threshold(ax: Axes, ds: xr.Dataset) -> None:
+    """Every system's limiting magnitude at each SR threshold, one row per system."""
+    systems = list(ds["sensor_system"].values)
     y = np.arange(len(systems))[::-1]
     markers = ("o", "s", "^", "D")
-    for k, t in enumerate(thr):
-        ax3.plot(
+    for k, t in enumerate(ds["threshold"].values):
+        ax.plot(
             ds["limiting_magnitude"][:, k],
             y,
             markers[k % len(markers)],
@@ -140,13 +146,116 @@ def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = Non
             color="black",
             label=f"SR = {t:g} × noise-free",
         )
-    ax3.set_yticks(y, [LTAO_STYLE[n][2] for n in systems], fontsize=7)
-    ax3.set_xlabel("limiting magnitude")
-    ax3.grid(alpha=0.3)
-    ax3.set_title("each system at each threshold", fontsize=10)
-    ax3.legend(fontsize=7)
+    ax.set_yticks(y, [LTAO_STYLE[n][2] for n in systems], fontsize=7)
+    ax.set_xlabel("limiting magnitude")
+    ax.grid(alpha=0.3)
+    ax.set_title("each system at each threshold", fontsize=10)
+    ax.legend(fontsize=7)
+
+
+def plot_ltao(ds: xr.Dataset, path: str, shade: tuple[float, float] | None = None) -> None:
+    """fig_CL_LTAO: model SR of the single sensors, the LTAO systems (like for like) and the
+    sub-electron pyramid system (left); the LTAO limiting magnitudes against RON, in both
+    routes (middle); every system's limiting magnitude at each threshold (right)."""
+    fig, (ax, ax2, ax3) = plt.subplots(
+        1, 3, figsize=(16, 4.8), layout="constrained", width_ratios=[1.5, 1, 0.9]
+    )
+    _panel_strehl(ax, ds, shade)
+    _panel_limit_vs_ron(ax2, ds)
+    _panel_limits_per_threshold(ax3, ds)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+_CONCLUSION_COLOURS = {"scao_pwfs_minus_sh": "tab:red", "ltao_sh_minus_pwfs": "tab:cyan"}
+"""Colour of each conclusion of the study."""
+
+
+def _first_threshold(ds: xr.Dataset) -> float | None:
+    """The study's first SR threshold, if it has thresholds."""
+    return float(ds["threshold"].values[0]) if "threshold" in ds.coords else None
+
+
+def _conclusion_values(ds: xr.Dataset, c: str) -> np.ndarray:
+    """A conclusion's value (mag) per variant, at the first threshold."""
+    first = _first_threshold(ds)
+    return (ds[c].sel(threshold=first) if "threshold" in ds[c].dims else ds[c]).values
+
+
+def _conclusions(ds: xr.Dataset) -> list[str]:
+    """The conclusions of the study: its variables with a paper value."""
+    return [v for v in ds.data_vars if "paper_value" in ds[v].attrs]
+
+
+def _panel_profiles(ax: Axes, profiles: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
+    """The sodium density profiles of the baseline (black) and variants."""
+    for name, (h, rho) in profiles.items():
+        ax.plot(rho, h, "-", lw=1.2, label=name, color="black" if name == "baseline" else None)
+    ax.set_xlabel("sodium density [km⁻¹] (unit column)")
+    ax.set_ylabel("altitude [km]")
+    ax.set_title("sodium profiles")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def _difference_axis(ax: Axes) -> None:
+    """Zero line, y label and grid of a limiting-magnitude-difference panel."""
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel("limiting-magnitude difference [mag]")
+    ax.grid(alpha=0.3)
+
+
+def _panel_vs_variant(ax: Axes, ds: xr.Dataset) -> None:
+    """The conclusions for the baseline, each sodium profile and other override (paper dashed)."""
+    kind = ds["variant_kind"].values
+    names = ds["variant"].values
+    na = [i for i, k in enumerate(kind) if k in ("baseline", "sodium_profile", "override")]
+    other = any(k == "override" for k in kind)
+    for c in _conclusions(ds):
+        paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
+        y = _conclusion_values(ds, c)
+        ax.plot(range(len(na)), y[na], "o", ms=7, color=_CONCLUSION_COLOURS[c], label=label)
+        ax.axhline(paper, color=_CONCLUSION_COLOURS[c], ls="--", lw=0.9)
+    ax.set_xticks(
+        range(len(na)),
+        [str(names[i]).removeprefix("na_") for i in na],
+        fontsize=8,
+        rotation=30,
+        ha="right",
+    )
+    ax.set_xlim(-0.5, len(na) - 0.5)
+    ax.set_xlabel(
+        "variant: sodium profile or other override"
+        if other
+        else "sodium profile (baseline SH weighting)"
+    )
+    _difference_axis(ax)
+    ax.set_title(
+        "vs sodium profile and other variants (dashed: paper)"
+        if other
+        else "vs sodium profile (dashed: paper)"
+    )
+
+
+def _panel_vs_weighting(ax: Axes, ds: xr.Dataset) -> None:
+    """The conclusions against the SH weighting width (paper dashed)."""
+    kind = ds["variant_kind"].values
+    width = ds["weighting_fwhm_arcsec"].values
+    w = [i for i, k in enumerate(kind) if k in ("baseline", "weighting") and np.isfinite(width[i])]
+    wx = width[w]
+    order = np.argsort(wx)
+    for c in _conclusions(ds):
+        paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
+        y = _conclusion_values(ds, c)
+        ax.plot(wx[order], y[np.array(w)[order]], "o-", color=_CONCLUSION_COLOURS[c], label=label)
+        ax.axhline(paper, color=_CONCLUSION_COLOURS[c], ls="--", lw=0.9)
+    ax.set_xscale("log")
+    ax.set_xticks(wx[order], [f"{x:g}" for x in wx[order]])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("SH weighting: image ⊗ Gaussian, FWHM [arcsec]")
+    _difference_axis(ax)
+    ax.set_title("vs SH weighting width (dashed: paper)")
+    ax.legend(fontsize=8)
 
 
 def plot_conclusions_study(
@@ -172,59 +281,10 @@ def plot_conclusions_study(
     fig, (a0, a1, a2) = plt.subplots(
         1, 3, figsize=(13, 4.2), layout="constrained", width_ratios=[1, 1.1, 1.1]
     )
-    for name, (h, rho) in profiles.items():
-        a0.plot(rho, h, "-", lw=1.2, label=name, color="black" if name == "baseline" else None)
-    a0.set_xlabel("sodium density [km⁻¹] (unit column)")
-    a0.set_ylabel("altitude [km]")
-    a0.set_title("sodium profiles")
-    a0.grid(alpha=0.3)
-    a0.legend(fontsize=7)
-    kind = ds["variant_kind"].values
-    names = ds["variant"].values
-    colours = {"scao_pwfs_minus_sh": "tab:red", "ltao_sh_minus_pwfs": "tab:cyan"}
-    # middle panel: the sodium profiles, and any other override of the `variants` section
-    na = [i for i, k in enumerate(kind) if k in ("baseline", "sodium_profile", "override")]
-    other = any(k == "override" for k in kind)
-    width = ds["weighting_fwhm_arcsec"].values
-    w = [i for i, k in enumerate(kind) if k in ("baseline", "weighting") and np.isfinite(width[i])]
-    wx = width[w]
-    order = np.argsort(wx)
-    first = float(ds["threshold"].values[0]) if "threshold" in ds.coords else None
-    for c in [v for v in ds.data_vars if "paper_value" in ds[v].attrs]:
-        paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
-        y = (ds[c].sel(threshold=first) if "threshold" in ds[c].dims else ds[c]).values
-        a1.plot(range(len(na)), y[na], "o", ms=7, color=colours[c], label=label)
-        a2.plot(wx[order], y[np.array(w)[order]], "o-", color=colours[c], label=label)
-        for ax in (a1, a2):
-            ax.axhline(paper, color=colours[c], ls="--", lw=0.9)
-    a1.set_xticks(
-        range(len(na)),
-        [str(names[i]).removeprefix("na_") for i in na],
-        fontsize=8,
-        rotation=30,
-        ha="right",
-    )
-    a1.set_xlim(-0.5, len(na) - 0.5)
-    a1.set_xlabel(
-        "variant: sodium profile or other override"
-        if other
-        else "sodium profile (baseline SH weighting)"
-    )
-    a2.set_xscale("log")
-    a2.set_xticks(wx[order], [f"{x:g}" for x in wx[order]])
-    a2.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    a2.set_xlabel("SH weighting: image ⊗ Gaussian, FWHM [arcsec]")
-    for ax in (a1, a2):
-        ax.axhline(0.0, color="0.5", lw=0.6)
-        ax.set_ylabel("limiting-magnitude difference [mag]")
-        ax.grid(alpha=0.3)
-    a1.set_title(
-        "vs sodium profile and other variants (dashed: paper)"
-        if other
-        else "vs sodium profile (dashed: paper)"
-    )
-    a2.set_title("vs SH weighting width (dashed: paper)")
-    a2.legend(fontsize=8)
+    _panel_profiles(a0, profiles)
+    _panel_vs_variant(a1, ds)
+    _panel_vs_weighting(a2, ds)
+    first = _first_threshold(ds)
     at = f", limiting magnitude at SR = {first:g} × its noise-free value" if first else ""
     fig.suptitle(
         f"{ds.attrs['diameter_m']:g} m, model: red > 0 the single PWFS is ahead, "

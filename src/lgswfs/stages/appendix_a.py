@@ -4,7 +4,7 @@ The paper (App. A; figures ``fig_SH_DL_test``, ``fig_SH_gauss_test`` and
 ``fig_SH_DL_conv_gauss_test``) checks its matrix noise model ⟨Ξ Ξᵀ⟩ = M diag(I0) Mᵀ / N_ph
 (Eq. A.7) against a Monte Carlo of photon-noisy frames and against the closed forms of Thomas
 et al. (2006), for one square subaperture (d = 0.5 m, λ = 589 nm). The model, the closed forms,
-the Monte Carlo and where they depart from each other are :mod:`lgswfs.cog_theory`; this stage
+the Monte Carlo and where they depart from each other are :mod:`lgswfs.shack_hartmann.cog_theory`; this stage
 evaluates them over the three studies and returns one dataset each:
 
 - :func:`dl_fov_study`: a diffraction-limited spot (the lgswfs spot model) against its field of
@@ -29,7 +29,9 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
-from ..cog_theory import (
+from ..lgs.guide_star import LaserGuideStar
+from ..pipeline.variables import variable
+from ..shack_hartmann.cog_theory import (
     SUBAPERTURE_DIAMETER,
     WAVELENGTH,
     cog_monte_carlo,
@@ -43,9 +45,7 @@ from ..cog_theory import (
     theory_gaussian,
     variance_and_stderr,
 )
-from ..lgs import LaserGuideStar
-from ..shack_hartmann import ShackHartmann, spot_model
-from ..variables import variable
+from ..shack_hartmann.diffractive import ShackHartmann, spot_model
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ _MC_VARIABLES = (
     "variance_mc_nonlinear_stderr",
     "variance_model",
 )
-"""Per-point variances of the studies (:data:`lgswfs.variables.CATALOGUE`), along x and y."""
+"""Per-point variances of the studies (:data:`lgswfs.pipeline.variables.CATALOGUE`), along x and y."""
 
 
 def _dataset(

@@ -4,11 +4,11 @@ For each launcher of an asterism (``n_lgs`` launchers at the pupil edge, evenly 
 angle from the configured one), the per-subaperture 2 × 2 covariances of a sensor (SH centroids
 with the design's weighting and optical gains; pyramid slopes of the local model), for RON
 (Σ_RON = 1 e⁻, N_ph = 1) and photon noise (N_ph = 1); their GLS combination
-(:mod:`lgswfs.gls`); and the same quantities for a non-elongated 1″ spot (one sodium slice, the
+(:mod:`lgswfs.estimation.gls`); and the same quantities for a non-elongated 1″ spot (one sodium slice, the
 launcher on axis), by which the paper normalises (tab_SignalVariances). For the pyramid also the
 covariances of each pixel's score J_kᵀ ΔI_k, from which the LTAO stage estimates the modes from
 all the sensors' intensities, as the single pyramid does from its own
-(:func:`lgswfs.performance.score_noise_sums`).
+(:func:`lgswfs.estimation.performance.score_noise_sums`).
 
 The covariances are in the pupil's x/y axes: rotating each sensor's axes to its elongation
 (App. C) does not change the GLS result (``tests/test_gls.py``).
@@ -25,16 +25,16 @@ import numpy as np
 import xarray as xr
 from threadpoolctl import threadpool_limits
 
-from ..centroiding import covariance_blocks
-from ..gls import gls_covariance
-from ..lgs import LaserGuideStar, launch_angles, with_launch_angle
-from ..lgs import from_config as lgs_from_config
-from ..paper import TABLE_2
-from ..pyramid_design import local_model
-from ..sh_design import design_centroider
-from ..sh_design import sensor as sh_sensor
-from ..shack_hartmann import spot_model
-from ..variables import variable
+from ..estimation.gls import gls_covariance
+from ..lgs.guide_star import LaserGuideStar, launch_angles, with_launch_angle
+from ..lgs.guide_star import from_config as lgs_from_config
+from ..pipeline.paper import TABLE_2
+from ..pipeline.variables import variable
+from ..pyramid.design import local_model
+from ..shack_hartmann.centroiding import covariance_blocks
+from ..shack_hartmann.design import design_centroider
+from ..shack_hartmann.design import sensor as sh_sensor
+from ..shack_hartmann.diffractive import spot_model
 from .common import design_weighting
 
 
@@ -97,8 +97,8 @@ def combined_variances(
     ----------
     sensor : {"shack_hartmann", "pyramid"}
     cfg : mapping
-        The design's config slice (:func:`lgswfs.config.shack_hartmann_slice` or
-        :func:`lgswfs.config.pyramid_slice`).
+        The design's config slice (:func:`lgswfs.pipeline.config.shack_hartmann_slice` or
+        :func:`lgswfs.pipeline.config.pyramid_slice`).
     n_lgs : int
         Launchers around the pupil.
     first : tuple of numpy.ndarray, optional

@@ -17,113 +17,22 @@ last digit; "about / around / ≈" within the stated width; "almost the same" wi
 Claims find their systems by telescope diameter, not by name, so a configuration with other
 names (or the quick profile, whose telescopes are 4 and 12 m) reports what it can compute.
 
-This module is the machinery (:class:`Claim`, :class:`Inputs`, :func:`verdict`, :func:`table`);
-the claims themselves, with the functions that compute their values, are the registry
+This module is the table (:func:`verdict`, :func:`table`); what a claim is and reads is
+:mod:`lgswfs.stages.claim` (:class:`Claim`, :class:`Inputs`); the claims themselves, with the functions that compute their values, are the registry
 :data:`lgswfs.stages.claims_registry.CLAIMS`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from ..variables import variable
-
-
-class NotComputedError(Exception):
-    """An input of a claim is missing; the message is the reason."""
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One headline number of the paper.
-
-    Parameters
-    ----------
-    id : str
-        Stable identifier, ``<section>.<what>``.
-    section : str
-        Where the paper states it.
-    statement : str
-        The claim, in the paper's words where possible.
-    paper : str
-        The value as quoted.
-    low, high : float
-        Interval of agreeing values (the quoted value and its tolerance).
-    tolerance : str
-        Basis of ``low``/``high``.
-    unit : str
-        Unit of the value.
-    compute : callable
-        ``compute(inputs) -> (value, standard error, note)``; raises :class:`NotComputedError`.
-    note : str
-        Known cause of a difference.
-    """
-
-    id: str
-    section: str
-    statement: str
-    paper: str
-    low: float
-    high: float
-    tolerance: str
-    unit: str
-    compute: Callable[[Inputs], tuple[float, float, str]]
-    note: str = ""
-
-
-class Inputs:
-    """The datasets and the config slice a claim reads, with lookups that raise
-    :class:`NotComputedError` with the reason."""
-
-    def __init__(
-        self,
-        cfg: Mapping[str, Any],
-        datasets: Mapping[str, xr.Dataset],
-        fraction: float | None = None,
-    ) -> None:
-        self.cfg = cfg
-        self.datasets = datasets
-        self.fraction = float(cfg["limiting_fractions"][0] if fraction is None else fraction)
-        """The limiting-magnitude threshold (fraction of the noise-free SR) claims read at."""
-
-    def limit(self, ds: xr.Dataset, variable: str = "limiting_magnitude", **sel: str) -> float:
-        """A limiting magnitude of a prediction or LTAO dataset at :attr:`fraction`."""
-        if "threshold" not in ds[variable].dims:
-            return float(ds[variable].sel(**sel))
-        return float(ds[variable].sel(threshold=self.fraction, **sel))
-
-    def get(self, key: str) -> xr.Dataset:
-        """The dataset ``key`` (e.g. ``closed_loop/8m/sh_lgs``)."""
-        if key not in self.datasets:
-            raise NotComputedError(f"{key} was not computed in this configuration")
-        return self.datasets[key]
-
-    def on_telescope(self, key: str, diameter: float) -> xr.Dataset:
-        """The dataset ``key``, which must be of a ``diameter`` m telescope (attribute
-        ``diameter_m``)."""
-        ds = self.get(key)
-        if abs(ds.attrs["diameter_m"] - diameter) > 1e-6:
-            raise NotComputedError(
-                f"{key} is on a {ds.attrs['diameter_m']:g} m telescope, not {diameter:g} m"
-            )
-        return ds
-
-    def named(self, kind: str, diameter: float) -> str:
-        """The name of the configured ``kind`` (``closed_loop``, ``predictions``,
-        ``sensitivity``) system on a telescope of ``diameter`` m."""
-        for name, d in self.cfg.get(kind, {}).items():
-            if abs(d - diameter) < 1e-6:
-                return name
-        have = ", ".join(f"{n} ({d:g} m)" for n, d in self.cfg.get(kind, {}).items()) or "none"
-        raise NotComputedError(
-            f"no {diameter:g} m {kind} system in this configuration (configured: {have})"
-        )
-
+from ..pipeline.variables import variable
+from .claim import Claim, Inputs, NotComputedError
+from .claims_registry import CLAIMS
 
 STUDY_ROWS = {
     "abstract.scao_40m_pwfs_minus_sh": "scao_pwfs_minus_sh",
@@ -157,7 +66,7 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
     Parameters
     ----------
     cfg : mapping
-        :func:`lgswfs.config.claims_slice`: names → diameters of the ``sensitivity``,
+        :func:`lgswfs.pipeline.config.claims_slice`: names → diameters of the ``sensitivity``,
         ``closed_loop`` and ``predictions`` systems; ``photometry``; ``limiting_fractions`` (each
         claim is computed at each; the verdict uses the first).
     datasets : mapping
@@ -167,49 +76,71 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
         ``fit_alias/<system>``, ``fitting/<system>``, ``noise_propagation``, ``prediction/<system>``,
         ``ltao``, ``asterism/{sh,pwfs}``, ``conclusions``.
     """
-    from .claims_registry import CLAIMS  # here, not at the top: the registry imports this module
 
     fractions = [float(f) for f in cfg["limiting_fractions"]]
     inputs = [Inputs(cfg, datasets, f) for f in fractions]
     rows = []
     at_threshold = []
     for cl in CLAIMS:
-        others_values = [_value(cl, i) for i in inputs[1:]]
-        try:
-            value, sem, detail = cl.compute(inputs[0])
-            values = [float(value), *others_values]
-            v = verdict(value, sem, cl.low, cl.high)
-            others = [
-                f"{x:.3g} at SR fraction {f:g}"
-                for f, x in zip(fractions[1:], values[1:], strict=True)
-                if not np.isclose(x, value, rtol=1e-9, atol=1e-12, equal_nan=True)
-            ]
-            if others:
-                others[0] = (
-                    f"{value:.3g} at SR fraction {fractions[0]:g} (the verdict), " + others[0]
-                )
-            note = "; ".join(
-                x for x in (detail, ", ".join(others), cl.note if v == "differs" else "") if x
-            )
-        except NotComputedError as err:
-            value, sem, v, note = np.nan, np.nan, "not computed", str(err)
-            values = [np.nan, *others_values]
+        value, sem, v, note, values = _evaluate(cl, inputs, fractions)
         at_threshold.append(values)
-        lo = hi = np.nan
-        study_verdict = ""
-        if cl.id in STUDY_ROWS and "conclusions" in datasets and v != "not computed":
-            y = datasets["conclusions"][STUDY_ROWS[cl.id]]
-            y = (y.sel(threshold=fractions[0]) if "threshold" in y.dims else y).values
-            lo, hi = float(np.nanmin(y)), float(np.nanmax(y))
-            n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
-            study_verdict = f"agrees in {n_agree} of {y.size} configurations"
-        rows.append((cl, value, sem, v, note, lo, hi, study_verdict))
-    n = len(rows)
+        rows.append((cl, value, sem, v, note, *_study_range(cl, v, datasets, fractions[0])))
+    return _table_dataset(rows, at_threshold, fractions)
+
+
+def _evaluate(
+    cl: Claim, inputs: list[Inputs], fractions: list[float]
+) -> tuple[float, float, str, str, list[float]]:
+    """One claim at every threshold: its value and standard error at the first (the verdict's),
+    the verdict, the note (the claim's detail, its values at the other thresholds where they
+    differ, its known cause when it differs), and its values at all thresholds."""
+    others_values = [_value(cl, i) for i in inputs[1:]]
+    try:
+        value, sem, detail = cl.compute(inputs[0])
+    except NotComputedError as err:
+        return np.nan, np.nan, "not computed", str(err), [np.nan, *others_values]
+    values = [float(value), *others_values]
+    v = verdict(value, sem, cl.low, cl.high)
+    others = [
+        f"{x:.3g} at SR fraction {f:g}"
+        for f, x in zip(fractions[1:], values[1:], strict=True)
+        if not np.isclose(x, value, rtol=1e-9, atol=1e-12, equal_nan=True)
+    ]
+    if others:
+        others[0] = f"{value:.3g} at SR fraction {fractions[0]:g} (the verdict), " + others[0]
+    note = "; ".join(x for x in (detail, ", ".join(others), cl.note if v == "differs" else "") if x)
+    return value, sem, v, note, values
+
+
+def _study_range(
+    cl: Claim, v: str, datasets: Mapping[str, xr.Dataset], fraction: float
+) -> tuple[float, float, str]:
+    """For a claim the conclusions study computes in every variant: the lowest and highest value
+    over the variants at ``fraction`` and in how many of them the claim agrees (else NaN, NaN,
+    "")."""
+    if cl.id not in STUDY_ROWS or "conclusions" not in datasets or v == "not computed":
+        return np.nan, np.nan, ""
+    y = datasets["conclusions"][STUDY_ROWS[cl.id]]
+    y = (y.sel(threshold=fraction) if "threshold" in y.dims else y).values
+    n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
+    return (
+        float(np.nanmin(y)),
+        float(np.nanmax(y)),
+        f"agrees in {n_agree} of {y.size} configurations",
+    )
+
+
+def _table_dataset(
+    rows: list[tuple], at_threshold: list[list[float]], fractions: list[float]
+) -> xr.Dataset:
+    """The table's dataset: rows of (claim, value, sem, verdict, note, study low, study high,
+    study verdict), one per claim; ``at_threshold`` the values at each threshold."""
 
     def col(name, values):
         arr = np.asarray(values, dtype=object if isinstance(values[0], str) else float)
         return variable(name, "claim", arr)
 
+    verdicts = [r[3] for r in rows]
     return xr.Dataset(
         {
             "section": col("section", [r[0].section for r in rows]),
@@ -224,7 +155,7 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
                 "computed_at_threshold", ("claim", "threshold"), np.array(at_threshold, dtype=float)
             ),
             "unit": col("unit", [r[0].unit for r in rows]),
-            "verdict": col("verdict", [r[3] for r in rows]),
+            "verdict": col("verdict", verdicts),
             "note": col("note", [r[4] for r in rows]),
             "study_low": col("study_low", [r[5] for r in rows]),
             "study_high": col("study_high", [r[6] for r in rows]),
@@ -235,11 +166,11 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
             "threshold": variable("threshold", "threshold", np.array(fractions)),
         },
         attrs={
-            "n_claims": n,
-            "n_agree": sum(r[3] == "agrees" for r in rows),
-            "n_differ": sum(r[3] == "differs" for r in rows),
-            "n_reported": sum(r[3] == "reported" for r in rows),
-            "n_not_computed": sum(r[3] == "not computed" for r in rows),
+            "n_claims": len(rows),
+            "n_agree": verdicts.count("agrees"),
+            "n_differ": verdicts.count("differs"),
+            "n_reported": verdicts.count("reported"),
+            "n_not_computed": verdicts.count("not computed"),
         },
     )
 

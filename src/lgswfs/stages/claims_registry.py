@@ -1,9 +1,9 @@
 """The claims registry: every headline number of the paper, in the paper's order, as data.
 
-:data:`CLAIMS` holds one :class:`~lgswfs.stages.claims.Claim` per number: where the paper states
+:data:`CLAIMS` holds one :class:`~lgswfs.stages.claim.Claim` per number: where the paper states
 it, its words and value, the interval of values that agree with it and the basis of that
 interval, and the function that computes the pipeline's value from the datasets
-(:class:`~lgswfs.stages.claims.Inputs`). The functions are above the registry; the table and
+(:class:`~lgswfs.stages.claim.Inputs`). The functions are above the registry; the table and
 the verdicts are :mod:`lgswfs.stages.claims`.
 
 The tolerances follow the rules stated in :mod:`lgswfs.stages.claims` (:func:`_plain`: a number
@@ -18,12 +18,12 @@ from typing import TypedDict
 import numpy as np
 import xarray as xr
 
-from ..control import LGS_NOISELESS_MODES
-from ..paper import TABLE_2
-from ..performance import limiting_magnitude
-from ..photometry import photons
-from ..sensitivity import mean_ratio
-from .claims import Claim, Inputs, NotComputedError
+from ..estimation.performance import limiting_magnitude
+from ..estimation.sensitivity import mean_ratio
+from ..lgs.guide_star import LGS_NOISELESS_MODES
+from ..optics.photometry import photons
+from ..pipeline.paper import TABLE_2
+from .claim import Claim, Inputs, NotComputedError
 
 INF = float("inf")
 
@@ -90,7 +90,7 @@ def _ratio(inp: Inputs, variable: str, d: float) -> tuple[float, float, str]:
 
 def _mean_ratio(a: xr.Dataset, b: xr.Dataset, variable: str) -> tuple[float, float, str]:
     """Mean over their common modes 4 … n of the per-mode ratio of ``variable`` of ``a`` to that
-    of ``b`` (:func:`lgswfs.sensitivity.mean_ratio`; tip, tilt and focus are left to the NGS
+    of ``b`` (:func:`lgswfs.estimation.sensitivity.mean_ratio`; tip, tilt and focus are left to the NGS
     loop), as ``ratios.nc``."""
     n = min(a.sizes["mode"], b.sizes["mode"])
     r = mean_ratio(a[variable].values, b[variable].values, LGS_NOISELESS_MODES)

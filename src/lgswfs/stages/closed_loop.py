@@ -27,7 +27,12 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..closed_loop import (
+from ..atmosphere.phase_screens import phase_screens
+from ..atmosphere.turbulence import r0_at_wavelength
+from ..estimation.performance import controlled_modes, noise_variances
+from ..lgs.guide_star import LGS_NOISELESS_MODES
+from ..loop.controller import PAPER_NOISE_PROPAGATION, Integrator, noise_propagation_factor
+from ..loop.end_to_end import (
     ClosedLoop,
     Convergence,
     DiffractivePyramidSensor,
@@ -37,30 +42,18 @@ from ..closed_loop import (
     LoopSensor,
     ShackHartmannSensor,
 )
-from ..control import (
-    LGS_NOISELESS_MODES,
-    PAPER_NOISE_PROPAGATION,
-    Integrator,
-    noise_propagation_factor,
-)
-from ..datasets import inherited_attrs
-from ..kl_basis import ModalBasis
-from ..performance import (
-    controlled_modes,
-    noise_variances,
-)
-from ..phase_screens import phase_screens
-from ..photometry import photons
-from ..pupil import PupilGrid
-from ..pyramid_design import diffractive_model, exact_lgs_sensor, local_model
-from ..sh_design import model_of
-from ..turbulence import r0_at_wavelength
-from ..variables import variable
+from ..optics.photometry import photons
+from ..optics.pupil import PupilGrid
+from ..pipeline.datasets import inherited_attrs
+from ..pipeline.variables import variable
+from ..pyramid.design import diffractive_model, exact_lgs_sensor, local_model
+from ..shack_hartmann.design import model_of
 from .common import (
     CASES,
     centroider_from,
     centroider_from_calibration,
     loop_matrix,
+    modal_basis,
     noise_sums,
     pyramid_reconstructor,
     source_of,
@@ -71,7 +64,7 @@ log = logging.getLogger(__name__)
 MODEL = "end_to_end_static_screen_integrator"
 NAMING_ATTRS = ("sensor_model", "estimator", "sensitivity_model", "validation")
 """Attributes of a case's summary that say what its loop tested (described in
-:data:`lgswfs.variables.CATALOGUE`)."""
+:data:`lgswfs.pipeline.variables.CATALOGUE`)."""
 
 
 def _stream(*parts: Any) -> list[int]:
@@ -82,7 +75,7 @@ def _stream(*parts: Any) -> list[int]:
 
 def science_grid(modes_ds: xr.Dataset, samples: int) -> PupilGrid:
     """The science grid of a telescope: ``samples`` phase samples per subaperture."""
-    return ModalBasis.from_dataset(modes_ds).pupil_grid(samples)
+    return modal_basis(modes_ds).pupil_grid(samples)
 
 
 def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarray:
@@ -112,7 +105,7 @@ def sensor_and_matrix(
     case : str
         One of :data:`CASES`.
     cfg : mapping
-        The system's config slice (:func:`lgswfs.config.closed_loop_slice`).
+        The system's config slice (:func:`lgswfs.pipeline.config.closed_loop_slice`).
     sensor_ds : mapping
         ``spots`` and ``calibration`` (SH) or ``sensitivity`` (pyramid) datasets of the case.
 
@@ -229,7 +222,7 @@ def build_loop(
         R = np.linalg.pinv(D[:, ctrl])
     else:
         R = pyramid_reconstructor(sensor_ds["sensitivity"], D, source_of(case))
-    F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
+    F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
 
     def mirror_phase(u: np.ndarray) -> np.ndarray:
@@ -458,22 +451,9 @@ def summary(
     comparison is an independent test or a consistency check (:func:`validation_kind`).
     """
     runs = sorted(runs, key=lambda d: d.attrs["magnitude"])
-    if any("sensor_model" not in d.attrs for d in [noiseless, *runs]):
-        raise ValueError(
-            f"a {case} run does not name its sensor (made by an older lgswfs): rerun the loops "
-            "(snakemake --forcerun closed_loop_run fit_alias)"
-        )
-    named = {(d.attrs["sensor_model"], d.attrs["estimator"]) for d in [noiseless, *runs]}
-    if len(named) != 1:
-        raise ValueError(f"the {case} runs come from different sensors {sorted(named)}: rerun them")
+    _check_same_sensor(case, [noiseless, *runs])
     sensitivity_model = str(sensor_ds["sensitivity"].attrs["lgswfs_model"])
-    mag = np.array([d.attrs["magnitude"] for d in runs])
-    n_ph = np.array([d.attrs["n_photons"] for d in runs])
-    e2e = np.array([float(d["e2e_residual"]) for d in runs])
-    e2e_sem = np.array([float(d["e2e_residual_sem"]) for d in runs])
-    spread = np.array([float(d["e2e_strehl_spread"]) for d in runs])
-    status = np.array([d.attrs["status"] for d in runs], dtype=object)
-    frames = np.array([d.attrs["n_frames"] for d in runs], dtype=np.int32)
+    mag, n_ph, e2e, e2e_sem, spread, status, frames = _run_columns(runs)
     ron = cfg["ron_electrons"]
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
@@ -529,6 +509,33 @@ def summary(
     )
 
 
+def _check_same_sensor(case: str, runs: Sequence[xr.Dataset]) -> None:
+    """Refuse runs that do not name their sensor, or that name different sensors or
+    estimators (ValueError saying what to rerun)."""
+    if any("sensor_model" not in d.attrs for d in runs):
+        raise ValueError(
+            f"a {case} run does not name its sensor (made by an older lgswfs): rerun the loops "
+            "(snakemake --forcerun closed_loop_run fit_alias)"
+        )
+    named = {(d.attrs["sensor_model"], d.attrs["estimator"]) for d in runs}
+    if len(named) != 1:
+        raise ValueError(f"the {case} runs come from different sensors {sorted(named)}: rerun them")
+
+
+def _run_columns(runs: Sequence[xr.Dataset]) -> tuple[np.ndarray, ...]:
+    """Per run (in the order given): magnitude, photons per frame, E2E residual and its
+    standard error (rad²), Strehl spread, status and number of frames."""
+    return (
+        np.array([d.attrs["magnitude"] for d in runs]),
+        np.array([d.attrs["n_photons"] for d in runs]),
+        np.array([float(d["e2e_residual"]) for d in runs]),
+        np.array([float(d["e2e_residual_sem"]) for d in runs]),
+        np.array([float(d["e2e_strehl_spread"]) for d in runs]),
+        np.array([d.attrs["status"] for d in runs], dtype=object),
+        np.array([d.attrs["n_frames"] for d in runs], dtype=np.int32),
+    )
+
+
 def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
     """σ²_fit: the residual of the least-squares fit of the modal basis to the screens of
     :func:`fit_alias` (1 … ``fit_alias_runs``), without a sensor (paper §3.1: "fitting error
@@ -542,7 +549,7 @@ def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
     grid = science_grid(modes_ds, cfg["science_samples"])
     mask = grid.mask()
     n_modes = modes_ds.sizes["mode"]
-    F = ModalBasis.from_dataset(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
+    F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
     n_px = F.shape[0]
     mean_map = m2c.T @ np.asarray(F.sum(axis=0)).ravel() / n_px  # pupil mean of each mode map

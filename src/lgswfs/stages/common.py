@@ -12,12 +12,34 @@ import numpy as np
 import scipy.sparse as sp
 import xarray as xr
 
-from ..centroiding import Centroider, centroider, weighting
-from ..estimators import weighted_noise_sums, weighted_reconstructor
-from ..performance import block_noise_sums, controlled_modes, modal_noise_sums
+from ..estimation.best_estimators import weighted_noise_sums, weighted_reconstructor
+from ..estimation.performance import block_noise_sums, controlled_modes, modal_noise_sums
+from ..optics.deformable_mirror import DeformableMirror
+from ..optics.modal_basis import ModalBasis
+from ..shack_hartmann.centroiding import Centroider, centroider, weighting
 
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 """Sensor + guide star cases of the end-to-end loops and the predictions."""
+
+
+def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
+    """The basis of a ``modes`` dataset (:func:`lgswfs.stages.modes.compute`): its mirror, its
+    pupil's obstruction and sampling, M2C, each mode's turbulence variance and kind."""
+    a = modes_ds.attrs
+    return ModalBasis(
+        m2c=modes_ds["m2c"].values,
+        mirror=DeformableMirror(
+            float(a["diameter_m"]),
+            int(a["n_subapertures"]),
+            float(a["mechanical_coupling"]),
+            float(a["valid_actuator_margin"]),
+            float(a["influence_threshold"]),
+        ),
+        central_obstruction=float(a["central_obstruction"]),
+        pixels_per_subaperture=int(a["pixels_per_subaperture"]),
+        variance=modes_ds["turbulence_variance"].values,
+        kind=[str(k) for k in modes_ds["mode_kind"].values],
+    )
 
 
 def design_weighting(cfg: Mapping, reference: np.ndarray, pixel_scale_arcsec: float) -> np.ndarray:

@@ -9,7 +9,7 @@ LTAO system's telescope (40 m in the paper's configuration):
 
 Both at each limiting-magnitude threshold (``threshold``).
 
-A *variant* is a named override of the configuration (:func:`lgswfs.config.variant_overrides`):
+A *variant* is a named override of the configuration (:func:`lgswfs.pipeline.config.variant_overrides`):
 the ``conclusions_study`` section makes one per sodium profile (``lgs.sodium_profile``, both
 sensors) and per FWHM of the Gaussian the SH weighting is convolved with
 (``shack_hartmann.<ltao design>.weighting.fwhm_arcsec``, the SH only); the ``variants`` section
@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..lgs import profile_extent_km, sodium_density
-from ..variables import variable
+from ..lgs.sodium_profile import profile_extent_km, sodium_density
+from ..pipeline.variables import variable
 
 SYSTEMS = (
     "sh_single",

@@ -14,7 +14,7 @@ The systems (``sensor_system`` of ``results/predictions/ltao.nc``):
 - ``pwfs_ltao``: the single pyramid's estimator on the intensities of all the LGS: the least
   squares of the stacked reduced intensities, i.e. per pupil pixel the GLS of its tilt from the
   4 N intensities (Jacobians J_i, RON covariance 𝟙) and a modal least squares weighted by each
-  pixel's information Σ_i J_iᵀJ_i (:func:`lgswfs.performance.score_noise_sums`). One LGS gives
+  pixel's information Σ_i J_iᵀJ_i (:func:`lgswfs.estimation.performance.score_noise_sums`). One LGS gives
   ``pwfs_single`` exactly (checked on every run); N identical LGS 1/N of it.
 - ``ingot_ltao``: ``pwfs_ltao`` with the round spot's Jacobians for every LGS.
 - the paper's routes, kept as labelled variants: ``sh_ltao_per_noise`` (each noise combined with
@@ -28,7 +28,7 @@ The systems (``sensor_system`` of ``results/predictions/ltao.nc``):
 The pyramid's routes need the local model's relation D = J T (T: the modes' local tilts), which
 holds for the ``local`` and ``local_corrected`` models (the corrected columns are T c); T is
 recovered from the stored D with the per-pixel least-squares tilt estimator
-(:func:`lgswfs.pyramid_local.tilt_estimator`).
+(:func:`lgswfs.pyramid.local.tilt_estimator`).
 
 Per-frame noise for N_ph photons and a RON σ: σ²(N_ph, σ) = V_RON σ² / N_ph² + V_γ / N_ph,
 V = Σ over the controlled modes of the estimator's modal covariance for RON (σ = 1, N_ph = 1) and
@@ -37,19 +37,24 @@ photon noise (N_ph = 1).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from .. import pyramid_local
-from ..control import noise_propagation_factor
-from ..gls import gls_covariance
-from ..performance import block_noise_sums, first_crossing, limiting_magnitudes, score_noise_sums
-from ..photometry import photons
-from ..pyramid_local import slopes_matrix
-from ..variables import variable
+from ..estimation.gls import gls_covariance
+from ..estimation.performance import (
+    block_noise_sums,
+    first_crossing,
+    limiting_magnitudes,
+    score_noise_sums,
+)
+from ..loop.controller import noise_propagation_factor
+from ..optics.photometry import photons
+from ..pipeline.variables import variable
+from ..pyramid import local as pyramid_local
+from ..pyramid.local import slopes_matrix
 
 CONSISTENCY_RTOL = 1e-6
 """Largest relative difference allowed between a single sensor's sums as the prediction stage
@@ -69,7 +74,7 @@ def _same(route: tuple[float, ...], stored: tuple[float, ...], what: str) -> Non
 def local_tilts(pw_sensitivity: xr.Dataset) -> np.ndarray:
     """T, the local tilts of the modes (arcsec per rad RMS, (2 n_pix, n_modes)), from the LGS
     pyramid's interaction matrix D = J T and its tilt Jacobian J
-    (:func:`lgswfs.pyramid_local.local_tilts`).
+    (:func:`lgswfs.pyramid.local.local_tilts`).
 
     Raises
     ------
@@ -180,7 +185,7 @@ def curves(
     Parameters
     ----------
     cfg : mapping
-        :func:`lgswfs.config.ltao_slice`: ``magnitudes``, ``photometry``, ``diameter_m``,
+        :func:`lgswfs.pipeline.config.ltao_slice`: ``magnitudes``, ``photometry``, ``diameter_m``,
         ``loop``, ``limiting_fractions`` (thresholds, fractions of the noise-free SR),
         ``ron_electrons``, ``sub_electron_ron`` (list, e⁻), ``ron_sweep_electrons``.
     sums : mapping
@@ -189,7 +194,6 @@ def curves(
         σ²_fit+alias, rad².
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
-    n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     fractions = np.asarray(cfg["limiting_fractions"], dtype=float)
@@ -198,11 +202,9 @@ def curves(
     subs = np.asarray(cfg["sub_electron_ron"], dtype=float)
     rons = np.asarray(cfg["ron_sweep_electrons"], dtype=float)
     cases = list(sums)
-
-    def strehl(name: str, ron: float) -> np.ndarray:
-        v_ron, v_ph, frac = sums[name]
-        n = n_ph * frac
-        return np.exp(-fit_alias - delta * (v_ron * ron**2 / n**2 + v_ph / n))
+    strehl = _strehl_model(
+        photons(cfg["photometry"], mags, cfg["diameter_m"]), sums, fit_alias, delta
+    )
 
     sr = np.array([strehl(c, ron0) for c in cases])
     lim = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr])
@@ -212,59 +214,86 @@ def curves(
     sweep = np.array(
         [[limiting_magnitudes(mags, strehl(c, r), thresholds) for r in rons] for c in ltao]
     )  # (ltao, ron, threshold)
-
-    def crossings(pair: tuple[str, str]) -> list[tuple[float, str]]:
-        sh, pw = (sweep[ltao.index(c)] for c in pair)
-        return [ron_crossing(rons, pw[:, k] - sh[:, k]) for k in range(fractions.size)]
-
-    like = crossings(HEADLINE)
+    like = _crossings(HEADLINE, ltao, rons, sweep)
     paper = (
-        crossings(PAPER_ROUTES) if set(PAPER_ROUTES) <= set(ltao) else [(np.nan, "")] * len(like)
+        _crossings(PAPER_ROUTES, ltao, rons, sweep)
+        if set(PAPER_ROUTES) <= set(ltao)
+        else [(np.nan, "")] * len(like)
     )
-    return xr.Dataset(
-        {
-            "model_strehl": variable("model_strehl", ("sensor_system", "magnitude"), sr),
-            "limiting_magnitude": variable(
-                "limiting_magnitude", ("sensor_system", "threshold"), lim
-            ),
-            "v_ron": variable("v_ron", ("sensor_system",), [sums[c][0] for c in cases]),
-            "v_photon": variable("v_photon", ("sensor_system",), [sums[c][1] for c in cases]),
-            "photon_fraction": variable(
-                "photon_fraction", ("sensor_system",), [sums[c][2] for c in cases]
-            ),
-            "model_strehl_subelectron": variable(
-                "model_strehl_subelectron", ("sub_electron_ron", "magnitude"), sr_sub
-            ),
-            "limiting_magnitude_subelectron": variable(
-                "limiting_magnitude_subelectron", ("sub_electron_ron", "threshold"), lim_sub
-            ),
-            "limiting_magnitude_vs_ron": variable(
-                "limiting_magnitude_vs_ron", ("ltao", "ron", "threshold"), sweep
-            ),
-            "ron_pwfs_overtakes_sh": variable(
-                "ron_pwfs_overtakes_sh", ("threshold",), [c[0] for c in like]
-            ),
-            "ron_crossing_note": variable(
-                "ron_crossing_note", ("threshold",), np.array([c[1] for c in like], dtype=object)
-            ),
-            "ron_pwfs_overtakes_sh_paper_routes": variable(
-                "ron_pwfs_overtakes_sh_paper_routes", ("threshold",), [c[0] for c in paper]
-            ),
-        },
-        coords={
-            "sensor_system": variable(
-                "sensor_system", "sensor_system", np.array(cases, dtype=object)
-            ),
-            "magnitude": variable("magnitude", "magnitude", mags),
-            "threshold": variable("threshold", "threshold", fractions),
-            "sub_electron_ron": variable("sub_electron_ron", "sub_electron_ron", subs),
-            "ltao": variable("ltao", "ltao", np.array(ltao, dtype=object)),
-            "ron": variable("ron", "ron", rons),
-        },
-        attrs={
-            "fit_alias": fit_alias,
-            "delta": delta,
-            "ron_electrons": ron0,
-            "diameter_m": cfg["diameter_m"],
-        },
-    )
+    data = {
+        "model_strehl": variable("model_strehl", ("sensor_system", "magnitude"), sr),
+        "limiting_magnitude": variable("limiting_magnitude", ("sensor_system", "threshold"), lim),
+        "v_ron": variable("v_ron", ("sensor_system",), [sums[c][0] for c in cases]),
+        "v_photon": variable("v_photon", ("sensor_system",), [sums[c][1] for c in cases]),
+        "photon_fraction": variable(
+            "photon_fraction", ("sensor_system",), [sums[c][2] for c in cases]
+        ),
+        "model_strehl_subelectron": variable(
+            "model_strehl_subelectron", ("sub_electron_ron", "magnitude"), sr_sub
+        ),
+        "limiting_magnitude_subelectron": variable(
+            "limiting_magnitude_subelectron", ("sub_electron_ron", "threshold"), lim_sub
+        ),
+        "limiting_magnitude_vs_ron": variable(
+            "limiting_magnitude_vs_ron", ("ltao", "ron", "threshold"), sweep
+        ),
+        **_crossing_variables(like, paper),
+    }
+    coords = {
+        "sensor_system": variable("sensor_system", "sensor_system", np.array(cases, dtype=object)),
+        "magnitude": variable("magnitude", "magnitude", mags),
+        "threshold": variable("threshold", "threshold", fractions),
+        "sub_electron_ron": variable("sub_electron_ron", "sub_electron_ron", subs),
+        "ltao": variable("ltao", "ltao", np.array(ltao, dtype=object)),
+        "ron": variable("ron", "ron", rons),
+    }
+    attrs = {
+        "fit_alias": fit_alias,
+        "delta": delta,
+        "ron_electrons": ron0,
+        "diameter_m": cfg["diameter_m"],
+    }
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _strehl_model(
+    n_photons: np.ndarray,
+    sums: Mapping[str, tuple[float, float, float]],
+    fit_alias: float,
+    delta: float,
+) -> Callable[[str, float], np.ndarray]:
+    """SR(magnitude) of a system at a RON (e⁻): exp(−σ²_fit+alias − δ (V_RON σ²/N² + V_γ/N)),
+    N the photons per frame at each magnitude (``n_photons``) times the system's fraction."""
+
+    def strehl(name: str, ron: float) -> np.ndarray:
+        v_ron, v_ph, frac = sums[name]
+        n = n_photons * frac
+        return np.exp(-fit_alias - delta * (v_ron * ron**2 / n**2 + v_ph / n))
+
+    return strehl
+
+
+def _crossings(
+    pair: tuple[str, str], ltao: list[str], rons: np.ndarray, sweep: np.ndarray
+) -> list[tuple[float, str]]:
+    """Per threshold, the RON (e⁻) where the pair's pyramid system overtakes its SH system, and
+    a note (:func:`ron_crossing`); ``sweep`` is (ltao, ron, threshold)."""
+    sh, pw = (sweep[ltao.index(c)] for c in pair)
+    return [ron_crossing(rons, pw[:, k] - sh[:, k]) for k in range(sweep.shape[2])]
+
+
+def _crossing_variables(
+    like: list[tuple[float, str]], paper: list[tuple[float, str]]
+) -> dict[str, tuple]:
+    """The RON crossings of the like-for-like and the paper's routes as dataset variables."""
+    return {
+        "ron_pwfs_overtakes_sh": variable(
+            "ron_pwfs_overtakes_sh", ("threshold",), [c[0] for c in like]
+        ),
+        "ron_crossing_note": variable(
+            "ron_crossing_note", ("threshold",), np.array([c[1] for c in like], dtype=object)
+        ),
+        "ron_pwfs_overtakes_sh_paper_routes": variable(
+            "ron_pwfs_overtakes_sh_paper_routes", ("threshold",), [c[0] for c in paper]
+        ),
+    }

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..control import noise_propagation_factor
-from ..performance import limiting_magnitudes, noise_variances
-from ..photometry import photons
-from ..variables import variable
+from ..estimation.performance import limiting_magnitudes, noise_variances
+from ..loop.controller import noise_propagation_factor
+from ..optics.photometry import photons
+from ..pipeline.variables import variable
 from .common import CASES, noise_sums
 
 

@@ -9,10 +9,10 @@ unmodulated, with
 
 through
 
-- ``diffractive``: the exact diffractive pyramid (:mod:`lgswfs.pyramid_extended`: the
+- ``diffractive``: the exact diffractive pyramid (:mod:`lgswfs.pyramid.extended_source`: the
   mutual-intensity sum or, for a small round source, the point sum; exact Jacobian), on the
   smallest pupil grid that holds the source;
-- ``local``: the local geometric model of :mod:`lgswfs.pyramid_local` at the design's
+- ``local``: the local geometric model of :mod:`lgswfs.pyramid.local` at the design's
   ``pupil_samples`` (what the pipeline's LGS sensitivities come from when
   ``lgs_model: local``).
 
@@ -34,26 +34,26 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..control import LGS_NOISELESS_MODES
-from ..kl_basis import ModalBasis
-from ..lgs import LaserGuideStar
-from ..lgs import from_config as lgs_from_config
-from ..pyramid import Pyramid, mode_phases, pyramid_model
-from ..pyramid_convolutional import (
+from ..lgs.guide_star import LGS_NOISELESS_MODES, LaserGuideStar
+from ..lgs.guide_star import from_config as lgs_from_config
+from ..optics.modal_basis import ModalBasis
+from ..pipeline.variables import variable
+from ..pyramid.convolutional import (
     full_aperture_image,
     modal_optical_gains,
     reference_intensity,
     source_from_image,
 )
-from ..pyramid_correction import fit_correction
-from ..pyramid_design import (
+from ..pyramid.correction import LocalModelCorrection, fit_correction
+from ..pyramid.design import (
     ExactLGSResponse,
     exact_lgs_response,
     local_response,
     mode_frequencies,
     sensitivities_of,
 )
-from ..variables import variable
+from ..pyramid.diffractive import Pyramid, mode_phases, pyramid_model
+from .common import modal_basis
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +71,7 @@ def convolutional_response(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The paper's route (§3.1): the modulated NGS interaction matrix of the pipeline (``ngs``,
     the design's ``pwfs_sensitivity`` with the NGS) times modal optical gains of the
-    convolutional model (:mod:`lgswfs.pyramid_convolutional`, norm-ratio gains relative to the
+    convolutional model (:mod:`lgswfs.pyramid.convolutional`, norm-ratio gains relative to the
     modulation ring) with the full-aperture image of ``lgs`` as weighting function; I0 is the
     convolutional model's own zeroth order on the same valid pixels.
 
@@ -101,7 +101,7 @@ def convolutional_response(
     point = pyramid_model(pyr, valid_pixels=valid, workers=workers)
     image = full_aperture_image(lgs, D_m, wl, pyr.n_fft, pyr.samples_per_lambda_over_d)
     src = source_from_image(pyr, image, workers)
-    maps = mode_phases(ModalBasis.from_dataset(modes_ds), pyr)
+    maps = mode_phases(modal_basis(modes_ds), pyr)
     gains = modal_optical_gains(point, maps, src, workers=workers)
     i0, f_src = reference_intensity(point, src)
     f_point = float(ngs.attrs["photon_fraction"])
@@ -174,7 +174,7 @@ def compute(
     Parameters
     ----------
     cfg : mapping
-        The pyramid design's slice (:func:`lgswfs.config.pyramid_slice`) with the study's
+        The pyramid design's slice (:func:`lgswfs.pipeline.config.pyramid_slice`) with the study's
         section under ``study`` (``fwhm_arcsec``, ``include_lgs``, ``convergence_modes``,
         ``convergence_factor``).
     modes_ds : xarray.Dataset
@@ -203,9 +203,8 @@ def compute(
         docstring.
     """
     st = cfg["study"]
-    fwhms = np.asarray(st["fwhm_arcsec"], dtype=float)
     n_modes = modes_ds.sizes["mode"]
-    basis = ModalBasis.from_dataset(modes_ds)
+    basis = modal_basis(modes_ds)
     first = LGS_NOISELESS_MODES
     check = np.unique(np.linspace(first, n_modes - 1, st["convergence_modes"]).round().astype(int))
     srcs = sources(cfg)
@@ -213,124 +212,322 @@ def compute(
     if ngs_sensitivity is not None:
         models += ("convolutional",)
     freq = mode_frequencies(cfg, basis)
-    n_src = len(srcs)
+    corrections = None
+    if transfer is not None:
+        corrections = _transferred_corrections(transfer, srcs, workers, progress)
+    values, info = _compare_sources(
+        cfg,
+        modes_ds,
+        basis,
+        srcs,
+        models,
+        check,
+        freq,
+        corrections,
+        lgs_sensitivity=lgs_sensitivity,
+        ngs_sensitivity=ngs_sensitivity,
+        workers=workers,
+        progress=progress,
+    )
+    return _study_dataset(cfg, modes_ds, models, srcs, check, freq, values, info, transfer)
+
+
+def _transferred_corrections(
+    transfer: tuple[Mapping[str, Any], xr.Dataset],
+    srcs: list[tuple[str, LaserGuideStar]],
+    workers: int,
+    progress: bool,
+) -> list[LocalModelCorrection]:
+    """The correction of the local model measured on the transfer design, per source: c(f) fitted
+    (:func:`~lgswfs.pyramid.correction.fit_correction`) to the per-mode ratios exact / local
+    (:func:`correction_ratio`) of the modes ≥ ``LGS_NOISELESS_MODES`` against their spatial
+    frequency.
+
+    Parameters
+    ----------
+    transfer : (mapping, xarray.Dataset)
+        Slice and modes of the transfer design.
+    srcs : list of (str, LaserGuideStar)
+        This design's sources (:func:`sources`), for their labels; the same sources on the
+        transfer design's telescope are measured.
+    workers : int
+        FFT threads.
+    progress : bool
+        Progress bars.
+
+    Returns
+    -------
+    list of LocalModelCorrection
+        One per source, of the spatial frequency (cycles per pupil pixel).
+    """
+    first = LGS_NOISELESS_MODES
+    t_cfg, t_modes = transfer
+    t_basis = modal_basis(t_modes)
+    t_freq = mode_frequencies(t_cfg, t_basis)
+    t_srcs = sources(t_cfg)
+    corrections = []
+    for (label, _), (_, src) in zip(srcs, t_srcs, strict=True):
+        ex = exact_lgs_response(t_cfg, t_basis, src, workers=workers, progress=progress)
+        D_loc, I0_loc = local_response(t_cfg, t_basis, src)
+        ratio = correction_ratio(sensitivities_of(ex.D, ex.I0), sensitivities_of(D_loc, I0_loc))
+        corrections.append(fit_correction(t_freq[first:], ratio[first:]))
+        log.info("%s: correction measured on %s", label, t_cfg["design"])
+    return corrections
+
+
+def _compare_sources(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    basis: ModalBasis,
+    srcs: list[tuple[str, LaserGuideStar]],
+    models: tuple[str, ...],
+    check: np.ndarray,
+    freq: np.ndarray,
+    corrections: list[LocalModelCorrection] | None,
+    *,
+    lgs_sensitivity: xr.Dataset | None,
+    ngs_sensitivity: xr.Dataset | None,
+    workers: int,
+    progress: bool,
+) -> tuple[dict[str, np.ndarray], dict[str, list]]:
+    """Every model against the exact one (:func:`_model_comparison`) and the exact model's
+    convergence (:func:`_sampling_convergence`), for each source of ``srcs`` in turn.
+
+    Parameters
+    ----------
+    cfg, modes_ds, lgs_sensitivity, ngs_sensitivity, workers, progress
+        As in :func:`compute`.
+    basis : ModalBasis
+        The basis of ``modes_ds``.
+    srcs : list of (str, LaserGuideStar)
+        The sources (:func:`sources`).
+    models : tuple of str
+        The models' names, the exact one first.
+    check : numpy.ndarray
+        Indices of the modes of the convergence check, (n_check,).
+    freq : numpy.ndarray
+        Spatial frequency of each mode, cycles per pupil pixel, (n_modes,).
+    corrections : list of LocalModelCorrection, optional
+        Per source, the correction of the local model (:func:`_transferred_corrections`).
+
+    Returns
+    -------
+    values : dict
+        ``s_ron``, ``s_gamma`` (per photon, per rad RMS) and ``im_rel`` (relative, unitless),
+        (n_models, n_sources, n_modes); ``i0_rel``, (n_models, n_sources); ``conv_im``,
+        ``conv_sron``, ``conv_sg`` (relative changes), (n_sources, n_check).
+    info : dict
+        Lists of n_sources: ``method``, ``samples``, ``samples_fine`` (pupil samples per
+        pixel of the exact model and of its check), ``terms``.
+    """
+    n_src, n_modes = len(srcs), modes_ds.sizes["mode"]
     s_ron = np.full((len(models), n_src, n_modes), np.nan)
     s_gam = np.full_like(s_ron, np.nan)
     i0_rel = np.full((len(models), n_src), np.nan)
     im_rel = np.full((len(models), n_src, n_modes), np.nan)
-    conv_im = np.full((n_src, check.size), np.nan)
-    conv_sron = np.full((n_src, check.size), np.nan)
-    conv_sg = np.full((n_src, check.size), np.nan)
-    method, samples, samples_fine, terms = [], [], [], []
-    corrections = []
-    if transfer is not None:
-        t_cfg, t_modes = transfer
-        t_basis = ModalBasis.from_dataset(t_modes)
-        t_freq = mode_frequencies(t_cfg, t_basis)
-        t_srcs = sources(t_cfg)
-        for (label, _), (_, src) in zip(srcs, t_srcs, strict=True):
-            ex = exact_lgs_response(t_cfg, t_basis, src, workers=workers, progress=progress)
-            D_loc, I0_loc = local_response(t_cfg, t_basis, src)
-            ratio = correction_ratio(sensitivities_of(ex.D, ex.I0), sensitivities_of(D_loc, I0_loc))
-            corrections.append(fit_correction(t_freq[first:], ratio[first:]))
-            log.info("%s: correction measured on %s", label, t_cfg["design"])
+    conv_im, conv_sron, conv_sg = (np.full((n_src, check.size), np.nan) for _ in range(3))
+    info: dict[str, list] = dict(method=[], samples=[], samples_fine=[], terms=[])
     for j, (label, src) in enumerate(srcs):
         if label == "configured LGS" and lgs_sensitivity is not None:
             exact = stored_response(lgs_sensitivity)
         else:
             exact = exact_lgs_response(cfg, basis, src, workers=workers, progress=progress)
-        D_loc, I0_loc = local_response(cfg, basis, src)
-        s_ron[0, j], s_gam[0, j] = sensitivities_of(exact.D, exact.I0)
-        s_ron[1, j], s_gam[1, j] = sensitivities_of(D_loc, I0_loc)
-        mats = [(exact.D, exact.I0), (D_loc, I0_loc)]
-        if transfer is not None:
-            D_c = D_loc * corrections[j](freq)[None, :]
-            s_ron[2, j], s_gam[2, j] = sensitivities_of(D_c, I0_loc)
-            mats.append((D_c, I0_loc))
-        if ngs_sensitivity is not None:
-            m = models.index("convolutional")
-            D_cv, I0_cv = convolutional_response(
+        correction = None if corrections is None else corrections[j]
+        s_ron[:, j], s_gam[:, j], i0_rel[:, j], im_rel[:, j] = _model_comparison(
+            cfg, modes_ds, basis, src, exact, freq, correction, ngs_sensitivity, workers
+        )
+        ps_fine, conv_im[j], conv_sron[j], conv_sg[j] = _sampling_convergence(
+            cfg, basis, src, exact, check, cfg["study"]["convergence_factor"], workers, progress
+        )
+        info["method"].append(exact.method)
+        info["samples"].append(exact.pupil_samples)
+        info["samples_fine"].append(ps_fine)
+        info["terms"].append(exact.n_terms)
+        _log_comparison(label, models, exact, s_ron[:, j], s_gam[:, j], conv_im[j], ps_fine)
+    values = dict(
+        s_ron=s_ron,
+        s_gamma=s_gam,
+        i0_rel=i0_rel,
+        im_rel=im_rel,
+        conv_im=conv_im,
+        conv_sron=conv_sron,
+        conv_sg=conv_sg,
+    )
+    return values, info
+
+
+def _model_comparison(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    basis: ModalBasis,
+    src: LaserGuideStar,
+    exact: ExactLGSResponse,
+    freq: np.ndarray,
+    correction: LocalModelCorrection | None,
+    ngs_sensitivity: xr.Dataset | None,
+    workers: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sensitivities of each model with source ``src`` and its I0 and IM against the exact ones.
+
+    The models, in order: the exact one (``exact``), the local one, the local one times
+    ``correction(freq)`` (if ``correction``) and the convolutional route (if
+    ``ngs_sensitivity``; not compared pixel by pixel when its valid pixels differ).
+
+    Returns
+    -------
+    s_ron, s_gamma : numpy.ndarray
+        Per mode, per photon and rad RMS, (n_models, n_modes).
+    i0_rel : numpy.ndarray
+        ‖I0 − I0_exact‖ / ‖I0_exact‖, (n_models,).
+    im_rel : numpy.ndarray
+        Per IM column, ‖D − D_exact‖ / ‖D_exact‖, (n_models, n_modes).
+    """
+    D_loc, I0_loc = local_response(cfg, basis, src)
+    mats = [(exact.D, exact.I0), (D_loc, I0_loc)]
+    if correction is not None:
+        mats.append((D_loc * correction(freq)[None, :], I0_loc))
+    comparable = [True] * len(mats)
+    if ngs_sensitivity is not None:
+        mats.append(
+            convolutional_response(
                 cfg, modes_ds, src, ngs_sensitivity, exact.pupil_samples, workers
             )
-            s_ron[m, j], s_gam[m, j] = sensitivities_of(D_cv, I0_cv)
-            mats.append((D_cv, I0_cv) if D_cv.shape == exact.D.shape else (None, None))
-        for m, (D, I0) in enumerate(mats):
-            if D is None:  # other valid pixels: no pixel-by-pixel comparison
-                continue
-            i0_rel[m, j] = np.linalg.norm(I0 - exact.I0) / np.linalg.norm(exact.I0)
-            im_rel[m, j] = np.linalg.norm(D - exact.D, axis=0) / np.linalg.norm(exact.D, axis=0)
-        # the exact model's own convergence in pupil sampling, on a subset of modes
-        ps_fine = int(np.ceil(exact.pupil_samples * st["convergence_factor"]))
-        fine = exact_lgs_response(
-            cfg,
-            basis,
-            src,
-            modes=check,
-            pupil_samples=ps_fine,
-            workers=workers,
-            progress=progress,
         )
-        sub = exact.D[:, check]
-        conv_im[j] = np.linalg.norm(fine.D - sub, axis=0) / np.linalg.norm(sub, axis=0)
-        a_ron, a_g = sensitivities_of(sub, exact.I0)
-        b_ron, b_g = sensitivities_of(fine.D, fine.I0)
-        conv_sron[j], conv_sg[j] = b_ron / a_ron - 1, b_g / a_g - 1
-        method.append(exact.method)
-        samples.append(exact.pupil_samples)
-        samples_fine.append(fine.pupil_samples)
-        terms.append(exact.n_terms)
-        for m in range(1, len(models)):
-            e_r = error_summary(s_ron[m, j], s_ron[0, j], first)
-            e_g = error_summary(s_gam[m, j], s_gam[0, j], first)
-            log.info(
-                "%s: %s vs exact (%s, %d px/pixel): s_RON mean %+.1f %%, noise %+.1f %%, "
-                "max %.1f %%; s_γ mean %+.1f %%, noise %+.1f %%, max %.1f %%",
-                label,
-                models[m],
-                exact.method,
-                exact.pupil_samples,
-                100 * e_r["mean_ratio"],
-                100 * e_r["noise"],
-                100 * e_r["max_abs"],
-                100 * e_g["mean_ratio"],
-                100 * e_g["noise"],
-                100 * e_g["max_abs"],
-            )
+        comparable.append(mats[-1][0].shape == exact.D.shape)
+    s_ron = np.full((len(mats), exact.D.shape[1]), np.nan)
+    s_gam = np.full_like(s_ron, np.nan)
+    for m, (D, I0) in enumerate(mats):
+        s_ron[m], s_gam[m] = sensitivities_of(D, I0)
+    i0_rel = np.full(len(mats), np.nan)
+    im_rel = np.full_like(s_ron, np.nan)
+    for m, (D, I0) in enumerate(mats):
+        if not comparable[m]:  # other valid pixels: no pixel-by-pixel comparison
+            continue
+        i0_rel[m] = np.linalg.norm(I0 - exact.I0) / np.linalg.norm(exact.I0)
+        im_rel[m] = np.linalg.norm(D - exact.D, axis=0) / np.linalg.norm(exact.D, axis=0)
+    return s_ron, s_gam, i0_rel, im_rel
+
+
+def _sampling_convergence(
+    cfg: Mapping[str, Any],
+    basis: ModalBasis,
+    src: LaserGuideStar,
+    exact: ExactLGSResponse,
+    check: np.ndarray,
+    factor: float,
+    workers: int,
+    progress: bool,
+) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """The exact model's own convergence in pupil sampling: its IM columns and sensitivities of
+    the modes ``check`` (n_check,) on a grid ``factor`` × finer than ``exact``'s.
+
+    Returns
+    -------
+    pupil_samples : int
+        Pupil samples per pixel of the finer grid.
+    im, s_ron, s_gamma : numpy.ndarray
+        Relative changes (unitless), (n_check,): ‖D_fine − D‖ / ‖D‖ per IM column and
+        s_fine / s − 1 of s_RON and s_γ.
+    """
+    ps_fine = int(np.ceil(exact.pupil_samples * factor))
+    fine = exact_lgs_response(
+        cfg,
+        basis,
+        src,
+        modes=check,
+        pupil_samples=ps_fine,
+        workers=workers,
+        progress=progress,
+    )
+    sub = exact.D[:, check]
+    im = np.linalg.norm(fine.D - sub, axis=0) / np.linalg.norm(sub, axis=0)
+    a_ron, a_g = sensitivities_of(sub, exact.I0)
+    b_ron, b_g = sensitivities_of(fine.D, fine.I0)
+    return fine.pupil_samples, im, b_ron / a_ron - 1, b_g / a_g - 1
+
+
+def _log_comparison(
+    label: str,
+    models: tuple[str, ...],
+    exact: ExactLGSResponse,
+    s_ron: np.ndarray,
+    s_gam: np.ndarray,
+    conv_im: np.ndarray,
+    fine_samples: int,
+) -> None:
+    """Log each model's errors (:func:`error_summary`) against the exact one for a source, from
+    s_RON and s_γ per model and mode (n_models, n_modes), and the exact model's convergence
+    (IM column changes, (n_check,), on ``fine_samples`` pupil samples per pixel)."""
+    first = LGS_NOISELESS_MODES
+    for m in range(1, len(models)):
+        e_r = error_summary(s_ron[m], s_ron[0], first)
+        e_g = error_summary(s_gam[m], s_gam[0], first)
         log.info(
-            "%s: exact model converged to %.2g (IM columns) with %d px/pixel",
+            "%s: %s vs exact (%s, %d px/pixel): s_RON mean %+.1f %%, noise %+.1f %%, "
+            "max %.1f %%; s_γ mean %+.1f %%, noise %+.1f %%, max %.1f %%",
             label,
-            float(conv_im[j].max()),
-            fine.pupil_samples,
+            models[m],
+            exact.method,
+            exact.pupil_samples,
+            100 * e_r["mean_ratio"],
+            100 * e_r["noise"],
+            100 * e_r["max_abs"],
+            100 * e_g["mean_ratio"],
+            100 * e_g["noise"],
+            100 * e_g["max_abs"],
         )
-    errors = {
+    log.info(
+        "%s: exact model converged to %.2g (IM columns) with %d px/pixel",
+        label,
+        float(conv_im.max()),
+        fine_samples,
+    )
+
+
+def _model_errors(s_ron: np.ndarray, s_gam: np.ndarray) -> dict[str, np.ndarray]:
+    """Each model's errors (:func:`error_summary`) against the exact one (model 0) per source,
+    from s_RON and s_γ of shape (n_models, n_sources, n_modes).
+
+    Returns
+    -------
+    dict
+        ``{q}_{kind}`` for q in s_ron, s_gamma and kind in mean_ratio, noise, max_abs: relative
+        errors (unitless), (n_models, n_sources).
+    """
+    first = LGS_NOISELESS_MODES
+    n_models, n_src = s_ron.shape[:2]
+    return {
         f"{q}_{kind}": np.array(
             [
                 [error_summary(s[m, j], s[0, j], first)[kind] for j in range(n_src)]
-                for m in range(len(models))
+                for m in range(n_models)
             ]
         )
         for q, s in (("s_ron", s_ron), ("s_gamma", s_gam))
         for kind in ("mean_ratio", "noise", "max_abs")
     }
-    ds = _dataset(
-        cfg,
-        modes_ds,
-        models,
-        srcs,
-        fwhms,
-        dict(
-            s_ron=s_ron,
-            s_gamma=s_gam,
-            i0_rel=i0_rel,
-            im_rel=im_rel,
-            conv_im=conv_im,
-            conv_sron=conv_sron,
-            conv_sg=conv_sg,
-            errors=errors,
-        ),
-        check,
-        dict(method=method, samples=samples, samples_fine=samples_fine, terms=terms),
-    )
+
+
+def _study_dataset(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    models: tuple[str, ...],
+    srcs: list[tuple[str, LaserGuideStar]],
+    check: np.ndarray,
+    freq: np.ndarray,
+    values: dict[str, np.ndarray],
+    info: dict[str, list],
+    transfer: tuple[Mapping[str, Any], xr.Dataset] | None,
+) -> xr.Dataset:
+    """The study's dataset (:func:`_dataset`) from the values and info of
+    :func:`_compare_sources`, with the errors (:func:`_model_errors`), the modes' spatial frequency
+    ``freq`` (cycles per pupil pixel, (n_modes,)) and, with the configured LGS, its correction
+    of the local model (:func:`correction_ratio`, (n_modes,))."""
+    st = cfg["study"]
+    fwhms = np.asarray(st["fwhm_arcsec"], dtype=float)
+    s_ron, s_gam = values["s_ron"], values["s_gamma"]
+    errors = _model_errors(s_ron, s_gam)
+    ds = _dataset(cfg, modes_ds, models, srcs, fwhms, {**values, "errors": errors}, check, info)
     ds = ds.assign(mode_frequency=variable("mode_frequency", "mode", freq))
     if st["include_lgs"]:
         ratio = correction_ratio((s_ron[0, -1], s_gam[0, -1]), (s_ron[1, -1], s_gam[1, -1]))
@@ -340,7 +537,16 @@ def compute(
     return ds
 
 
-def _dataset(cfg, modes_ds, models, sources, fwhms, v, check, info) -> xr.Dataset:
+def _dataset(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    models: tuple[str, ...],
+    sources: list[tuple[str, LaserGuideStar]],
+    fwhms: np.ndarray,
+    v: dict[str, Any],
+    check: np.ndarray,
+    info: dict[str, list],
+) -> xr.Dataset:
     """Split the round sources (dim ``fwhm_arcsec``) from the configured LGS (suffix ``_lgs``)."""
     n_round = fwhms.size
     rnd, lgs = slice(0, n_round), slice(n_round, None)
@@ -403,7 +609,7 @@ def _dataset(cfg, modes_ds, models, sources, fwhms, v, check, info) -> xr.Datase
             "first_controlled_mode": first + 1,
             "lgs_beam_fwhm_arcsec": cfg["lgs"]["beam_fwhm_arcsec"],
             "lambda_over_pixel_arcsec": lod,
-            "exact_model": "lgswfs.pyramid_extended (exact diffractive, unmodulated, padding 2)",
-            "local_model": "lgswfs.pyramid_local (geometric)",
+            "exact_model": "lgswfs.pyramid.extended_source (exact diffractive, unmodulated, padding 2)",
+            "local_model": "lgswfs.pyramid.local (geometric)",
         },
     )

@@ -3,11 +3,11 @@
 Models (each dataset records its own in ``lgswfs_model`` and ``lgs_model``):
 
 - NGS (modulated, ``modulation_lambda_over_d``): the diffractive pyramid of
-  :mod:`lgswfs.pyramid`, interaction matrix = exact linear response (:meth:`PyramidModel.jacobian`);
+  :mod:`lgswfs.pyramid.diffractive`, interaction matrix = exact linear response (:meth:`PyramidModel.jacobian`);
 - LGS (unmodulated), by the design's ``lgs_model``: the exact diffractive 3D-LGS model of
-  :mod:`lgswfs.pyramid_extended` (``diffractive``, where its pupil grid fits: 8 m), or the local
-  geometric model of :mod:`lgswfs.pyramid_local` × the correction measured against the exact
-  model by the ``pwfs_source_size`` study (``local_corrected``, :mod:`lgswfs.pyramid_correction`),
+  :mod:`lgswfs.pyramid.extended_source` (``diffractive``, where its pupil grid fits: 8 m), or the local
+  geometric model of :mod:`lgswfs.pyramid.local` × the correction measured against the exact
+  model by the ``pwfs_source_size`` study (``local_corrected``, :mod:`lgswfs.pyramid.correction`),
   or the local model as it is (``local``; it over-estimates the sensitivities, fig_pwfs_source_size).
 """
 
@@ -21,12 +21,12 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..estimators import pixel_variances, weighted_variances
-from ..kl_basis import ModalBasis
-from ..photometry import photons
-from ..pyramid import mode_phases
-from ..pyramid_correction import fit_correction
-from ..pyramid_design import (
+from ..estimation.best_estimators import pixel_variances, weighted_variances
+from ..optics.modal_basis import ModalBasis
+from ..optics.photometry import photons
+from ..pipeline.variables import variable
+from ..pyramid.correction import fit_correction
+from ..pyramid.design import (
     MODES_PER_CHUNK,
     diffractive_model,
     exact_lgs_response,
@@ -35,7 +35,9 @@ from ..pyramid_design import (
     mode_frequencies,
     sensitivities_of,
 )
-from ..variables import variable
+from ..pyramid.diffractive import mode_phases
+from ..pyramid.local import LocalPyramid
+from .common import modal_basis
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +59,7 @@ def sensitivity(
     - ``diffractive``: the exact diffractive model (:func:`exact_lgs_response`);
     - ``local_corrected``: the local model with its IM columns multiplied by the correction
       c(f) measured against the exact model in ``correction_ds`` (the ``pwfs_source_size``
-      study, :mod:`lgswfs.pyramid_correction`), f the mode's spatial frequency;
+      study, :mod:`lgswfs.pyramid.correction`), f the mode's spatial frequency;
     - ``local``: the local geometric model as it is.
 
     The LGS dataset also holds the local model's per-pixel tilt Jacobian and the covariances
@@ -68,51 +70,76 @@ def sensitivity(
     if source != "lgs":
         raise ValueError(f"source must be 'lgs' or 'ngs', got {source!r}")
     kind = cfg["lgs_model"]
-    basis = ModalBasis.from_dataset(modes_ds)
+    basis = modal_basis(modes_ds)
     lp = local_model(cfg)
     xs, ys = lp.geometry.subaperture_centres()
     v = lp.geometry.valid()
     attrs: dict[str, Any] = {"lgs_model": kind}
+    factor = None
     if kind == "diffractive":
-        exact = exact_lgs_response(cfg, basis, workers=workers, progress=progress)
-        D, I0, fraction = exact.D, exact.I0, exact.photon_fraction
-        attrs.update(
-            exact_method=exact.method,
-            exact_pupil_samples=exact.pupil_samples,
-            exact_terms=exact.n_terms,
-        )
-        attrs["lgs_model_error_basis"] = (
-            "exact diffractive model, checked against the brute-force sum (tests); its pupil-"
-            "sampling convergence is in results/studies/pwfs_source_size.nc"
-        )
+        D, I0, fraction, exact_attrs = _exact_response(cfg, basis, workers, progress)
+        attrs.update(exact_attrs)
     else:
         D, I0 = local_response(cfg, basis, model=lp)
         fraction = lp.photon_fraction
         if kind == "local_corrected":
-            if correction_ds is None or "correction_lgs" not in correction_ds:
-                raise ValueError(
-                    f"pyramid.{cfg['design']}.lgs_model local_corrected needs the "
-                    "pwfs_source_size study with include_lgs"
-                )
-            c = correction_ds
-            first = int(c.attrs["first_controlled_mode"]) - 1
-            fit = fit_correction(
-                c["mode_frequency"].values[first:], c["correction_lgs"].values[first:]
-            )
-            factor = fit(mode_frequencies(cfg, basis))
+            factor, corrected_attrs = _correction_factor(cfg, basis, correction_ds)
             D = D * factor[None, :]
-            attrs.update(_corrected_error_attrs(c))
-            attrs["correction_from"] = str(c.attrs["design"])
-            log.info(
-                "local model corrected by the %s study: column factors %.3f … %.3f",
-                c.attrs["design"],
-                factor.min(),
-                factor.max(),
-            )
+            attrs.update(corrected_attrs)
     ds = _dataset(cfg, modes_ds, D, I0, xs[v], ys[v], "lgs", fraction)
     ds.attrs.update(attrs)
-    if kind == "local_corrected":
+    if factor is not None:
         ds["correction_factor"] = variable("correction_factor", "mode", factor)
+    return _with_local_covariances(ds, lp)
+
+
+def _exact_response(
+    cfg: Mapping[str, Any], basis: ModalBasis, workers: int, progress: bool
+) -> tuple[np.ndarray, np.ndarray, float, dict[str, Any]]:
+    """The exact diffractive LGS interaction matrix (reduced intensity per rad RMS, shape
+    (4 N_sap, n_modes)), I0, the photon fraction on the valid pixels and the attributes that
+    say how it was computed."""
+    exact = exact_lgs_response(cfg, basis, workers=workers, progress=progress)
+    attrs = {
+        "exact_method": exact.method,
+        "exact_pupil_samples": exact.pupil_samples,
+        "exact_terms": exact.n_terms,
+        "lgs_model_error_basis": (
+            "exact diffractive model, checked against the brute-force sum (tests); its pupil-"
+            "sampling convergence is in results/studies/pwfs_source_size.nc"
+        ),
+    }
+    return exact.D, exact.I0, exact.photon_fraction, attrs
+
+
+def _correction_factor(
+    cfg: Mapping[str, Any], basis: ModalBasis, correction_ds: xr.Dataset | None
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """The local model's column factors c(f) per mode, fitted to the exact/local ratio that the
+    ``pwfs_source_size`` study measured, with the attributes naming the study and its error."""
+    if correction_ds is None or "correction_lgs" not in correction_ds:
+        raise ValueError(
+            f"pyramid.{cfg['design']}.lgs_model local_corrected needs the "
+            "pwfs_source_size study with include_lgs"
+        )
+    c = correction_ds
+    first = int(c.attrs["first_controlled_mode"]) - 1
+    fit = fit_correction(c["mode_frequency"].values[first:], c["correction_lgs"].values[first:])
+    factor = fit(mode_frequencies(cfg, basis))
+    attrs = {**_corrected_error_attrs(c), "correction_from": str(c.attrs["design"])}
+    log.info(
+        "local model corrected by the %s study: column factors %.3f … %.3f",
+        c.attrs["design"],
+        factor.min(),
+        factor.max(),
+    )
+    return factor, attrs
+
+
+def _with_local_covariances(ds: xr.Dataset, lp: LocalPyramid) -> xr.Dataset:
+    """``ds`` with the local model's slope and score covariances per pixel (RON and photon
+    noise, 2 × 2 blocks), its slope coefficients and its per-pixel tilt Jacobian, which the
+    asterism and LTAO stages combine."""
     cov_ron, cov_ph = lp.slope_covariances()
     score_ron, score_ph = lp.score_covariances()
     blocks = ("pixel", "axis", "axis2")
@@ -168,7 +195,7 @@ def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int)
     model = diffractive_model(cfg, workers)
     pyr = model.sensor
     n_modes = modes_ds.sizes["mode"]
-    basis = ModalBasis.from_dataset(modes_ds)
+    basis = modal_basis(modes_ds)
     log.info(
         "diffractive PWFS: %d modes, %d valid pixels, %d modulation points",
         n_modes,

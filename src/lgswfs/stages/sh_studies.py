@@ -25,13 +25,13 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..centroiding import covariance_blocks
-from ..control import LGS_NOISELESS_MODES
-from ..datasets import inherited_attrs
-from ..photometry import collecting_area, photons_per_frame
-from ..sensitivity import block_diagonal, mean_ratio, noise_variance, sensitivities
-from ..shack_hartmann import detector_frame
-from ..variables import variable
+from ..estimation.sensitivity import block_diagonal, mean_ratio, noise_variance, sensitivities
+from ..lgs.guide_star import LGS_NOISELESS_MODES
+from ..optics.photometry import collecting_area, photons_per_frame
+from ..pipeline.datasets import inherited_attrs
+from ..pipeline.variables import variable
+from ..shack_hartmann.centroiding import covariance_blocks
+from ..shack_hartmann.diffractive import detector_frame
 from .common import centroider_from_calibration
 
 log = logging.getLogger(__name__)
@@ -133,7 +133,7 @@ def open_loop(
     ----------
     first_mode : int
         First reconstructed mode, 1-based (default 4: tip, tilt and focus are left to the
-        separate loop, :data:`lgswfs.control.LGS_NOISELESS_MODES`).
+        separate loop, :data:`lgswfs.lgs.guide_star.LGS_NOISELESS_MODES`).
     """
     cent = centroider_from_calibration(calib)
     ref = spots_ds["reference_image"].values.astype(float)

@@ -19,15 +19,14 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..centroiding import Centroider, covariance_blocks
-from ..datasets import inherited_attrs
-from ..kl_basis import ModalBasis
-from ..sensitivity import block_diagonal, least_squares_variances
-from ..sh_calibration import gradient_operator, push_pull, shift_shortcut
-from ..sh_design import design_centroider, design_photons, model_of
-from ..shack_hartmann import SpotModel
-from ..variables import variable
-from .common import centroider_from_calibration, design_weighting
+from ..estimation.sensitivity import block_diagonal, least_squares_variances
+from ..pipeline.datasets import inherited_attrs
+from ..pipeline.variables import variable
+from ..shack_hartmann.calibration import gradient_operator, push_pull, shift_shortcut
+from ..shack_hartmann.centroiding import Centroider, covariance_blocks
+from ..shack_hartmann.design import design_centroider, design_photons, model_of
+from ..shack_hartmann.diffractive import SpotModel
+from .common import centroider_from_calibration, design_weighting, modal_basis
 
 log = logging.getLogger(__name__)
 
@@ -138,7 +137,7 @@ def interaction_matrix(
     """Modal interaction matrix D, arcsec per rad RMS, shape (2 n_valid, n_modes)."""
     sh = model.sensor
     a = cfg["push_amplitude_rad"]
-    dm = ModalBasis.from_dataset(modes_ds).mirror
+    dm = modal_basis(modes_ds).mirror
     grid = sh.pupil_grid
     m2c = modes_ds["m2c"].values[:, : cfg.get("n_modes")]
     F = dm.influence_matrix(grid.coordinates)  # on the full sensor grid: (n², n_act), sparse

@@ -4,14 +4,14 @@ The LGS is an incoherent 3D source (§3.2): sodium slices at ranges h (weights w
 by the transverse beam profile (a Gaussian of angular FWHM ``beam_fwhm_arcsec``). The reference
 frame is the incoherent sum, over slices and over beam samples β (a square grid of angular
 offsets with Gaussian weights), of the diffractive frames of a point source through the
-unmodulated pyramid of :class:`lgswfs.pyramid.PyramidModel`.
+unmodulated pyramid of :class:`lgswfs.pyramid.diffractive.PyramidModel`.
 
 Phase of one source point. A point at lateral position p = r_L + b at range h (r_L: the launcher,
 b = h β: the beam offset at that range) sends a spherical wave whose path to pupil point r is
 L(r) = √(h² + |r − p|²) ≈ h + |r − p|²/(2h). The sensor is focused (and pointed) on the
 reference point of the beam, (r_L, h_ref), whose wave is flat after the optics:
 L_ref(r) ≈ h_ref + |r − r_L|²/(2h_ref). With the sign that identifies the image position with
-the sky direction (the convention of :mod:`lgswfs.shack_hartmann` and :mod:`lgswfs.pyramid`: a
+the sky direction (the convention of :mod:`lgswfs.shack_hartmann.diffractive` and :mod:`lgswfs.pyramid.diffractive`: a
 phase 2π α·r/λ moves the image by +α), the pupil phase of the point is
 
     φ(r) = −(2π/λ) [L(r) − L_ref(r)]
@@ -58,8 +58,9 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm.auto import tqdm
 
-from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from .pyramid import Pyramid, PyramidModel, pupil_images
+from ..lgs.guide_star import LaserGuideStar
+from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
+from .diffractive import Pyramid, PyramidModel, pupil_images
 
 log = logging.getLogger(__name__)
 

@@ -5,7 +5,7 @@ The paper's matrix noise model (App. A, Eq. A.7 = appeq:cog_cov) of the centroid
 
     ⟨Ξ Ξᵀ⟩ = M diag(I0) Mᵀ / N_ph
 
-(M the linear CoG matrix of :mod:`lgswfs.centroiding`, I0 the noiseless image per unit pupil
+(M the linear CoG matrix of :mod:`lgswfs.shack_hartmann.centroiding`, I0 the noiseless image per unit pupil
 flux, N_ph the pupil flux in photons per frame). For one square subaperture it has the closed
 forms of Thomas et al. (2006):
 
@@ -26,7 +26,7 @@ n_ph I0 / ΣI0 (exactly n_ph photons on average in the field) and applies
 
 - the *linear* CoG of the model, s = M k / N_ph with N_ph = n_ph / ΣI0 (the pupil flux, so that
   k / N_ph is the frame in the units of I0); its denominator is the noiseless flux, frozen, as in
-  :func:`lgswfs.centroiding.centroider`. The model is exact for it: E[var_mc] = variance_model;
+  :func:`lgswfs.shack_hartmann.centroiding.centroider`. The model is exact for it: E[var_mc] = variance_model;
 - the *true* (nonlinear) CoG, Σ x k / Σ k − c, which divides by each frame's own flux K. It is
   s · n_ph / K exactly, and since given K the photons are K independent draws of the spot, its
   variance is the model's times n_ph E[1/K | K ≥ 1] (K ~ Poisson(n_ph)): 1.0102 at 100 photons
@@ -54,8 +54,8 @@ import numpy as np
 from scipy.special import erf
 from scipy.stats import poisson
 
+from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 from .centroiding import centroider, covariance_blocks
-from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 
 WAVELENGTH = 589e-9  # m
 SUBAPERTURE_DIAMETER = 0.5  # m
@@ -131,7 +131,7 @@ def gaussian_pixel_image(
     -------
     numpy.ndarray
         Shape (1, n_pixels, n_pixels), indexed [subaperture, y, x]; sums to the flux fraction in
-        the field of view (the normalisation I / N_ph of :mod:`lgswfs.shack_hartmann`).
+        the field of view (the normalisation I / N_ph of :mod:`lgswfs.shack_hartmann.diffractive`).
     """
     c = (np.arange(n_pixels) - (n_pixels - 1) / 2) * pixel_scale_arcsec
     s = fwhm_arcsec * FWHM_TO_SIGMA * np.sqrt(2.0)

@@ -1,19 +1,19 @@
 """A configured pyramid design: its models and their responses to a modal basis.
 
-A design is its config slice (:func:`lgswfs.config.pyramid_slice`: the design's keys, its
+A design is its config slice (:func:`lgswfs.pipeline.config.pyramid_slice`: the design's keys, its
 telescope, the LGS, the sensing wavelength). From it:
 
-- :func:`diffractive_model`: the modulated diffractive pyramid of :mod:`lgswfs.pyramid` (NGS);
-- :func:`local_model`: the local geometric model of :mod:`lgswfs.pyramid_local` with the LGS,
+- :func:`diffractive_model`: the modulated diffractive pyramid of :mod:`lgswfs.pyramid.diffractive` (NGS);
+- :func:`local_model`: the local geometric model of :mod:`lgswfs.pyramid.local` with the LGS,
   and :func:`local_response`, its interaction matrix D = J · G · F · M2C;
 - :func:`exact_lgs_sensor` and :func:`exact_lgs_response`: the exact diffractive pyramid with the
-  3D LGS (:mod:`lgswfs.pyramid_extended`) on the local model's valid pixels, and its exact
+  3D LGS (:mod:`lgswfs.pyramid.extended_source`) on the local model's valid pixels, and its exact
   Jacobian;
 - :func:`sensitivities_of`: s_RON, s_γ of a reduced-intensity interaction matrix;
 - :func:`mode_frequencies`: each mode's spatial frequency (the argument of the local model's
-  correction, :mod:`lgswfs.pyramid_correction`).
+  correction, :mod:`lgswfs.pyramid.correction`).
 
-Modal bases are :class:`lgswfs.kl_basis.ModalBasis` objects.
+Modal bases are :class:`lgswfs.optics.modal_basis.ModalBasis` objects.
 """
 
 from __future__ import annotations
@@ -27,19 +27,19 @@ import numpy as np
 import scipy.sparse as sp
 from tqdm.auto import tqdm
 
-from .kl_basis import ModalBasis
-from .lgs import LaserGuideStar
-from .lgs import from_config as lgs_from_config
-from .pyramid import Pyramid, PyramidModel, mode_phases, pyramid_model
-from .pyramid_correction import spatial_frequency
-from .pyramid_extended import (
+from ..estimation.sensitivity import least_squares_variances
+from ..lgs.guide_star import LaserGuideStar
+from ..lgs.guide_star import from_config as lgs_from_config
+from ..optics.modal_basis import ModalBasis
+from .correction import spatial_frequency
+from .diffractive import Pyramid, PyramidModel, mode_phases, pyramid_model
+from .extended_source import (
     ExtendedSourcePyramid,
     choose_method,
     point_sum_pyramid,
     required_pupil_samples,
 )
-from .pyramid_local import LocalPyramid, local_pyramid
-from .sensitivity import least_squares_variances
+from .local import LocalPyramid, local_pyramid
 
 MODES_PER_CHUNK = 100
 """Mode maps evaluated at once (the maps of 4000 modes at 40 m would be 3 GB)."""
@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 
 def diffractive_model(cfg: Mapping[str, Any], workers: int = 1) -> PyramidModel:
     """The diffractive modulated pyramid of a design's config slice (NGS); ``workers``: its
-    threads (:class:`lgswfs.pyramid.PyramidModel`)."""
+    threads (:class:`lgswfs.pyramid.diffractive.PyramidModel`)."""
     tel = cfg["telescope_config"]
     pyr = Pyramid(
         tel["diameter_m"],
@@ -114,7 +114,7 @@ class ExactLGSResponse:
     photon_fraction : float
         Share of the pupil's photons in the valid pixels.
     method : str
-        ``mutual_intensity`` or ``point_sum`` (:func:`lgswfs.pyramid_extended.choose_method`).
+        ``mutual_intensity`` or ``point_sum`` (:func:`lgswfs.pyramid.extended_source.choose_method`).
     pupil_samples : int
         Pupil samples per detector pixel of the diffractive grid.
     n_terms : int
@@ -140,16 +140,16 @@ def exact_lgs_response(
 ) -> ExactLGSResponse:
     """Exact diffractive interaction matrix of a pyramid design with its LGS (or ``lgs``).
 
-    The unmodulated pyramid of :mod:`lgswfs.pyramid` on the valid pixels of the local model,
-    with the source summed exactly (:mod:`lgswfs.pyramid_extended`: the mutual-intensity sum, or
+    The unmodulated pyramid of :mod:`lgswfs.pyramid.diffractive` on the valid pixels of the local model,
+    with the source summed exactly (:mod:`lgswfs.pyramid.extended_source`: the mutual-intensity sum, or
     the point sum for a small round source, whichever is cheaper), on the smallest pupil grid that
-    holds the source (:func:`~lgswfs.pyramid_extended.required_pupil_samples`) and at least
+    holds the source (:func:`~lgswfs.pyramid.extended_source.required_pupil_samples`) and at least
     ``diffractive.min_pupil_samples``; the Jacobian is exact (no push-pull).
 
     Parameters
     ----------
     cfg : mapping
-        The design's config slice (:func:`lgswfs.config.pyramid_slice`).
+        The design's config slice (:func:`lgswfs.pipeline.config.pyramid_slice`).
     basis : ModalBasis
         The telescope's modes.
     lgs : LaserGuideStar, optional
@@ -238,7 +238,7 @@ def sensitivities_of(D: np.ndarray, I0: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def mode_frequencies(cfg: Mapping[str, Any], basis: ModalBasis) -> np.ndarray:
     """Spatial frequency of every mode in cycles per pupil pixel, from its map at the local
-    model's sampling (``pupil_samples`` per pixel), as :func:`lgswfs.pyramid_correction.spatial_frequency`."""
+    model's sampling (``pupil_samples`` per pixel), as :func:`lgswfs.pyramid.correction.spatial_frequency`."""
     ps = cfg["pupil_samples"]
     grid = basis.pupil_grid(ps)
     mask = grid.mask()

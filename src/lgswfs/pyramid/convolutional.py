@@ -4,7 +4,7 @@ The paper computes the LGS interaction matrix of the pyramid from the point-sour
 corrected mode by mode by optical gains from a convolutional model (Fauvarque et al. 2019, JOSAA
 36, 1241; Chambouleyron et al. 2020, A&A 644, A6; 2021, A&A 649, A70), with the LGS image as the
 weighting function. This module implements that route in the conventions of
-:mod:`lgswfs.pyramid` (same pupil grid, mask, focal sampling, detector layout and valid pixels).
+:mod:`lgswfs.pyramid.diffractive` (same pupil grid, mask, focal sampling, detector layout and valid pixels).
 
 Equations
 ---------
@@ -21,13 +21,13 @@ Equations
 
    f the spatial frequency of the phase. On the model's periodic grid (n_fft samples, focal
    samples u at half-integer positions, f integer, u + f taken modulo n_fft) this is the exact
-   linearisation of the sensor of :mod:`lgswfs.pyramid` for a pupil field that fills the whole
+   linearisation of the sensor of :mod:`lgswfs.pyramid.diffractive` for a pupil field that fills the whole
    grid (checked to 10⁻⁷ of the largest response by ``tests/test_pyramid_convolutional.py``).
    IR_ω and TF_ω are linear in
    ω: a source is the ω-weighted sum of the responses of its points.
-3. The pyramid mask of :mod:`lgswfs.pyramid`, m(u) = exp(−2iπ s (|u_x| + |u_y|)/n_fft) (u in
+3. The pyramid mask of :mod:`lgswfs.pyramid.diffractive`, m(u) = exp(−2iπ s (|u_x| + |u_y|)/n_fft) (u in
    focal samples, s = n_fft/4): each face moves its light by (±s, ±s) pupil samples, so IR_ω has
-   four lobes and IR_ω ⋆ φ, cut like a frame (:func:`lgswfs.pyramid.pupil_images`) and binned to
+   four lobes and IR_ω ⋆ φ, cut like a frame (:func:`lgswfs.pyramid.diffractive.pupil_images`) and binned to
    detector pixels, is the response of the four pupil images. The response is taken per photon
    entering the pupil (the flat intensity of the infinite pupil is that of one pupil sample).
 4. Modal optical gains (:func:`modal_optical_gains`). With d_ω,i = B(IR_ω ⋆ φ_i) the
@@ -53,7 +53,7 @@ Equations
 
        D_ω = D_point · diag(g) · f_point / f_ω,
 
-   D_point the exact diffractive point-source matrix (:meth:`lgswfs.pyramid.PyramidModel.jacobian`,
+   D_point the exact diffractive point-source matrix (:meth:`lgswfs.pyramid.diffractive.PyramidModel.jacobian`,
    reduced intensity per photon in the valid pixels), f_point the share of the pupil's light that
    the point source puts in the valid pixels (``(1 − outside_valid_fraction) ×
    detector_fraction``: 0.70–0.73 without modulation, the rest diffracted out of the pupil
@@ -67,7 +67,7 @@ Equations
    zeroth order is I_c: geometrically, each pupil pixel sends to image q the fraction of ω on
    face q, I0[q, k] ∝ w_q · illumination_k, and f_ω = Σ_valid illumination / Σ illumination (0.97
    on 8 × 8 pixels, 0.99 on 16 × 16). For a round source it is also the local model's I0
-   (:mod:`lgswfs.pyramid_local`); for an elongated LGS the local model's I0, in which each pupil
+   (:mod:`lgswfs.pyramid.local`); for an elongated LGS the local model's I0, in which each pupil
    pixel splits its own perspective of the spot, is the better choice (same valid pixels, same
    order). The noise budget must take N_ph = f_ω × the photons entering the pupil: the RON noise
    is then independent of f_ω, the photon noise proportional to it.
@@ -97,7 +97,7 @@ Measured accuracy (``tests/test_pyramid_convolutional.py``, and off-line runs of
 reference for 0.2″ and 0.5″; sensitivities per photon entering the pupil, route / independent
 diffractive result, mean over modes 4…n)
 ----------------------------------------------------------------------------------------------
-- Brute-force LGS reference (:func:`lgswfs.pyramid_lgs.reference_frame`), round Gaussians,
+- Brute-force LGS reference (:func:`lgswfs.pyramid.reference.reference_frame`), round Gaussians,
   calibration on the unmodulated point source, norm gains: 2 m, 8 × 8, 8 modes: 0.90, 0.93,
   0.96 at 2, 4, 8 λ/D FWHM; 8 m, 16 × 16, 200 modes: 0.82 at 0.1″ (6.6 λ/D) and 0.2″ (13 λ/D);
   the column norms 0.84–0.86 of the reference from 0.1″ to 0.5″ (every 10th mode). The
@@ -116,7 +116,7 @@ diffractive result, mean over modes 4…n)
 
 Sampling conventions: focal samples are the model's, at u_k = (k + ½ − n_fft/2) /
 (samples per λ/D) λ/D, images indexed [y, x]; spatial frequencies in FFT order, integer cycles
-per n_fft pupil samples; responses in the order of :meth:`lgswfs.pyramid.PyramidModel.reduced_intensity`.
+per n_fft pupil samples; responses in the order of :meth:`lgswfs.pyramid.diffractive.PyramidModel.reduced_intensity`.
 """
 
 from __future__ import annotations
@@ -128,10 +128,11 @@ import numpy as np
 import scipy.fft
 from scipy.special import ndtr
 
-from .lgs import RAD_TO_ARCSEC, LaserGuideStar
-from .pupil import PupilGrid
-from .pyramid import Pyramid, PyramidModel, pupil_images
-from .pyramid_local import lgs_source
+from ..lgs.guide_star import LaserGuideStar
+from ..optics.pupil import PupilGrid
+from ..units import RAD_TO_ARCSEC
+from .diffractive import Pyramid, PyramidModel, pupil_images
+from .local import lgs_source
 
 MODES_PER_BATCH = 16
 """Mode maps transformed per batched FFT in :func:`convolutional_response`."""
@@ -149,7 +150,7 @@ class ConvolutionalSource:
         TF_ω(f), complex128 (n_fft, n_fft), FFT order, indexed [f_y, f_x] (integer frequencies,
         cycles per n_fft pupil samples); TF(−f) = conj(TF(f)).
     face_fractions : numpy.ndarray
-        Share of ω on each face, (4,), order of :func:`lgswfs.pyramid.pupil_images`
+        Share of ω on each face, (4,), order of :func:`lgswfs.pyramid.diffractive.pupil_images`
         ((−x, −y), (+x, −y), (−x, +y), (+x, +y)); sums to 1.
     """
 
@@ -402,7 +403,7 @@ def full_aperture_image(
     """The LGS image ω the full aperture forms on the pyramid, on the model's focal grid.
 
     Each pupil point r sees the kernel of :mod:`lgswfs.lgs` — slices at θ(r, h) = (r_L − r)
-    (1/h − 1/h_ref), each a Gaussian of the beam's width (:func:`lgswfs.pyramid_local.lgs_source`);
+    (1/h − 1/h_ref), each a Gaussian of the beam's width (:func:`lgswfs.pyramid.local.lgs_source`);
     the geometric image of the full aperture is their average over the pupil (a defocused slice
     becomes a disc of tilts). Each Gaussian is integrated exactly over the focal cells (so a
     source narrower than a sample is not aliased), and the sum normalised to 1. For
@@ -415,9 +416,9 @@ def full_aperture_image(
     diameter, wavelength : float
         Telescope diameter D and sensing wavelength λ, m.
     n_fft : int
-        Focal samples across (:attr:`lgswfs.pyramid.Pyramid.n_fft`).
+        Focal samples across (:attr:`lgswfs.pyramid.diffractive.Pyramid.n_fft`).
     samples_per_lambda_over_d : float
-        Focal samples per λ/D (:attr:`lgswfs.pyramid.Pyramid.samples_per_lambda_over_d`).
+        Focal samples per λ/D (:attr:`lgswfs.pyramid.diffractive.Pyramid.samples_per_lambda_over_d`).
     n_pupil_points : int, optional
         Pupil points across the aperture for the average (default: enough that the kernels of
         neighbouring points are ≤ σ_beam/2 apart, at least 16, at most 256).
@@ -486,7 +487,7 @@ def convolutional_response(
 
     Each mode (zero outside the pupil) is placed on the n_fft grid, transformed, multiplied by
     TF_ω and transformed back; the output plane is cut into the four pupil images and binned
-    like a frame (:meth:`lgswfs.pyramid.PyramidModel.frame`).
+    like a frame (:meth:`lgswfs.pyramid.diffractive.PyramidModel.frame`).
 
     Parameters
     ----------
@@ -503,7 +504,7 @@ def convolutional_response(
     -------
     numpy.ndarray
         δI per rad of each mode per photon entering the pupil, float64 (4 N_sap, n_modes), the
-        order of :meth:`lgswfs.pyramid.PyramidModel.reduced_intensity`.
+        order of :meth:`lgswfs.pyramid.diffractive.PyramidModel.reduced_intensity`.
     """
     pyr = model.sensor
     n, npup = pyr.n_fft, pyr.n_pupil
@@ -585,7 +586,7 @@ def reference_intensity(
     -------
     i0 : numpy.ndarray
         I0[q, k] ∝ w_q · illumination_k on the valid pixels, float64 (4 N_sap,) in the order of
-        :meth:`lgswfs.pyramid.PyramidModel.reduced_intensity`, sums to 1.
+        :meth:`lgswfs.pyramid.diffractive.PyramidModel.reduced_intensity`, sums to 1.
     valid_fraction : float
         f_ω: share of the light entering the pupil that falls in the valid pixels
         (Σ_valid illumination / Σ illumination); N_ph of the noise budget is f_ω × the photons

@@ -17,12 +17,12 @@ import yaml
 from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
 
-from .deformable_mirror import DeformableMirror
-from .lgs import check_profile, read_profile
-from .pyramid import Pyramid
+from ..lgs.sodium_profile import check_profile, read_profile
+from ..optics.deformable_mirror import DeformableMirror
+from ..pyramid.diffractive import Pyramid
 
 #: The schema when running from a source checkout.
-DEFAULT_SCHEMA = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
+DEFAULT_SCHEMA = Path(__file__).resolve().parents[3] / "workflow" / "schemas" / "config.schema.yaml"
 
 
 class ConfigError(ValueError):
@@ -99,14 +99,14 @@ def validate_config(config: Mapping, schema_path: str | Path | None = None) -> d
     return cfg
 
 
-PROJECT_DIR = Path(__file__).resolve().parents[2]
+PROJECT_DIR = Path(__file__).resolve().parents[3]
 """The project directory (the repository), where relative file paths are also looked for."""
 
 
 def _read_profiles(cfg: dict) -> None:
     """Replace every sodium profile of kind ``file`` by its table (kind ``tabulated``, with the
     file as ``source``), so that the config slices hold the data (a changed file reruns what
-    reads it), and check every table (:func:`lgswfs.lgs.check_profile`)."""
+    reads it), and check every table (:func:`lgswfs.lgs.sodium_profile.check_profile`)."""
     owners = [("lgs", cfg.get("lgs", {}), "sodium_profile")]
     study = cfg.get("conclusions_study", {}).get("sodium_profiles", {})
     owners += [("conclusions_study.sodium_profiles", study, name) for name in study]
@@ -137,14 +137,8 @@ def _read_profiles(cfg: dict) -> None:
                 raise ConfigError(f"{key}.density", str(err)) from None
 
 
-def check_consistency(cfg: Mapping) -> None:
-    """Cross-key physical checks that JSON Schema cannot express.
-
-    Raises
-    ------
-    ConfigError
-        Naming the offending key.
-    """
+def _check_telescope_modes(cfg: Mapping) -> None:
+    """Check that each telescope's ``n_modes`` fits its DM's valid actuators (piston excluded)."""
     telescopes = cfg["telescopes"]
     for name, tel in telescopes.items():
         key = f"telescopes.{name}"
@@ -160,6 +154,11 @@ def check_consistency(cfg: Mapping) -> None:
                 f"{tel['n_modes']} modes but the DM has only {dm.n_valid} valid actuators "
                 f"(at most {dm.n_valid - 1} modes, piston excluded)",
             )
+
+
+def _check_sensor_telescopes(cfg: Mapping) -> None:
+    """Check that every Shack-Hartmann and pyramid design names a configured telescope."""
+    telescopes = cfg["telescopes"]
     for family in ("shack_hartmann", "pyramid"):
         for name, sensor in cfg.get(family, {}).items():
             key = f"{family}.{name}"
@@ -168,6 +167,11 @@ def check_consistency(cfg: Mapping) -> None:
                     f"{key}.telescope",
                     f"unknown telescope '{sensor['telescope']}' (configured: {sorted(telescopes)})",
                 )
+
+
+def _check_pyramid_sampling(cfg: Mapping) -> None:
+    """Check that every pyramid design's pupil sampling and padding build a :class:`Pyramid`."""
+    telescopes = cfg["telescopes"]
     for name, pw in cfg.get("pyramid", {}).items():
         tel = telescopes[pw["telescope"]]
         try:
@@ -181,6 +185,10 @@ def check_consistency(cfg: Mapping) -> None:
             )
         except ValueError as err:
             raise ConfigError(f"pyramid.{name}.pupil_samples", str(err)) from None
+
+
+def _check_study_designs(cfg: Mapping) -> None:
+    """Check that the sensor designs named by the studies (by role) are configured."""
     studies = cfg.get("studies", {})
     for study, family in (
         ("pwfs_source_size", "pyramid"),
@@ -199,7 +207,11 @@ def check_consistency(cfg: Mapping) -> None:
                 f"studies.{study}.{family}",
                 f"unknown {kind} design '{name}' (configured: {sorted(cfg.get(kind, {}))})",
             )
-    size = studies.get("pwfs_source_size", {})
+
+
+def _check_pyramid_lgs_models(cfg: Mapping) -> None:
+    """Check that ``local_corrected`` pyramids have a correction from another design's study."""
+    size = cfg.get("studies", {}).get("pwfs_source_size", {})
     for name, pw in cfg.get("pyramid", {}).items():
         if pw["lgs_model"] != "local_corrected":
             continue
@@ -214,6 +226,11 @@ def check_consistency(cfg: Mapping) -> None:
                 f"pyramid.{name}.lgs_model",
                 "the design of studies.pwfs_source_size measures the correction: it cannot use it",
             )
+
+
+def _check_shack_hartmann_designs(cfg: Mapping) -> None:
+    """Check each Shack-Hartmann design's modes, pixel scale, field of view and weighting."""
+    telescopes = cfg["telescopes"]
     for name, sh in cfg.get("shack_hartmann", {}).items():
         key = f"shack_hartmann.{name}"
         tel = telescopes.get(sh["telescope"], {})
@@ -247,6 +264,10 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.weighting.kind", "CoG centroiding takes weighting kind 'none'"
             )
+
+
+def _check_study_shack_hartmann(cfg: Mapping) -> None:
+    """Check that the ``shack_hartmann`` design of every study is configured."""
     for study, sub in cfg.get("studies", {}).items():
         name = sub.get("shack_hartmann")
         if name is not None and name not in cfg.get("shack_hartmann", {}):
@@ -254,6 +275,10 @@ def check_consistency(cfg: Mapping) -> None:
                 f"studies.{study}.shack_hartmann",
                 f"unknown Shack-Hartmann design '{name}' (configured: {sorted(cfg.get('shack_hartmann', {}))})",
             )
+
+
+def _check_ltao_designs(cfg: Mapping) -> None:
+    """Check that the LTAO stage's Shack-Hartmann and pyramid designs are configured."""
     for family in ("shack_hartmann", "pyramid"):
         name = cfg.get("ltao", {}).get(family)
         if name is not None and name not in cfg.get(family, {}):
@@ -261,6 +286,10 @@ def check_consistency(cfg: Mapping) -> None:
                 f"ltao.{family}",
                 f"unknown {family} design '{name}' (configured: {sorted(cfg.get(family, {}))})",
             )
+
+
+def _check_prediction_systems(cfg: Mapping) -> None:
+    """Check that each prediction system names configured designs and a closed-loop system."""
     for name, system in cfg.get("predictions", {}).get("systems", {}).items():
         key = f"predictions.systems.{name}"
         for family in ("shack_hartmann", "pyramid"):
@@ -270,6 +299,10 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
             )
+
+
+def _check_estimator_systems(cfg: Mapping) -> None:
+    """Check that each estimators system's designs exist and form one sensor on one telescope."""
     for name, system in cfg.get("estimators", {}).get("systems", {}).items():
         key = f"estimators.systems.{name}"
         for role, family in (
@@ -315,6 +348,10 @@ def check_consistency(cfg: Mapping) -> None:
                     f"{key}.loop.closed_loop",
                     f"'{loop['closed_loop']}' is not on the telescope {wcog['telescope']}",
                 )
+
+
+def _check_ltao_pyramid_estimator(cfg: Mapping) -> None:
+    """Check that the LTAO stage's pyramid design uses the least-squares estimator."""
     lt = cfg.get("ltao", {})
     pw_lt = cfg.get("pyramid", {}).get(lt.get("pyramid"), {})
     if pw_lt.get("estimator", "least_squares") != "least_squares":
@@ -323,8 +360,17 @@ def check_consistency(cfg: Mapping) -> None:
             f"design '{lt['pyramid']}' has estimator {pw_lt['estimator']!r}: the LTAO stage "
             "combines least-squares pyramids (the weighted LTAO pyramid is in results/estimators)",
         )
+
+
+def _check_ltao_prediction(cfg: Mapping) -> None:
+    """Check that the LTAO stage's ``prediction``, if set, is a configured predictions system."""
+    lt = cfg.get("ltao", {})
     if "prediction" in lt and lt["prediction"] not in cfg.get("predictions", {}).get("systems", {}):
         raise ConfigError("ltao.prediction", f"'{lt['prediction']}' is not a predictions system")
+
+
+def _check_closed_loop_systems(cfg: Mapping) -> None:
+    """Check each closed-loop system's designs, their telescope and the science sampling."""
     cl = cfg.get("closed_loop", {})
     for name, system in cl.get("systems", {}).items():
         key = f"closed_loop.systems.{name}"
@@ -348,6 +394,10 @@ def check_consistency(cfg: Mapping) -> None:
                     "closed_loop.science_samples",
                     f"{cl['science_samples']} is not a multiple of {family}.{system[family]}.pupil_samples ({p})",
                 )
+
+
+def _check_sodium_profile(cfg: Mapping) -> None:
+    """Check the altitude bounds, peak and multi-peak lengths of ``lgs.sodium_profile``."""
     lgs = cfg.get("lgs")
     if lgs:
         prof = lgs["sodium_profile"]
@@ -364,6 +414,30 @@ def check_consistency(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.weights", "altitudes_km, fwhms_km and weights differ in length"
             )
+
+
+def check_consistency(cfg: Mapping) -> None:
+    """Cross-key physical checks that JSON Schema cannot express.
+
+    Raises
+    ------
+    ConfigError
+        Naming the offending key.
+    """
+    _check_telescope_modes(cfg)
+    _check_sensor_telescopes(cfg)
+    _check_pyramid_sampling(cfg)
+    _check_study_designs(cfg)
+    _check_pyramid_lgs_models(cfg)
+    _check_shack_hartmann_designs(cfg)
+    _check_study_shack_hartmann(cfg)
+    _check_ltao_designs(cfg)
+    _check_prediction_systems(cfg)
+    _check_estimator_systems(cfg)
+    _check_ltao_pyramid_estimator(cfg)
+    _check_ltao_prediction(cfg)
+    _check_closed_loop_systems(cfg)
+    _check_sodium_profile(cfg)
 
 
 def with_override(cfg: Mapping, override: Mapping) -> dict:

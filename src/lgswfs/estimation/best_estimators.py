@@ -11,7 +11,7 @@ noise of covariance C. At a flux of n photons per frame in the measurement pixel
 - **Least squares** D⁺ = (DᵀD)⁻¹Dᵀ (the paper's pyramid): noise D⁺ C D⁺ᵀ.
 - **Noise-weighted least squares** R = (DᵀWD)⁻¹DᵀW, W = C_d⁻¹ frozen at a design flux: at any
   flux its noise is R C(n) Rᵀ = V_RON σ²/n² + V_γ/n, the form of
-  :func:`lgswfs.performance.noise_variances`, with V_RON = tr(R Rᵀ), V_γ = tr(R diag(I0) Rᵀ)
+  :func:`lgswfs.estimation.performance.noise_variances`, with V_RON = tr(R Rᵀ), V_γ = tr(R diag(I0) Rᵀ)
   (:func:`weighted_noise_sums`).
 - **The Cramér-Rao bound** (Dᵀ C(n)⁻¹ D)⁻¹, the inverse of the Fisher information of the
   pixels about the modes in the Gaussian approximation of Poisson + RON noise (variance n I0 + σ²
@@ -21,13 +21,13 @@ noise of covariance C. At a flux of n photons per frame in the measurement pixel
 
 For the SH, the pixels of subaperture k see its tilt only (the tilt-only approximation the
 interaction matrix's shift shortcut makes too), so its information about the modes is
-Tᵀ F T with F the per-subaperture 2 × 2 tilt information (:func:`lgswfs.matched_filter.tilt_information`)
+Tᵀ F T with F the per-subaperture 2 × 2 tilt information (:func:`lgswfs.shack_hartmann.matched_filter.tilt_information`)
 and T the local tilts of the modes (:func:`block_fisher_bound_sum`). The pyramid's local model
 has the same structure, D = J T, with F_k = Σ_q J_kqᵀ J_kq / c_kq (:func:`jacobian_gram`). Both
 add over the LGS of an asterism that see the same turbulence (LTAO's approximation in
 :mod:`lgswfs.stages.ltao`): the information of N sensors is the sum of theirs.
 
-The modal sums are over the controlled modes (:func:`lgswfs.performance.controlled_modes`): the
+The modal sums are over the controlled modes (:func:`lgswfs.estimation.performance.controlled_modes`): the
 estimator reconstructs these only, as the pipeline's D⁺ does.
 """
 
@@ -72,7 +72,7 @@ def weighted_variances(
     """diag(R V Rᵀ) per mode for R = (DᵀWD)⁻¹DᵀW (:func:`weighted_reconstructor`) and each
     diagonal covariance V = diag(v). With D_w = W^½ D, R = D_w⁺ W^½, so R V Rᵀ is the least
     squares of D_w propagating the covariance diag(w v)
-    (:func:`lgswfs.sensitivity.least_squares_variances`, without forming R).
+    (:func:`lgswfs.estimation.sensitivity.least_squares_variances`, without forming R).
 
     Returns
     -------

@@ -18,9 +18,9 @@ are analytic: P_q = Σ_j w_j Φ(s_x (c_xj + t_x)/σ) Φ(s_y (c_yj + t_y)/σ), wi
 The measurement is the reduced intensity (paper Eq. 1): the four intensities of every valid pupil
 pixel, normalised by the flux of the pupil, minus their flat-wavefront values I0; order
 [face, pixel] with faces (−,−), (+,−), (−,+), (+,+) in (x, y) (the order of
-:func:`lgswfs.pyramid.pupil_images`). Its response is linear in the tilts
+:func:`lgswfs.pyramid.diffractive.pupil_images`). Its response is linear in the tilts
 by construction here (the Jacobian is analytic), so D = J · G · F · M2C with G the mean-gradient
-operator of :func:`lgswfs.sh_calibration.gradient_operator`.
+operator of :func:`lgswfs.shack_hartmann.calibration.gradient_operator`.
 """
 
 from __future__ import annotations
@@ -31,12 +31,15 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.special import ndtr
 
-from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from .sensitivity import diagonal_blocks
-from .sh_calibration import gradient_operator
-from .shack_hartmann import ShackHartmann
+from ..estimation.sensitivity import diagonal_blocks
+from ..lgs.guide_star import LaserGuideStar
+from ..shack_hartmann.calibration import gradient_operator
+from ..shack_hartmann.diffractive import ShackHartmann
+from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 
-FACES = np.array([(-1, -1), (1, -1), (-1, 1), (1, 1)])  # (s_x, s_y), as lgswfs.pyramid.pupil_images
+FACES = np.array(
+    [(-1, -1), (1, -1), (-1, 1), (1, 1)]
+)  # (s_x, s_y), as lgswfs.pyramid.diffractive.pupil_images
 
 
 @dataclass(frozen=True)
@@ -120,7 +123,7 @@ class LocalPyramid:
 
     def tilt_jacobian(self) -> sp.csr_matrix:
         """∂(I/N_ph)/∂t at t = 0: shape (4 n_valid, 2 n_valid) (per arcsec), slopes ordered x of
-        every pixel then y (as :func:`lgswfs.sh_calibration.gradient_operator`)."""
+        every pixel then y (as :func:`lgswfs.shack_hartmann.calibration.gradient_operator`)."""
         u = self.source.centres / self.source.sigma_arcsec
         pdf = np.exp(-0.5 * u**2) / np.sqrt(2 * np.pi) / self.source.sigma_arcsec
         n = self.n_valid
@@ -189,7 +192,7 @@ class LocalPyramid:
     def slope_covariances(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-pixel 2 × 2 covariances of the slopes (arcsec²) for read-out noise (Σ_RON = 1 e⁻,
         N_ph = 1: multiply by Σ_RON²/N_ph²) and photon noise (N_ph = 1: divide by N_ph), the
-        pyramid's counterpart of :func:`lgswfs.centroiding.covariance_blocks`.
+        pyramid's counterpart of :func:`lgswfs.shack_hartmann.centroiding.covariance_blocks`.
 
         Returns
         -------

@@ -8,12 +8,12 @@ modal noise of the model:
 
 with V_RON the sum for read-out noise of σ = 1 e⁻ and N_ph = 1, V_γ that for photon noise with
 N_ph = 1. In closed loop the residual noise is δ σ² (δ the noise propagation factor of the
-controller, :func:`lgswfs.control.noise_propagation_factor`) and the Strehl ratio
+controller, :func:`lgswfs.loop.controller.noise_propagation_factor`) and the Strehl ratio
 exp(−fit_alias − δ σ²); the limiting magnitude is where it falls to a fraction of its noise-free
 value.
 
 An LGS loop leaves tip, tilt and focus to a noiseless loop
-(:data:`lgswfs.control.LGS_NOISELESS_MODES`).
+(:data:`lgswfs.lgs.guide_star.LGS_NOISELESS_MODES`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from .control import LGS_NOISELESS_MODES
+from ..lgs.guide_star import LGS_NOISELESS_MODES
 from .sensitivity import block_diagonal, least_squares_variances
 
 
@@ -85,13 +85,13 @@ def score_noise_sums(
     ----------
     T : numpy.ndarray
         Local tilts of the modes, arcsec per rad RMS, (2 n_pix, n_modes), x of every pixel then
-        y (:func:`lgswfs.pyramid_local.tilt_estimator` recovers it from a local model's D).
+        y (:func:`lgswfs.pyramid.local.tilt_estimator` recovers it from a local model's D).
     information : numpy.ndarray
         W = Σ_i J_iᵀ J_i per pixel, arcsec⁻², (n_pix, 2, 2).
     *score_covariances : numpy.ndarray
         Covariances of s per pixel, (n_pix, 2, 2), e.g. Σ_i J_iᵀ J_i (RON = 1 e⁻, N_ph = 1:
         → V_RON) and Σ_i J_iᵀ diag(I0_i) J_i (photon noise, N_ph = 1: → V_γ)
-        (:func:`lgswfs.pyramid_local.score_covariances`).
+        (:func:`lgswfs.pyramid.local.score_covariances`).
     source : {"lgs", "ngs"}
         Guide star: which modes are controlled (:func:`controlled_modes`).
 

@@ -1,6 +1,6 @@
 """A configured Shack-Hartmann design: the sensor and its image model with a guide star.
 
-A design is its config slice (:func:`lgswfs.config.shack_hartmann_slice`: the design's keys, its
+A design is its config slice (:func:`lgswfs.pipeline.config.shack_hartmann_slice`: the design's keys, its
 telescope, the LGS and the sensing wavelength; for a matched filter also the photometry and the
 detector's RON, which set its design flux).
 """
@@ -12,17 +12,17 @@ from typing import Any
 
 import numpy as np
 
+from ..lgs.guide_star import from_config as lgs_from_config
+from ..optics.photometry import photons
+from .calibration import optical_gains
 from .centroiding import Centroider, centroider
-from .lgs import from_config as lgs_from_config
+from .diffractive import ShackHartmann, SpotModel, spot_model
 from .matched_filter import derivative_images, matched_filter
-from .photometry import photons
-from .sh_calibration import optical_gains
-from .shack_hartmann import ShackHartmann, SpotModel, spot_model
 
 
 def sensor(cfg: Mapping[str, Any]) -> ShackHartmann:
     """The :class:`ShackHartmann` of a design's config slice
-    (:func:`lgswfs.config.shack_hartmann_slice`)."""
+    (:func:`lgswfs.pipeline.config.shack_hartmann_slice`)."""
     tel = cfg["telescope_config"]
     return ShackHartmann(
         diameter=tel["diameter_m"],
@@ -72,7 +72,7 @@ def design_centroider(
         The WCoG's weighting masks, same shape (required for a (W)CoG, unused by the matched
         filter).
     derivatives : (numpy.ndarray, numpy.ndarray), optional
-        The images' tilt derivatives (:func:`lgswfs.matched_filter.derivative_images` at the
+        The images' tilt derivatives (:func:`lgswfs.shack_hartmann.matched_filter.derivative_images` at the
         design's ``derivative_arcsec``) if the caller has them; computed otherwise.
     """
     ref = np.asarray(reference, dtype=float)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import __version__
+from .. import __version__
 from .variables import mismatches
 
 CONVENTIONS = "CF-1.10"
@@ -109,7 +109,7 @@ def write_dataset(
     ValueError
         If a variable or coordinate lacks ``units`` or ``long_name``, a dimension has no
         coordinate, or a name is not in the catalogue of variables or has other attributes than
-        its entry (:data:`lgswfs.variables.CATALOGUE`: one name per quantity).
+        its entry (:data:`lgswfs.pipeline.variables.CATALOGUE`: one name per quantity).
     """
     missing = missing_attributes(ds)
     if missing:

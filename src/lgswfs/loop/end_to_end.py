@@ -3,7 +3,7 @@
 One step per WFS frame: the residual phase e = φ − m on a fine *science grid* is sensed by a
 :class:`LoopSensor` (a noisy detector frame turned into the measurement the sensor was calibrated
 with), reconstructed by the modal least-squares reconstructor R = D⁺ on the controlled modes, and
-integrated by the controller of :mod:`lgswfs.control` (gain g, delay d: the mirror applies the
+integrated by the controller of :mod:`lgswfs.loop.controller` (gain g, delay d: the mirror applies the
 command after measurement k at frame k + d). With the LGS, tip, tilt and focus are left out of R
 and corrected by a separate noiseless loop (same gain and delay) from the exact projection of the
 residual phase onto those modes.
@@ -25,14 +25,14 @@ import scipy.sparse as sp
 from scipy.ndimage import distance_transform_edt, map_coordinates
 from tqdm.auto import tqdm
 
-from .centroiding import Centroider
-from .control import Integrator
-from .pupil import PupilGrid
-from .pyramid import PyramidModel
-from .pyramid_extended import ExtendedSourcePyramid
-from .pyramid_local import LocalPyramid
-from .sh_calibration import gradient_operator
-from .shack_hartmann import SpotModel, detector_frame
+from ..optics.pupil import PupilGrid
+from ..pyramid.diffractive import PyramidModel
+from ..pyramid.extended_source import ExtendedSourcePyramid
+from ..pyramid.local import LocalPyramid
+from ..shack_hartmann.calibration import gradient_operator
+from ..shack_hartmann.centroiding import Centroider
+from ..shack_hartmann.diffractive import SpotModel, detector_frame
+from .controller import Integrator
 
 log = logging.getLogger(__name__)
 
@@ -106,7 +106,7 @@ class ShackHartmannSensor:
         The calibrated centroider (reference centroids and optical gains).
     weights : numpy.ndarray or None
         Weighting masks of the calibration, (n_sub, n_pix, n_pix) (ones for CoG); None for a
-        matched filter (``centroider`` from :func:`lgswfs.matched_filter.matched_filter`),
+        matched filter (``centroider`` from :func:`lgswfs.shack_hartmann.matched_filter.matched_filter`),
         which is linear in the frame: its slopes are M I of each frame, I in units of the mean
         flux N_ph the real-time computer knows, with no per-frame normalisation (it has no
         response to the spot's flux). The frames are still diffractive, so the loop tests the
@@ -236,7 +236,7 @@ class LinearisedLocalPyramidSensor:
 @dataclass
 class ExactLGSPyramidSensor:
     """Unmodulated pyramid with the 3D LGS, frames from the exact diffractive model
-    (:class:`~lgswfs.pyramid_extended.ExtendedSourcePyramid`: every slice and beam sample, by
+    (:class:`~lgswfs.pyramid.extended_source.ExtendedSourcePyramid`: every slice and beam sample, by
     the mutual-intensity sum), Poisson + RON noise, reduced intensity ΔI.
 
     The model's pupil grid is finer than the loop's (it must hold the source's angular extent in

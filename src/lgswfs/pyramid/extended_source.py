@@ -1,7 +1,7 @@
 """Exact diffractive pyramid with an extended incoherent source: the mutual-intensity sum.
 
 The frame of an incoherent source is linear in its mutual intensity in the pupil. Write the
-pyramid of :class:`lgswfs.pyramid.PyramidModel` as a circular convolution in the pupil plane,
+pyramid of :class:`lgswfs.pyramid.diffractive.PyramidModel` as a circular convolution in the pupil plane,
 E_out = h ⊛ e (e the padded pupil field with its phasors, h = ifft(face) ⊗ ifft(face), the
 transform of the separable mask, :attr:`PyramidModel.face`). A source made of incoherent points
 p with weights w_p, each adding its own pupil phase ψ_p, gives
@@ -12,7 +12,7 @@ p with weights w_p, each adding its own pupil phase ψ_p, gives
 
 Δ running over the offsets of the pupil grid (an exact rewriting of the sum over points: no
 approximation but the truncation of Δ below). For the 3D LGS (DESIGN §3.2, the phases of
-:func:`lgswfs.pyramid_lgs.slice_phase`), a point is a slice h (weight w_h) and a beam offset β
+:func:`lgswfs.pyramid.reference.slice_phase`), a point is a slice h (weight w_h) and a beam offset β
 (a Gaussian of σ rad per axis), ψ = −(k/2) g_h |r − r_L|² + k β·(r − r_L), g_h = 1/h − 1/h_ref,
 k = 2π/λ, so that
 
@@ -36,7 +36,7 @@ only the half plane (Δy > 0, or Δy = 0 and Δx ≥ 0) is summed and I = 2 Re(�
 weighted ½. The exact Jacobian of the frame to a phase mode ψ_i at a flat wavefront is the same
 sum with f_Δ replaced by i(ψ_i(x′) − ψ_i(x′ − Δ)) f_Δ(x′): one x-FFT per offset per mode.
 
-Validity. It is the model of :func:`lgswfs.pyramid_lgs.reference_frame` (same pyramid, same
+Validity. It is the model of :func:`lgswfs.pyramid.reference.reference_frame` (same pyramid, same
 pupil grid, same slices), with the beam a continuous Gaussian instead of the reference's grid of
 samples truncated at 4σ. What limits it is the pupil grid, which must resolve the slices' defocus
 (their light spreads over ±D|1/h − 1/h_ref| in the focal plane, and the focal field holds
@@ -55,9 +55,10 @@ import numpy as np
 import scipy.fft
 from tqdm.auto import tqdm
 
-from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from .pyramid import Pyramid, PyramidModel, pupil_images, pyramid_model
-from .pyramid_lgs import beam_grid, source_extent
+from ..lgs.guide_star import LaserGuideStar
+from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
+from .diffractive import Pyramid, PyramidModel, pupil_images, pyramid_model
+from .reference import beam_grid, source_extent
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +143,7 @@ def offsets(
 @dataclass
 class ExtendedSourcePyramid:
     """Frames and exact Jacobian of an unmodulated pyramid with the 3D LGS (or any source of
-    :class:`~lgswfs.lgs.LaserGuideStar`), by the mutual-intensity sum of the module docstring.
+    :class:`~lgswfs.lgs.guide_star.LaserGuideStar`), by the mutual-intensity sum of the module docstring.
 
     Build with :func:`extended_source_pyramid`.
 
@@ -347,7 +348,7 @@ class ExtendedSourcePyramid:
         -------
         numpy.ndarray
             I / N_det (normalised as :meth:`PyramidModel.frame` and
-            :func:`~lgswfs.pyramid_lgs.reference_frame`: a point source through a flat
+            :func:`~lgswfs.pyramid.reference.reference_frame`: a point source through a flat
             wavefront sums to 1), float64 (2N, 2N) indexed [y, x].
         """
         npup = self.model.sensor.n_pupil
@@ -436,7 +437,7 @@ def required_pupil_samples(
     """Smallest pupil samples per detector pixel whose focal field holds the source.
 
     The farthest light (the slices' perspective offsets from the farthest pupil point plus
-    ``extent_sigma`` σ of the beam, :func:`lgswfs.pyramid_lgs.source_extent`) must lie within
+    ``extent_sigma`` σ of the beam, :func:`lgswfs.pyramid.reference.source_extent`) must lie within
     ±(n_pup/2 − margin) λ/D of the apex; n_pup = N × samples even.
 
     Returns
@@ -482,7 +483,7 @@ def extended_source_pyramid(
     pupil_samples : int, optional
         Pupil samples per pixel; default :func:`required_pupil_samples`.
     padding : float
-        Focal samples per λ/D (:class:`~lgswfs.pyramid.Pyramid`; 2: the pupil images touch).
+        Focal samples per λ/D (:class:`~lgswfs.pyramid.diffractive.Pyramid`; 2: the pupil images touch).
     valid_pixels : numpy.ndarray, optional
         Boolean (N, N) valid pixel positions (e.g. those of the local model).
     tolerance : float
@@ -518,7 +519,7 @@ def round_source_points(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Point samples of a round Gaussian source for the brute-force sum.
 
-    The grid of :func:`lgswfs.pyramid_lgs.beam_grid`: steps of ``step_lambda_over_d`` (the frame
+    The grid of :func:`lgswfs.pyramid.reference.beam_grid`: steps of ``step_lambda_over_d`` (the frame
     of a point source is band-limited to D/λ in its position, so the Gaussian-weighted sum
     converges once the step is below λ/D), truncated at ``extent_sigma`` σ.
 
@@ -540,7 +541,7 @@ def point_sum_pyramid(
     batch: int = 16,
 ) -> PyramidModel:
     """The brute-force diffractive pyramid for a round Gaussian source: a
-    :class:`~lgswfs.pyramid.PyramidModel` whose incoherent points are the source's samples
+    :class:`~lgswfs.pyramid.diffractive.PyramidModel` whose incoherent points are the source's samples
     (:func:`round_source_points`); its ``jacobian`` is exact for that sum."""
     pos, w = round_source_points(sensor, fwhm_arcsec)
     return pyramid_model(
@@ -580,7 +581,7 @@ def choose_method(
     sensor: Pyramid, lgs: LaserGuideStar, tolerance: float = DEFAULT_TOLERANCE
 ) -> str:
     """The cheaper exact method for a source: ``mutual_intensity`` or ``point_sum`` (round
-    sources only: the point sum of an elongated LGS is :func:`lgswfs.pyramid_lgs.reference_frame`,
+    sources only: the point sum of an elongated LGS is :func:`lgswfs.pyramid.reference.reference_frame`,
     which has no exact Jacobian here)."""
     c = method_costs(sensor, lgs, tolerance)
     if not is_round(lgs) and np.isfinite(c["mutual_intensity"]):

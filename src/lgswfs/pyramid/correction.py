@@ -1,6 +1,6 @@
 """A measured correction of the local pyramid model with the LGS, transferable between diameters.
 
-The local geometric model (:mod:`lgswfs.pyramid_local`) over-estimates the pyramid's
+The local geometric model (:mod:`lgswfs.pyramid.local`) over-estimates the pyramid's
 sensitivity with the LGS, more for finer modes (``fig_pwfs_source_size``). Its premise — light
 from different pupil pixels does not interfere — misses that the pyramid compares the phase at
 pupil points up to the source's coherence length λ/θ apart, not its local gradient: a phase of

@@ -24,10 +24,6 @@ import numpy as np
 PAPER_NOISE_PROPAGATION = 0.33
 """δ the paper uses (§2.1)."""
 
-LGS_NOISELESS_MODES = 3
-"""Modes 1–3 (tip, tilt, focus): with the LGS they are corrected by a separate noiseless loop
-(paper §3.1), so the LGS loop controls modes ≥ 4 (zero-based indices ≥ 3)."""
-
 
 @dataclass(frozen=True)
 class Integrator:

@@ -1,7 +1,7 @@
 """Diffractive pyramid wavefront sensor for a point source (NGS), with circular modulation.
 
 Model (DESIGN §3.4, paper §2.1). The pupil is sampled with n_pup = N · ``pupil_samples`` pixels
-across (:class:`~lgswfs.pupil.PupilGrid` conventions: x along the second array axis, y along the
+across (:class:`~lgswfs.optics.pupil.PupilGrid` conventions: x along the second array axis, y along the
 first, increasing index = increasing coordinate). For each of the K modulation points:
 
 1. the pupil field A e^{iφ} is multiplied by the modulation tilt, which moves the PSF to
@@ -39,7 +39,7 @@ Detector frames are (2N, 2N) arrays indexed [y, x]: the images behind the −y f
 rows 0…N−1, those behind the −x faces in the columns 0…N−1, and each image has the orientation of
 the pupil (the detector is indexed like the pupil, no image inversion). Sign convention (pinned
 by ``tests/test_pyramid.py``): a positive x-tilt φ = 2π α x / λ (α > 0) moves the PSF towards +x
-(as for the Shack-Hartmann, :mod:`lgswfs.shack_hartmann`), onto the +x faces, so that light moves
+(as for the Shack-Hartmann, :mod:`lgswfs.shack_hartmann.diffractive`), onto the +x faces, so that light moves
 from the two left pupil images (columns < N) to the two right ones; a positive y-tilt likewise
 moves light from the two bottom images (rows < N) to the two top ones.
 
@@ -83,9 +83,9 @@ import scipy.fft
 import scipy.sparse as sp
 from tqdm.auto import tqdm
 
-from . import sensitivity as _sensitivity
-from .kl_basis import ModalBasis
-from .pupil import PupilGrid
+from ..estimation import sensitivity as _sensitivity
+from ..optics.modal_basis import ModalBasis
+from ..optics.pupil import PupilGrid
 
 log = logging.getLogger(__name__)
 
@@ -884,7 +884,7 @@ def mode_phases(
     Parameters
     ----------
     basis : ModalBasis
-        The basis (of a ``modes`` dataset: :meth:`ModalBasis.from_dataset`), with the sensor's
+        The basis (of a ``modes`` dataset: :func:`lgswfs.stages.common.modal_basis`), with the sensor's
         diameter and number of subapertures.
     sensor : Pyramid
         The sensor (its ``pupil_samples`` sets the sampling).

@@ -1,7 +1,7 @@
 """The catalogue of the variables the stages write: one name per quantity, its units and
 long_name (CF attributes), in one place.
 
-A stage builds a dataset variable as ``variable(name, dims, data)``; :func:`lgswfs.datasets.write_dataset`
+A stage builds a dataset variable as ``variable(name, dims, data)``; :func:`lgswfs.pipeline.datasets.write_dataset`
 refuses a catalogued name whose attributes differ from its entry, so a quantity has one name and
 one description in every dataset. Entries whose units depend on the sensor (the interaction
 matrix: SH slopes in arcsec, pyramid reduced intensity) have ``units`` None: the stage gives them.
@@ -96,7 +96,7 @@ CATALOGUE: dict[str, Variable] = {
     "slopes_coefficient": Variable(
         "arcsec",
         "local model's slope of each pixel per unit reduced intensity of each face "
-        "(lgswfs.pyramid_local.slopes_matrix)",
+        "(lgswfs.pyramid.local.slopes_matrix)",
     ),
     "tilt_jacobian": Variable(
         "arcsec-1",
@@ -444,7 +444,7 @@ def entry(name: str) -> Variable:
         if stem != name and stem in CATALOGUE:
             e = CATALOGUE[stem]
             return Variable(e.units, e.long_name + words)
-    raise KeyError(f"variable '{name}' is not in lgswfs.variables.CATALOGUE")
+    raise KeyError(f"variable '{name}' is not in lgswfs.pipeline.variables.CATALOGUE")
 
 
 def attrs(name: str, units: str | None = None, **extra: Any) -> dict[str, Any]:
@@ -481,7 +481,7 @@ def mismatches(variables: Mapping[str, Mapping[str, Any]]) -> list[str]:
         try:
             e = entry(str(name))
         except KeyError:
-            out.append(f"{name}: not in the catalogue (lgswfs.variables.CATALOGUE)")
+            out.append(f"{name}: not in the catalogue (lgswfs.pipeline.variables.CATALOGUE)")
             continue
         if a.get("long_name") != e.long_name or (e.units is not None and a.get("units") != e.units):
             out.append(

@@ -20,7 +20,7 @@ the Gaussian approximation of Poisson + RON noise (variance N I0 + σ² per pixe
 unbiased estimator of the tilt from these pixels does better. With it, the covariance is larger
 by the part of the tilt's information that the flux shares (zero for a spot symmetric about its
 centre). The estimator is linear, so it slots into the pipeline's centroiding matrix
-(:class:`lgswfs.centroiding.Centroider`); its weights depend on the design flux: a matched filter
+(:class:`lgswfs.shack_hartmann.centroiding.Centroider`); its weights depend on the design flux: a matched filter
 is optimal at one flux, and its noise at another flux is M C(N') Mᵀ.
 """
 
@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..estimation.best_estimators import pixel_variances
+from .calibration import tilt_phases
 from .centroiding import Centroider
-from .estimators import pixel_variances
-from .sh_calibration import tilt_phases
-from .shack_hartmann import SpotModel
+from .diffractive import SpotModel
 
 
 def derivative_images(

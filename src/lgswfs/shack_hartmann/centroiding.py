@@ -26,8 +26,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.ndimage import convolve
 
-from .lgs import FWHM_TO_SIGMA
-from .sensitivity import diagonal_blocks
+from ..estimation.sensitivity import diagonal_blocks
+from ..units import FWHM_TO_SIGMA
 
 
 def weighting(

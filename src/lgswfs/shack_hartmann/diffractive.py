@@ -28,8 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft
 
-from .lgs import FWHM_TO_SIGMA, RAD_TO_ARCSEC, LaserGuideStar
-from .pupil import PupilGrid
+from ..lgs.guide_star import LaserGuideStar
+from ..optics.pupil import PupilGrid
+from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 
 log = logging.getLogger(__name__)
 

@@ -11,9 +11,9 @@ import numpy as np
 import scipy.sparse as sp
 from tqdm.auto import tqdm
 
+from ..units import RAD_TO_ARCSEC
 from .centroiding import Centroider
-from .lgs import RAD_TO_ARCSEC
-from .shack_hartmann import ShackHartmann, SpotModel
+from .diffractive import ShackHartmann, SpotModel
 
 log = logging.getLogger(__name__)
 

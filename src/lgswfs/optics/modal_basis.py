@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import scipy.fft
@@ -31,13 +31,10 @@ import scipy.linalg
 import scipy.sparse as sp
 from tqdm.auto import tqdm
 
+from ..atmosphere.turbulence import phase_covariance, phase_variance, r0_at_wavelength
 from .deformable_mirror import DeformableMirror
 from .pupil import PupilGrid
-from .turbulence import phase_covariance, phase_variance, r0_at_wavelength
 from .zernike import zernike
-
-if TYPE_CHECKING:
-    import xarray as xr
 
 log = logging.getLogger(__name__)
 
@@ -141,7 +138,6 @@ def kl_basis(
     """
     mask = grid.mask()
     n_p = int(mask.sum())
-    x, y = grid.meshgrid()
     F = dm.influence_matrix(grid.coordinates, mask)
     n_a = F.shape[1]
     if not 4 <= n_modes <= n_a - 1:
@@ -150,31 +146,18 @@ def kl_basis(
         )
     log.info("KL basis: %d valid actuators, %d pupil pixels, %d modes", n_a, n_p, n_modes)
 
-    G = (F.T @ F).toarray() / n_p
-    s, U = scipy.linalg.eigh(G, driver="evd")
-    keep = s > rcond * s.max()
-    M = U[:, keep] / np.sqrt(s[keep])  # Mᵀ G M = I
-    rank = int(keep.sum())
+    M, rank = _pupil_orthonormal_commands(F, n_p, rcond)
     if n_modes > rank - 1:
         raise ValueError(f"n_modes = {n_modes} exceeds the DM rank seen by the pupil ({rank}) − 1")
-
-    radius = grid.diameter / 2
-    Z = np.stack([zernike(j, x[mask], y[mask], radius) for j in (1, 2, 3, 4)], axis=1)
-    Q = M.T @ (F.T @ Z) / n_p  # projections of piston/tip/tilt/focus on the orthonormal basis
-    Qo, R = np.linalg.qr(Q)
-    Qo *= np.sign(np.diag(R))  # positive correlation with the Zernike polynomial
+    Qo = _zernike_directions(grid, mask, F, M)
 
     log.info("turbulence covariance of the influence functions (Fourier space)")
     C = influence_covariance(F, mask, grid.pixel_size, r0, L0, workers=workers, progress=progress)
     Cb = M.T @ (C @ M)
     del C
-    # (I − QQᵀ) Cb (I − QQᵀ) by rank-4 updates, O(n²) instead of two O(n³) products
-    CQ = Cb @ Qo
-    Cp = Cb - CQ @ Qo.T - Qo @ CQ.T + Qo @ (Qo.T @ CQ) @ Qo.T
     n_kl = n_modes - 3
     log.info("KL diagonalisation (%d × %d)", rank, rank)
-    lam, V = scipy.linalg.eigh(Cp, driver="evd", overwrite_a=True)  # evd: much faster than a subset
-    lam, V = lam[::-1][:n_kl], V[:, ::-1][:, :n_kl]
+    lam, V = _kl_diagonalisation(Cb, Qo, n_kl)
 
     ttf = Qo[:, 1:4]
     m2c = M @ np.concatenate([ttf, V], axis=1)
@@ -191,6 +174,46 @@ def kl_basis(
         variance=variance,
         kind=kind,
     )
+
+
+def _pupil_orthonormal_commands(
+    F: sp.spmatrix, n_pixels: int, rcond: float
+) -> tuple[np.ndarray, int]:
+    """First diagonalisation: commands M (n_actuators, rank) whose pupil phases are
+    orthonormal (Mᵀ G M = 𝟙, G = FᵀF / n_pixels the influence functions' Gram matrix), with
+    the directions of G below ``rcond`` · max dropped; and that rank."""
+    G = (F.T @ F).toarray() / n_pixels
+    s, U = scipy.linalg.eigh(G, driver="evd")
+    keep = s > rcond * s.max()
+    M = U[:, keep] / np.sqrt(s[keep])  # Mᵀ G M = I
+    return M, int(keep.sum())
+
+
+def _zernike_directions(
+    grid: PupilGrid, mask: np.ndarray, F: sp.spmatrix, M: np.ndarray
+) -> np.ndarray:
+    """Piston, tip, tilt and focus in the orthonormal command space of M: an orthonormal
+    (rank, 4) basis of their projections, each signed to correlate positively with its
+    Zernike polynomial."""
+    x, y = grid.meshgrid()
+    n_p = int(mask.sum())
+    radius = grid.diameter / 2
+    Z = np.stack([zernike(j, x[mask], y[mask], radius) for j in (1, 2, 3, 4)], axis=1)
+    Q = M.T @ (F.T @ Z) / n_p  # projections of piston/tip/tilt/focus on the orthonormal basis
+    Qo, R = np.linalg.qr(Q)
+    Qo *= np.sign(np.diag(R))  # positive correlation with the Zernike polynomial
+    return Qo
+
+
+def _kl_diagonalisation(Cb: np.ndarray, Qo: np.ndarray, n_kl: int) -> tuple[np.ndarray, ...]:
+    """Second diagonalisation: the ``n_kl`` largest eigenvalues (rad²) and eigenvectors of the
+    turbulence covariance ``Cb`` in the orthonormal command space, restricted to the complement
+    of piston/tip/tilt/focus (``Qo``)."""
+    # (I − QQᵀ) Cb (I − QQᵀ) by rank-4 updates, O(n²) instead of two O(n³) products
+    CQ = Cb @ Qo
+    Cp = Cb - CQ @ Qo.T - Qo @ CQ.T + Qo @ (Qo.T @ CQ) @ Qo.T
+    lam, V = scipy.linalg.eigh(Cp, driver="evd", overwrite_a=True)  # evd: much faster than a subset
+    return lam[::-1][:n_kl], V[:, ::-1][:, :n_kl]
 
 
 def evaluate_modes(
@@ -228,8 +251,9 @@ class ModalBasis:
     pupil it is orthonormal on.
 
     The physics reads a basis through this object (:meth:`maps`, :attr:`mirror`,
-    :meth:`pupil_grid`); the ``modes`` dataset is its stored form (:meth:`to_dataset`,
-    :meth:`from_dataset`).
+    :meth:`pupil_grid`); the ``modes`` dataset is its stored form
+    (:func:`lgswfs.stages.modes.basis_dataset`, read back by
+    :func:`lgswfs.stages.common.modal_basis`).
 
     Attributes
     ----------
@@ -254,68 +278,6 @@ class ModalBasis:
     pixels_per_subaperture: int
     variance: np.ndarray
     kind: list[str]
-
-    @classmethod
-    def from_dataset(cls, ds: xr.Dataset) -> ModalBasis:
-        """The basis of a ``modes`` dataset (:func:`lgswfs.stages.modes.compute`)."""
-        a = ds.attrs
-        return cls(
-            m2c=ds["m2c"].values,
-            mirror=DeformableMirror(
-                float(a["diameter_m"]),
-                int(a["n_subapertures"]),
-                float(a["mechanical_coupling"]),
-                float(a["valid_actuator_margin"]),
-                float(a["influence_threshold"]),
-            ),
-            central_obstruction=float(a["central_obstruction"]),
-            pixels_per_subaperture=int(a["pixels_per_subaperture"]),
-            variance=ds["turbulence_variance"].values,
-            kind=[str(k) for k in ds["mode_kind"].values],
-        )
-
-    def to_dataset(self, attrs: Mapping[str, Any] | None = None) -> xr.Dataset:
-        """The basis as a ``modes`` dataset (what :meth:`from_dataset` reads back): the pupil,
-        the valid actuators, M2C, each mode's turbulence variance and kind; ``attrs`` are added
-        to the mirror's and the pupil's (e.g. the atmosphere the KL modes diagonalise)."""
-        import xarray as xr
-
-        from .variables import variable
-
-        dm, grid = self.mirror, self.pupil_grid()
-        xa, ya = dm.actuator_positions()
-        ia, ja = dm.lattice_indices()
-        c = grid.coordinates
-        return xr.Dataset(
-            {
-                "pupil": variable("pupil", ("y", "x"), grid.mask().astype(np.int8)),
-                "actuator_x": variable("actuator_x", "actuator", xa),
-                "actuator_y": variable("actuator_y", "actuator", ya),
-                "actuator_i": variable("actuator_i", "actuator", ia.astype(np.int32)),
-                "actuator_j": variable("actuator_j", "actuator", ja.astype(np.int32)),
-                "m2c": variable("m2c", ("actuator", "mode"), self.m2c),
-                "turbulence_variance": variable("turbulence_variance", "mode", self.variance),
-                "mode_kind": variable("mode_kind", "mode", np.array(self.kind, dtype=object)),
-            },
-            coords={
-                "x": variable("x", "x", c),
-                "y": variable("y", "y", c),
-                "actuator": variable("actuator", "actuator", np.arange(dm.n_valid, dtype=np.int32)),
-                "mode": variable("mode", "mode", np.arange(1, self.n_modes + 1, dtype=np.int32)),
-            },
-            attrs={
-                "diameter_m": dm.diameter,
-                "central_obstruction": grid.central_obstruction,
-                "n_subapertures": dm.n_subapertures,
-                "pitch_m": dm.pitch,
-                "mechanical_coupling": dm.mechanical_coupling,
-                "valid_actuator_margin": dm.valid_margin,
-                "influence_threshold": dm.threshold,
-                "influence_function": "exp(ln(mechanical_coupling) (r / pitch)^2), 1 at the actuator",
-                "pixels_per_subaperture": self.pixels_per_subaperture,
-                **dict(attrs or {}),
-            },
-        )
 
     @property
     def n_modes(self) -> int:
@@ -347,7 +309,7 @@ class ModalBasis:
 def from_config(
     cfg: Mapping[str, Any], workers: int | None = None, progress: bool = True
 ) -> ModalBasis:
-    """The basis of a telescope's config slice (:func:`lgswfs.config.telescope_slice`: diameter_m,
+    """The basis of a telescope's config slice (:func:`lgswfs.pipeline.config.telescope_slice`: diameter_m,
     central_obstruction, n_subapertures, mechanical_coupling, valid_actuator_margin, n_modes,
     pixels_per_subaperture, atmosphere {r0_m, r0_wavelength_m, L0_m}, wavelength_sensing_m):
     :func:`kl_basis` on its mirror and pupil, r0 scaled to the sensing wavelength."""

@@ -1,0 +1,31 @@
+"""The telescope's optics: pupil, deformable mirror, modal basis, photometry.
+
+- :class:`PupilGrid` — square grid of pixel centres over the aperture (:mod:`.pupil`).
+- :func:`zernike` — the Noll-normalised Zernike polynomials the basis starts from (:mod:`.zernike`).
+- :class:`DeformableMirror` — Fried-geometry DM with Gaussian influence functions
+  (:mod:`.deformable_mirror`).
+- :class:`ModalBasis` — tip, tilt, focus + Karhunen-Loève modes on the DM (:mod:`.modal_basis`).
+- :func:`kl_basis` — the double diagonalisation that builds a :class:`ModalBasis`.
+- :func:`evaluate_modes` — phase maps of a basis's modes on a pupil grid, rad.
+- :func:`photons` — photons per frame of a guide star, ``photometry`` config (:mod:`.photometry`).
+- :func:`photons_per_frame` — photons per frame from magnitude, area and frame time.
+- :func:`collecting_area` — collecting area of the pupil, m².
+"""
+
+from .deformable_mirror import DeformableMirror
+from .modal_basis import ModalBasis, evaluate_modes, kl_basis
+from .photometry import collecting_area, photons, photons_per_frame
+from .pupil import PupilGrid
+from .zernike import zernike
+
+__all__ = [
+    "DeformableMirror",
+    "ModalBasis",
+    "PupilGrid",
+    "collecting_area",
+    "evaluate_modes",
+    "kl_basis",
+    "photons",
+    "photons_per_frame",
+    "zernike",
+]
