@@ -57,6 +57,7 @@ localrules:
     fig_CL_LTAO,
     fig_conclusions_study,
     fig_estimators,
+    fig_loop_noise,
 
 
 # A cluster job must fit one node (workflow/rules/cluster.smk): checked before anything is submitted.

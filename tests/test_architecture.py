@@ -23,9 +23,15 @@ import lgswfs
 import lgswfs.stages
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = {"lgswfs.stages.common", "lgswfs.stages.claim", "lgswfs.stages.claims_registry"}
-"""Stage modules outside the independence contract: what the stages share, and the claims
-stage's types and registry (the data of ``stages.claims``)."""
+SHARED = {
+    "lgswfs.stages.common",
+    "lgswfs.stages.loops",
+    "lgswfs.stages.claim",
+    "lgswfs.stages.claims_registry",
+}
+"""Stage modules outside the independence contract: what the stages share (helpers, the loops
+of a closed-loop system), and the claims stage's types and registry (the data of
+``stages.claims``)."""
 
 
 def _contracts() -> list[dict]:

@@ -13,6 +13,7 @@ from conftest import direct_wcog, small_config
 from lgswfs.loop.controller import Integrator
 from lgswfs.loop.end_to_end import ClosedLoop, Convergence
 from lgswfs.pipeline.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.stages import loops
 from lgswfs.stages.common import modal_basis
 
 N = 32
@@ -234,10 +235,9 @@ def test_sh_loop_sensor_takes_the_wcog_of_each_noisy_frame(sh_system):
     gains, computed directly from the same frame; a subaperture without positive weighted flux
     gives 0."""
     from lgswfs.shack_hartmann.diffractive import detector_frame
-    from lgswfs.stages import closed_loop as cl
 
     c, _, datasets = sh_system
-    sensor, D = cl.sensor_and_matrix("sh_lgs", c, datasets)
+    sensor, D = loops.sensor_and_matrix("sh_lgs", c, datasets)
     assert sensor.sensor_model == "shack_hartmann_diffractive_lgs_kernels"
     assert sensor.estimator == "wcog_per_frame_denominator"
     assert D.shape == datasets["calibration"]["interaction_matrix"].shape
@@ -265,13 +265,12 @@ def test_sh_loop_sensor_takes_the_wcog_of_each_noisy_frame(sh_system):
 
 
 def test_sh_loop_refuses_spots_that_are_not_the_calibrations(sh_system):
-    from lgswfs.stages import closed_loop as cl
 
     c, _, datasets = sh_system
     spots = datasets["spots"].copy(deep=True)
     spots["weight"] = spots["weight"] ** 2  # another weighting: other reference centroids
     with pytest.raises(ValueError, match="not made from these spots"):
-        cl.sensor_and_matrix("sh_lgs", c, {**datasets, "spots": spots})
+        loops.sensor_and_matrix("sh_lgs", c, {**datasets, "spots": spots})
 
 
 @pytest.mark.slow
@@ -444,3 +443,28 @@ def test_linearised_local_pyramid_is_the_first_order_of_the_local_model():
     assert r2 < 0.02 * s2
     with pytest.raises(ValueError, match="noiseless"):
         lin.measure(phase, 100.0, 0.0, rng)
+
+
+def test_loop_noise_injects_the_noise_models_covariance(sh_system):
+    """The loop-noise study's injected noise is the noise model's: its per-mode variances
+    through the loop's own reconstructor sum to the V_RON, V_γ of the closed-loop noise model
+    (:func:`lgswfs.stages.common.noise_sums`), and the frozen variant is the linear M."""
+    from lgswfs.stages import loop_noise
+    from lgswfs.stages.common import noise_sums
+
+    c, modes, datasets = sh_system
+    loop, _ = loops.build_loop("sh_lgs", c, modes, datasets)
+    factors = loop_noise.noise_factors(loop, "sh_lgs", datasets)
+    v_ron, v_ph = loop_noise.modal_variances(loop.reconstructor, factors)
+    want = noise_sums("sh_lgs", datasets, loop=True)
+    assert (v_ron.sum(), v_ph.sum(), factors[2]) == pytest.approx(want, rel=1e-9)
+    sensors = loop_noise.variants(loop, factors)
+    assert list(sensors) == ["injected", "frozen", "full"]
+    assert sensors["frozen"].estimator == "wcog_frozen_denominator"
+    sh = loop.sensor.model.sensor
+    phase = np.random.default_rng(0).normal(0, 0.3, (sh.pupil_grid.n_pixels,) * 2)
+    img = loop.sensor.model.images(sh.subaperture_phases(phase))
+    np.testing.assert_allclose(
+        sensors["frozen"].measure(phase, None, 0.0, None),
+        loop.sensor.centroider.slopes(img.astype(float)),
+    )

@@ -258,3 +258,15 @@ def test_estimator_designs_are_checked(paper, change, key):
     with pytest.raises(ConfigError) as exc:
         validate_config(cfg)
     assert exc.value.key == key
+
+
+def test_a_loop_noise_study_of_an_unknown_system_or_case_is_named(paper):
+    cfg = copy.deepcopy(paper)
+    cfg["studies"]["loop_noise"] = {"systems": {"9m": {"sh_lgs": [10]}}}
+    with pytest.raises(ConfigError, match="not a closed-loop system") as exc:
+        validate_config(cfg)
+    assert exc.value.key == "studies.loop_noise.systems.9m"
+    cfg["studies"]["loop_noise"] = {"systems": {"8m": {"sh_ngs": [10]}}}
+    with pytest.raises(ConfigError, match="sh_ngs") as exc:
+        validate_config(cfg)
+    assert exc.value.key.startswith("studies.loop_noise.systems.8m")

@@ -4,7 +4,12 @@ Monte Carlo loop, stability."""
 import numpy as np
 import pytest
 
-from lgswfs.loop.controller import Integrator, noise_propagation_factor, simulate_scalar_loop
+from lgswfs.loop.controller import (
+    Integrator,
+    modal_noise_factor,
+    noise_propagation_factor,
+    simulate_scalar_loop,
+)
 
 
 def test_one_frame_delay_matches_the_closed_form():
@@ -39,3 +44,32 @@ def test_stability_limit_and_refusal():
         Integrator(1.2, 2).noise_propagation()
     with pytest.raises(ValueError, match="delay_frames"):
         Integrator(0.3, 0)
+
+
+@pytest.mark.parametrize("optical_gain", [0.5, 0.8, 1.3])
+def test_optical_gain_scales_the_loop_gain_and_the_noise(optical_gain):
+    """A sensor of gain og relative to its calibration: var(e)/σ_w² → δ(g·og)/og² (Monte Carlo,
+    the same standard error as above with the NTF of the loop at gain g·og)."""
+    loop = Integrator(0.3, 2)
+    expected = modal_noise_factor(0.3, 2, optical_gain)
+    assert expected == pytest.approx(
+        Integrator(0.3 * optical_gain, 2).noise_propagation() / optical_gain**2
+    )
+    n = 200_000
+    e = simulate_scalar_loop(loop, n + 200, np.random.default_rng(5), optical_gain=optical_gain)
+    e = e[200:]
+    h = loop.noise_impulse_response(optical_gain=optical_gain)
+    acf = np.correlate(h, h, mode="full")[h.size - 1 :] / np.sum(h**2)
+    se = expected * np.sqrt(2 * (2 * np.sum(acf**2) - 1) / n)
+    assert abs(e.var() - expected) < 4 * se
+
+
+def test_modal_noise_factor_shape_and_refusals():
+    og = np.array([[1.0, 0.9], [0.5, 1.0]])
+    out = modal_noise_factor(0.3, 2, og)
+    assert out.shape == og.shape and out[0, 0] == out[1, 1] == pytest.approx(0.24224, abs=1e-5)
+    assert out[1, 0] > out[0, 1] > out[0, 0]  # a lower optical gain propagates more noise
+    with pytest.raises(ValueError, match="positive"):
+        modal_noise_factor(0.3, 2, [0.0])
+    with pytest.raises(ValueError, match="unstable"):
+        modal_noise_factor(0.3, 2, [4.0])  # g·og = 1.2 > 1

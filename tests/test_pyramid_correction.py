@@ -86,7 +86,7 @@ def test_corrected_sensitivity_applies_the_study(small_study):
     """lgs_model local_corrected: the local model's s × c(f) of the study, and the factor and the
     loop's own (uncorrected) matrix stored."""
     from lgswfs.stages import pyramid as pyramid_stage
-    from lgswfs.stages.closed_loop import loop_matrix
+    from lgswfs.stages.common import loop_matrix
 
     cfg, c, modes, ds = small_study
     local = pyramid_stage.sensitivity({**c, "lgs_model": "local"}, modes, "lgs")

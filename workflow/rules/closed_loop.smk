@@ -146,3 +146,68 @@ rule fig_CL:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/fig_CL.py"
+
+
+rule loop_noise:
+    input:
+        unpack(cl_sensor_inputs),
+    output:
+        "results/studies/loop_noise/{system}/{case}.nc",
+    params:
+        cfg=lambda wildcards: loop_noise_slice(config, wildcards.system, wildcards.case),
+    log:
+        "logs/studies/loop_noise/{system}/{case}.log",
+    benchmark:
+        "benchmarks/studies/loop_noise/{system}/{case}.tsv"
+    threads: cl_threads
+    resources:
+        mem_mb=cl_mem_mb,
+        runtime=120,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/loop_noise.py"
+
+
+rule loop_noise_table:
+    input:
+        loop_noise_outputs(),
+    output:
+        "results/studies/loop_noise.nc",
+    log:
+        "logs/studies/loop_noise_table.log",
+    benchmark:
+        "benchmarks/studies/loop_noise_table.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/loop_noise_table.py"
+
+
+rule fig_loop_noise:
+    input:
+        table="results/studies/loop_noise.nc",
+        cases=loop_noise_outputs(),
+    output:
+        figure=report(
+            "results/figures/fig_loop_noise.png",
+            caption="../report/fig_loop_noise.rst",
+            category="Closed loop",
+            labels={"figure": "fig_loop_noise"},
+        ),
+    log:
+        "logs/figures/fig_loop_noise.log",
+    benchmark:
+        "benchmarks/figures/fig_loop_noise.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_loop_noise.py"

@@ -9,6 +9,7 @@ from lgswfs.pipeline.config import (
     closed_loop_slice,
     estimators_loop_slice,
     estimators_slice,
+    loop_noise_slice,
     ltao_slice,
     prediction_slice,
     ConfigError,
@@ -204,6 +205,18 @@ wildcard_constraints:
     system=_alternatives(CL_SYSTEMS) if CL_SYSTEMS else "(?!)",
     case="sh_lgs|pwfs_lgs|pwfs_ngs",
     magnitude=r"m[0-9]+(\.[0-9]+)?|noiseless",
+
+
+LOOP_NOISE = [
+    (system, case)
+    for system, cases in config["studies"]["loop_noise"]["systems"].items()
+    for case in cases
+]
+"""(system, case) of the loop-noise study (fig_loop_noise)."""
+
+
+def loop_noise_outputs():
+    return [f"results/studies/loop_noise/{s}/{c}.nc" for s, c in LOOP_NOISE]
 
 
 def cl_magnitudes(system, case):
@@ -535,5 +548,7 @@ def all_outputs():
         if CONCLUSION_VARIANTS:
             out.append("results/figures/fig_conclusions_study.png")
     out += expand("results/figures/fig_estimators_{s}.png", s=ESTIMATOR_SYSTEMS)
+    if LOOP_NOISE:
+        out.append("results/figures/fig_loop_noise.png")
     out.append("results/claims.csv")
     return out

@@ -122,6 +122,30 @@ properties:
           n_subapertures: {type: integer, minimum: 2, default: 8}
           n_kl: {type: integer, minimum: 1, default: 5}
           padding: {type: number, minimum: 2, default: 2.0}
+      loop_noise:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "fig_loop_noise (issue 21): the E2E loops' noise one mechanism at a time: model-covariance noise injected, the frozen linear estimator, the full loop, on several screens, and the modal optical gains about the loops' residuals"
+        properties:
+          systems:
+            type: object
+            default: {}
+            description: "closed-loop system → case (sh_lgs, pwfs_lgs, pwfs_ngs) → magnitudes studied (the study is skipped when empty)"
+            propertyNames: {$ref: "#/$defs/name"}
+            additionalProperties:
+              type: object
+              additionalProperties: false
+              propertyNames: {enum: [sh_lgs, pwfs_lgs, pwfs_ngs]}
+              additionalProperties:
+                type: array
+                minItems: 1
+                items: {type: number}
+          screens: {type: integer, minimum: 2, default: 5, description: "screens 1 … n (the fit + alias screens): the noise is a mean over them with its standard error"}
+          frames: {type: integer, minimum: 20, default: 300, description: "frames of each loop after its transient"}
+          snapshots: {type: integer, minimum: 1, default: 3, description: "residuals of each loop about which the optical gains are measured"}
+          optical_gain_modes: {type: integer, minimum: 2, default: 16, description: "controlled modes whose optical gain is measured (geometrically spaced; interpolated between)"}
+          optical_gain_amplitude: {type: number, exclusiveMinimum: 0, default: 0.05, description: "push-pull amplitude, rad RMS"}
       pwfs_source_size:
         type: object
         additionalProperties: false

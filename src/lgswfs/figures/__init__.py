@@ -21,6 +21,7 @@ Figure (``results/figures/<name>.png``) → module: function
 - ``fig_CL`` → :mod:`.closed_loop`: ``plot_closed_loop`` (its model curves:
   ``model_strehl_curve``)
 - ``fig_CL_noise_validation`` → :mod:`.closed_loop`: ``plot_noise_validation``
+- ``fig_loop_noise`` → :mod:`.loop_noise`: ``plot_loop_noise`` (issue 21: δ per mechanism)
 - ``fig_CL_{prediction}`` (the paper's ``fig_CL_40m``) → :mod:`.predictions`: ``plot_prediction``
 - ``fig_GLSCentroidingVarianceSH``, ``fig_GLSCentroidingVariancePWFS`` → :mod:`.ltao`:
   ``plot_gls_maps``

@@ -13,6 +13,14 @@ so white measurement noise of variance σ²_w reaches the residual with variance
 h the impulse response of the noise transfer function. For g = 0.3, d = 2, δ = 0.2422 (the paper
 uses 0.33). The loop is stable when the roots of z^d − z^{d−1} + g = 0 are inside the unit circle
 (d = 2: g < 1).
+
+A sensor whose response at the loop's residual is g_i times the one it was calibrated with (its
+optical gain, Korkiakoski et al. 2008) makes the measurement y = g_i (e + w/g_i): the loop of
+mode i runs at the effective gain g·g_i on a noise w/g_i, and its residual noise variance is
+
+    δ_i = δ(g·g_i) / g_i²   per unit variance of w                       (:func:`modal_noise_factor`)
+
+(at g = 0.3, d = 2: 5.5 % above δ(g) for g_i = 0.9, 13 % for 0.8, 56 % for 0.5).
 """
 
 from __future__ import annotations
@@ -75,27 +83,31 @@ class Integrator:
             return self.delay_frames + 1
         return int(np.ceil(np.log(tolerance) / np.log(r))) + self.delay_frames
 
-    def noise_impulse_response(self, n: int | None = None) -> np.ndarray:
-        """Response h_k of the residual to a unit noise impulse at k = 0 (the NTF's h)."""
-        if not self.is_stable():
+    def noise_impulse_response(self, n: int | None = None, optical_gain: float = 1.0) -> np.ndarray:
+        """Response h_k of the residual to a unit noise impulse at k = 0 (the NTF's h), for a
+        sensor of gain ``optical_gain`` relative to its calibration (the loop gain becomes
+        g·optical_gain; the noise enters the measurement as it is)."""
+        if not self.is_stable(optical_gain):
             raise ValueError(
-                f"unstable loop: gain {self.gain} with {self.delay_frames} frames of delay"
+                f"unstable loop: gain {self.gain} × optical gain {optical_gain} with "
+                f"{self.delay_frames} frames of delay"
             )
         if n is None:
-            n = max(64, 40 * self.settling_frames(1e-12))
+            n = max(64, 40 * self.settling_frames(1e-12, optical_gain))
         g, d = self.gain, self.delay_frames
         e = np.zeros(n)
         u = 0.0
         w0 = 1.0
         for k in range(n):
-            if k >= d:  # the mirror applies u_{k−d}: measurement k−d = e_{k−d} + w_{k−d}
-                u += g * (e[k - d] + (w0 if k == d else 0.0))
+            if k >= d:  # the mirror applies u_{k−d}: measurement k−d = og e_{k−d} + w_{k−d}
+                u += g * (optical_gain * e[k - d] + (w0 if k == d else 0.0))
             e[k] = -u
         return e
 
-    def noise_propagation(self) -> float:
-        """δ = Σ h_k²: the residual variance per unit variance of white measurement noise."""
-        h = self.noise_impulse_response()
+    def noise_propagation(self, optical_gain: float = 1.0) -> float:
+        """δ = Σ h_k²: the residual variance per unit variance of white measurement noise (for a
+        sensor of gain ``optical_gain`` relative to its calibration: δ(g·og)/og²)."""
+        h = self.noise_impulse_response(optical_gain=optical_gain)
         return float(np.sum(h**2))
 
 
@@ -106,12 +118,53 @@ def noise_propagation_factor(gain: float, delay_frames: int, setting: str | floa
     return float(setting)
 
 
-def simulate_scalar_loop(
-    integrator: Integrator, n_frames: int, rng: np.random.Generator, noise_rms: float = 1.0
+def modal_noise_factor(
+    gain: float, delay_frames: int, optical_gains: np.ndarray | float
 ) -> np.ndarray:
-    """Residual of a scalar loop on a zero disturbance with white Gaussian measurement noise.
+    """δ_i = δ(g·g_i) / g_i² of each mode: residual noise variance per unit variance of its
+    measurement noise when the sensor's gain for it is g_i times its calibration.
 
-    An independent check of :meth:`Integrator.noise_propagation`: var(residual) / noise_rms² → δ.
+    Parameters
+    ----------
+    gain : float
+        Loop gain g.
+    delay_frames : int
+        Frames of delay d.
+    optical_gains : array_like
+        g_i (> 0), any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        δ_i, the shape of ``optical_gains``.
+
+    Raises
+    ------
+    ValueError
+        If a mode's loop is unstable (g·g_i beyond the stability limit) or g_i ≤ 0.
+    """
+    og = np.asarray(optical_gains, dtype=float)
+    if np.any(og <= 0):
+        raise ValueError("optical gains must be positive")
+    loop = Integrator(gain, delay_frames)
+    # δ depends on g·g_i only: tabulate on the distinct values (modes share few, rounded to 1e-6)
+    values, inverse = np.unique(np.round(og, 6), return_inverse=True)
+    table = np.array([loop.noise_propagation(v) for v in values])
+    return table[inverse].reshape(og.shape)
+
+
+def simulate_scalar_loop(
+    integrator: Integrator,
+    n_frames: int,
+    rng: np.random.Generator,
+    noise_rms: float = 1.0,
+    optical_gain: float = 1.0,
+) -> np.ndarray:
+    """Residual of a scalar loop on a zero disturbance with white Gaussian measurement noise,
+    the sensor measuring ``optical_gain`` × the residual.
+
+    An independent check of :meth:`Integrator.noise_propagation`: var(residual) / noise_rms² → δ
+    (δ(g·og)/og² with an optical gain).
 
     Returns
     -------
@@ -124,5 +177,5 @@ def simulate_scalar_loop(
     u = np.zeros(n_frames)  # u_k after measurement k
     for k in range(n_frames):
         e[k] = -(u[k - d] if k >= d else 0.0)
-        u[k] = (u[k - 1] if k else 0.0) + g * (e[k] + w[k])
+        u[k] = (u[k - 1] if k else 0.0) + g * (optical_gain * e[k] + w[k])
     return e

@@ -113,12 +113,17 @@ class ShackHartmannSensor:
         filter's linearity in the tilt and its noise at every flux, not only at its design flux.
     reference : numpy.ndarray
         Noiseless images I0/N_ph of the calibration, (n_sub, n_pix, n_pix).
+    frozen_denominator : bool
+        Apply the linear M of the sensitivity model to each frame instead (Σ W I0 in the
+        denominator): a diagnostic that separates the per-frame WCoG's non-linearity from the
+        optics (:mod:`lgswfs.stages.loop_noise`).
     """
 
     model: SpotModel
     centroider: Centroider
     weights: np.ndarray | None
     reference: np.ndarray
+    frozen_denominator: bool = False
 
     @property
     def samples(self) -> int:
@@ -134,14 +139,14 @@ class ShackHartmannSensor:
         if self.weights is None:
             return "matched_filter"
         kind = "cog" if np.all(self.weights == self.weights.flat[0]) else "wcog"
-        return f"{kind}_per_frame_denominator"
+        return f"{kind}_{'frozen' if self.frozen_denominator else 'per_frame'}_denominator"
 
     def measure(self, phase, n_photons, ron, rng):
         sub = self.model.sensor.subaperture_phases(phase)
         img = self.model.images(sub).astype(np.float64)
         if n_photons is not None:
             img = detector_frame(img * n_photons, ron, rng) / n_photons
-        if self.weights is None:
+        if self.weights is None or self.frozen_denominator:
             return self.centroider.slopes(img)
         return self.centroider.slopes_nonlinear(img, self.weights, self.reference, invalid=0.0)
 
@@ -283,6 +288,50 @@ class ExactLGSPyramidSensor:
         return self.model.signal(frame)
 
 
+@dataclass
+class InjectedNoiseSensor:
+    """A sensor's noiseless measurement plus Gaussian noise with the noise model's covariance,
+    C = (σ_RON/N)² C_RON + C_γ/N, N = n_photons × ``photon_fraction`` (paper Eq. 3).
+
+    A diagnostic (:mod:`lgswfs.stages.loop_noise`): the optics still see the loop's residual,
+    but the noise is exactly the model's, white and independent of the signal, so the loop's
+    noise residual is δ(g·g_i)/g_i² σ²_i per mode with the sensor's optical gains g_i at that
+    residual — δ σ²_i where they are 1.
+
+    Parameters
+    ----------
+    base : LoopSensor
+        The sensor, read noiseless.
+    ron_factor, photon_factor : scipy.sparse matrix
+        L with L Lᵀ = C_RON (RON = 1 e⁻, N = 1) and L Lᵀ = C_γ (N = 1), (n_meas, n_meas), in
+        the measurement's units.
+    photon_fraction : float
+        Share of the pupil's photons the measurement's N counts.
+    """
+
+    base: LoopSensor
+    ron_factor: sp.spmatrix
+    photon_factor: sp.spmatrix
+    photon_fraction: float
+    estimator: ClassVar[str] = "injected_gaussian_model_covariance"
+
+    @property
+    def samples(self) -> int:
+        return self.base.samples
+
+    @property
+    def sensor_model(self) -> str:
+        return self.base.sensor_model
+
+    def measure(self, phase, n_photons, ron, rng):
+        y = self.base.measure(phase, None, ron, rng)
+        if n_photons is None:
+            return y
+        n = n_photons * self.photon_fraction
+        z = rng.standard_normal((2, y.size))
+        return y + (ron / n) * (self.ron_factor @ z[0]) + (self.photon_factor @ z[1]) / np.sqrt(n)
+
+
 @dataclass(frozen=True)
 class Convergence:
     """How many frames a loop runs.
@@ -324,6 +373,9 @@ class LoopResult:
         Frames dropped as transient.
     strehl_frames : numpy.ndarray
         exp(−residual) of the kept frames.
+    snapshots : numpy.ndarray or None
+        Residual phases the sensor saw (rad, on its own grid), every ``snapshot_every`` kept
+        frame, (n_snapshots, n, n); None unless asked for.
     """
 
     residual: np.ndarray
@@ -333,6 +385,7 @@ class LoopResult:
     diverged: bool
     settle: int
     strehl_frames: np.ndarray
+    snapshots: np.ndarray | None = None
 
 
 @dataclass
@@ -414,9 +467,12 @@ class ClosedLoop:
         convergence: Convergence,
         progress: bool = True,
         desc: str = "closed loop",
+        snapshot_every: int = 0,
     ) -> LoopResult:
         """Run the loop until convergence (see :class:`Convergence`; its ``settle`` frames are
-        counted after the ``bootstrap_frames``)."""
+        counted after the ``bootstrap_frames``); ``snapshot_every`` > 0 keeps the residual phase
+        the sensor sees every that many frames after the transient
+        (:attr:`LoopResult.snapshots`)."""
         d = self.controller.delay_frames
         g = self.controller.gain
         u = np.zeros(self.n_modes)
@@ -431,6 +487,7 @@ class ClosedLoop:
                 max_frames=cv.max_frames + self.bootstrap_frames,
             )
         converged = diverged = False
+        snapshots = []
         bar = tqdm(total=cv.max_frames, disable=not progress, desc=desc, leave=False)
         k = 0
         while k < cv.max_frames:
@@ -445,6 +502,8 @@ class ClosedLoop:
                 y = self.bootstrap(e[self.pupil])
             else:
                 phase = e if self._factor == 1 else block_mean(e, self._factor, self.pupil)
+                if snapshot_every and k >= cv.settle and (k - cv.settle) % snapshot_every == 0:
+                    snapshots.append(phase.copy())
                 y = self.reconstructor @ self.sensor.measure(phase, n_photons, ron, rng)
             u = u.copy()
             u[self.controlled] += g * y
@@ -472,7 +531,10 @@ class ClosedLoop:
             return LoopResult(res, np.nan, np.nan, False, diverged, cv.settle, np.empty(0))
         blocks = kept[: kept.size // cv.block * cv.block].reshape(-1, cv.block).mean(axis=1)
         sem = float(blocks.std(ddof=1) / np.sqrt(blocks.size)) if blocks.size > 1 else np.nan
-        return LoopResult(res, float(kept.mean()), sem, converged, False, cv.settle, np.exp(-kept))
+        snaps = np.asarray(snapshots) if snapshot_every else None
+        return LoopResult(
+            res, float(kept.mean()), sem, converged, False, cv.settle, np.exp(-kept), snaps
+        )
 
 
 def _stopped(blocks: np.ndarray, tolerance: float, strehl_tolerance: float) -> bool:

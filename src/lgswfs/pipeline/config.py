@@ -396,6 +396,18 @@ def _check_closed_loop_systems(cfg: Mapping) -> None:
                 )
 
 
+def _check_loop_noise_systems(cfg: Mapping) -> None:
+    """Check that the loop-noise study names configured closed-loop systems."""
+    study = cfg.get("studies", {}).get("loop_noise", {})
+    systems = cfg.get("closed_loop", {}).get("systems", {})
+    for name in study.get("systems", {}):
+        if name not in systems:
+            raise ConfigError(
+                f"studies.loop_noise.systems.{name}",
+                f"not a closed-loop system (configured: {sorted(systems)})",
+            )
+
+
 def _check_sodium_profile(cfg: Mapping) -> None:
     """Check the altitude bounds, peak and multi-peak lengths of ``lgs.sodium_profile``."""
     lgs = cfg.get("lgs")
@@ -437,6 +449,7 @@ def check_consistency(cfg: Mapping) -> None:
     _check_ltao_pyramid_estimator(cfg)
     _check_ltao_prediction(cfg)
     _check_closed_loop_systems(cfg)
+    _check_loop_noise_systems(cfg)
     _check_sodium_profile(cfg)
 
 
@@ -625,6 +638,17 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "loop": cfg["loop"],
         "seed": cfg["seed"],
+    }
+
+
+def loop_noise_slice(cfg: Mapping, system: str, case: str) -> dict:
+    """The config slice of the loop-noise study of one case of a closed-loop system: the
+    system's slice and the study's settings, with the case's magnitudes."""
+    study = cfg["studies"]["loop_noise"]
+    settings = {k: v for k, v in study.items() if k != "systems"}
+    return {
+        **closed_loop_slice(cfg, system),
+        "study": {**settings, "magnitudes": list(study["systems"][system][case])},
     }
 
 

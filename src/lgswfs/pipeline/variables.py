@@ -255,6 +255,34 @@ CATALOGUE: dict[str, Variable] = {
     ),
     "delta_transfer_function": Variable("1", "delta of the controller's noise transfer function"),
     "delta_paper": Variable("1", "delta used in the paper"),
+    # the loop-noise study (issue 21): controlled variants of the E2E loops
+    "loop_variant": Variable(
+        "1", "loop variant: injected (model-covariance noise), frozen (linear M), full"
+    ),
+    "screen": Variable("1", "phase screen index (the fit + alias screens 1 ... n)"),
+    "loop_residual": Variable("rad2", "converged residual variance of the variant's loop"),
+    "loop_residual_sem": Variable("rad2", "standard error of loop_residual (batch means)"),
+    "loop_diverged": Variable("1", "1 if the variant's loop diverged"),
+    "controlled_mode": Variable("1", "index of the mode among the controlled modes"),
+    "mode_noise": Variable(
+        "rad2", "model noise variance per frame of each controlled mode (photon + RON)"
+    ),
+    "gain_state": Variable(
+        "1", "residual the optical gains are measured about: flat, noiseless loop, m<mag> loop"
+    ),
+    "gain_mode": Variable("1", "controlled-mode index whose optical gain is measured"),
+    "modal_optical_gain": Variable(
+        "1", "push-pull response of the mode about the residual / its calibrated response"
+    ),
+    "point": Variable("1", "study point: a (system, case, magnitude) of the loop-noise study"),
+    "delta_optical_gain_model_sem": Variable(
+        "1", "standard error of delta_optical_gain_model over the screens"
+    ),
+    "delta_optical_gain_model": Variable(
+        "1",
+        "noise factor the measured optical gains predict: sum delta(g g_i)/g_i^2 sigma_i^2 / "
+        "sum sigma_i^2",
+    ),
     # --- predictions, LTAO, tab_SignalVariances
     "limiting_magnitude": Variable(
         "mag",

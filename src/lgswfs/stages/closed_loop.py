@@ -19,7 +19,6 @@ whether the comparison is an independent test or a consistency check (:func:`val
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -27,36 +26,27 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..atmosphere.phase_screens import phase_screens
-from ..atmosphere.turbulence import r0_at_wavelength
-from ..estimation.performance import controlled_modes, noise_variances
-from ..lgs.guide_star import LGS_NOISELESS_MODES
+from ..estimation.performance import noise_variances
 from ..loop.controller import PAPER_NOISE_PROPAGATION, Integrator, noise_propagation_factor
 from ..loop.end_to_end import (
-    ClosedLoop,
-    Convergence,
-    DiffractivePyramidSensor,
-    ExactLGSPyramidSensor,
-    LocalPyramidSensor,
     LoopResult,
-    LoopSensor,
-    ShackHartmannSensor,
 )
 from ..optics.photometry import photons
-from ..optics.pupil import PupilGrid
 from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
-from ..pyramid.design import diffractive_model, exact_lgs_sensor, local_model
-from ..shack_hartmann.design import model_of
 from .common import (
     CASES,
-    centroider_from,
-    centroider_from_calibration,
-    loop_matrix,
     modal_basis,
     noise_sums,
-    pyramid_reconstructor,
     source_of,
+)
+from .loops import (
+    _stream,
+    build_loop,
+    convergence,
+    science_grid,
+    screen,
+    sensor_attrs,
 )
 
 log = logging.getLogger(__name__)
@@ -65,109 +55,6 @@ MODEL = "end_to_end_static_screen_integrator"
 NAMING_ATTRS = ("sensor_model", "estimator", "sensitivity_model", "validation")
 """Attributes of a case's summary that say what its loop tested (described in
 :data:`lgswfs.pipeline.variables.CATALOGUE`)."""
-
-
-def _stream(*parts: Any) -> list[int]:
-    """Stable integers for a numpy SeedSequence from labels."""
-    h = hashlib.sha256("/".join(map(str, parts)).encode()).digest()
-    return [int.from_bytes(h[i : i + 4], "little") for i in range(0, 16, 4)]
-
-
-def science_grid(modes_ds: xr.Dataset, samples: int) -> PupilGrid:
-    """The science grid of a telescope: ``samples`` phase samples per subaperture."""
-    return modal_basis(modes_ds).pupil_grid(samples)
-
-
-def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarray:
-    """Static von Kármán screen ``index`` of the system (0: the E2E screen), rad at the sensing
-    wavelength, (n, n), zero outside the pupil; r0 scaled from its reference wavelength as λ^(6/5)."""
-    atm = cfg["atmosphere"]
-    wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
-    r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
-    rng = np.random.default_rng(_stream(cfg["seed"], "screen", cfg["system"], index))
-    phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], 1, rng)[0]
-    return phi * grid.mask()
-
-
-def sensor_and_matrix(
-    case: str, cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset], threads: int = 1
-):
-    """The loop sensor of a case and the interaction matrix it was calibrated with.
-
-    The SH estimates with the true WCoG of each frame (:class:`ShackHartmannSensor`): the
-    weighting masks and reference images of the ``spots`` dataset, the reference centroids and
-    optical gains of the ``calibration`` (which was built from those spots: checked); or, for a
-    design with ``centroiding: matched_filter``, with the calibration's matched filter applied
-    to each frame.
-
-    Parameters
-    ----------
-    case : str
-        One of :data:`CASES`.
-    cfg : mapping
-        The system's config slice (:func:`lgswfs.pipeline.config.closed_loop_slice`).
-    sensor_ds : mapping
-        ``spots`` and ``calibration`` (SH) or ``sensitivity`` (pyramid) datasets of the case.
-
-    Returns
-    -------
-    sensor, D : LoopSensor, numpy.ndarray
-        The sensor and D, (n_measurements, n_modes), measurement units per rad RMS.
-
-    Raises
-    ------
-    ValueError
-        If a stored dataset was made for another sensor than the config's.
-    """
-    if case == "sh_lgs":
-        calib, spots = sensor_ds["calibration"], sensor_ds["spots"]
-        model = model_of(cfg["shack_hartmann"], "lgs")
-        cent = centroider_from_calibration(calib)
-        reference = spots["reference_image"].values.astype(np.float64)
-        if calib.attrs.get("centroiding") == "matched_filter":
-            weights = None
-        else:
-            weights = spots["weight"].values.astype(np.float64)
-            own = centroider_from(spots).reference_centroid
-            if not np.allclose(own, cent.reference_centroid, rtol=0, atol=1e-9):
-                raise ValueError(
-                    "the SH calibration was not made from these spots (reference centroids differ)"
-                )
-        flat = model.images().astype(np.float64)
-        if flat.shape != reference.shape or not np.allclose(
-            flat, reference, rtol=1e-4, atol=1e-7 * reference.max()
-        ):
-            raise ValueError("the SH spots dataset was made for another sensor (I0 differs)")
-        sensor = ShackHartmannSensor(model, cent, weights, reference)
-        return sensor, calib["interaction_matrix"].values
-    ds = sensor_ds["sensitivity"]
-    if case == "pwfs_lgs" and ds.attrs.get("lgs_model") == "diffractive":
-        exact = exact_lgs_sensor(
-            cfg["pyramid"], int(ds.attrs["exact_pupil_samples"]), workers=threads
-        )
-        sensor = ExactLGSPyramidSensor(exact, cfg["science_samples"])
-        i0 = exact.i0.reshape(4, -1)
-    elif case == "pwfs_lgs":
-        sensor = LocalPyramidSensor(local_model(cfg["pyramid"]))
-        i0 = sensor.model.reference()
-    else:
-        sensor = DiffractivePyramidSensor(diffractive_model(cfg["pyramid"]))
-        i0 = sensor.model.i0.reshape(4, -1)
-    stored = ds["reference_intensity"].values
-    if stored.shape != i0.shape or not np.allclose(stored, i0, rtol=1e-4, atol=1e-7):
-        raise ValueError(
-            f"the {case} sensitivity dataset was made for another sensor (I0 differs): rerun it"
-        )
-    return sensor, loop_matrix(ds)
-
-
-def sensor_attrs(sensor: LoopSensor, sensor_ds: Mapping[str, xr.Dataset]) -> dict[str, str]:
-    """The dataset attributes naming a loop sensor's frame model and estimator (a pyramid's
-    least squares weighted by its pixels' noise when its sensitivity has ``noise_weight``)."""
-    estimator = sensor.estimator
-    if "noise_weight" in sensor_ds.get("sensitivity", {}):
-        estimator = estimator.replace("least_squares", "weighted_least_squares")
-    return {"sensor_model": sensor.sensor_model, "estimator": estimator}
 
 
 EXACT_FRAME_MODELS = frozenset({"pyramid_exact_diffractive_lgs"})
@@ -201,83 +88,6 @@ def validation_kind(sensor_model: str, sensitivity_model: str) -> str:
     if sensor_model in EXACT_FRAME_MODELS:
         same = False  # exact frames share no approximation: only linearity and δ are tested
     return "consistency_check" if same else "independent_test"
-
-
-def build_loop(
-    case: str,
-    cfg: Mapping[str, Any],
-    modes_ds: xr.Dataset,
-    sensor_ds: Mapping[str, xr.Dataset],
-    screen_index: int = 0,
-    threads: int = 1,
-) -> tuple[ClosedLoop, np.ndarray]:
-    """Assemble the loop of a case on screen ``screen_index``; also returns D. ``threads``:
-    for the exact 3D-LGS pyramid sensor."""
-    grid = science_grid(modes_ds, cfg["science_samples"])
-    mask = grid.mask()
-    sensor, D = sensor_and_matrix(case, cfg, sensor_ds, threads=threads)
-    n_modes = D.shape[1]
-    ctrl = controlled_modes(source_of(case), n_modes)
-    if case == "sh_lgs":
-        R = np.linalg.pinv(D[:, ctrl])
-    else:
-        R = pyramid_reconstructor(sensor_ds["sensitivity"], D, source_of(case))
-    F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
-    m2c = modes_ds["m2c"].values[:, :n_modes]
-
-    def mirror_phase(u: np.ndarray) -> np.ndarray:
-        return F @ (m2c @ u)
-
-    # start-up sensor: the KL modes are orthonormal (1 rad RMS) on the pupil, so their
-    # coefficients are ≈ ⟨e B_i⟩ = (M2Cᵀ Fᵀ e)_i / n_pixels (exact enough to hand over to the WFS)
-    n_px = int(mask.sum())
-    m2c_ctrl_t = np.ascontiguousarray(m2c[:, ctrl].T)
-    Ft = F.T.tocsr()
-
-    def ideal_modal_sensor(e_pupil: np.ndarray) -> np.ndarray:
-        return m2c_ctrl_t @ (Ft @ e_pupil) / n_px
-
-    noiseless = None
-    maps = None
-    if source_of(case) == "lgs":
-        noiseless = np.arange(LGS_NOISELESS_MODES)
-        maps = np.asarray(F @ m2c[:, noiseless])
-    lp = cfg["loop"]
-    controller = Integrator(lp["gain"], lp["delay_frames"])
-    loop = ClosedLoop(
-        screen=screen(cfg, grid, screen_index),
-        pupil=mask,
-        mode_operator=mirror_phase,
-        sensor=sensor,
-        science_samples=cfg["science_samples"],
-        reconstructor=R,
-        controlled=ctrl,
-        controller=controller,
-        n_modes=n_modes,
-        noiseless_modes=noiseless,
-        noiseless_maps=maps,
-        bootstrap=ideal_modal_sensor,
-        bootstrap_frames=controller.settling_frames(1e-3),
-    )
-    return loop, D
-
-
-def convergence(cfg: Mapping[str, Any]) -> Convergence:
-    """Stopping rule of the config; the transient is the settling time of the loop with its gain
-    × ``settle_optical_gain``."""
-    c = cfg["convergence"]
-    lp = cfg["loop"]
-    settle = Integrator(lp["gain"], lp["delay_frames"]).settling_frames(
-        1e-3, optical_gain=c["settle_optical_gain"]
-    )
-    return Convergence(
-        settle=settle,
-        block=c["block"],
-        min_blocks=c["min_blocks"],
-        max_frames=max(c["max_frames"], settle + c["min_blocks"] * c["block"]),
-        relative_tolerance=c["relative_tolerance"],
-        strehl_tolerance=c["strehl_tolerance"],
-    )
 
 
 def _result_dataset(res: LoopResult, attrs: dict[str, Any]) -> xr.Dataset:

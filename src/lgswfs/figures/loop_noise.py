@@ -1,0 +1,88 @@
+"""fig_loop_noise: the E2E loops' noise factor δ one mechanism at a time (issue 21).
+
+Top row, per studied case: δ_measured (loop residual minus the same screen's noiseless
+residual, over the linear model's Σσ²) of the three controlled variants against magnitude,
+mean ± standard error over the screens; the controller's δ (the linear model) and the noise
+factor the measured optical gains predict, Σ δ(g·g_i)/g_i² σ²_i / Σ σ²_i. Bottom row: the modal
+optical gains about the residuals (flat, noiseless loop, each magnitude's loop) against mode.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+
+from ._common import CL_STYLE
+
+VARIANT_STYLE = {
+    "injected": ("o", "tab:purple", "model-covariance noise injected"),
+    "frozen": ("s", "tab:orange", "frozen linear M on the noisy frames"),
+    "full": ("D", "black", "full loop (as fig_CL)"),
+}
+"""Loop variant → (marker, colour, label)."""
+
+
+def _panel_delta(ax: plt.Axes, ds: xr.Dataset) -> None:
+    """δ of each variant, the controller's δ and the optical gains' prediction, vs magnitude."""
+    mags = ds["magnitude"].values
+    n = ds.sizes["screen"]
+    for i, (v, (marker, colour, label)) in enumerate(VARIANT_STYLE.items()):
+        if v not in ds["loop_variant"].values:
+            continue
+        d = ds["delta_measured"].sel(loop_variant=v).values  # (screen, magnitude)
+        ax.errorbar(
+            mags + 0.06 * (i - 1),
+            d.mean(axis=0),
+            yerr=d.std(axis=0, ddof=1) / np.sqrt(n),
+            fmt=marker,
+            color=colour,
+            ms=5,
+            capsize=2,
+            label=label,
+        )
+    og = ds["delta_optical_gain_model"].values
+    ax.fill_between(
+        mags,
+        og.mean(axis=0) - og.std(axis=0, ddof=1) / np.sqrt(n),
+        og.mean(axis=0) + og.std(axis=0, ddof=1) / np.sqrt(n),
+        color="tab:purple",
+        alpha=0.25,
+        label=r"optical gains: $\sum\delta(g g_i)/g_i^2\,\sigma_i^2/\sum\sigma_i^2$",
+    )
+    ax.axhline(ds.attrs["delta_transfer_function"], color="grey", lw=1, label="linear model δ")
+    colour, label = CL_STYLE.get(ds.attrs["case"], ("k", ds.attrs["case"]))
+    ax.set_title(f"{ds.attrs['system']} {label} ({n} screens)", color=colour)
+    ax.set_xlabel("guide-star magnitude")
+    ax.set_ylabel(r"δ = (residual − noiseless) / $\sum_i\sigma_i^2$")
+    ax.grid(alpha=0.3)
+
+
+def _panel_gains(ax: plt.Axes, ds: xr.Dataset) -> None:
+    """Mean modal optical gain over the screens against the controlled mode, per state."""
+    modes = ds["gain_mode"].values + 1
+    states = ds["gain_state"].values
+    colours = plt.cm.viridis(np.linspace(0, 0.9, len(states)))
+    for state, colour in zip(states, colours, strict=True):
+        g = ds["modal_optical_gain"].sel(gain_state=state).values
+        ax.plot(modes, np.nanmean(g, axis=0), "o-", ms=3, color=colour, label=str(state))
+    ax.set_xscale("log")
+    ax.set_xlabel("controlled mode")
+    ax.set_ylabel("optical gain $g_i$ about the residual")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, title="residual", title_fontsize=7)
+
+
+def plot_loop_noise(cases: list[xr.Dataset], path: str) -> None:
+    """Draw fig_loop_noise from the study's per-case datasets and save it to ``path``."""
+    n = max(len(cases), 1)
+    fig, axes = plt.subplots(2, n, figsize=(4.8 * n, 8.0), layout="constrained", squeeze=False)
+    for k, ds in enumerate(cases):
+        _panel_delta(axes[0, k], ds)
+        _panel_gains(axes[1, k], ds)
+    if cases:
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
+    fig.suptitle("Loop noise, one mechanism at a time (issue 21)")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

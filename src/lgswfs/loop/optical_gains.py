@@ -1,0 +1,69 @@
+"""Modal optical gains of a sensor about a residual phase, measured by push-pull.
+
+A sensor calibrated on a flat wavefront (its interaction matrix D, reconstructor R) responds to
+mode i about a residual e with the slope of R·y(e + a z_i) along a: its optical gain
+
+    g_i(e) = [R y(e + a z_i) − R y(e − a z_i)]_i / (2a),
+
+1 at e = 0 by construction of R (up to the calibration's own push-pull amplitude), below 1 for a
+pyramid or a weighted-CoG SH when the loop leaves a residual of SR 0.1–0.5 (Korkiakoski et al.
+2008; Deo et al. 2019; Chambouleyron et al. 2020). Averaged over the residuals the loop runs at,
+it is what sets the loop's effective gain and noise per mode
+(:func:`lgswfs.loop.controller.modal_noise_factor`). The central difference has an error
+O(a²) in the curvature of the response; the sensor is read without noise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from tqdm.auto import tqdm
+
+
+def push_pull_gains(
+    response: Callable[[np.ndarray], np.ndarray],
+    snapshots: np.ndarray,
+    mode_maps: np.ndarray,
+    modes: np.ndarray,
+    amplitude: float,
+    progress: bool = False,
+) -> np.ndarray:
+    """g_i about each residual of ``snapshots``, for the selected modes.
+
+    Parameters
+    ----------
+    response : callable
+        Phase on the sensor's grid (rad, (n, n)) → reconstructed coefficients of the controlled
+        modes (rad RMS, (n_controlled,)), noiseless: R · y(phase).
+    snapshots : numpy.ndarray
+        Residual phases about which to measure, rad, (n_snapshots, n, n) (zeros: the flat
+        wavefront, where g_i = 1 by calibration).
+    mode_maps : numpy.ndarray
+        Phase of each selected mode at 1 rad RMS on the same grid, rad, (n_selected, n, n).
+    modes : numpy.ndarray
+        Index of each selected mode in the reconstructor's output, (n_selected,).
+    amplitude : float
+        Push-pull amplitude a, rad RMS.
+    progress : bool
+        Progress bar over the snapshots.
+
+    Returns
+    -------
+    numpy.ndarray
+        g_i, (n_snapshots, n_selected).
+    """
+    snapshots = np.asarray(snapshots, dtype=float)
+    maps = np.asarray(mode_maps, dtype=float)
+    modes = np.asarray(modes, dtype=int)
+    if maps.shape[0] != modes.size:
+        raise ValueError(f"{maps.shape[0]} mode maps for {modes.size} mode indices")
+    if amplitude <= 0:
+        raise ValueError("the push-pull amplitude must be positive")
+    out = np.empty((snapshots.shape[0], modes.size))
+    for s, e in enumerate(tqdm(snapshots, disable=not progress, desc="optical gains")):
+        for j, (i, z) in enumerate(zip(modes, maps, strict=True)):
+            up = response(e + amplitude * z)[i]
+            down = response(e - amplitude * z)[i]
+            out[s, j] = (up - down) / (2 * amplitude)
+    return out

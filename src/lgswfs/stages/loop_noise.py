@@ -1,0 +1,403 @@
+"""Study ``loop_noise``: why the E2E loops propagate more noise than the linear model, one
+mechanism at a time (issue 21; ``results/studies/loop_noise/{system}/{case}.nc``).
+
+On each of several screens (the fit + alias screens 1 … n), the loop of a case runs without
+noise, then at each magnitude in three controlled variants that differ in one thing each:
+
+- ``injected``: the noiseless frames of the loop's sensor plus Gaussian noise in measurement
+  space with the noise model's covariance (:class:`~lgswfs.loop.end_to_end.InjectedNoiseSensor`).
+  Its noise residual is δ(g·g_i)/g_i² σ²_i per mode, g_i the sensor's optical gains at the
+  residual: δ σ²_i where they are 1 — it checks the controller and the run's statistics, and
+  measures what the optical gains alone do;
+- ``frozen`` (SH with a WCoG only): the noisy diffractive frames through the linear M of the
+  sensitivity model (frozen denominator): the frames' own noise (photon noise of the residual's
+  images rather than of I0) without the estimator's non-linearity. A pyramid's reduced intensity
+  is already linear in the frame (its normalisation is frozen), so there it is ``full``;
+- ``full``: the loop as the pipeline runs it (per-frame WCoG, matched filter, exact frames).
+
+The modal optical gains g_i are measured by push-pull (:mod:`lgswfs.loop.optical_gains`) about
+residual snapshots of the flat wavefront (g = 1 by calibration: the check), of the noiseless
+loop and of the ``full`` loop at each magnitude, for a subset of the controlled modes, and
+interpolated over the mode index; their noise prediction Σ_i δ(g·g_i)/g_i² σ²_i is set beside
+each variant's measured noise. The measured noise of a variant is its residual minus the same
+screen's noiseless residual; δ_measured = that over Σ_i σ²_i (the linear model's noise before δ).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import xarray as xr
+
+from ..estimation.sensitivity import block_diagonal
+from ..loop.controller import Integrator, modal_noise_factor
+from ..loop.end_to_end import (
+    ClosedLoop,
+    Convergence,
+    InjectedNoiseSensor,
+    LoopSensor,
+    ShackHartmannSensor,
+    block_mean,
+)
+from ..loop.optical_gains import push_pull_gains
+from ..optics.photometry import photons
+from ..pipeline.variables import variable
+from ..shack_hartmann.centroiding import covariance_blocks
+from .common import modal_basis
+from .loops import _stream, build_loop, convergence, science_grid, sensor_attrs
+
+log = logging.getLogger(__name__)
+
+MODEL = "loop_noise_controlled_variants_push_pull_optical_gains"
+
+
+def noise_factors(loop: ClosedLoop, case: str, sensor_ds: Mapping[str, xr.Dataset]):
+    """The noise model's covariance of the loop's measurement as factors L (L Lᵀ = C) for RON
+    (RON = 1 e⁻, N = 1) and photon noise (N = 1), and the photon fraction N counts.
+
+    The SH's from its own centroider (M Mᵀ and M diag(I0) Mᵀ per subaperture, the blocks of the
+    sensitivity model); the pyramid's 𝟙 and diag(I0) of its reduced intensity.
+    """
+    if case == "sh_lgs":
+        sensor = loop.sensor
+        blocks = [covariance_blocks(sensor.centroider, r) for r in (None, sensor.reference)]
+        return *(block_diagonal(np.linalg.cholesky(b)) for b in blocks), 1.0
+    s = sensor_ds["sensitivity"]
+    i0 = s["reference_intensity"].values.ravel().astype(float)
+    return (
+        sp.identity(i0.size, format="csr"),
+        sp.diags(np.sqrt(i0)).tocsr(),
+        float(s.attrs["photon_fraction"]),
+    )
+
+
+def modal_variances(reconstructor: np.ndarray, factors: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """diag(R C Rᵀ) per controlled mode for C = L Lᵀ of the RON and photon factors, rad²
+    (RON = 1 e⁻, N = 1; photon noise, N = 1)."""
+    out = []
+    for L in factors[:2]:
+        RL = (L.T @ reconstructor.T).T  # R L, (n_controlled, n_meas)
+        out.append(np.einsum("ij,ij->i", RL, RL))
+    return out[0], out[1]
+
+
+def variants(loop: ClosedLoop, factors: tuple) -> dict[str, LoopSensor]:
+    """The study's sensors of a loop by name: ``injected`` (noise of the model's covariance,
+    ``factors`` of :func:`noise_factors`), ``frozen`` (SH with a WCoG) and ``full``."""
+    base = loop.sensor
+    out: dict[str, LoopSensor] = {"injected": InjectedNoiseSensor(base, *factors)}
+    if isinstance(base, ShackHartmannSensor) and base.weights is not None:
+        out["frozen"] = replace(base, frozen_denominator=True)
+    out["full"] = base
+    return out
+
+
+def study_modes(n_controlled: int, n_selected: int) -> np.ndarray:
+    """Indices (into the controlled modes) whose optical gains are measured: geometrically
+    spaced from the first to the last, so that the low orders are sampled densely."""
+    return np.unique(np.round(np.geomspace(1, n_controlled, n_selected)).astype(int) - 1)
+
+
+def sensor_grid_modes(
+    loop_cfg: Mapping[str, Any], modes_ds: xr.Dataset, loop: ClosedLoop, selected: np.ndarray
+) -> np.ndarray:
+    """Phase maps (rad, 1 rad RMS) of the selected controlled modes as the sensor sees them:
+    the mirror's modes on the science grid, block-averaged to the sensor's sampling."""
+    grid = science_grid(modes_ds, loop_cfg["science_samples"])
+    mask = grid.mask()
+    F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
+    m2c = modes_ds["m2c"].values[:, loop.controlled[selected]]
+    factor = loop_cfg["science_samples"] // loop.sensor.samples
+    maps = []
+    for column in (F @ m2c).T:
+        z = np.zeros(mask.shape)
+        z[mask] = column
+        maps.append(z if factor == 1 else block_mean(z, factor, mask))
+    return np.asarray(maps)
+
+
+def _study_convergence(cfg: Mapping[str, Any], frames: int) -> Convergence:
+    """The loops' transient (as the E2E runs) and then exactly ``frames`` frames."""
+    cv = convergence(cfg)
+    return Convergence(
+        settle=cv.settle,
+        block=cv.block,
+        min_blocks=1,
+        max_frames=cv.settle + frames,
+        relative_tolerance=0.0,
+        strehl_tolerance=0.0,
+    )
+
+
+def _rng(cfg: Mapping[str, Any], *parts: Any) -> np.random.Generator:
+    return np.random.default_rng(_stream(cfg["seed"], "loop_noise", cfg["system"], *parts))
+
+
+def one_screen(
+    case: str,
+    cfg: Mapping[str, Any],
+    study: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    index: int,
+    progress: bool = True,
+    threads: int = 1,
+) -> dict[str, Any]:
+    """Every loop of the study on screen ``index`` and the optical gains about its residuals.
+
+    Returns
+    -------
+    dict
+        ``noiseless`` (mean, sem) rad²; ``runs`` {variant: (n_mag, 3) mean, sem, diverged};
+        ``gains`` (n_states, n_selected) for the states flat, noiseless, each magnitude;
+        ``variances`` (σ²_RON per mode for RON = 1 e⁻, N = 1; σ²_γ for N = 1) of the loop's R;
+        ``selected`` the measured modes; ``attrs`` of the sensor.
+    """
+    loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, screen_index=index, threads=threads)
+    base = loop.sensor
+    factors = noise_factors(loop, case, sensor_ds)
+    sensors = variants(loop, factors)
+    cv = _study_convergence(cfg, study["frames"])
+    every = max(1, study["frames"] // study["snapshots"])
+    D_m = float(modes_ds.attrs["diameter_m"])
+    clean = loop.run(
+        None, 0.0, _rng(cfg, case, index), cv, progress, f"{case} s{index} noiseless", every
+    )
+    runs = {name: np.full((len(study["magnitudes"]), 3), np.nan) for name in sensors}
+    snaps = [np.zeros_like(clean.snapshots[:1]), clean.snapshots]
+    for j, m in enumerate(study["magnitudes"]):
+        n_ph = float(photons(cfg["photometry"], [m], D_m)[0])
+        for name, sensor in sensors.items():
+            loop.sensor = sensor
+            res = loop.run(
+                n_ph,
+                cfg["ron_electrons"],
+                _rng(cfg, case, index, name, m),
+                cv,
+                progress,
+                f"{case} s{index} m={m:g} {name}",
+                every,
+            )
+            runs[name][j] = res.mean, res.sem, float(res.diverged)
+            if name == "full":
+                snaps.append(
+                    res.snapshots if not res.diverged else np.zeros_like(snaps[0]) * np.nan
+                )
+            log.info(
+                "%s screen %d m = %g %s: %.5g ± %.2g rad²", case, index, m, name, res.mean, res.sem
+            )
+        loop.sensor = base
+    selected = study_modes(loop.controlled.size, study["optical_gain_modes"])
+    maps = sensor_grid_modes(cfg, modes_ds, loop, selected)
+
+    def response(phase: np.ndarray) -> np.ndarray:
+        return loop.reconstructor @ base.measure(phase, None, 0.0, None)
+
+    a = study["optical_gain_amplitude"]
+    gains = np.array(
+        [
+            np.full(selected.size, np.nan)
+            if not np.all(np.isfinite(s))
+            else push_pull_gains(response, s, maps, selected, a).mean(axis=0)
+            for s in snaps
+        ]
+    )
+    return {
+        "noiseless": (clean.mean, clean.sem),
+        "runs": runs,
+        "gains": gains,
+        "variances": modal_variances(loop.reconstructor, factors),
+        "photon_fraction": factors[2],
+        "selected": selected,
+        "attrs": sensor_attrs(base, sensor_ds),
+        "n_controlled": int(loop.controlled.size),
+    }
+
+
+def compute(
+    case: str,
+    cfg: Mapping[str, Any],
+    study: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    progress: bool = True,
+    threads: int = 1,
+) -> xr.Dataset:
+    """The loop-noise study of one case of a closed-loop system.
+
+    Parameters
+    ----------
+    case : str
+        ``sh_lgs``, ``pwfs_lgs`` or ``pwfs_ngs``.
+    cfg : mapping
+        The system's closed-loop slice (:func:`lgswfs.pipeline.config.closed_loop_slice`).
+    study : mapping
+        ``screens`` (screens 1 … n), ``magnitudes``, ``frames`` (after the transient),
+        ``snapshots`` (residuals kept per loop for the optical gains), ``optical_gain_modes``
+        and ``optical_gain_amplitude`` (rad RMS).
+    modes_ds, sensor_ds
+        As for :func:`lgswfs.stages.closed_loop.run`.
+    """
+    screens = np.arange(1, study["screens"] + 1)
+    per = [
+        one_screen(case, cfg, study, modes_ds, sensor_ds, int(s), progress, threads)
+        for s in screens
+    ]
+    return _dataset(case, cfg, study, modes_ds, per, screens)
+
+
+def _dataset(case, cfg, study, modes_ds, per, screens) -> xr.Dataset:
+    """The study's dataset from the per-screen results of :func:`one_screen`."""
+    mags = np.asarray(study["magnitudes"], dtype=float)
+    names = list(per[0]["runs"])
+    runs = np.stack([[p["runs"][n] for p in per] for n in names])  # (variant, screen, mag, 3)
+    v_ron, v_ph = per[0]["variances"]
+    selected = per[0]["selected"]
+    D_m = float(modes_ds.attrs["diameter_m"])
+    n_ph = photons(cfg["photometry"], mags, D_m)
+    frac = per[0]["photon_fraction"]
+    n = n_ph * frac
+    ron = cfg["ron_electrons"]
+    mode_noise = v_ron[None, :] * ron**2 / n[:, None] ** 2 + v_ph[None, :] / n[:, None]
+    states = np.array(["flat", "noiseless", *[f"m{m:g}" for m in mags]], dtype=object)
+    gains = np.stack([p["gains"] for p in per], axis=1)  # (state, screen, og_mode)
+    lp = cfg["loop"]
+    delta_tf = Integrator(lp["gain"], lp["delay_frames"]).noise_propagation()
+    predicted = _optical_gain_prediction(gains[2:], selected, mode_noise, lp)  # (screen, mag)
+    noise_sum = mode_noise.sum(axis=1)
+    noiseless = np.array([p["noiseless"] for p in per])
+    excess = runs[..., 0] - noiseless[None, :, 0:1]
+    sem = np.sqrt(runs[..., 1] ** 2 + noiseless[None, :, 1:2] ** 2)
+    return xr.Dataset(
+        {
+            "noiseless_residual": variable("noiseless_residual", ("screen",), noiseless[:, 0]),
+            "noiseless_residual_sem": variable(
+                "noiseless_residual_sem", ("screen",), noiseless[:, 1]
+            ),
+            "loop_residual": variable(
+                "loop_residual", ("loop_variant", "screen", "magnitude"), runs[..., 0]
+            ),
+            "loop_residual_sem": variable(
+                "loop_residual_sem", ("loop_variant", "screen", "magnitude"), runs[..., 1]
+            ),
+            "loop_diverged": variable(
+                "loop_diverged",
+                ("loop_variant", "screen", "magnitude"),
+                runs[..., 2].astype(np.int8),
+            ),
+            "delta_measured": variable(
+                "delta_measured", ("loop_variant", "screen", "magnitude"), excess / noise_sum
+            ),
+            "delta_measured_sem": variable(
+                "delta_measured_sem", ("loop_variant", "screen", "magnitude"), sem / noise_sum
+            ),
+            "model_sigma2_total": variable("model_sigma2_total", ("magnitude",), noise_sum),
+            "mode_noise": variable("mode_noise", ("magnitude", "controlled_mode"), mode_noise),
+            "modal_optical_gain": variable(
+                "modal_optical_gain", ("gain_state", "screen", "gain_mode"), gains
+            ),
+            "delta_optical_gain_model": variable(
+                "delta_optical_gain_model", ("screen", "magnitude"), predicted
+            ),
+        },
+        coords={
+            "loop_variant": variable("loop_variant", "loop_variant", np.array(names, dtype=object)),
+            "screen": variable("screen", "screen", screens.astype(np.int32)),
+            "magnitude": variable("magnitude", "magnitude", mags),
+            "controlled_mode": variable(
+                "controlled_mode", "controlled_mode", np.arange(mode_noise.shape[1], dtype=np.int32)
+            ),
+            "gain_state": variable("gain_state", "gain_state", states),
+            "gain_mode": variable("gain_mode", "gain_mode", selected.astype(np.int32)),
+        },
+        attrs={
+            "system": cfg["system"],
+            "case": case,
+            "diameter_m": D_m,
+            "ron_electrons": ron,
+            "photon_fraction": frac,
+            "delta_transfer_function": delta_tf,
+            "frames": int(study["frames"]),
+            "optical_gain_amplitude": float(study["optical_gain_amplitude"]),
+            "n_controlled": per[0]["n_controlled"],
+            **per[0]["attrs"],
+        },
+    )
+
+
+def _optical_gain_prediction(
+    gains: np.ndarray, selected: np.ndarray, mode_noise: np.ndarray, loop_cfg: Mapping[str, Any]
+) -> np.ndarray:
+    """Σ_i δ(g·g_i)/g_i² σ²_i / Σ_i σ²_i per screen and magnitude: the noise factor the
+    measured optical gains predict, g_i interpolated over the controlled-mode index from the
+    measured subset. ``gains`` (magnitude, screen, gain_mode); NaN where not measured."""
+    n_modes = mode_noise.shape[1]
+    out = np.full((gains.shape[1], gains.shape[0]), np.nan)
+    for j, per_screen in enumerate(gains):
+        for s, g in enumerate(per_screen):
+            if not np.all(np.isfinite(g)):
+                continue
+            g_all = np.interp(np.arange(n_modes), selected, g)
+            factor = modal_noise_factor(loop_cfg["gain"], loop_cfg["delay_frames"], g_all)
+            out[s, j] = np.sum(factor * mode_noise[j]) / mode_noise[j].sum()
+    return out
+
+
+def table(cases: list[xr.Dataset]) -> xr.Dataset:
+    """The study's cases in one table: per (system, case, magnitude) point, the mean over the
+    screens of δ_measured of each variant and of the optical gains' prediction, with their
+    standard errors over the screens, and the mean optical gain of the measured modes."""
+    variants = ["injected", "frozen", "full"]
+    rows: dict[str, list] = {k: [] for k in ("system", "case", "magnitude")}
+    stats = {k: [] for k in ("d", "d_sem", "og", "og_sem", "g")}
+    for ds in cases:
+        for m in ds["magnitude"].values:
+            rows["system"].append(ds.attrs["system"])
+            rows["case"].append(ds.attrs["case"])
+            rows["magnitude"].append(float(m))
+            d = [
+                ds["delta_measured"].sel(loop_variant=v, magnitude=m).values
+                if v in ds["loop_variant"].values
+                else np.full(ds.sizes["screen"], np.nan)
+                for v in variants
+            ]
+            stats["d"].append([np.mean(x) for x in d])
+            stats["d_sem"].append([np.std(x, ddof=1) / np.sqrt(x.size) for x in d])
+            og = ds["delta_optical_gain_model"].sel(magnitude=m).values
+            stats["og"].append(og.mean())
+            stats["og_sem"].append(og.std(ddof=1) / np.sqrt(og.size))
+            gains = ds["modal_optical_gain"].sel(gain_state=f"m{m:g}").values
+            stats["g"].append(gains.mean())
+    point = ("point",)
+    both = ("point", "loop_variant")
+    tf = [ds.attrs["delta_transfer_function"] for ds in cases for _ in ds["magnitude"].values]
+    return xr.Dataset(
+        {
+            "delta_measured": variable("delta_measured", both, np.array(stats["d"])),
+            "delta_measured_sem": variable("delta_measured_sem", both, np.array(stats["d_sem"])),
+            "delta_optical_gain_model": variable(
+                "delta_optical_gain_model", point, np.array(stats["og"])
+            ),
+            "delta_optical_gain_model_sem": variable(
+                "delta_optical_gain_model_sem", point, np.array(stats["og_sem"])
+            ),
+            "modal_optical_gain": variable("modal_optical_gain", point, np.array(stats["g"])),
+            "delta_transfer_function": variable(
+                "delta_transfer_function", point, np.array(tf, dtype=float)
+            ),
+            "system": variable("system", point, np.array(rows["system"], dtype=object)),
+            "case": variable("case", point, np.array(rows["case"], dtype=object)),
+            "magnitude": variable("magnitude", point, np.array(rows["magnitude"])),
+        },
+        coords={
+            "point": variable("point", "point", np.arange(len(rows["case"]), dtype=np.int32)),
+            "loop_variant": variable(
+                "loop_variant", "loop_variant", np.array(variants, dtype=object)
+            ),
+        },
+    )
