@@ -198,3 +198,37 @@ def test_per_frame_wcog_is_the_direct_weighted_centroid():
     np.testing.assert_array_equal(zero[~bad], got[~bad])
     # noiseless, on the reference: exactly the reference centroid, zero slopes
     assert np.abs(cent.slopes_nonlinear(ref, w, ref)).max() < 1e-12
+
+
+@pytest.mark.parametrize(("shift", "ron"), [(0.0, 0.0), (0.0, 3.0), (0.25, 1.0)])
+def test_per_frame_wcog_variance_matches_a_monte_carlo(shift, ron):
+    """The per-frame WCoG (its own Σ W I) of Poisson + RON frames: its slope variance against
+    the second-order expansion, on a spot displaced by ``shift`` arcsec (the s₀² term), at a
+    flux where the denominator's relative variance r is a few %. Tolerance: 4 Monte Carlo
+    standard errors of a sample variance (√(2/n) relative) plus the neglected O(r²) (20 r²)."""
+    from lgswfs.shack_hartmann.centroiding import per_frame_variance
+    from lgswfs.shack_hartmann.cog_theory import gaussian_pixel_image
+
+    pix, npx = 0.5, 10
+    ref = gaussian_pixel_image(1.5, pix, npx)
+    img = gaussian_pixel_image(1.5, pix, npx, shift_arcsec=(shift, 0.0))
+    w = weighting(ref, "image_gaussian", pix, fwhm_arcsec=1.0)
+    cent = centroider(ref, w, pix)
+    n_ph = 150.0
+    n = 200_000
+    rng = np.random.default_rng(11)
+    frames = rng.poisson(n_ph * img, size=(n, *img.shape[1:])) + rng.normal(0, ron, (n, npx, npx))
+    x = (np.arange(npx) - (npx - 1) / 2) * pix
+    B = (frames * w[0]).sum(axis=(1, 2))
+    sx = (frames * w[0] * x[None, None, :]).sum(axis=(1, 2)) / B - cent.reference_centroid[0, 0]
+    s0 = np.array([cent.slopes_nonlinear(img, w, ref)[[0, 1]]])
+    want = per_frame_variance(cent, w, ref, n_ph, ron, img, s0, s0**2)
+    v = img[0] / n_ph + ron**2 / n_ph**2
+    r = float((w[0] ** 2 * v).sum() / (w[0] * img[0]).sum() ** 2)
+    assert 0.005 < r < 0.05
+    got = sx.var() * cent.gains[0, 0] ** 2
+    tol = want[0, 0] * (4 * np.sqrt(2 / n) + 20 * r**2)
+    assert abs(got - want[0, 0]) < tol
+    # with read-out noise, the frozen M's variance is measurably below it (the test can fail)
+    lin = (cent.matrix[0].multiply(cent.matrix[0]) @ (ref[0] / n_ph + ron**2 / n_ph**2).ravel())[0]
+    assert ron == 0 or want[0, 0] - lin > 2 * tol

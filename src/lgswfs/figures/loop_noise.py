@@ -2,8 +2,9 @@
 
 Top row, per studied case: δ_measured (loop residual minus the same screen's noiseless
 residual, over the linear model's Σσ²) of the three controlled variants against magnitude,
-mean ± standard error over the screens; the controller's δ (the linear model) and the noise
-factor the measured optical gains predict, Σ δ(g·g_i)/g_i² σ²_i / Σ σ²_i. Bottom row: the modal
+mean ± standard error over the screens, beside the δ each should measure,
+Σ δ(g·g_i)/g_i² σ'²_i / Σ σ²_i (σ'² its estimator's noise about the residual, g_i the measured
+optical gains), and the controller's δ (the linear model). Bottom row: the modal
 optical gains about the residuals (flat, noiseless loop, each magnitude's loop) against mode.
 """
 
@@ -24,32 +25,21 @@ VARIANT_STYLE = {
 
 
 def _panel_delta(ax: plt.Axes, ds: xr.Dataset) -> None:
-    """δ of each variant, the controller's δ and the optical gains' prediction, vs magnitude."""
+    """Per variant: δ measured (filled, mean ± standard error over the screens) and the δ its
+    estimator's noise and the measured optical gains predict (open, dashed); the linear
+    model's δ (grey)."""
     mags = ds["magnitude"].values
     n = ds.sizes["screen"]
     for i, (v, (marker, colour, label)) in enumerate(VARIANT_STYLE.items()):
         if v not in ds["loop_variant"].values:
             continue
+        x = mags + 0.06 * (i - 1)
         d = ds["delta_measured"].sel(loop_variant=v).values  # (screen, magnitude)
-        ax.errorbar(
-            mags + 0.06 * (i - 1),
-            d.mean(axis=0),
-            yerr=d.std(axis=0, ddof=1) / np.sqrt(n),
-            fmt=marker,
-            color=colour,
-            ms=5,
-            capsize=2,
-            label=label,
-        )
-    og = ds["delta_optical_gain_model"].values
-    ax.fill_between(
-        mags,
-        og.mean(axis=0) - og.std(axis=0, ddof=1) / np.sqrt(n),
-        og.mean(axis=0) + og.std(axis=0, ddof=1) / np.sqrt(n),
-        color="tab:purple",
-        alpha=0.25,
-        label=r"optical gains: $\sum\delta(g g_i)/g_i^2\,\sigma_i^2/\sum\sigma_i^2$",
-    )
+        err = d.std(axis=0, ddof=1) / np.sqrt(n)
+        ax.errorbar(x, d.mean(0), yerr=err, fmt=marker, color=colour, ms=5, capsize=2, label=label)
+        p = ds["delta_model"].sel(loop_variant=v).values
+        ax.plot(x, np.nanmean(p, axis=0), marker, ls="--", color=colour, mfc="none", ms=8)
+    ax.plot([], [], "o", ls="--", color="grey", mfc="none", label="predicted (open, dashed)")
     ax.axhline(ds.attrs["delta_transfer_function"], color="grey", lw=1, label="linear model δ")
     colour, label = CL_STYLE.get(ds.attrs["case"], ("k", ds.attrs["case"]))
     ax.set_title(f"{ds.attrs['system']} {label} ({n} screens)", color=colour)

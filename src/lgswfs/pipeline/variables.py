@@ -275,14 +275,13 @@ CATALOGUE: dict[str, Variable] = {
         "1", "push-pull response of the mode about the residual / its calibrated response"
     ),
     "point": Variable("1", "study point: a (system, case, magnitude) of the loop-noise study"),
-    "delta_optical_gain_model_sem": Variable(
-        "1", "standard error of delta_optical_gain_model over the screens"
-    ),
-    "delta_optical_gain_model": Variable(
+    "delta_model": Variable(
         "1",
-        "noise factor the measured optical gains predict: sum delta(g g_i)/g_i^2 sigma_i^2 / "
-        "sum sigma_i^2",
+        "delta the variant should measure: its estimator's noise about the residual (second "
+        "order for the per-frame WCoG) through the loop at the measured optical gains, over "
+        "the linear model's sum sigma_i^2",
     ),
+    "delta_model_sem": Variable("1", "standard error of delta_model over the screens"),
     # --- predictions, LTAO, tab_SignalVariances
     "limiting_magnitude": Variable(
         "mag",

@@ -245,3 +245,89 @@ def covariance_blocks(cent: Centroider, reference: np.ndarray | None = None) -> 
     else:
         M2 = M
     return diagonal_blocks(M2 @ M.T)
+
+
+def per_frame_variance(
+    cent: Centroider,
+    weights: np.ndarray,
+    reference: np.ndarray,
+    n_photons: float,
+    ron: float,
+    image: np.ndarray | None = None,
+    slope_mean: np.ndarray | None = None,
+    slope_variance: np.ndarray | None = None,
+) -> np.ndarray:
+    """Slope variance of the per-frame (W)CoG to second order in the noise of its denominator.
+
+    The per-frame estimator of subaperture k is s = g a/B with a = Σ_p W_p (x_p − c) I_p and
+    B = Σ_p W_p I_p its own weighted flux (the linear M freezes B at the calibration's
+    Σ_p W_p I0_p). About an expected image Ī (weighted flux B̄, noiseless slope s₀), with pixel
+    noise of variance v_p = Ī_p/N + σ²/N² and third cumulant κ₃,p = Ī_p/N² (Poisson; the
+    read-out noise is Gaussian), expanding 1/(B̄ + β) to second order,
+
+        var(s) ≈ m (1 + 3 r) + 6 c² − 2 Σ_p M̄_p² W_p κ₃,p / B̄ + ⟨s₀²⟩ r − 2 ⟨s₀⟩ c,
+
+    with M̄ = M Σ W I0 / B̄ the linear estimator about Ī, m = Σ_p M̄_p² v_p its variance,
+    r = Σ_p W_p² v_p / B̄² the relative variance of the weighted flux and c = Σ_p M̄_p W_p v_p / B̄
+    the covariance of slope and flux noise (the flux noise multiplies the slope s₀; over a
+    loop's frames ⟨s₀⟩ ≈ 0 and ⟨s₀²⟩ is the residual's slope variance). Valid while r ≪ 1 (the
+    neglected terms are O(r²)); as r nears 0.1 the ratio's heavy tail takes over (and the loop's
+    estimator rejects B ≤ 0).
+
+    Parameters
+    ----------
+    cent : Centroider
+        The calibrated M (with its gains).
+    weights : numpy.ndarray
+        W, (n_sub, n_pix, n_pix).
+    reference : numpy.ndarray
+        The calibration's I0 / N_ph, (n_sub, n_pix, n_pix).
+    n_photons : float
+        N_ph, photons per frame on the pupil.
+    ron : float
+        Read-out noise, e⁻ per pixel.
+    image : numpy.ndarray, optional
+        Ī / N_ph, the expected image (default: ``reference``).
+    slope_mean, slope_variance : numpy.ndarray, optional
+        ⟨s₀⟩ (arcsec) and ⟨s₀²⟩ (arcsec²) per subaperture and axis, (n_sub, 2) (default 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        var(s), arcsec², (n_sub, 2) (x, y).
+    """
+    n_sub = cent.n_subapertures
+    I0 = np.asarray(reference, dtype=float).reshape(n_sub, -1)
+    Ie = I0 if image is None else np.asarray(image, dtype=float).reshape(n_sub, -1)
+    W = np.asarray(weights, dtype=float).reshape(n_sub, -1)
+    v = Ie / n_photons + ron**2 / n_photons**2
+    k3 = Ie / n_photons**2
+    B = (W * Ie).sum(axis=1)
+    r = (W**2 * v).sum(axis=1) / B**2
+    scale = np.tile((W * I0).sum(axis=1) / B, 2)
+    M = (sp.diags(scale) @ cent.matrix).tocsr()
+    M2 = M.multiply(M).tocsr()
+    mean = np.zeros((n_sub, 2)) if slope_mean is None else np.asarray(slope_mean)
+    square = np.zeros((n_sub, 2)) if slope_variance is None else np.asarray(slope_variance)
+    out = np.empty((n_sub, 2))
+    for axis in range(2):
+        rows = slice(axis * n_sub, (axis + 1) * n_sub)
+        lin = M2[rows] @ v.ravel()
+        c = (M[rows] @ (W * v).ravel()) / B
+        skew = (M2[rows] @ (W * k3).ravel()) / B
+        out[:, axis] = (
+            lin * (1 + 3 * r) + 6 * c**2 - 2 * skew + square[:, axis] * r - 2 * mean[:, axis] * c
+        )
+    return out
+
+
+def frozen_variance(
+    cent: Centroider, image: np.ndarray, n_photons: float, ron: float
+) -> np.ndarray:
+    """Slope variance of the linear M (frozen denominator) applied to noisy frames of the
+    expected image Ī (I/N_ph, (n_sub, n_pix, n_pix)): Σ_p M_p² (Ī_p/N + σ²/N²), arcsec²,
+    (n_sub, 2); the model's own (diag of M C Mᵀ) when Ī = I0."""
+    n_sub = cent.n_subapertures
+    v = np.asarray(image, dtype=float).ravel() / n_photons + ron**2 / n_photons**2
+    lin = cent.matrix.multiply(cent.matrix) @ v
+    return np.stack([lin[:n_sub], lin[n_sub:]], axis=1)

@@ -47,7 +47,7 @@ from ..loop.end_to_end import (
 from ..loop.optical_gains import push_pull_gains
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from ..shack_hartmann.centroiding import covariance_blocks
+from ..shack_hartmann.centroiding import covariance_blocks, frozen_variance, per_frame_variance
 from .common import modal_basis
 from .loops import _stream, build_loop, convergence, science_grid, sensor_attrs
 
@@ -84,6 +84,70 @@ def modal_variances(reconstructor: np.ndarray, factors: tuple) -> tuple[np.ndarr
         RL = (L.T @ reconstructor.T).T  # R L, (n_controlled, n_meas)
         out.append(np.einsum("ij,ij->i", RL, RL))
     return out[0], out[1]
+
+
+def _modal_diagonal(reconstructor: np.ndarray, covariance: sp.spmatrix) -> np.ndarray:
+    """diag(R C Rᵀ), rad², (n_controlled,)."""
+    return np.einsum("ij,ij->i", (covariance @ reconstructor.T).T, reconstructor)
+
+
+def _sh_slope_variances(
+    base: ShackHartmannSensor, snapshots: np.ndarray, n_photons: float, ron: float
+) -> dict[str, np.ndarray]:
+    """Per-slope noise variance (arcsec², (n_sub, 2)) of the SH estimators about the loop's
+    residuals: the model's (frozen M, I0), the frozen M on the residuals' mean image, and the
+    per-frame WCoG to second order (:func:`per_frame_variance`) with the residual slopes."""
+    sh = base.model.sensor
+    images = np.mean(
+        [base.model.images(sh.subaperture_phases(e)).astype(float) for e in snapshots], axis=0
+    )
+    cent = base.centroider
+    out = {
+        "injected": frozen_variance(cent, base.reference, n_photons, ron),
+        "frozen": frozen_variance(cent, images, n_photons, ron),
+    }
+    if base.weights is None:  # the matched filter is linear in the frame: frozen is full
+        out["full"] = out["frozen"]
+        return out
+    n = cent.n_subapertures
+    s0 = np.array([base.measure(e, None, 0.0, None) for e in snapshots])  # (n_snap, 2 n_sub)
+    s0 = np.stack([s0[:, :n], s0[:, n:]], axis=2)  # (n_snap, n_sub, 2)
+    out["full"] = per_frame_variance(
+        cent, base.weights, base.reference, n_photons, ron, images, s0.mean(0), (s0**2).mean(0)
+    )
+    return out
+
+
+def predicted_mode_noise(
+    loop: ClosedLoop,
+    base: LoopSensor,
+    factors: tuple,
+    snapshots: np.ndarray,
+    n_photons: float,
+    ron: float,
+) -> dict[str, np.ndarray]:
+    """Per-mode noise variance (rad², (n_controlled,)) of each variant's measurement about the
+    loop's residuals, before the controller: ``injected`` the model's covariance; ``frozen`` the
+    linear estimator on the residuals' mean image (its photon noise); ``full`` the per-frame
+    WCoG to second order (SH), or as ``frozen`` for a linear estimator (the pyramid's reduced
+    intensity, the matched filter)."""
+    L_ron, L_ph, fraction = factors
+    n = n_photons * fraction
+    R = loop.reconstructor
+    model = (ron / n) ** 2 * (L_ron @ L_ron.T) + (L_ph @ L_ph.T) / n
+    out = {"injected": _modal_diagonal(R, model)}
+    if isinstance(base, ShackHartmannSensor):
+        var = _sh_slope_variances(base, snapshots, n, ron)
+        ref = np.concatenate([var["injected"][:, 0], var["injected"][:, 1]])
+        for name in ("frozen", "full"):
+            d = np.sqrt(np.concatenate([var[name][:, 0], var[name][:, 1]]) / ref)
+            out[name] = _modal_diagonal(R, sp.diags(d) @ model @ sp.diags(d))
+        return out
+    i0 = L_ph.diagonal() ** 2
+    mean = i0 + np.mean([base.measure(e, None, 0.0, None) for e in snapshots], axis=0)
+    v = np.clip(mean, 0.0, None) / n + (ron / n) ** 2 * (L_ron @ L_ron.T).diagonal()
+    out["frozen"] = out["full"] = _modal_diagonal(R, sp.diags(v))
+    return out
 
 
 def variants(loop: ClosedLoop, factors: tuple) -> dict[str, LoopSensor]:
@@ -154,69 +218,103 @@ def one_screen(
     -------
     dict
         ``noiseless`` (mean, sem) rad²; ``runs`` {variant: (n_mag, 3) mean, sem, diverged};
-        ``gains`` (n_states, n_selected) for the states flat, noiseless, each magnitude;
-        ``variances`` (σ²_RON per mode for RON = 1 e⁻, N = 1; σ²_γ for N = 1) of the loop's R;
-        ``selected`` the measured modes; ``attrs`` of the sensor.
+        ``predicted`` {variant: (n_mag, n_controlled)} the estimators' noise about the
+        residual (:func:`predicted_mode_noise`); ``gains`` (n_states, n_selected) for the
+        states flat, noiseless, each magnitude; ``variances`` (σ²_RON per mode for RON = 1 e⁻,
+        N = 1; σ²_γ for N = 1) of the loop's R; ``selected`` the measured modes; ``attrs`` of
+        the sensor.
     """
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, screen_index=index, threads=threads)
     base = loop.sensor
     factors = noise_factors(loop, case, sensor_ds)
+    cv = _study_convergence(cfg, study["frames"])
+    every = max(1, study["frames"] // study["snapshots"])
+    label = f"{case} s{index}"
+    clean = loop.run(None, 0.0, _rng(cfg, case, index), cv, progress, f"{label} noiseless", every)
+    runs, predicted, snaps = _noisy_variants(
+        loop, case, factors, cfg, study, modes_ds, index, progress
+    )
+    selected = study_modes(loop.controlled.size, study["optical_gain_modes"])
+    maps = sensor_grid_modes(cfg, modes_ds, loop, selected)
+    states = [np.zeros_like(clean.snapshots[:1]), clean.snapshots, *snaps]
+    return {
+        "noiseless": (clean.mean, clean.sem),
+        "runs": runs,
+        "gains": _optical_gains(loop, base, states, maps, selected, study),
+        "variances": modal_variances(loop.reconstructor, factors),
+        "photon_fraction": factors[2],
+        "predicted": predicted,
+        "selected": selected,
+        "attrs": sensor_attrs(base, sensor_ds),
+        "n_controlled": int(loop.controlled.size),
+    }
+
+
+def _noisy_variants(
+    loop: ClosedLoop,
+    case: str,
+    factors: tuple,
+    cfg: Mapping[str, Any],
+    study: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    index: int,
+    progress: bool,
+) -> tuple[dict, dict, list]:
+    """Each variant's loop at each magnitude on the loop's screen: residuals (mean, sem,
+    diverged) per variant, the estimators' predicted modal noise about the full loop's
+    residuals, and the full loop's residual snapshots (NaN where it diverged)."""
+    base = loop.sensor
     sensors = variants(loop, factors)
     cv = _study_convergence(cfg, study["frames"])
     every = max(1, study["frames"] // study["snapshots"])
+    mags, ron = study["magnitudes"], cfg["ron_electrons"]
     D_m = float(modes_ds.attrs["diameter_m"])
-    clean = loop.run(
-        None, 0.0, _rng(cfg, case, index), cv, progress, f"{case} s{index} noiseless", every
-    )
-    runs = {name: np.full((len(study["magnitudes"]), 3), np.nan) for name in sensors}
-    snaps = [np.zeros_like(clean.snapshots[:1]), clean.snapshots]
-    for j, m in enumerate(study["magnitudes"]):
+    runs = {name: np.full((len(mags), 3), np.nan) for name in sensors}
+    predicted = {v: np.full((len(mags), loop.controlled.size), np.nan) for v in sensors}
+    snaps = []
+    for j, m in enumerate(mags):
         n_ph = float(photons(cfg["photometry"], [m], D_m)[0])
         for name, sensor in sensors.items():
             loop.sensor = sensor
-            res = loop.run(
-                n_ph,
-                cfg["ron_electrons"],
-                _rng(cfg, case, index, name, m),
-                cv,
-                progress,
-                f"{case} s{index} m={m:g} {name}",
-                every,
-            )
+            rng = _rng(cfg, case, index, name, m)
+            desc = f"s{index} m={m:g} {name}"
+            res = loop.run(n_ph, ron, rng, cv, progress, desc, every)
             runs[name][j] = res.mean, res.sem, float(res.diverged)
-            if name == "full":
-                snaps.append(
-                    res.snapshots if not res.diverged else np.zeros_like(snaps[0]) * np.nan
-                )
-            log.info(
-                "%s screen %d m = %g %s: %.5g ± %.2g rad²", case, index, m, name, res.mean, res.sem
-            )
+            log.info("screen %d m = %g %s: %.5g ± %.2g rad²", index, m, name, res.mean, res.sem)
         loop.sensor = base
-    selected = study_modes(loop.controlled.size, study["optical_gain_modes"])
-    maps = sensor_grid_modes(cfg, modes_ds, loop, selected)
+        if res.diverged:  # the last variant is the full loop: no residual to measure about
+            snaps.append(np.empty((0, 1, 1)))
+            continue
+        snaps.append(res.snapshots)
+        pred = predicted_mode_noise(loop, base, factors, res.snapshots, n_ph, ron)
+        for v in sensors:
+            predicted[v][j] = pred[v]
+    return runs, predicted, snaps
+
+
+def _optical_gains(
+    loop: ClosedLoop,
+    base: LoopSensor,
+    states: list[np.ndarray],
+    maps: np.ndarray,
+    selected: np.ndarray,
+    study: Mapping[str, Any],
+) -> np.ndarray:
+    """Mean push-pull optical gain of the selected modes about each state's residual
+    snapshots, (n_states, n_selected); NaN for a state without snapshots (a diverged loop)."""
 
     def response(phase: np.ndarray) -> np.ndarray:
         return loop.reconstructor @ base.measure(phase, None, 0.0, None)
 
     a = study["optical_gain_amplitude"]
-    gains = np.array(
+    return np.array(
         [
             np.full(selected.size, np.nan)
-            if not np.all(np.isfinite(s))
+            if s.size == 0 or not np.all(np.isfinite(s))
             else push_pull_gains(response, s, maps, selected, a).mean(axis=0)
-            for s in snaps
+            for s in states
         ]
     )
-    return {
-        "noiseless": (clean.mean, clean.sem),
-        "runs": runs,
-        "gains": gains,
-        "variances": modal_variances(loop.reconstructor, factors),
-        "photon_fraction": factors[2],
-        "selected": selected,
-        "attrs": sensor_attrs(base, sensor_ds),
-        "n_controlled": int(loop.controlled.size),
-    }
 
 
 def compute(
@@ -251,58 +349,44 @@ def compute(
     return _dataset(case, cfg, study, modes_ds, per, screens)
 
 
-def _dataset(case, cfg, study, modes_ds, per, screens) -> xr.Dataset:
+def _dataset(
+    case: str,
+    cfg: Mapping[str, Any],
+    study: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    per: list[dict[str, Any]],
+    screens: np.ndarray,
+) -> xr.Dataset:
     """The study's dataset from the per-screen results of :func:`one_screen`."""
     mags = np.asarray(study["magnitudes"], dtype=float)
     names = list(per[0]["runs"])
-    runs = np.stack([[p["runs"][n] for p in per] for n in names])  # (variant, screen, mag, 3)
     v_ron, v_ph = per[0]["variances"]
     selected = per[0]["selected"]
     D_m = float(modes_ds.attrs["diameter_m"])
-    n_ph = photons(cfg["photometry"], mags, D_m)
     frac = per[0]["photon_fraction"]
-    n = n_ph * frac
+    n = photons(cfg["photometry"], mags, D_m) * frac
     ron = cfg["ron_electrons"]
     mode_noise = v_ron[None, :] * ron**2 / n[:, None] ** 2 + v_ph[None, :] / n[:, None]
     states = np.array(["flat", "noiseless", *[f"m{m:g}" for m in mags]], dtype=object)
-    gains = np.stack([p["gains"] for p in per], axis=1)  # (state, screen, og_mode)
+    gains = np.stack([p["gains"] for p in per], axis=1)  # (state, screen, gain_mode)
     lp = cfg["loop"]
-    delta_tf = Integrator(lp["gain"], lp["delay_frames"]).noise_propagation()
-    predicted = _optical_gain_prediction(gains[2:], selected, mode_noise, lp)  # (screen, mag)
     noise_sum = mode_noise.sum(axis=1)
-    noiseless = np.array([p["noiseless"] for p in per])
-    excess = runs[..., 0] - noiseless[None, :, 0:1]
-    sem = np.sqrt(runs[..., 1] ** 2 + noiseless[None, :, 1:2] ** 2)
+    pred = np.stack(
+        [[p["predicted"][v] for p in per] for v in names]
+    )  # (variant, screen, mag, mode)
+    by_variant = ("loop_variant", "screen", "magnitude")
     return xr.Dataset(
         {
-            "noiseless_residual": variable("noiseless_residual", ("screen",), noiseless[:, 0]),
-            "noiseless_residual_sem": variable(
-                "noiseless_residual_sem", ("screen",), noiseless[:, 1]
-            ),
-            "loop_residual": variable(
-                "loop_residual", ("loop_variant", "screen", "magnitude"), runs[..., 0]
-            ),
-            "loop_residual_sem": variable(
-                "loop_residual_sem", ("loop_variant", "screen", "magnitude"), runs[..., 1]
-            ),
-            "loop_diverged": variable(
-                "loop_diverged",
-                ("loop_variant", "screen", "magnitude"),
-                runs[..., 2].astype(np.int8),
-            ),
-            "delta_measured": variable(
-                "delta_measured", ("loop_variant", "screen", "magnitude"), excess / noise_sum
-            ),
-            "delta_measured_sem": variable(
-                "delta_measured_sem", ("loop_variant", "screen", "magnitude"), sem / noise_sum
-            ),
+            **_loop_variables(per, names, noise_sum),
             "model_sigma2_total": variable("model_sigma2_total", ("magnitude",), noise_sum),
             "mode_noise": variable("mode_noise", ("magnitude", "controlled_mode"), mode_noise),
             "modal_optical_gain": variable(
                 "modal_optical_gain", ("gain_state", "screen", "gain_mode"), gains
             ),
-            "delta_optical_gain_model": variable(
-                "delta_optical_gain_model", ("screen", "magnitude"), predicted
+            "delta_model": variable(
+                "delta_model",
+                by_variant,
+                _variant_prediction(gains[2:], selected, pred, noise_sum, lp),
             ),
         },
         coords={
@@ -321,7 +405,9 @@ def _dataset(case, cfg, study, modes_ds, per, screens) -> xr.Dataset:
             "diameter_m": D_m,
             "ron_electrons": ron,
             "photon_fraction": frac,
-            "delta_transfer_function": delta_tf,
+            "delta_transfer_function": Integrator(
+                lp["gain"], lp["delay_frames"]
+            ).noise_propagation(),
             "frames": int(study["frames"]),
             "optical_gain_amplitude": float(study["optical_gain_amplitude"]),
             "n_controlled": per[0]["n_controlled"],
@@ -330,21 +416,47 @@ def _dataset(case, cfg, study, modes_ds, per, screens) -> xr.Dataset:
     )
 
 
-def _optical_gain_prediction(
-    gains: np.ndarray, selected: np.ndarray, mode_noise: np.ndarray, loop_cfg: Mapping[str, Any]
+def _loop_variables(
+    per: list[dict[str, Any]], names: list[str], noise_sum: np.ndarray
+) -> dict[str, tuple]:
+    """The loops' residuals (rad²), divergence and δ_measured = (residual − the screen's
+    noiseless residual) / Σσ²_i, with standard errors, as dataset variables."""
+    runs = np.stack([[p["runs"][v] for p in per] for v in names])  # (variant, screen, mag, 3)
+    noiseless = np.array([p["noiseless"] for p in per])
+    excess = runs[..., 0] - noiseless[None, :, 0:1]
+    sem = np.sqrt(runs[..., 1] ** 2 + noiseless[None, :, 1:2] ** 2)
+    dims = ("loop_variant", "screen", "magnitude")
+    return {
+        "noiseless_residual": variable("noiseless_residual", ("screen",), noiseless[:, 0]),
+        "noiseless_residual_sem": variable("noiseless_residual_sem", ("screen",), noiseless[:, 1]),
+        "loop_residual": variable("loop_residual", dims, runs[..., 0]),
+        "loop_residual_sem": variable("loop_residual_sem", dims, runs[..., 1]),
+        "loop_diverged": variable("loop_diverged", dims, runs[..., 2].astype(np.int8)),
+        "delta_measured": variable("delta_measured", dims, excess / noise_sum),
+        "delta_measured_sem": variable("delta_measured_sem", dims, sem / noise_sum),
+    }
+
+
+def _variant_prediction(
+    gains: np.ndarray,
+    selected: np.ndarray,
+    mode_noise: np.ndarray,
+    noise_sum: np.ndarray,
+    loop_cfg: Mapping[str, Any],
 ) -> np.ndarray:
-    """Σ_i δ(g·g_i)/g_i² σ²_i / Σ_i σ²_i per screen and magnitude: the noise factor the
-    measured optical gains predict, g_i interpolated over the controlled-mode index from the
-    measured subset. ``gains`` (magnitude, screen, gain_mode); NaN where not measured."""
-    n_modes = mode_noise.shape[1]
-    out = np.full((gains.shape[1], gains.shape[0]), np.nan)
+    """δ each variant should measure: Σ_i δ(g·g_i)/g_i² σ'²_i / Σ_i σ²_i with σ'²_i its
+    estimator's noise about the residual (:func:`predicted_mode_noise`) and σ²_i the linear
+    model's. ``gains`` (magnitude, screen, gain_mode), ``mode_noise`` (variant, screen,
+    magnitude, mode); returns (variant, screen, magnitude)."""
+    n_modes = mode_noise.shape[-1]
+    out = np.full(mode_noise.shape[:3], np.nan)
     for j, per_screen in enumerate(gains):
         for s, g in enumerate(per_screen):
             if not np.all(np.isfinite(g)):
                 continue
             g_all = np.interp(np.arange(n_modes), selected, g)
             factor = modal_noise_factor(loop_cfg["gain"], loop_cfg["delay_frames"], g_all)
-            out[s, j] = np.sum(factor * mode_noise[j]) / mode_noise[j].sum()
+            out[:, s, j] = (mode_noise[:, s, j] * factor).sum(axis=-1) / noise_sum[j]
     return out
 
 
@@ -368,9 +480,14 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             ]
             stats["d"].append([np.mean(x) for x in d])
             stats["d_sem"].append([np.std(x, ddof=1) / np.sqrt(x.size) for x in d])
-            og = ds["delta_optical_gain_model"].sel(magnitude=m).values
-            stats["og"].append(og.mean())
-            stats["og_sem"].append(og.std(ddof=1) / np.sqrt(og.size))
+            og = [
+                ds["delta_model"].sel(loop_variant=v, magnitude=m).values
+                if v in ds["loop_variant"].values
+                else np.full(ds.sizes["screen"], np.nan)
+                for v in variants
+            ]
+            stats["og"].append([np.mean(x) for x in og])
+            stats["og_sem"].append([np.std(x, ddof=1) / np.sqrt(x.size) for x in og])
             gains = ds["modal_optical_gain"].sel(gain_state=f"m{m:g}").values
             stats["g"].append(gains.mean())
     point = ("point",)
@@ -380,12 +497,8 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
         {
             "delta_measured": variable("delta_measured", both, np.array(stats["d"])),
             "delta_measured_sem": variable("delta_measured_sem", both, np.array(stats["d_sem"])),
-            "delta_optical_gain_model": variable(
-                "delta_optical_gain_model", point, np.array(stats["og"])
-            ),
-            "delta_optical_gain_model_sem": variable(
-                "delta_optical_gain_model_sem", point, np.array(stats["og_sem"])
-            ),
+            "delta_model": variable("delta_model", both, np.array(stats["og"])),
+            "delta_model_sem": variable("delta_model_sem", both, np.array(stats["og_sem"])),
             "modal_optical_gain": variable("modal_optical_gain", point, np.array(stats["g"])),
             "delta_transfer_function": variable(
                 "delta_transfer_function", point, np.array(tf, dtype=float)
