@@ -34,9 +34,18 @@ def _panel_delta(ax: plt.Axes, ds: xr.Dataset) -> None:
         if v not in ds["loop_variant"].values:
             continue
         x = mags + 0.06 * (i - 1)
-        d = ds["delta_measured"].sel(loop_variant=v).values  # (screen, magnitude)
-        err = d.std(axis=0, ddof=1) / np.sqrt(n)
-        ax.errorbar(x, d.mean(0), yerr=err, fmt=marker, color=colour, ms=5, capsize=2, label=label)
+        d = ds["delta_measured"].sel(loop_variant=v).values  # (screen, magnitude), NaN: diverged
+        ok = np.isfinite(d).sum(axis=0)
+        mean = np.where(ok > 0, np.nansum(d, axis=0) / np.maximum(ok, 1), np.nan)
+        err = np.sqrt(
+            np.nansum((d - mean) ** 2, axis=0) / np.maximum(ok - 1, 1) / np.maximum(ok, 1)
+        )
+        ax.errorbar(x, mean, yerr=err, fmt=marker, color=colour, ms=5, capsize=2, label=label)
+        for xi, yi, k in zip(x, mean, ok, strict=True):
+            if 0 < k < n:  # the loop diverged on some screens: say on how many it converged
+                ax.annotate(
+                    f"{k}/{n}", (xi, yi), xytext=(4, 4), textcoords="offset points", fontsize=7
+                )
         p = ds["delta_model"].sel(loop_variant=v).values
         ax.plot(x, np.nanmean(p, axis=0), marker, ls="--", color=colour, mfc="none", ms=8)
     ax.plot([], [], "o", ls="--", color="grey", mfc="none", label="predicted (open, dashed)")

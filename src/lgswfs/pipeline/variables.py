@@ -275,6 +275,10 @@ CATALOGUE: dict[str, Variable] = {
         "1", "push-pull response of the mode about the residual / its calibrated response"
     ),
     "point": Variable("1", "study point: a (system, case, magnitude) of the loop-noise study"),
+    "modal_optical_gain_frozen": Variable(
+        "1", "the same for the frozen linear M (SH; the loop's estimator for other sensors)"
+    ),
+    "n_converged": Variable("1", "screens on which the variant's loop converged"),
     "delta_model": Variable(
         "1",
         "delta the variant should measure: its estimator's noise about the residual (second "

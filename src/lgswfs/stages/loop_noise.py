@@ -186,12 +186,13 @@ def sensor_grid_modes(
 
 
 def _study_convergence(cfg: Mapping[str, Any], frames: int) -> Convergence:
-    """The loops' transient (as the E2E runs) and then exactly ``frames`` frames."""
+    """The loops' transient (as the E2E runs) and then exactly ``frames`` frames: the stopping
+    rule is never consulted (more blocks than the frames fill), only divergence stops a loop."""
     cv = convergence(cfg)
     return Convergence(
         settle=cv.settle,
         block=cv.block,
-        min_blocks=1,
+        min_blocks=frames // cv.block + 1,
         max_frames=cv.settle + frames,
         relative_tolerance=0.0,
         strehl_tolerance=0.0,
@@ -220,7 +221,10 @@ def one_screen(
         ``noiseless`` (mean, sem) rad²; ``runs`` {variant: (n_mag, 3) mean, sem, diverged};
         ``predicted`` {variant: (n_mag, n_controlled)} the estimators' noise about the
         residual (:func:`predicted_mode_noise`); ``gains`` (n_states, n_selected) for the
-        states flat, noiseless, each magnitude; ``variances`` (σ²_RON per mode for RON = 1 e⁻,
+        states flat, noiseless, each magnitude, and ``gains_frozen`` (n_mag, n_selected) of
+        the frozen estimator (which loses the flux that the residual moves out of the weights,
+        where the per-frame WCoG renormalises it; the loop's estimator for other sensors);
+        ``variances`` (σ²_RON per mode for RON = 1 e⁻,
         N = 1; σ²_γ for N = 1) of the loop's R; ``selected`` the measured modes; ``attrs`` of
         the sensor.
     """
@@ -232,15 +236,20 @@ def one_screen(
     label = f"{case} s{index}"
     clean = loop.run(None, 0.0, _rng(cfg, case, index), cv, progress, f"{label} noiseless", every)
     runs, predicted, snaps = _noisy_variants(
-        loop, case, factors, cfg, study, modes_ds, index, progress
+        loop, case, factors, cfg, study, modes_ds, index, cv, progress
     )
     selected = study_modes(loop.controlled.size, study["optical_gain_modes"])
     maps = sensor_grid_modes(cfg, modes_ds, loop, selected)
     states = [np.zeros_like(clean.snapshots[:1]), clean.snapshots, *snaps]
+    gains = _optical_gains(loop, base, states, maps, selected, study)
+    frozen = variants(loop, factors).get("frozen")
     return {
         "noiseless": (clean.mean, clean.sem),
         "runs": runs,
-        "gains": _optical_gains(loop, base, states, maps, selected, study),
+        "gains": gains,
+        "gains_frozen": gains[2:]
+        if frozen is None
+        else _optical_gains(loop, frozen, snaps, maps, selected, study),
         "variances": modal_variances(loop.reconstructor, factors),
         "photon_fraction": factors[2],
         "predicted": predicted,
@@ -258,6 +267,7 @@ def _noisy_variants(
     study: Mapping[str, Any],
     modes_ds: xr.Dataset,
     index: int,
+    cv: Convergence,
     progress: bool,
 ) -> tuple[dict, dict, list]:
     """Each variant's loop at each magnitude on the loop's screen: residuals (mean, sem,
@@ -265,7 +275,6 @@ def _noisy_variants(
     residuals, and the full loop's residual snapshots (NaN where it diverged)."""
     base = loop.sensor
     sensors = variants(loop, factors)
-    cv = _study_convergence(cfg, study["frames"])
     every = max(1, study["frames"] // study["snapshots"])
     mags, ron = study["magnitudes"], cfg["ron_electrons"]
     D_m = float(modes_ds.attrs["diameter_m"])
@@ -369,6 +378,9 @@ def _dataset(
     mode_noise = v_ron[None, :] * ron**2 / n[:, None] ** 2 + v_ph[None, :] / n[:, None]
     states = np.array(["flat", "noiseless", *[f"m{m:g}" for m in mags]], dtype=object)
     gains = np.stack([p["gains"] for p in per], axis=1)  # (state, screen, gain_mode)
+    frozen_gains = np.stack([p["gains_frozen"] for p in per], axis=1)  # (mag, screen, mode)
+    # each variant's loop runs at its own estimator's optical gains
+    variant_gains = np.stack([frozen_gains if v == "frozen" else gains[2:] for v in names])
     lp = cfg["loop"]
     noise_sum = mode_noise.sum(axis=1)
     pred = np.stack(
@@ -383,10 +395,13 @@ def _dataset(
             "modal_optical_gain": variable(
                 "modal_optical_gain", ("gain_state", "screen", "gain_mode"), gains
             ),
+            "modal_optical_gain_frozen": variable(
+                "modal_optical_gain_frozen", ("magnitude", "screen", "gain_mode"), frozen_gains
+            ),
             "delta_model": variable(
                 "delta_model",
                 by_variant,
-                _variant_prediction(gains[2:], selected, pred, noise_sum, lp),
+                _variant_prediction(variant_gains, selected, pred, noise_sum, lp),
             ),
         },
         coords={
@@ -445,28 +460,30 @@ def _variant_prediction(
     loop_cfg: Mapping[str, Any],
 ) -> np.ndarray:
     """δ each variant should measure: Σ_i δ(g·g_i)/g_i² σ'²_i / Σ_i σ²_i with σ'²_i its
-    estimator's noise about the residual (:func:`predicted_mode_noise`) and σ²_i the linear
-    model's. ``gains`` (magnitude, screen, gain_mode), ``mode_noise`` (variant, screen,
-    magnitude, mode); returns (variant, screen, magnitude)."""
+    estimator's noise about the residual (:func:`predicted_mode_noise`), g_i its estimator's
+    measured optical gains and σ²_i the linear model's noise. ``gains`` (variant, magnitude,
+    screen, gain_mode), ``mode_noise`` (variant, screen, magnitude, mode); returns (variant,
+    screen, magnitude)."""
     n_modes = mode_noise.shape[-1]
     out = np.full(mode_noise.shape[:3], np.nan)
-    for j, per_screen in enumerate(gains):
-        for s, g in enumerate(per_screen):
-            if not np.all(np.isfinite(g)):
-                continue
-            g_all = np.interp(np.arange(n_modes), selected, g)
-            factor = modal_noise_factor(loop_cfg["gain"], loop_cfg["delay_frames"], g_all)
-            out[:, s, j] = (mode_noise[:, s, j] * factor).sum(axis=-1) / noise_sum[j]
+    for v, j, s in np.ndindex(*gains.shape[:3]):
+        g = gains[v, j, s]
+        if not np.all(np.isfinite(g)):
+            continue
+        g_all = np.interp(np.arange(n_modes), selected, g)
+        factor = modal_noise_factor(loop_cfg["gain"], loop_cfg["delay_frames"], g_all)
+        out[v, s, j] = (mode_noise[v, s, j] * factor).sum() / noise_sum[j]
     return out
 
 
 def table(cases: list[xr.Dataset]) -> xr.Dataset:
     """The study's cases in one table: per (system, case, magnitude) point, the mean over the
-    screens of δ_measured of each variant and of the optical gains' prediction, with their
-    standard errors over the screens, and the mean optical gain of the measured modes."""
+    screens where the loop converged of δ_measured of each variant and of its prediction
+    (δ_model), with their standard errors over those screens, how many converged, and the mean
+    optical gain of the measured modes."""
     variants = ["injected", "frozen", "full"]
     rows: dict[str, list] = {k: [] for k in ("system", "case", "magnitude")}
-    stats = {k: [] for k in ("d", "d_sem", "og", "og_sem", "g")}
+    stats = {k: [] for k in ("d", "d_sem", "og", "og_sem", "g", "n")}
     for ds in cases:
         for m in ds["magnitude"].values:
             rows["system"].append(ds.attrs["system"])
@@ -478,18 +495,19 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
                 else np.full(ds.sizes["screen"], np.nan)
                 for v in variants
             ]
-            stats["d"].append([np.mean(x) for x in d])
-            stats["d_sem"].append([np.std(x, ddof=1) / np.sqrt(x.size) for x in d])
+            stats["d"].append([_mean_sem(x)[0] for x in d])
+            stats["d_sem"].append([_mean_sem(x)[1] for x in d])
+            stats["n"].append([int(np.isfinite(x).sum()) for x in d])
             og = [
                 ds["delta_model"].sel(loop_variant=v, magnitude=m).values
                 if v in ds["loop_variant"].values
                 else np.full(ds.sizes["screen"], np.nan)
                 for v in variants
             ]
-            stats["og"].append([np.mean(x) for x in og])
-            stats["og_sem"].append([np.std(x, ddof=1) / np.sqrt(x.size) for x in og])
+            stats["og"].append([_mean_sem(x)[0] for x in og])
+            stats["og_sem"].append([_mean_sem(x)[1] for x in og])
             gains = ds["modal_optical_gain"].sel(gain_state=f"m{m:g}").values
-            stats["g"].append(gains.mean())
+            stats["g"].append(np.nanmean(gains) if np.isfinite(gains).any() else np.nan)
     point = ("point",)
     both = ("point", "loop_variant")
     tf = [ds.attrs["delta_transfer_function"] for ds in cases for _ in ds["magnitude"].values]
@@ -497,6 +515,7 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
         {
             "delta_measured": variable("delta_measured", both, np.array(stats["d"])),
             "delta_measured_sem": variable("delta_measured_sem", both, np.array(stats["d_sem"])),
+            "n_converged": variable("n_converged", both, np.array(stats["n"], dtype=np.int32)),
             "delta_model": variable("delta_model", both, np.array(stats["og"])),
             "delta_model_sem": variable("delta_model_sem", both, np.array(stats["og_sem"])),
             "modal_optical_gain": variable("modal_optical_gain", point, np.array(stats["g"])),
@@ -514,3 +533,12 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             ),
         },
     )
+
+
+def _mean_sem(x: np.ndarray) -> tuple[float, float]:
+    """Mean and standard error of the finite values (NaN, NaN with fewer than two)."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 2:
+        return (float(x[0]) if x.size else np.nan), np.nan
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size))
