@@ -217,6 +217,12 @@ studies:
     n_subapertures: 8
     n_kl: 5
     padding: 2.0                    # focal samples per λ/D: the four pupil images touch
+  loop_noise:                       # fig_loop_noise (issue 21; not in the paper): the loops' noise one mechanism at a time
+    systems:                        # ASSUMPTION: magnitudes where the loops converge and the noise is measurable (Σσ² ≈ 0.4–5 rad²)
+      8m: {sh_lgs: [10, 11], pwfs_ngs: [12, 13]}
+      16m: {pwfs_ngs: [13]}
+    screens: 5                      # issue 21: at least 5 screens per system
+    frames: 300
   pwfs_source_size:                 # fig_pwfs_source_size (DESIGN §3.4; not in the paper): exact vs fast pyramid models
     pyramid: 8m                     # the 8 m design: 16 × 16 pixels of 0.5 m, 200 modes
     fwhm_arcsec: [0.1, 0.2, 0.5, 1.0]   # round Gaussian sources, plus the configured LGS
