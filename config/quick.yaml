@@ -55,11 +55,11 @@ studies:
   pwfs_lgs_convergence: {sizes_lambda_over_d: [2, 3], n_kl: 2}
   pwfs_source_size: {pyramid: 4m, fwhm_arcsec: [0.5, 1.0], convergence_modes: 5}
   loop_noise:                      # fig_loop_noise (issue 21): the loops' noise one mechanism at a time
-    systems: {4m: {sh_lgs: [10, 11], pwfs_ngs: [12, 13]}}
-    screens: 3
-    frames: 200
+    systems: {4m: {sh_lgs: [10], pwfs_ngs: [12]}}   # the path only (CI): 2 screens, 120 frames
+    screens: 2
+    frames: 120
     snapshots: 2
-    optical_gain_modes: 12
+    optical_gain_modes: 8
   single_spot:
     n_draws: 5000
     fov_lambda_over_d: [3, 6, 12, 20]
