@@ -449,13 +449,14 @@ def test_loop_noise_injects_the_noise_models_covariance(sh_system):
     """The loop-noise study's injected noise is the noise model's: its per-mode variances
     through the loop's own reconstructor sum to the V_RON, V_γ of the closed-loop noise model
     (:func:`lgswfs.stages.common.noise_sums`), and the frozen variant is the linear M."""
+    from lgswfs.loop.residual_noise import modal_variances
     from lgswfs.stages import loop_noise
     from lgswfs.stages.common import noise_sums
 
     c, modes, datasets = sh_system
     loop, _ = loops.build_loop("sh_lgs", c, modes, datasets)
     factors = loop_noise.noise_factors(loop, "sh_lgs", datasets)
-    v_ron, v_ph = loop_noise.modal_variances(loop.reconstructor, factors)
+    v_ron, v_ph = modal_variances(loop.reconstructor, factors)
     want = noise_sums("sh_lgs", datasets, loop=True)
     assert (v_ron.sum(), v_ph.sum(), factors[2]) == pytest.approx(want, rel=1e-9)
     sensors = loop_noise.variants(loop, factors)

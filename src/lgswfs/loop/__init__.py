@@ -4,9 +4,25 @@
 - :func:`noise_propagation_factor` — δ: measurement noise to residual variance.
 - :class:`ClosedLoop` — end-to-end loop on a static screen with any sensor (:mod:`.end_to_end`).
 - :class:`LoopSensor` — what a sensor gives the loop: a frame's measurement and its noise.
+- :class:`InjectedNoiseSensor` — a sensor's noiseless measurement plus the model's noise.
+- :func:`modal_noise_factor` — δ(g·g_i)/g_i²: the noise a mode's loop propagates at gain g_i.
+- :func:`push_pull_gains` — modal optical gains about residual phases (:mod:`.optical_gains`).
+- :func:`predicted_mode_noise` — each estimator's modal noise about the loop's residuals
+  (:mod:`.residual_noise`).
 """
 
-from .controller import Integrator, noise_propagation_factor
-from .end_to_end import ClosedLoop, LoopSensor
+from .controller import Integrator, modal_noise_factor, noise_propagation_factor
+from .end_to_end import ClosedLoop, InjectedNoiseSensor, LoopSensor
+from .optical_gains import push_pull_gains
+from .residual_noise import predicted_mode_noise
 
-__all__ = ["ClosedLoop", "Integrator", "LoopSensor", "noise_propagation_factor"]
+__all__ = [
+    "ClosedLoop",
+    "InjectedNoiseSensor",
+    "Integrator",
+    "LoopSensor",
+    "modal_noise_factor",
+    "noise_propagation_factor",
+    "predicted_mode_noise",
+    "push_pull_gains",
+]

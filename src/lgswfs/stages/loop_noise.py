@@ -45,9 +45,10 @@ from ..loop.end_to_end import (
     block_mean,
 )
 from ..loop.optical_gains import push_pull_gains
+from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from ..shack_hartmann.centroiding import covariance_blocks, frozen_variance, per_frame_variance
+from ..shack_hartmann.centroiding import covariance_blocks
 from .common import modal_basis
 from .loops import _stream, build_loop, convergence, science_grid, sensor_attrs
 
@@ -74,80 +75,6 @@ def noise_factors(loop: ClosedLoop, case: str, sensor_ds: Mapping[str, xr.Datase
         sp.diags(np.sqrt(i0)).tocsr(),
         float(s.attrs["photon_fraction"]),
     )
-
-
-def modal_variances(reconstructor: np.ndarray, factors: tuple) -> tuple[np.ndarray, np.ndarray]:
-    """diag(R C Rᵀ) per controlled mode for C = L Lᵀ of the RON and photon factors, rad²
-    (RON = 1 e⁻, N = 1; photon noise, N = 1)."""
-    out = []
-    for L in factors[:2]:
-        RL = (L.T @ reconstructor.T).T  # R L, (n_controlled, n_meas)
-        out.append(np.einsum("ij,ij->i", RL, RL))
-    return out[0], out[1]
-
-
-def _modal_diagonal(reconstructor: np.ndarray, covariance: sp.spmatrix) -> np.ndarray:
-    """diag(R C Rᵀ), rad², (n_controlled,)."""
-    return np.einsum("ij,ij->i", (covariance @ reconstructor.T).T, reconstructor)
-
-
-def _sh_slope_variances(
-    base: ShackHartmannSensor, snapshots: np.ndarray, n_photons: float, ron: float
-) -> dict[str, np.ndarray]:
-    """Per-slope noise variance (arcsec², (n_sub, 2)) of the SH estimators about the loop's
-    residuals: the model's (frozen M, I0), the frozen M on the residuals' mean image, and the
-    per-frame WCoG to second order (:func:`per_frame_variance`) with the residual slopes."""
-    sh = base.model.sensor
-    images = np.mean(
-        [base.model.images(sh.subaperture_phases(e)).astype(float) for e in snapshots], axis=0
-    )
-    cent = base.centroider
-    out = {
-        "injected": frozen_variance(cent, base.reference, n_photons, ron),
-        "frozen": frozen_variance(cent, images, n_photons, ron),
-    }
-    if base.weights is None:  # the matched filter is linear in the frame: frozen is full
-        out["full"] = out["frozen"]
-        return out
-    n = cent.n_subapertures
-    s0 = np.array([base.measure(e, None, 0.0, None) for e in snapshots])  # (n_snap, 2 n_sub)
-    s0 = np.stack([s0[:, :n], s0[:, n:]], axis=2)  # (n_snap, n_sub, 2)
-    out["full"] = per_frame_variance(
-        cent, base.weights, base.reference, n_photons, ron, images, s0.mean(0), (s0**2).mean(0)
-    )
-    return out
-
-
-def predicted_mode_noise(
-    loop: ClosedLoop,
-    base: LoopSensor,
-    factors: tuple,
-    snapshots: np.ndarray,
-    n_photons: float,
-    ron: float,
-) -> dict[str, np.ndarray]:
-    """Per-mode noise variance (rad², (n_controlled,)) of each variant's measurement about the
-    loop's residuals, before the controller: ``injected`` the model's covariance; ``frozen`` the
-    linear estimator on the residuals' mean image (its photon noise); ``full`` the per-frame
-    WCoG to second order (SH), or as ``frozen`` for a linear estimator (the pyramid's reduced
-    intensity, the matched filter)."""
-    L_ron, L_ph, fraction = factors
-    n = n_photons * fraction
-    R = loop.reconstructor
-    model = (ron / n) ** 2 * (L_ron @ L_ron.T) + (L_ph @ L_ph.T) / n
-    out = {"injected": _modal_diagonal(R, model)}
-    if isinstance(base, ShackHartmannSensor):
-        var = _sh_slope_variances(base, snapshots, n, ron)
-        ref = np.concatenate([var["injected"][:, 0], var["injected"][:, 1]])
-        for name in ("frozen", "full"):
-            d = np.sqrt(np.concatenate([var[name][:, 0], var[name][:, 1]]) / ref)
-            out[name] = _modal_diagonal(R, sp.diags(d) @ model @ sp.diags(d))
-        return out
-    i0 = L_ph.diagonal() ** 2
-    mean = i0 + np.mean([base.measure(e, None, 0.0, None) for e in snapshots], axis=0)
-    v = np.clip(mean, 0.0, None) / n + (ron / n) ** 2 * (L_ron @ L_ron.T).diagonal()
-    out["frozen"] = out["full"] = _modal_diagonal(R, sp.diags(v))
-    return out
 
 
 def variants(loop: ClosedLoop, factors: tuple) -> dict[str, LoopSensor]:
