@@ -6,6 +6,7 @@ import pytest
 
 from lgswfs.loop.controller import (
     Integrator,
+    matrix_noise_covariance,
     modal_noise_factor,
     noise_propagation_factor,
     simulate_scalar_loop,
@@ -73,3 +74,30 @@ def test_modal_noise_factor_shape_and_refusals():
         modal_noise_factor(0.3, 2, [0.0])
     with pytest.raises(ValueError, match="unstable"):
         modal_noise_factor(0.3, 2, [4.0])  # g·og = 1.2 > 1
+
+
+def test_matrix_response_noise_covariance_against_a_vector_monte_carlo():
+    """A sensor whose modal response G has cross-talk: the residual covariance of the Lyapunov
+    solution against a simulated vector loop (trace within 4 batch-means standard errors), and
+    the diagonal case against δ(g·g_i)/g_i²."""
+    g_diag = np.array([1.0, 0.7, 0.4])
+    S = np.diag([1.0, 2.0, 0.5])
+    P = matrix_noise_covariance(0.3, 2, np.diag(g_diag), S)
+    np.testing.assert_allclose(np.diag(P), modal_noise_factor(0.3, 2, g_diag) * np.diag(S))
+    rng = np.random.default_rng(8)
+    n = 4
+    G = 0.6 * np.eye(n) + 0.15 * rng.normal(size=(n, n))
+    S = np.cov(rng.normal(size=(n, 3 * n)))
+    want = np.trace(matrix_noise_covariance(0.3, 2, G, S))
+    frames, batch = 200_000, 2_000
+    L = np.linalg.cholesky(S)
+    w = rng.normal(size=(frames, n)) @ L.T
+    u = np.zeros((frames, n))
+    for k in range(frames):
+        e = -u[k - 2] if k >= 2 else np.zeros(n)
+        u[k] = (u[k - 1] if k else 0.0) + 0.3 * (G @ e + w[k])
+    tr = (u[1000:] ** 2).sum(axis=1)
+    b = tr[: tr.size // batch * batch].reshape(-1, batch).mean(axis=1)
+    assert abs(b.mean() - want) < 4 * b.std(ddof=1) / np.sqrt(b.size)
+    with pytest.raises(ValueError, match="unstable"):
+        matrix_noise_covariance(0.3, 2, 5 * np.eye(2), np.eye(2))

@@ -151,3 +151,25 @@ def test_loop_with_an_optical_gain_propagates_the_predicted_noise(optical_gain):
         lambda p: base.measure(p, None, 0, None), res.snapshots, z, np.arange(n_modes), 0.01
     )
     np.testing.assert_allclose(g, optical_gain, rtol=1e-10)
+
+
+def test_push_pull_matrix_recovers_a_coupled_linear_response():
+    """y = C a (C with cross-talk), R = 𝟙: the push-pull matrix is C about any residual, and
+    its diagonal the push-pull gains."""
+    from lgswfs.loop.optical_gains import push_pull_matrix
+
+    n = 4
+    pupil, maps = _pupil_and_maps(n)
+    maps = maps[:, :n]
+    C = 0.7 * np.eye(n) + 0.1 * np.random.default_rng(9).normal(size=(n, n))
+
+    def response(phase):
+        return C @ (maps.T @ phase[pupil] / pupil.sum())
+
+    snaps = np.stack([_field(pupil, maps, np.random.default_rng(s).normal(size=n)) for s in (1, 2)])
+    z = np.stack([_field(pupil, maps, np.eye(n)[i]) for i in range(n)])
+    G = push_pull_matrix(response, snaps, z, 0.05)
+    np.testing.assert_allclose(G, C, atol=1e-12)
+    np.testing.assert_allclose(
+        push_pull_gains(response, snaps, z, np.arange(n), 0.05).mean(0), np.diag(C), atol=1e-12
+    )

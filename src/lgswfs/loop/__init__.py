@@ -6,14 +6,21 @@
 - :class:`LoopSensor` — what a sensor gives the loop: a frame's measurement and its noise.
 - :class:`InjectedNoiseSensor` — a sensor's noiseless measurement plus the model's noise.
 - :func:`modal_noise_factor` — δ(g·g_i)/g_i²: the noise a mode's loop propagates at gain g_i.
+- :func:`matrix_noise_covariance` — the same for a response matrix with cross-talk (Lyapunov).
 - :func:`push_pull_gains` — modal optical gains about residual phases (:mod:`.optical_gains`).
+- :func:`push_pull_matrix` — the full modal response about residual phases.
 - :func:`predicted_mode_noise` — each estimator's modal noise about the loop's residuals
   (:mod:`.residual_noise`).
 """
 
-from .controller import Integrator, modal_noise_factor, noise_propagation_factor
+from .controller import (
+    Integrator,
+    matrix_noise_covariance,
+    modal_noise_factor,
+    noise_propagation_factor,
+)
 from .end_to_end import ClosedLoop, InjectedNoiseSensor, LoopSensor
-from .optical_gains import push_pull_gains
+from .optical_gains import push_pull_gains, push_pull_matrix
 from .residual_noise import predicted_mode_noise
 
 __all__ = [
@@ -21,8 +28,10 @@ __all__ = [
     "InjectedNoiseSensor",
     "Integrator",
     "LoopSensor",
+    "matrix_noise_covariance",
     "modal_noise_factor",
     "noise_propagation_factor",
     "predicted_mode_noise",
     "push_pull_gains",
+    "push_pull_matrix",
 ]

@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 PAPER_NOISE_PROPAGATION = 0.33
 """δ the paper uses (§2.1)."""
@@ -179,3 +180,56 @@ def simulate_scalar_loop(
         e[k] = -(u[k - d] if k >= d else 0.0)
         u[k] = (u[k - 1] if k else 0.0) + g * (optical_gain * e[k] + w[k])
     return e
+
+
+def matrix_noise_covariance(
+    gain: float, delay_frames: int, response: np.ndarray, noise_covariance: np.ndarray
+) -> np.ndarray:
+    """Covariance of the residual's modal coefficients driven by measurement noise when the
+    sensor's modal response about the residual is a matrix G (optical gains with cross-talk).
+
+    The loop of all controlled modes at once: u_k = u_{k−1} + g (G e_k + w_k), e_k = −u_{k−d}
+    (the noise part of the residual; the static screen's is rejected), w white with covariance
+    Σ. With the state s_k = (u_k, …, u_{k−d+1}), s_k = A s_{k−1} + B w_k, and its stationary
+    covariance P = A P Aᵀ + B Σ Bᵀ (a discrete Lyapunov equation); the residual's covariance
+    is that of u_{k−d}, the last block of P propagated once. For a diagonal G it is
+    diag(δ(g·g_i)/g_i²) Σ on the diagonal (:func:`modal_noise_factor`).
+
+    Parameters
+    ----------
+    gain : float
+        Loop gain g.
+    delay_frames : int
+        Frames of delay d (≥ 1).
+    response : numpy.ndarray
+        G, (n, n): reconstructed coefficient of mode i per unit of mode j about the residual.
+    noise_covariance : numpy.ndarray
+        Σ, (n, n), rad²: the reconstructed measurement noise.
+
+    Returns
+    -------
+    numpy.ndarray
+        Residual covariance, rad², (n, n).
+
+    Raises
+    ------
+    ValueError
+        If the loop with this response is unstable.
+    """
+    G = np.asarray(response, dtype=float)
+    n, d = G.shape[0], int(delay_frames)
+    # u_k = u_{k-1} - g G u_{k-d} + g w_k, state (u_k, u_{k-1}, …, u_{k-d+1}); for d = 1 the
+    # feedback acts on u_{k-1} itself
+    A = np.zeros((d * n, d * n))
+    A[:n, :n] = np.eye(n)
+    A[:n, (d - 1) * n :] -= gain * G
+    for b in range(1, d):
+        A[b * n : (b + 1) * n, (b - 1) * n : b * n] = np.eye(n)
+    if np.max(np.abs(np.linalg.eigvals(A))) >= 1:
+        raise ValueError(
+            "unstable loop: the response puts a closed-loop pole outside the unit circle"
+        )
+    B = np.zeros((d * n, n))
+    B[:n] = gain * np.eye(n)
+    P = scipy.linalg.solve_discrete_lyapunov(A, B @ np.asarray(noise_covariance) @ B.T)
+    return P[:n, :n]  # e_k = −u_{k−d}: stationary, its covariance is that of u_k

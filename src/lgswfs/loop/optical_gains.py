@@ -67,3 +67,41 @@ def push_pull_gains(
             down = response(e - amplitude * z)[i]
             out[s, j] = (up - down) / (2 * amplitude)
     return out
+
+
+def push_pull_matrix(
+    response: Callable[[np.ndarray], np.ndarray],
+    snapshots: np.ndarray,
+    mode_maps: np.ndarray,
+    amplitude: float,
+    progress: bool = False,
+) -> np.ndarray:
+    """The sensor's full modal response about the residuals, G_ij = ∂(R y)_i / ∂a_j by
+    push-pull of each mapped mode j, averaged over the snapshots: the optical gains on its
+    diagonal (where the mapped modes are the reconstructed ones, in order) and the cross-talk
+    off it.
+
+    Parameters
+    ----------
+    response, snapshots, mode_maps, amplitude, progress
+        As :func:`push_pull_gains`.
+
+    Returns
+    -------
+    numpy.ndarray
+        G, (n_controlled, n_mapped).
+    """
+    snapshots = np.asarray(snapshots, dtype=float)
+    maps = np.asarray(mode_maps, dtype=float)
+    if amplitude <= 0:
+        raise ValueError("the push-pull amplitude must be positive")
+    cols = []
+    for z in tqdm(maps, disable=not progress, desc="response matrix"):
+        cols.append(
+            np.mean(
+                [(response(e + amplitude * z) - response(e - amplitude * z)) for e in snapshots],
+                axis=0,
+            )
+            / (2 * amplitude)
+        )
+    return np.stack(cols, axis=1)
