@@ -15,12 +15,16 @@ noise, then at each magnitude in three controlled variants that differ in one th
   is already linear in the frame (its normalisation is frozen), so there it is ``full``;
 - ``full``: the loop as the pipeline runs it (per-frame WCoG, matched filter, exact frames).
 
-The modal optical gains g_i are measured by push-pull (:mod:`lgswfs.loop.optical_gains`) about
-residual snapshots of the flat wavefront (g = 1 by calibration: the check), of the noiseless
-loop and of the ``full`` loop at each magnitude, for a subset of the controlled modes, and
-interpolated over the mode index; their noise prediction Σ_i δ(g·g_i)/g_i² σ²_i is set beside
-each variant's measured noise. The measured noise of a variant is its residual minus the same
-screen's noiseless residual; δ_measured = that over Σ_i σ²_i (the linear model's noise before δ).
+The modal optical gains g_i of each variant's estimator are measured by push-pull
+(:mod:`lgswfs.loop.optical_gains`) about residual snapshots of the flat wavefront (g = 1 by
+calibration: the check), of the noiseless loop and of the ``full`` loop at each magnitude, for a
+subset of the controlled modes, and interpolated over the mode index. Each variant's predicted
+δ, Σ_i δ(g·g_i)/g_i² σ'²_i / Σ_i σ²_i with σ'²_i its estimator's noise about the residual
+(:func:`lgswfs.loop.residual_noise.predicted_mode_noise`), is set beside its measured one:
+its residual minus the same screen's noiseless residual, over Σ_i σ²_i (the linear model's
+noise before δ). The prediction is diagonal in the modes; where the response about the
+residual has cross-talk (the 16 m NGS pyramid at SR 0.13), ``tools/loop_noise_matrix.py``
+measures the full matrix.
 """
 
 from __future__ import annotations
@@ -57,7 +61,9 @@ log = logging.getLogger(__name__)
 MODEL = "loop_noise_controlled_variants_push_pull_optical_gains"
 
 
-def noise_factors(loop: ClosedLoop, case: str, sensor_ds: Mapping[str, xr.Dataset]):
+def noise_factors(
+    loop: ClosedLoop, case: str, sensor_ds: Mapping[str, xr.Dataset]
+) -> tuple[sp.spmatrix, sp.spmatrix, float]:
     """The noise model's covariance of the loop's measurement as factors L (L Lᵀ = C) for RON
     (RON = 1 e⁻, N = 1) and photon noise (N = 1), and the photon fraction N counts.
 
