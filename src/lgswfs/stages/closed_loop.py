@@ -8,7 +8,9 @@
   from the runs (noisy − noiseless residual over the model noise).
 
 Every case senses the same screen (index 0 of the system), so the sensors are compared on the
-same turbulence; noise draws are seeded by (seed, system, case, magnitude).
+same turbulence; noise draws are seeded by (seed, system, case, magnitude). The loops themselves
+(screens, sensors, reconstructors, controller, stopping rule) are built by
+:mod:`lgswfs.stages.loops`, which the loop-noise study shares.
 
 The loops test the noise model, so they estimate as a real system would: the SH with the WCoG
 of each noisy frame (its own denominator Σ W I, the weights of the spots dataset), not with the
