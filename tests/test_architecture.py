@@ -146,3 +146,16 @@ def test_import_contracts_are_kept():
     exe = str(LINT_IMPORTS) if LINT_IMPORTS.exists() else "lint-imports"
     out = subprocess.run([exe], cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout[-3000:]
+
+
+def test_no_function_is_longer_than_80_lines():
+    """A function fits on a screen (STYLE): from its ``def`` to its last line, docstring
+    included, at most 80 lines, anywhere in the package."""
+    long = []
+    for path in sorted((ROOT / "src" / "lgswfs").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = node.end_lineno - node.lineno + 1
+                if n > 80:
+                    long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({n})")
+    assert long == []
