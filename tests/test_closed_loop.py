@@ -462,10 +462,16 @@ def test_loop_noise_injects_the_noise_models_covariance(sh_system):
     sensors = loop_noise.variants(loop, factors)
     assert list(sensors) == ["injected", "frozen", "full"]
     assert sensors["frozen"].estimator == "wcog_frozen_denominator"
+    # the frozen M is the direct WCoG renormalised by the reference's weighted flux:
+    # g (Σ W x I / Σ W I − c) × Σ W I / Σ W I0, subaperture by subaperture (no matrix)
     sh = loop.sensor.model.sensor
     phase = np.random.default_rng(0).normal(0, 0.3, (sh.pupil_grid.n_pixels,) * 2)
-    img = loop.sensor.model.images(sh.subaperture_phases(phase))
+    img = loop.sensor.model.images(sh.subaperture_phases(phase)).astype(float)
+    spots, calib = datasets["spots"], datasets["calibration"]
+    ref, w = spots["reference_image"].values.astype(float), spots["weight"].values.astype(float)
+    args = (ref, w, calib["optical_gain"].values, float(spots.attrs["pixel_scale_arcsec"]))
+    direct, flux = direct_wcog(img[None], *args)
+    ratio = np.tile(flux[0] / (w * ref).sum(axis=(1, 2)), 2)
     np.testing.assert_allclose(
-        sensors["frozen"].measure(phase, None, 0.0, None),
-        loop.sensor.centroider.slopes(img.astype(float)),
+        sensors["frozen"].measure(phase, None, 0.0, None), direct[0] * ratio, rtol=1e-8, atol=1e-12
     )
