@@ -58,7 +58,7 @@ def main() -> None:
     modes, ds = _inputs(a.results, cfg, a.case)
     loop, _ = build_loop(a.case, cfg, modes, ds, screen_index=a.screen)
     base = loop.sensor
-    cv = loop_noise._study_convergence(cfg, a.frames)
+    cv = loop_noise.study_convergence(cfg, a.frames)
     every = a.frames // 2
     clean = loop.run(None, 0.0, np.random.default_rng(0), cv, True, "noiseless", every)
     factors = loop_noise.noise_factors(loop, a.case, ds)
@@ -76,7 +76,7 @@ def main() -> None:
     error = np.hypot(noisy.sem, clean.sem) / total
     print(f"{a.system} {a.case} screen {a.screen} m = {a.magnitude:g}: Σσ² = {total:.4g} rad²")
     print(f"  measured δ (injected) {measured:.4f} ± {error:.4f}")
-    maps = loop_noise.sensor_grid_modes(cfg, modes, loop, np.arange(loop.controlled.size))
+    maps = loop_noise.sensor_grid_modes(loop, np.arange(loop.controlled.size))
     lp = cfg["loop"]
 
     def response(phase: np.ndarray) -> np.ndarray:

@@ -63,10 +63,15 @@ def push_pull_gains(
     out = np.empty((snapshots.shape[0], modes.size))
     for s, e in enumerate(tqdm(snapshots, disable=not progress, desc="optical gains")):
         for j, (i, z) in enumerate(zip(modes, maps, strict=True)):
-            up = response(e + amplitude * z)[i]
-            down = response(e - amplitude * z)[i]
-            out[s, j] = (up - down) / (2 * amplitude)
+            out[s, j] = _central_difference(response, e, z, amplitude)[i]
     return out
+
+
+def _central_difference(
+    response: Callable[[np.ndarray], np.ndarray], e: np.ndarray, z: np.ndarray, a: float
+) -> np.ndarray:
+    """[r(e + a z) − r(e − a z)] / 2a: the response's derivative along z about e."""
+    return (response(e + a * z) - response(e - a * z)) / (2 * a)
 
 
 def push_pull_matrix(
@@ -95,13 +100,8 @@ def push_pull_matrix(
     maps = np.asarray(mode_maps, dtype=float)
     if amplitude <= 0:
         raise ValueError("the push-pull amplitude must be positive")
-    cols = []
-    for z in tqdm(maps, disable=not progress, desc="response matrix"):
-        cols.append(
-            np.mean(
-                [(response(e + amplitude * z) - response(e - amplitude * z)) for e in snapshots],
-                axis=0,
-            )
-            / (2 * amplitude)
-        )
+    cols = [
+        np.mean([_central_difference(response, e, z, amplitude) for e in snapshots], axis=0)
+        for z in tqdm(maps, disable=not progress, desc="response matrix")
+    ]
     return np.stack(cols, axis=1)

@@ -31,17 +31,14 @@ def _sh_slope_variances(
     base: ShackHartmannSensor, snapshots: np.ndarray, n_photons: float, ron: float
 ) -> dict[str, np.ndarray]:
     """Per-slope noise variance (arcsec², (n_sub, 2)) of the SH estimators about the loop's
-    residuals: the model's (frozen M, I0), the frozen M on the residuals' mean image, and the
-    per-frame WCoG to second order (:func:`per_frame_variance`) with the residual slopes."""
+    residuals: the frozen M on the residuals' mean image, and the per-frame WCoG to second
+    order (:func:`per_frame_variance`) with the residual slopes."""
     sh = base.model.sensor
     images = np.mean(
         [base.model.images(sh.subaperture_phases(e)).astype(float) for e in snapshots], axis=0
     )
     cent = base.centroider
-    out = {
-        "injected": frozen_variance(cent, base.reference, n_photons, ron),
-        "frozen": frozen_variance(cent, images, n_photons, ron),
-    }
+    out = {"frozen": frozen_variance(cent, images, n_photons, ron)}
     if base.weights is None:  # the matched filter is linear in the frame: frozen is full
         out["full"] = out["frozen"]
         return out
@@ -74,7 +71,7 @@ def predicted_mode_noise(
     out = {"injected": _modal_diagonal(R, model)}
     if isinstance(base, ShackHartmannSensor):
         var = _sh_slope_variances(base, snapshots, n, ron)
-        ref = np.concatenate([var["injected"][:, 0], var["injected"][:, 1]])
+        ref = model.diagonal()  # the model's slope variances, x of every subaperture then y
         for name in ("frozen", "full"):
             d = np.sqrt(np.concatenate([var[name][:, 0], var[name][:, 1]]) / ref)
             out[name] = _modal_diagonal(R, sp.diags(d) @ model @ sp.diags(d))

@@ -53,8 +53,7 @@ from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from ..shack_hartmann.centroiding import covariance_blocks
-from .common import modal_basis
-from .loops import _stream, build_loop, convergence, science_grid, sensor_attrs
+from .loops import _stream, build_loop, convergence, sensor_attrs
 
 log = logging.getLogger(__name__)
 
@@ -100,25 +99,22 @@ def study_modes(n_controlled: int, n_selected: int) -> np.ndarray:
     return np.unique(np.round(np.geomspace(1, n_controlled, n_selected)).astype(int) - 1)
 
 
-def sensor_grid_modes(
-    loop_cfg: Mapping[str, Any], modes_ds: xr.Dataset, loop: ClosedLoop, selected: np.ndarray
-) -> np.ndarray:
+def sensor_grid_modes(loop: ClosedLoop, selected: np.ndarray) -> np.ndarray:
     """Phase maps (rad, 1 rad RMS) of the selected controlled modes as the sensor sees them:
-    the mirror's modes on the science grid, block-averaged to the sensor's sampling."""
-    grid = science_grid(modes_ds, loop_cfg["science_samples"])
-    mask = grid.mask()
-    F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
-    m2c = modes_ds["m2c"].values[:, loop.controlled[selected]]
-    factor = loop_cfg["science_samples"] // loop.sensor.samples
+    the loop's mirror phase of each mode on the science grid, block-averaged to the sensor's
+    sampling as the loop does with the residual."""
+    factor = loop.science_samples // loop.sensor.samples
     maps = []
-    for column in (F @ m2c).T:
-        z = np.zeros(mask.shape)
-        z[mask] = column
-        maps.append(z if factor == 1 else block_mean(z, factor, mask))
+    for i in loop.controlled[selected]:
+        u = np.zeros(loop.n_modes)
+        u[i] = 1.0
+        z = np.zeros(loop.pupil.shape)
+        z[loop.pupil] = loop.mode_operator(u)
+        maps.append(z if factor == 1 else block_mean(z, factor, loop.pupil))
     return np.asarray(maps)
 
 
-def _study_convergence(cfg: Mapping[str, Any], frames: int) -> Convergence:
+def study_convergence(cfg: Mapping[str, Any], frames: int) -> Convergence:
     """The loops' transient (as the E2E runs) and then exactly ``frames`` frames: the stopping
     rule is never consulted (more blocks than the frames fill), only divergence stops a loop."""
     cv = convergence(cfg)
@@ -164,18 +160,19 @@ def one_screen(
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, screen_index=index, threads=threads)
     base = loop.sensor
     factors = noise_factors(loop, case, sensor_ds)
-    cv = _study_convergence(cfg, study["frames"])
+    sensors = variants(loop, factors)
+    cv = study_convergence(cfg, study["frames"])
     every = max(1, study["frames"] // study["snapshots"])
     label = f"{case} s{index}"
     clean = loop.run(None, 0.0, _rng(cfg, case, index), cv, progress, f"{label} noiseless", every)
     runs, predicted, snaps = _noisy_variants(
-        loop, case, factors, cfg, study, modes_ds, index, cv, progress
+        loop, case, sensors, factors, cfg, study, modes_ds, index, cv, every, progress
     )
     selected = study_modes(loop.controlled.size, study["optical_gain_modes"])
-    maps = sensor_grid_modes(cfg, modes_ds, loop, selected)
+    maps = sensor_grid_modes(loop, selected)
     states = [np.zeros_like(clean.snapshots[:1]), clean.snapshots, *snaps]
     gains = _optical_gains(loop, base, states, maps, selected, study)
-    frozen = variants(loop, factors).get("frozen")
+    frozen = sensors.get("frozen")
     return {
         "noiseless": (clean.mean, clean.sem),
         "runs": runs,
@@ -195,20 +192,20 @@ def one_screen(
 def _noisy_variants(
     loop: ClosedLoop,
     case: str,
+    sensors: Mapping[str, LoopSensor],
     factors: tuple,
     cfg: Mapping[str, Any],
     study: Mapping[str, Any],
     modes_ds: xr.Dataset,
     index: int,
     cv: Convergence,
+    every: int,
     progress: bool,
 ) -> tuple[dict, dict, list]:
     """Each variant's loop at each magnitude on the loop's screen: residuals (mean, sem,
     diverged) per variant, the estimators' predicted modal noise about the full loop's
     residuals, and the full loop's residual snapshots (NaN where it diverged)."""
     base = loop.sensor
-    sensors = variants(loop, factors)
-    every = max(1, study["frames"] // study["snapshots"])
     mags, ron = study["magnitudes"], cfg["ron_electrons"]
     D_m = float(modes_ds.attrs["diameter_m"])
     runs = {name: np.full((len(mags), 3), np.nan) for name in sensors}
@@ -422,21 +419,11 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             rows["system"].append(ds.attrs["system"])
             rows["case"].append(ds.attrs["case"])
             rows["magnitude"].append(float(m))
-            d = [
-                ds["delta_measured"].sel(loop_variant=v, magnitude=m).values
-                if v in ds["loop_variant"].values
-                else np.full(ds.sizes["screen"], np.nan)
-                for v in variants
-            ]
+            d = _per_variant(ds, "delta_measured", m, variants)
             stats["d"].append([_mean_sem(x)[0] for x in d])
             stats["d_sem"].append([_mean_sem(x)[1] for x in d])
             stats["n"].append([int(np.isfinite(x).sum()) for x in d])
-            og = [
-                ds["delta_model"].sel(loop_variant=v, magnitude=m).values
-                if v in ds["loop_variant"].values
-                else np.full(ds.sizes["screen"], np.nan)
-                for v in variants
-            ]
+            og = _per_variant(ds, "delta_model", m, variants)
             stats["og"].append([_mean_sem(x)[0] for x in og])
             stats["og_sem"].append([_mean_sem(x)[1] for x in og])
             gains = ds["modal_optical_gain"].sel(gain_state=f"m{m:g}").values
@@ -466,6 +453,16 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             ),
         },
     )
+
+
+def _per_variant(ds: xr.Dataset, name: str, m: float, variants: list[str]) -> list[np.ndarray]:
+    """``name`` at magnitude ``m`` over the screens, per variant (NaN for one the case lacks)."""
+    return [
+        ds[name].sel(loop_variant=v, magnitude=m).values
+        if v in ds["loop_variant"].values
+        else np.full(ds.sizes["screen"], np.nan)
+        for v in variants
+    ]
 
 
 def _mean_sem(x: np.ndarray) -> tuple[float, float]:
