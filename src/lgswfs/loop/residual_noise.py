@@ -34,16 +34,18 @@ def _sh_slope_variances(
     residuals: the frozen M on the residuals' mean image, and the per-frame WCoG to second
     order (:func:`per_frame_variance`) with the residual slopes."""
     sh = base.model.sensor
-    images = np.mean(
-        [base.model.images(sh.subaperture_phases(e)).astype(float) for e in snapshots], axis=0
-    )
+    frames = [base.model.images(sh.subaperture_phases(e)).astype(np.float64) for e in snapshots]
+    images = np.mean(frames, axis=0)
     cent = base.centroider
     out = {"frozen": frozen_variance(cent, images, n_photons, ron)}
     if base.weights is None:  # the matched filter is linear in the frame: frozen is full
         out["full"] = out["frozen"]
         return out
     n = cent.n_subapertures
-    s0 = np.array([base.measure(e, None, 0.0, None) for e in snapshots])  # (n_snap, 2 n_sub)
+    # the noiseless per-frame slopes of those images (what base.measure returns without noise)
+    s0 = np.array(
+        [cent.slopes_nonlinear(f, base.weights, base.reference, invalid=0.0) for f in frames]
+    )  # (n_snap, 2 n_sub)
     s0 = np.stack([s0[:, :n], s0[:, n:]], axis=2)  # (n_snap, n_sub, 2)
     out["full"] = per_frame_variance(
         cent, base.weights, base.reference, n_photons, ron, images, s0.mean(0), (s0**2).mean(0)

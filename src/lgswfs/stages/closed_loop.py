@@ -43,11 +43,11 @@ from .common import (
     source_of,
 )
 from .loops import (
-    _stream,
     build_loop,
     convergence,
     science_grid,
     screen,
+    seed_stream,
     sensor_attrs,
 )
 
@@ -127,7 +127,7 @@ def run(
     D_m = float(modes_ds.attrs["diameter_m"])
     n_ph = None if magnitude is None else float(photons(cfg["photometry"], [magnitude], D_m)[0])
     ron = cfg["ron_electrons"]
-    rng = np.random.default_rng(_stream(cfg["seed"], "noise", cfg["system"], case, magnitude))
+    rng = np.random.default_rng(seed_stream(cfg["seed"], "noise", cfg["system"], case, magnitude))
     cv = convergence(cfg)
     label = "noiseless" if magnitude is None else f"m = {magnitude:g}"
     log.info("%s %s: %s photons per frame, settle %d frames", cfg["system"], case, n_ph, cv.settle)

@@ -53,7 +53,7 @@ from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from ..shack_hartmann.centroiding import covariance_blocks
-from .loops import _stream, build_loop, convergence, sensor_attrs
+from .loops import build_loop, convergence, seed_stream, sensor_attrs
 
 log = logging.getLogger(__name__)
 
@@ -129,7 +129,7 @@ def study_convergence(cfg: Mapping[str, Any], frames: int) -> Convergence:
 
 
 def _rng(cfg: Mapping[str, Any], *parts: Any) -> np.random.Generator:
-    return np.random.default_rng(_stream(cfg["seed"], "loop_noise", cfg["system"], *parts))
+    return np.random.default_rng(seed_stream(cfg["seed"], "loop_noise", cfg["system"], *parts))
 
 
 def one_screen(

@@ -44,7 +44,7 @@ from .common import (
 )
 
 
-def _stream(*parts: Any) -> list[int]:
+def seed_stream(*parts: Any) -> list[int]:
     """Stable integers for a numpy SeedSequence from labels."""
     h = hashlib.sha256("/".join(map(str, parts)).encode()).digest()
     return [int.from_bytes(h[i : i + 4], "little") for i in range(0, 16, 4)]
@@ -61,7 +61,7 @@ def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarra
     atm = cfg["atmosphere"]
     wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
-    rng = np.random.default_rng(_stream(cfg["seed"], "screen", cfg["system"], index))
+    rng = np.random.default_rng(seed_stream(cfg["seed"], "screen", cfg["system"], index))
     phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], 1, rng)[0]
     return phi * grid.mask()
 
