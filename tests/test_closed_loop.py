@@ -455,7 +455,7 @@ def test_loop_noise_injects_the_noise_models_covariance(sh_system):
 
     c, modes, datasets = sh_system
     loop, _ = loops.build_loop("sh_lgs", c, modes, datasets)
-    factors = loop_noise.noise_factors(loop, "sh_lgs", datasets)
+    factors = loop_noise.noise_factors("sh_lgs", datasets)
     v_ron, v_ph = modal_variances(loop.reconstructor, factors)
     want = noise_sums("sh_lgs", datasets, loop=True)
     assert (v_ron.sum(), v_ph.sum(), factors[2]) == pytest.approx(want, rel=1e-9)

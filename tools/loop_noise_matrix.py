@@ -61,7 +61,7 @@ def main() -> None:
     cv = loop_noise.study_convergence(cfg, a.frames)
     every = a.frames // 2
     clean = loop.run(None, 0.0, np.random.default_rng(0), cv, True, "noiseless", every)
-    factors = loop_noise.noise_factors(loop, a.case, ds)
+    factors = loop_noise.noise_factors(a.case, ds)
     n_ph = float(photons(cfg["photometry"], [a.magnitude], float(modes.attrs["diameter_m"]))[0])
     loop.sensor = InjectedNoiseSensor(base, *factors)
     ron = cfg["ron_electrons"]

@@ -52,7 +52,6 @@ from ..loop.optical_gains import push_pull_gains
 from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from ..shack_hartmann.centroiding import covariance_blocks
 from .loops import build_loop, convergence, seed_stream, sensor_attrs
 
 log = logging.getLogger(__name__)
@@ -61,19 +60,19 @@ MODEL = "loop_noise_controlled_variants_push_pull_optical_gains"
 
 
 def noise_factors(
-    loop: ClosedLoop, case: str, sensor_ds: Mapping[str, xr.Dataset]
+    case: str, sensor_ds: Mapping[str, xr.Dataset]
 ) -> tuple[sp.spmatrix, sp.spmatrix, float]:
     """The noise model's covariance of the loop's measurement as factors L (L Lᵀ = C) for RON
     (RON = 1 e⁻, N = 1) and photon noise (N = 1), and the photon fraction N counts.
 
-    The SH's from its own centroider (M Mᵀ and M diag(I0) Mᵀ per subaperture, the blocks of the
-    sensitivity model); the pyramid's 𝟙 and diag(I0) of its reduced intensity.
+    Read from the sensitivity dataset the noise model itself reads: the SH's per-subaperture
+    slope covariances (M Mᵀ and M diag(I0) Mᵀ), the pyramid's 𝟙 and diag(I0) of its reduced
+    intensity.
     """
-    if case == "sh_lgs":
-        sensor = loop.sensor
-        blocks = [covariance_blocks(sensor.centroider, r) for r in (None, sensor.reference)]
-        return *(block_diagonal(np.linalg.cholesky(b)) for b in blocks), 1.0
     s = sensor_ds["sensitivity"]
+    if case == "sh_lgs":
+        blocks = (s["centroid_cov_ron"].values, s["centroid_cov_photon"].values)
+        return *(block_diagonal(np.linalg.cholesky(b)) for b in blocks), 1.0
     i0 = s["reference_intensity"].values.ravel().astype(float)
     return (
         sp.identity(i0.size, format="csr"),
@@ -159,7 +158,7 @@ def one_screen(
     """
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, screen_index=index, threads=threads)
     base = loop.sensor
-    factors = noise_factors(loop, case, sensor_ds)
+    factors = noise_factors(case, sensor_ds)
     sensors = variants(loop, factors)
     cv = study_convergence(cfg, study["frames"])
     every = max(1, study["frames"] // study["snapshots"])
