@@ -7,11 +7,15 @@
 - :class:`ModalBasis` — tip, tilt, focus + Karhunen-Loève modes on the DM (:mod:`.modal_basis`).
 - :func:`kl_basis` — the double diagonalisation that builds a :class:`ModalBasis`.
 - :func:`evaluate_modes` — phase maps of a basis's modes on a pupil grid, rad.
+- :func:`residual_coherence` — the long-exposure coherence J(ρ) of residual phases
+  (:mod:`.coherence`).
+- :class:`ResidualCoherence` — J, its coherent floor and the angular spread it gives a source.
 - :func:`photons` — photons per frame of a guide star, ``photometry`` config (:mod:`.photometry`).
 - :func:`photons_per_frame` — photons per frame from magnitude, area and frame time.
 - :func:`collecting_area` — collecting area of the pupil, m².
 """
 
+from .coherence import ResidualCoherence, residual_coherence
 from .deformable_mirror import DeformableMirror
 from .modal_basis import ModalBasis, evaluate_modes, kl_basis
 from .photometry import collecting_area, photons, photons_per_frame
@@ -22,10 +26,12 @@ __all__ = [
     "DeformableMirror",
     "ModalBasis",
     "PupilGrid",
+    "ResidualCoherence",
     "collecting_area",
     "evaluate_modes",
     "kl_basis",
     "photons",
     "photons_per_frame",
+    "residual_coherence",
     "zernike",
 ]

@@ -14,11 +14,16 @@ local geometric model, its correction, convolutional model, and the configured d
 - :func:`convolutional_interaction_matrix` — the paper's convolutional route
   (:mod:`.convolutional`).
 - :func:`modal_optical_gains` — the convolutional model's optical gains of each mode.
+- :class:`ResidualOpticalGains` — those gains about a closed-loop residual (its coherence).
 - :func:`local_model` — the configured design's local model (:mod:`.design`).
 - :func:`exact_lgs_response` — the configured design's exact LGS interaction matrix.
 """
 
-from .convolutional import convolutional_interaction_matrix, modal_optical_gains
+from .convolutional import (
+    ResidualOpticalGains,
+    convolutional_interaction_matrix,
+    modal_optical_gains,
+)
 from .correction import LocalModelCorrection
 from .design import exact_lgs_response, local_model
 from .diffractive import Pyramid, PyramidModel, mode_phases, pyramid_model
@@ -27,6 +32,7 @@ from .local import LocalPyramid, local_pyramid
 from .reference import reference_frame
 
 __all__ = [
+    "ResidualOpticalGains",
     "LocalModelCorrection",
     "LocalPyramid",
     "Pyramid",

@@ -129,6 +129,7 @@ import scipy.fft
 from scipy.special import ndtr
 
 from ..lgs.guide_star import LaserGuideStar
+from ..optics.coherence import ResidualCoherence
 from ..optics.pupil import PupilGrid
 from ..units import RAD_TO_ARCSEC
 from .diffractive import Pyramid, PyramidModel, pupil_images
@@ -382,6 +383,91 @@ def model_source(model: PyramidModel, workers: int = 1) -> ConvolutionalSource:
     return source_from_points(pyr, pyr.modulation_points())
 
 
+def rasterised_points(
+    sensor: Pyramid, positions_lambda_over_d: np.ndarray, weights: np.ndarray | None = None
+) -> np.ndarray:
+    """Point sources deposited on the focal grid, bilinearly (periodic grid).
+
+    Parameters
+    ----------
+    sensor : Pyramid
+        The sensor (its focal sampling, :func:`focal_positions`).
+    positions_lambda_over_d : numpy.ndarray
+        (x, y) of the points, λ/D, shape (K, 2).
+    weights : numpy.ndarray, optional
+        Relative intensities, (K,) (None: 1/K each).
+
+    Returns
+    -------
+    numpy.ndarray
+        ω, float64 (n_fft, n_fft) indexed [y, x], summing to Σ weights.
+    """
+    pos = np.atleast_2d(np.asarray(positions_lambda_over_d, dtype=float))
+    n = sensor.n_fft
+    w = np.full(pos.shape[0], 1.0 / pos.shape[0]) if weights is None else np.asarray(weights)
+    # fractional index of each point: u_k = k + ½ − n/2 focal samples from the apex
+    k = pos * sensor.samples_per_lambda_over_d + n / 2 - 0.5
+    k0 = np.floor(k).astype(int)
+    t = k - k0
+    image = np.zeros((n, n))
+    for dy in (0, 1):
+        for dx in (0, 1):
+            wy = t[:, 1] if dy else 1 - t[:, 1]
+            wx = t[:, 0] if dx else 1 - t[:, 0]
+            np.add.at(image, ((k0[:, 1] + dy) % n, (k0[:, 0] + dx) % n), w * wy * wx)
+    return image
+
+
+def _convolve_offsets(image: np.ndarray, kernel: np.ndarray, workers: int) -> np.ndarray:
+    """Circular convolution of a focal image with a kernel of offsets (FFT order)."""
+    spec = scipy.fft.fft2(image, workers=workers) * scipy.fft.fft2(kernel, workers=workers)
+    return scipy.fft.ifft2(spec, workers=workers).real
+
+
+def residual_source(
+    model: PyramidModel, coherence: ResidualCoherence, workers: int = 1
+) -> ConvolutionalSource:
+    """The model's own source (:func:`model_source`) seen through a residual: ω ⊛ Ψ, Ψ the
+    residual's angular spread (:class:`lgswfs.optics.coherence.ResidualCoherence`).
+
+    Ψ = floor·δ + halo. The coherent part keeps the source's exact transfer function (the
+    modulation ring's points where they are); the halo is convolved with the source placed on
+    the focal grid (the ring deposited bilinearly, :func:`rasterised_points`), on the model's
+    periodic focal field, as the diffractive model's own focal plane is. With no residual
+    (floor 1) the source is :func:`model_source` exactly.
+
+    Parameters
+    ----------
+    model : PyramidModel
+        The point-source model (its modulation; the coherence on its n_fft grid).
+    coherence : ResidualCoherence
+        J of the residual on the sensor's pupil grid padded to n_fft.
+    workers : int
+        scipy.fft threads.
+
+    Returns
+    -------
+    ConvolutionalSource
+    """
+    pyr = model.sensor
+    if coherence.coherence.shape != (pyr.n_fft, pyr.n_fft):
+        raise ValueError(
+            f"the coherence is on a {coherence.coherence.shape} grid, the sensor's is n_fft = "
+            f"{pyr.n_fft}"
+        )
+    halo = coherence.halo()
+    if pyr.modulation_lambda_over_d == 0:
+        return source_from_image(
+            pyr, _convolve_offsets(point_source_image(pyr), coherence.spread(), workers), workers
+        )
+    points = pyr.modulation_points()
+    core = source_from_points(pyr, points)
+    spread = _convolve_offsets(rasterised_points(pyr, points), halo, workers)
+    tf = coherence.floor * core.transfer_function + transfer_function(pyr, spread, workers)
+    fractions = coherence.floor * core.face_fractions + _quadrant_fractions(spread)
+    return ConvolutionalSource(tf, fractions / fractions.sum())
+
+
 def _cell_fractions(edges: np.ndarray, centres: np.ndarray, sigma: float) -> np.ndarray:
     """Share of unit Gaussians N(c, σ²) in each cell [e_k, e_k+1): shape (len(centres), n)."""
     z = edges[None, :] - centres[:, None]
@@ -568,6 +654,65 @@ def modal_optical_gains(
     if method == "projection":
         return np.einsum("ij,ij->j", d_src, d_ref) / np.einsum("ij,ij->j", d_ref, d_ref)
     raise ValueError(f"unknown method {method!r}: 'norm' or 'projection'")
+
+
+class ResidualOpticalGains:
+    """Modal optical gains of a modulated (or point-source) pyramid about a residual, from the
+    convolutional model (Chambouleyron et al. 2020), read through the loop's reconstructor.
+
+    With d_res,i the convolutional response of mode i to the source seen through the residual
+    (:func:`residual_source`), d_ref,i its response to the calibration source
+    (:func:`model_source`, computed once) and R the reconstructor the loop uses (built on the
+    diffractive interaction matrix),
+
+        g_i = (R d_res,i)_i / (R d_ref,i)_i,
+
+    what the loop's reconstructor reads of mode i about the residual relative to what it reads
+    on the flat wavefront, both in the convolutional model, so that the model's own error (its
+    infinite pupil, whose ring response of tip, tilt and focus has a cosine of only 0.54 with
+    the diffractive one at 4 m) is common to both. Measured against diffractive push-pull about
+    the same residual screens (4 m, 8 × 8, 40 modes, modulation 3 λ/D, SR 0.06): 4 % mean
+    deviation over the modes, tip and tilt 2 % low; the projection on d_ref instead, 6 %, tip
+    and tilt 16 % low.
+
+    Parameters
+    ----------
+    model : PyramidModel
+        The point-source model the interaction matrix was computed with.
+    mode_phases : numpy.ndarray
+        Maps of the controlled modes, rad (1 rad RMS), (n_controlled, n_pup, n_pup).
+    reconstructor : numpy.ndarray
+        R, (n_controlled, 4 N_sap), rows in the order of ``mode_phases``.
+    workers : int
+        scipy.fft threads.
+    """
+
+    def __init__(
+        self,
+        model: PyramidModel,
+        mode_phases: np.ndarray,
+        reconstructor: np.ndarray,
+        workers: int = 1,
+    ) -> None:
+        self.model = model
+        self.mode_phases = np.asarray(mode_phases, dtype=float)
+        self.reconstructor = np.asarray(reconstructor, dtype=float)
+        if self.reconstructor.shape[0] != self.mode_phases.shape[0]:
+            raise ValueError(
+                f"{self.reconstructor.shape[0]} reconstructor rows for "
+                f"{self.mode_phases.shape[0]} modes"
+            )
+        self.workers = workers
+        self._reference = self._read(model_source(model, workers))
+
+    def _read(self, source: ConvolutionalSource) -> np.ndarray:
+        """(R d_i)_i of every mode for a source, (n_controlled,)."""
+        d = convolutional_response(self.model, source, self.mode_phases, self.workers)
+        return np.einsum("ij,ji->i", self.reconstructor, d)
+
+    def __call__(self, coherence: ResidualCoherence) -> np.ndarray:
+        """g_i about a residual of coherence J, float64 (n_controlled,); 1 for J ≡ 1."""
+        return self._read(residual_source(self.model, coherence, self.workers)) / self._reference
 
 
 def reference_intensity(

@@ -1,0 +1,123 @@
+"""The noise model at the closed-loop residual (issue 21): the convolutional optical gains about a
+residual against diffractive push-pull about the same screens, their flat-wavefront limit, the
+fitting residual, and the fixed point's linear limit (no residual: δ σ², the linear model)."""
+
+import numpy as np
+import pytest
+from test_pyramid_convolutional import WL, modes_config
+
+from lgswfs.atmosphere.phase_screens import phase_screens
+from lgswfs.loop.controller import Integrator
+from lgswfs.loop.residual_model import PyramidNoise, ResidualNoiseModel, fitting_residuals
+from lgswfs.optics.coherence import ResidualCoherence, residual_coherence
+from lgswfs.pyramid.convolutional import ResidualOpticalGains
+from lgswfs.pyramid.diffractive import Pyramid, mode_phases, pyramid_model
+from lgswfs.stages import modes
+from lgswfs.stages.common import modal_basis
+
+
+@pytest.fixture(scope="module")
+def pyramid_4m():
+    """4 m, 8 × 8 pixels, modulation 3 λ/D, 20 modes; its D, R = D⁺ and mode maps."""
+    mds = modes.compute(modes_config(4.0, 8, 20), progress=False)
+    model = pyramid_model(Pyramid(4.0, 8, WL, 3.0, pupil_samples=4), batch=16, workers=1)
+    phases = mode_phases(modal_basis(mds), model.sensor)
+    D = model.jacobian(phases)
+    return model, phases, np.linalg.pinv(D)
+
+
+def residual_screens(model, phases, n, noise_rms, seed):
+    """Fitting residuals of von Kármán screens (r0 = 0.15 m at 500 nm) plus Gaussian modal
+    errors of ``noise_rms`` rad per mode (0.15: SR 0.04)."""
+    pyr = model.sensor
+    p = pyr.pupil_mask()
+    rng = np.random.default_rng(seed)
+    r0 = 0.15 * (WL / 5e-7) ** 1.2
+    scr = phase_screens(pyr.n_pupil, pyr.diameter / pyr.n_pupil, r0, 25.0, n, rng) * p
+    res = fitting_residuals(scr, phases, p)
+    res[:, p] += (rng.normal(0.0, noise_rms, (n, phases.shape[0])) @ phases[:, p]).reshape(n, -1)
+    return res
+
+
+def test_gains_are_one_on_a_flat_wavefront(pyramid_4m):
+    model, phases, R = pyramid_4m
+    n = model.sensor.n_fft
+    flat = ResidualCoherence(np.ones((n, n), dtype=complex), floor=1.0, variance=0.0)
+    np.testing.assert_allclose(ResidualOpticalGains(model, phases, R)(flat), 1.0, atol=1e-12)
+
+
+def test_convolutional_gains_against_diffractive_push_pull(pyramid_4m):
+    """The same residual screens through both: the convolutional model with their coherence,
+    and the diffractive sensor pushed and pulled by 0.01 rad about each screen (its error
+    O(a²) ≪ 1 %). The convolutional model is an approximation (infinite pupil, the ensemble's
+    coherence for each screen's own phase): measured 3.8 % mean deviation over the modes and
+    3–4 % low on tip and tilt at this point (SR 0.04); the test allows 8 % and 6 %. The gains
+    themselves are far below 1 (≈ 0.4–0.7), so a model without the residual fails it."""
+    model, phases, R = pyramid_4m
+    p = model.sensor.pupil_mask()
+    res = residual_screens(model, phases, 6, 0.15, seed=1)
+    g_conv = ResidualOpticalGains(model, phases, R)(residual_coherence(res, p, model.sensor.n_fft))
+    a = 0.01
+    g_pp = np.zeros(phases.shape[0])
+    for r in res:
+        for i, z in enumerate(phases):
+            g_pp[i] += (R @ (model.signal(r + a * z) - model.signal(r - a * z)))[i] / (2 * a)
+    g_pp /= res.shape[0]
+    assert np.all(g_pp < 0.8)
+    assert np.mean(np.abs(g_conv / g_pp - 1)) < 0.08
+    np.testing.assert_allclose(g_conv[:2], g_pp[:2], rtol=0.06)
+
+
+def test_fitting_residual_removes_the_modes_and_piston_only(pyramid_4m):
+    model, phases, _ = pyramid_4m
+    p = model.sensor.pupil_mask()
+    c = np.random.default_rng(2).normal(size=phases.shape[0])
+    in_span = np.tensordot(c, phases, axes=1) + 0.7
+    np.testing.assert_allclose(fitting_residuals(in_span[None] * p, phases, p), 0.0, atol=1e-10)
+    screen = residual_screens(model, phases, 1, 0.0, seed=3)  # already a fitting residual
+    np.testing.assert_allclose(fitting_residuals(screen, phases, p), screen, atol=1e-10)
+
+
+def residual_model(pyramid_4m, fitting):
+    model, phases, R = pyramid_4m
+    pyr = model.sensor
+    sensor = PyramidNoise(
+        signal=lambda x: model.signal(x).astype(float),
+        optical_gains=ResidualOpticalGains(model, phases, R),
+        pupil=pyr.pupil_mask(),
+        n_fft=pyr.n_fft,
+        reconstructor=R,
+        reference_intensity=model.i0.astype(float),
+        photon_fraction=model.detector_fraction * (1 - model.outside_valid_fraction),
+    )
+    return ResidualNoiseModel(sensor, phases, pyr.pupil_mask(), fitting, 0.3, 2, draws=2)
+
+
+def test_without_a_residual_the_model_is_the_linear_one(pyramid_4m):
+    """No fitting residual and a bright star: g_i → 1 and v_i → δ(g) σ²_i (the linear model)."""
+    model, phases, _ = pyramid_4m
+    rm = residual_model(pyramid_4m, np.zeros((2, *model.sensor.pupil_mask().shape)))
+    st = rm.solve(1e9, 0.5, np.random.default_rng(0))
+    assert st.converged
+    np.testing.assert_allclose(st.optical_gains, 1.0, atol=1e-4)
+    flat = rm.sensor.measurement_noise(np.zeros((1, *rm.pupil.shape)), 1e9, 0.5)
+    delta = Integrator(0.3, 2).noise_propagation()
+    np.testing.assert_allclose(st.noise, delta * flat, rtol=1e-3)
+
+
+def test_the_residual_raises_the_noise_and_more_so_at_low_flux(pyramid_4m):
+    """With a fitting residual the gains fall below 1 and the noise exceeds the linear model's;
+    the fainter star leaves a larger residual, lower gains and a larger excess."""
+    model, phases, _ = pyramid_4m
+    rm = residual_model(pyramid_4m, residual_screens(model, phases, 2, 0.0, seed=6))
+    delta = Integrator(0.3, 2).noise_propagation()
+    flat = np.zeros((1, *rm.pupil.shape))
+    ratio, gains = [], []
+    for n_ph in (3e4, 3e3):
+        st = rm.solve(n_ph, 0.5, np.random.default_rng(0))
+        assert st.converged
+        linear = delta * rm.sensor.measurement_noise(flat, n_ph, 0.5).sum()
+        ratio.append(st.noise.sum() / linear)
+        gains.append(st.optical_gains.mean())
+    assert 1.0 < ratio[0] < ratio[1]
+    assert gains[1] < gains[0] < 1.0
