@@ -244,6 +244,10 @@ closed_loop:                        # fig_CL: end-to-end loops on a static scree
     16m: {shack_hartmann: 16m, pyramid: 16m}   # 32 × 32, 33 × 33 DM, 700 KL
   science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
   fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs
+  noise_model:                      # NOT in the paper (issue 21): the noise model at the residual, solved without loops
+    screens: 4                      # ASSUMPTION: fitting residuals of 4 screens × 4 noise draws per iteration
+    draws: 4
+    seed: 2021                      # the model's own (the loops' seed does not enter it)
 
 predictions:                        # fig_CL_40m (§3.2): model curves
   systems:

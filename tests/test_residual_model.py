@@ -4,6 +4,7 @@ fitting residual, and the fixed point's linear limit (no residual: δ σ², the 
 
 import numpy as np
 import pytest
+import xarray as xr
 from test_pyramid_convolutional import WL, modes_config
 
 from lgswfs.atmosphere.phase_screens import phase_screens
@@ -121,3 +122,67 @@ def test_the_residual_raises_the_noise_and_more_so_at_low_flux(pyramid_4m):
         gains.append(st.optical_gains.mean())
     assert 1.0 < ratio[0] < ratio[1]
     assert gains[1] < gains[0] < 1.0
+
+
+@pytest.fixture(scope="module")
+def ngs_system():
+    """The small configuration's 4 m NGS pyramid: its noise-model config slice, modes and
+    sensitivity."""
+    from conftest import small_config
+
+    from lgswfs.pipeline.config import noise_model_slice, telescope_slice
+    from lgswfs.stages import pyramid as pyramid_stage
+
+    cfg = small_config(closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}})
+    c = noise_model_slice(cfg, "4m", "pwfs_ngs")
+    c["magnitudes"] = [10.0, 13.0]
+    mds = modes.compute(telescope_slice(cfg, "4m"), progress=False)
+    return c, mds, {"sensitivity": pyramid_stage.sensitivity(c["pyramid"], mds, "ngs")}
+
+
+def test_the_model_does_not_depend_on_the_loops_seed(ngs_system):
+    """Issue 21: no parameter of the model is tuned to the loops. The loops draw their screens
+    and noise from ``seed``; the model from ``noise_model.seed`` only: changing the first
+    leaves it bit-identical, changing the second moves it (so the comparison can fail)."""
+    from lgswfs.stages import noise_model
+
+    c, mds, sens = ngs_system
+    base = noise_model.compute("pwfs_ngs", c, mds, sens, progress=False)
+    other_loops = noise_model.compute(
+        "pwfs_ngs", {**c, "seed": c["seed"] + 1}, mds, sens, progress=False
+    )
+    assert base.identical(other_loops)
+    reseeded = {**c, "noise_model": {**c["noise_model"], "seed": c["noise_model"]["seed"] + 1}}
+    moved = noise_model.compute("pwfs_ngs", reseeded, mds, sens, progress=False)
+    assert not np.allclose(moved["model_noise_residual"], base["model_noise_residual"], rtol=1e-6)
+    assert base["model_converged"].values.all()
+    # the residual model's noise exceeds the linear model's: gains below 1
+    assert (base["residual_optical_gain"].values < 1).all()
+
+
+def test_the_summary_compares_the_loops_with_both_noise_models(ngs_system):
+    """model_noise_residual(noise_model, magnitude): δσ² for linear, the noise-model dataset's
+    value for residual; e2e_over_model their ratio to the loops' excess over the noiseless run."""
+    from lgswfs.stages import closed_loop as cl
+    from lgswfs.stages import noise_model
+
+    c, mds, sens = ngs_system
+    nm = noise_model.compute("pwfs_ngs", c, mds, sens, progress=False)
+    sens = {"sensitivity": sens["sensitivity"].assign_attrs(lgswfs_model="pyramid_diffractive")}
+    clean = cl.run("pwfs_ngs", None, c, mds, sens, progress=False)
+    faint = cl.run("pwfs_ngs", 13.0, c, mds, sens, progress=False)
+    fa = xr.Dataset({"fit_alias": ((), 2.0)}, coords={"run": [1, 2]})
+    s = cl.summary("pwfs_ngs", c, [faint], clean, fa, sens, nm)
+    res = s["model_noise_residual"].sel(noise_model="residual", magnitude=13.0)
+    assert float(res) == float(nm["model_noise_residual"].sel(magnitude=13.0))
+    lin = s["model_noise_residual"].sel(noise_model="linear", magnitude=13.0)
+    assert float(lin) == pytest.approx(
+        s.attrs["delta_model"]
+        * float((s["model_sigma2_ron"] + s["model_sigma2_photon"]).sel(magnitude=13.0))
+    )
+    excess = float(faint["e2e_residual"] - clean["e2e_residual"])
+    np.testing.assert_allclose(
+        s["e2e_over_model"].sel(magnitude=13.0), excess / np.array([lin, res])
+    )
+    without = cl.summary("pwfs_ngs", c, [faint], clean, fa, sens)
+    assert np.isnan(without["model_noise_residual"].sel(noise_model="residual")).all()

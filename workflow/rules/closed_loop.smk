@@ -64,6 +64,27 @@ rule fitting_error:
         "../scripts/fitting_error.py"
 
 
+rule closed_loop_noise_model:
+    input:
+        unpack(cl_sensor_inputs),
+    output:
+        "results/closed_loop/{system}/{case}/noise_model.nc",
+    params:
+        cfg=lambda wildcards: noise_model_slice(config, wildcards.system, wildcards.case),
+    log:
+        "logs/closed_loop/{system}/{case}_noise_model.log",
+    benchmark:
+        "benchmarks/closed_loop/{system}/{case}_noise_model.tsv"
+    threads: 1
+    resources:
+        mem_mb=cl_mem_mb,
+        runtime=60,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/noise_model.py"
+
+
 rule closed_loop_summary:
     input:
         unpack(cl_sensor_inputs),
@@ -75,6 +96,7 @@ rule closed_loop_summary:
         ),
         noiseless="results/closed_loop/{system}/{case}/noiseless.nc",
         fit_alias="results/closed_loop/{system}/fit_alias.nc",
+        noise_model="results/closed_loop/{system}/{case}/noise_model.nc",
     output:
         "results/closed_loop/{system}/{case}.nc",
     params:

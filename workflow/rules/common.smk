@@ -11,6 +11,7 @@ from lgswfs.pipeline.config import (
     estimators_slice,
     loop_noise_slice,
     ltao_slice,
+    noise_model_slice,
     prediction_slice,
     ConfigError,
     pyramid_slice,

@@ -222,6 +222,17 @@ properties:
           relative_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: standard error of the mean residual / mean}
           strehl_tolerance: {type: number, exclusiveMinimum: 0, default: 0.001, description: "… or its error on SR = exp(-mean)"}
           settle_optical_gain: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3, description: "transient dropped: the settling time (1e-3) of a loop with gain × this optical gain"}
+      noise_model:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the noise model at the residual (noise_model: residual, lgswfs.loop.residual_model): the model's own screens and its fixed point, no loop"
+        properties:
+          screens: {type: integer, minimum: 1, default: 4, description: "von Kármán screens whose fitting residual (and its aliasing) the model's residual carries"}
+          draws: {type: integer, minimum: 1, default: 4, description: "noise draws per screen in each iteration's residuals"}
+          seed: {type: integer, minimum: 0, default: 2021, description: "the model's screens and draws (not the loops' seed: the model does not depend on them)"}
+          tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "relative change of the noise and of every optical gain at which the fixed point stops"}
+          max_iterations: {type: integer, minimum: 1, default: 20}
   predictions:
     type: object
     additionalProperties: false

@@ -20,6 +20,9 @@ with logged(snakemake.log[0], "closed_loop_summary", threads=snakemake.threads):
         open_dataset(snakemake.input.noiseless),
         open_dataset(snakemake.input.fit_alias),
         sensors,
+        open_dataset(snakemake.input.noise_model)
+        if "noise_model" in snakemake.input.keys()
+        else None,
     )
     write_dataset(
         ds,

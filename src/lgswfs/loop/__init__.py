@@ -11,6 +11,10 @@
 - :func:`push_pull_matrix` — the full modal response about residual phases.
 - :func:`predicted_mode_noise` — each estimator's modal noise about the loop's residuals
   (:mod:`.residual_noise`).
+- :class:`ResidualNoiseModel` — the noise model at the residual, solved as a fixed point without
+  a loop (:mod:`.residual_model`).
+- :class:`PyramidNoise` — a pyramid's optical gains and measurement noise about residuals.
+- :func:`fitting_residuals` — what the modes cannot fit of phase screens.
 """
 
 from .controller import (
@@ -21,6 +25,7 @@ from .controller import (
 )
 from .end_to_end import ClosedLoop, InjectedNoiseSensor, LoopSensor
 from .optical_gains import push_pull_gains, push_pull_matrix
+from .residual_model import PyramidNoise, ResidualNoiseModel, fitting_residuals
 from .residual_noise import predicted_mode_noise
 
 __all__ = [
@@ -28,6 +33,9 @@ __all__ = [
     "InjectedNoiseSensor",
     "Integrator",
     "LoopSensor",
+    "PyramidNoise",
+    "ResidualNoiseModel",
+    "fitting_residuals",
     "matrix_noise_covariance",
     "modal_noise_factor",
     "noise_propagation_factor",

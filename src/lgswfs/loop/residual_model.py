@@ -178,6 +178,10 @@ class ResidualNoiseModel:
         self._aliasing = np.array([R @ self.sensor.signal(f) for f in self.fitting])
         self._maps = self.mode_maps[:, self.pupil].T  # (n_pixels, n_controlled)
 
+    def fitting_variance(self) -> float:
+        """Mean pupil variance of the fitting residuals, rad²."""
+        return float(np.mean([np.var(f[self.pupil]) for f in self.fitting]))
+
     def residuals(self, gains: np.ndarray, noise: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Residual phases about which the loop runs with these gains and modal noise
         variances, rad, (n_screens × draws, n, n).

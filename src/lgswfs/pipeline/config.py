@@ -641,6 +641,22 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
     }
 
 
+def noise_model_slice(cfg: Mapping, system: str, case: str) -> dict:
+    """The config slice of the residual noise model of one case of a closed-loop system: the
+    system's slice, the model's settings (``closed_loop.noise_model``) and the case's
+    magnitudes (those of its loops)."""
+    source = case.rsplit("_", 1)[1]
+    mags = cfg[source]["magnitudes"]
+    if case == "pwfs_lgs":
+        mags = cfg["closed_loop"]["systems"][system].get("pwfs_lgs_magnitudes", mags)
+    return {
+        **closed_loop_slice(cfg, system),
+        "case": case,
+        "magnitudes": [float(m) for m in mags],
+        "noise_model": cfg["closed_loop"]["noise_model"],
+    }
+
+
 def loop_noise_slice(cfg: Mapping, system: str, case: str) -> dict:
     """The config slice of the loop-noise study of one case of a closed-loop system: the
     system's slice and the study's settings, with the case's magnitudes."""

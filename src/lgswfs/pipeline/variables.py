@@ -286,6 +286,38 @@ CATALOGUE: dict[str, Variable] = {
         "the linear model's sum sigma_i^2",
     ),
     "delta_model_sem": Variable("1", "standard error of delta_model over the screens"),
+    # the noise model at the residual (issue 21)
+    "noise_model": Variable(
+        "1",
+        "noise model: linear (flat-wavefront sensitivities through the controller's delta) or "
+        "residual (optical gains and noise at the closed-loop residual, solved self-consistently)",
+    ),
+    "model_noise_residual": Variable(
+        "rad2",
+        "model noise contribution to the residual phase variance, controller and optical gains "
+        "applied (the loop's residual minus its noiseless residual)",
+    ),
+    "measurement_noise": Variable(
+        "rad2",
+        "reconstructed measurement noise per frame, summed over the controlled modes, about the "
+        "model's residual",
+    ),
+    "model_residual_variance": Variable(
+        "rad2",
+        "pupil variance of the model's residual phases (fitting + aliasing + noise) on the "
+        "sensor's grid",
+    ),
+    "model_converged": Variable("1", "1 if the residual noise model reached its fixed point"),
+    "iterations": Variable("1", "fixed-point iterations of the residual noise model"),
+    "residual_optical_gain": Variable(
+        "1",
+        "modal optical gain about the model's residual (convolutional model, read through the "
+        "loop's reconstructor)",
+    ),
+    "e2e_over_model": Variable(
+        "1", "E2E loop noise variance (residual minus noiseless residual) over the model's"
+    ),
+    "e2e_over_model_sem": Variable("1", "standard error of e2e_over_model"),
     # --- predictions, LTAO, tab_SignalVariances
     "limiting_magnitude": Variable(
         "mag",

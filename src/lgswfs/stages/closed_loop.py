@@ -54,6 +54,8 @@ from .loops import (
 log = logging.getLogger(__name__)
 
 MODEL = "end_to_end_static_screen_integrator"
+NOISE_MODELS = ("linear", "residual")
+"""The noise models the loops are compared with (issue 21)."""
 NAMING_ATTRS = ("sensor_model", "estimator", "sensitivity_model", "validation")
 """Attributes of a case's summary that say what its loop tested (described in
 :data:`lgswfs.pipeline.variables.CATALOGUE`)."""
@@ -248,6 +250,7 @@ def summary(
     noiseless: xr.Dataset,
     fit_alias_ds: xr.Dataset,
     sensor_ds: Mapping[str, xr.Dataset],
+    noise_model_ds: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """E2E results of a case against the noise model, and δ measured.
 
@@ -257,7 +260,10 @@ def summary(
     pyramid runs (the paper's), and this loop's own noiseless residual (the same screen and
     sensor as the E2E points, so that only the noise propagation separates them).
 
-    The noise model is the linear sensitivity model of the sensitivity dataset, whatever the
+    ``model_noise_residual(noise_model, magnitude)``: ``linear`` δσ²_noise, ``residual`` that
+    of ``noise_model_ds`` (NaN without it); ``e2e_over_model``: the loops' excess over each.
+
+    The linear noise model is the sensitivity model of the sensitivity dataset, whatever the
     loop's estimator; the dataset names the loop's frame model and estimator (``sensor_model``,
     ``estimator``, which every run must share), the sensitivity's model and whether the
     comparison is an independent test or a consistency check (:func:`validation_kind`).
@@ -277,8 +283,8 @@ def summary(
     noise = s_ron + s_ph
     d_meas = excess / noise
     d_sem = np.sqrt(e2e_sem**2 + float(noiseless["e2e_residual_sem"]) ** 2) / noise
-    diverged = status == "diverged"
-    sr = np.where(diverged, np.nan, np.exp(-e2e))
+    sr = np.where(status == "diverged", np.nan, np.exp(-e2e))
+    models = np.stack([delta * noise, _residual_noise(noise_model_ds, mag)])
     m = ("magnitude",)
     return xr.Dataset(
         {
@@ -291,20 +297,17 @@ def summary(
             "n_frames": variable("n_frames", m, frames),
             "model_sigma2_ron": variable("model_sigma2_ron", m, s_ron),
             "model_sigma2_photon": variable("model_sigma2_photon", m, s_ph),
-            "model_strehl": variable("model_strehl", m, np.exp(-fa - delta * noise)),
-            "model_strehl_photon": variable("model_strehl_photon", m, np.exp(-fa - delta * s_ph)),
-            "model_strehl_own_noiseless": variable(
-                "model_strehl_own_noiseless", m, np.exp(-base - delta * noise)
-            ),
-            "model_strehl_own_noiseless_photon": variable(
-                "model_strehl_own_noiseless_photon", m, np.exp(-base - delta * s_ph)
-            ),
+            **_model_curves(fa, base, delta * noise, delta * s_ph),
             "deviation_strehl": variable("deviation_strehl", m, sr - np.exp(-fa - delta * noise)),
             "deviation_residual": variable("deviation_residual", m, excess - delta * noise),
             "delta_measured": variable("delta_measured", m, d_meas),
             "delta_measured_sem": variable("delta_measured_sem", m, d_sem),
+            **_against_noise_models(models, excess, d_sem * noise),
         },
-        coords={"magnitude": variable("magnitude", "magnitude", mag)},
+        coords={
+            "magnitude": variable("magnitude", "magnitude", mag),
+            "noise_model": variable("noise_model", "noise_model", np.array(NOISE_MODELS)),
+        },
         attrs={
             **inherited_attrs(noiseless),
             "magnitude": np.nan,
@@ -314,11 +317,57 @@ def summary(
             "delta_model": delta,
             "delta_transfer_function": delta_tf,
             "delta_paper": PAPER_NOISE_PROPAGATION,
-            "n_diverged": int(diverged.sum()),
+            "n_diverged": int((status == "diverged").sum()),
             "sensitivity_model": sensitivity_model,
             "validation": validation_kind(noiseless.attrs["sensor_model"], sensitivity_model),
         },
     )
+
+
+def _model_curves(
+    fit_alias: float, noiseless: float, noise: np.ndarray, photon: np.ndarray
+) -> dict[str, tuple]:
+    """The linear model's SR curves on σ²_fit+alias and on the loop's own noiseless residual,
+    with its noise δσ² (rad², per magnitude) and its photon part alone."""
+    m = ("magnitude",)
+    return {
+        "model_strehl": variable("model_strehl", m, np.exp(-fit_alias - noise)),
+        "model_strehl_photon": variable("model_strehl_photon", m, np.exp(-fit_alias - photon)),
+        "model_strehl_own_noiseless": variable(
+            "model_strehl_own_noiseless", m, np.exp(-noiseless - noise)
+        ),
+        "model_strehl_own_noiseless_photon": variable(
+            "model_strehl_own_noiseless_photon", m, np.exp(-noiseless - photon)
+        ),
+    }
+
+
+def _against_noise_models(
+    models: np.ndarray, excess: np.ndarray, excess_sem: np.ndarray
+) -> dict[str, tuple]:
+    """Each noise model's noise (rad², (noise_model, magnitude)) and the loops' excess over
+    their noiseless residual divided by it, with its standard error."""
+    nm = ("noise_model", "magnitude")
+    return {
+        "model_noise_residual": variable("model_noise_residual", nm, models),
+        "e2e_over_model": variable("e2e_over_model", nm, excess / models),
+        "e2e_over_model_sem": variable("e2e_over_model_sem", nm, excess_sem / models),
+    }
+
+
+def _residual_noise(noise_model_ds: xr.Dataset | None, magnitudes: np.ndarray) -> np.ndarray:
+    """The residual noise model's noise at the runs' magnitudes, rad² (NaN without one)."""
+    if noise_model_ds is None:
+        return np.full(magnitudes.size, np.nan)
+    have = noise_model_ds["magnitude"].values
+    missing = [f"{m:g}" for m in magnitudes if not np.any(np.isclose(have, m))]
+    if missing:
+        raise ValueError(
+            f"the noise-model dataset has no magnitude {', '.join(missing)}: rerun it "
+            "(snakemake --forcerun closed_loop_noise_model)"
+        )
+    idx = [int(np.argmin(np.abs(have - m))) for m in magnitudes]
+    return noise_model_ds["model_noise_residual"].values[idx]
 
 
 def _check_same_sensor(case: str, runs: Sequence[xr.Dataset]) -> None:
@@ -346,6 +395,12 @@ def _run_columns(runs: Sequence[xr.Dataset]) -> tuple[np.ndarray, ...]:
         np.array([d.attrs["status"] for d in runs], dtype=object),
         np.array([d.attrs["n_frames"] for d in runs], dtype=np.int32),
     )
+
+
+def _pooled(x: np.ndarray, sem: np.ndarray) -> tuple[float, float]:
+    """Inverse-variance weighted mean of x and its standard error."""
+    w = 1.0 / sem**2
+    return float(np.sum(w * x) / w.sum()), float(1.0 / np.sqrt(w.sum()))
 
 
 def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
@@ -399,7 +454,8 @@ def noise_propagation_table(
     Per case, the inverse-variance weighted mean of :func:`summary`'s ``delta_measured`` over the
     magnitudes where the model noise δσ²_noise lies between ``min_noise`` and ``max_noise`` rad²:
     large enough to stand out of the frame-to-frame scatter, small enough for the loop to stay
-    linear (at SR ≳ 0.05). Each case also carries its loop's frame model, estimator, the model
+    linear (at SR ≳ 0.05); on the same magnitudes, ``e2e_over_model(system, case,
+    noise_model)``: the loops' noise over each noise model's, pooled the same way. Each case also carries its loop's frame model, estimator, the model
     of its sensitivity and the kind of comparison (:data:`NAMING_ATTRS`; "" where not run).
     """
     systems = sorted({s for s, _ in summaries})
@@ -409,6 +465,8 @@ def noise_propagation_table(
     nm = np.zeros(dm.shape, dtype=np.int32)
     names = {k: np.full(dm.shape, "", dtype=object) for k in NAMING_ATTRS}
     run = np.full(dm.shape, "", dtype=object)
+    ratio = np.full((len(systems), len(cases), len(NOISE_MODELS)), np.nan)
+    ratio_sem = np.full_like(ratio, np.nan)
     delta_model = delta_tf = np.nan
     for (s, c), ds in summaries.items():
         i, j = systems.index(s), cases.index(c)
@@ -421,9 +479,13 @@ def noise_propagation_table(
         ok = (noise >= min_noise) & (noise <= max_noise) & np.isfinite(d) & (e > 0)
         nm[i, j] = int(ok.sum())
         if ok.any():
-            w = 1.0 / e[ok] ** 2
-            dm[i, j] = float(np.sum(w * d[ok]) / w.sum())
-            ds_[i, j] = float(1.0 / np.sqrt(w.sum()))
+            dm[i, j], ds_[i, j] = _pooled(d[ok], e[ok])
+        for k, name in enumerate(NOISE_MODELS):
+            r = ds["e2e_over_model"].sel(noise_model=name).values
+            re = ds["e2e_over_model_sem"].sel(noise_model=name).values
+            use = ok & np.isfinite(r) & (re > 0)
+            if use.any():
+                ratio[i, j, k], ratio_sem[i, j, k] = _pooled(r[use], re[use])
     dims = ("system", "case")
     return xr.Dataset(
         {
@@ -434,10 +496,13 @@ def noise_propagation_table(
             **{k: variable(k, dims, names[k]) for k in NAMING_ATTRS},
             "delta_transfer_function": variable("delta_transfer_function", (), delta_tf),
             "delta_paper": variable("delta_paper", (), PAPER_NOISE_PROPAGATION),
+            "e2e_over_model": variable("e2e_over_model", (*dims, "noise_model"), ratio),
+            "e2e_over_model_sem": variable("e2e_over_model_sem", (*dims, "noise_model"), ratio_sem),
         },
         coords={
             "system": variable("system", "system", np.array(systems, dtype=object)),
             "case": variable("case", "case", np.array(cases, dtype=object)),
+            "noise_model": variable("noise_model", "noise_model", np.array(NOISE_MODELS)),
         },
         attrs={
             "min_noise_rad2": min_noise,

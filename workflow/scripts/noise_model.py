@@ -1,0 +1,22 @@
+"""Rule `closed_loop_noise_model`: the noise model at the residual of one case of a closed-loop
+system, at its loops' magnitudes, without a loop (issue 21)."""
+
+from lgswfs.pipeline.datasets import open_dataset, write_dataset
+from lgswfs.pipeline.runtime import logged
+from lgswfs.stages import noise_model
+
+with logged(snakemake.log[0], "closed_loop_noise_model", threads=snakemake.threads):
+    cfg = snakemake.params.cfg
+    case = snakemake.wildcards.case
+    inputs = {k: open_dataset(v) for k, v in snakemake.input.items() if k != "modes"}
+    ds = noise_model.compute(
+        case, cfg, open_dataset(snakemake.input.modes), inputs, threads=snakemake.threads
+    )
+    write_dataset(
+        ds,
+        snakemake.output[0],
+        stage="noise_model",
+        config_slice=cfg,
+        model=ds.attrs["residual_model"],
+        title=f"residual noise model {snakemake.wildcards.system} {case}",
+    )
