@@ -115,3 +115,37 @@ CLAIMS_CONFIG = {
 }
 """The claims stage's config slice for synthetic datasets: two sensitivity designs (8 and 40 m),
 one closed-loop system (8 m), one prediction system (12 m)."""
+
+
+def _through_file(ds, path, stage: str, cfg, model: str):
+    """Write a dataset as the pipeline does and read it back."""
+    from lgswfs.pipeline.datasets import open_dataset, write_dataset
+
+    write_dataset(ds, path, stage=stage, config_slice=cfg, model=model)
+    return open_dataset(path)
+
+
+@pytest.fixture(scope="session")
+def sh_system(tmp_path_factory):
+    """The 4 m SH with the LGS through spots, calibration and sensitivity, each through its file
+    as in the pipeline: (closed-loop config slice, modes, {spots, calibration, sensitivity})."""
+    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import shack_hartmann as sh_stage
+
+    cfg = small_config(
+        closed_loop={
+            "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
+            "convergence": {"max_frames": 400},
+        },
+    )
+    c = closed_loop_slice(cfg, "4m")
+    s = c["shack_hartmann"]
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    d = tmp_path_factory.mktemp("sh_loop")
+    spots = _through_file(sh_stage.spots(s), d / "spots.nc", "spots", s, sh_stage.MODEL)
+    model = f"{sh_stage.MODEL}; interaction matrix: push_pull"
+    calib = sh_stage.calibration(s, spots, modes, progress=False)
+    calib = _through_file(calib, d / "calib.nc", "calibration", s, model)
+    sens = _through_file(sh_stage.sensitivity(spots, calib), d / "sens.nc", "sensitivity", s, model)
+    return c, modes, {"spots": spots, "calibration": calib, "sensitivity": sens}

@@ -12,7 +12,7 @@ from conftest import direct_wcog, small_config
 
 from lgswfs.loop.controller import Integrator
 from lgswfs.loop.end_to_end import ClosedLoop, Convergence
-from lgswfs.pipeline.datasets import missing_attributes, open_dataset, write_dataset
+from lgswfs.pipeline.datasets import missing_attributes
 from lgswfs.stages import loops
 from lgswfs.stages.common import modal_basis
 
@@ -196,37 +196,6 @@ def synthetic_fit_alias(value: float = 2.0, runs: int = 3) -> xr.Dataset:
         {"fit_alias": ((), value, {"units": "rad2", "long_name": "sigma^2_fit+alias"})},
         coords={"run": ("run", np.arange(1, runs + 1), {"units": "1", "long_name": "screen"})},
     )
-
-
-def _through_file(ds: xr.Dataset, path, stage: str, cfg, model: str) -> xr.Dataset:
-    write_dataset(ds, path, stage=stage, config_slice=cfg, model=model)
-    return open_dataset(path)
-
-
-@pytest.fixture(scope="module")
-def sh_system(tmp_path_factory):
-    """The 4 m SH with the LGS through spots, calibration and sensitivity, each through its file
-    as in the pipeline: (closed-loop config slice, modes, {spots, calibration, sensitivity})."""
-    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
-    from lgswfs.stages import modes as modes_stage
-    from lgswfs.stages import shack_hartmann as sh_stage
-
-    cfg = small_config(
-        closed_loop={
-            "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}},
-            "convergence": {"max_frames": 400},
-        },
-    )
-    c = closed_loop_slice(cfg, "4m")
-    s = c["shack_hartmann"]
-    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
-    d = tmp_path_factory.mktemp("sh_loop")
-    spots = _through_file(sh_stage.spots(s), d / "spots.nc", "spots", s, sh_stage.MODEL)
-    model = f"{sh_stage.MODEL}; interaction matrix: push_pull"
-    calib = sh_stage.calibration(s, spots, modes, progress=False)
-    calib = _through_file(calib, d / "calib.nc", "calibration", s, model)
-    sens = _through_file(sh_stage.sensitivity(spots, calib), d / "sens.nc", "sensitivity", s, model)
-    return c, modes, {"spots": spots, "calibration": calib, "sensitivity": sens}
 
 
 def test_sh_loop_sensor_takes_the_wcog_of_each_noisy_frame(sh_system):

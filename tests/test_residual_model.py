@@ -9,8 +9,9 @@ from test_pyramid_convolutional import WL, modes_config
 
 from lgswfs.atmosphere.phase_screens import phase_screens
 from lgswfs.loop.controller import Integrator
-from lgswfs.loop.residual_model import PyramidNoise, ResidualNoiseModel, fitting_residuals
+from lgswfs.loop.residual_model import PyramidNoise, ResidualNoiseModel
 from lgswfs.optics.coherence import ResidualCoherence, residual_coherence
+from lgswfs.optics.modal_basis import fitting_residuals
 from lgswfs.pyramid.convolutional import ResidualOpticalGains
 from lgswfs.pyramid.diffractive import Pyramid, mode_phases, pyramid_model
 from lgswfs.stages import modes
@@ -19,29 +20,42 @@ from lgswfs.stages.common import modal_basis
 
 @pytest.fixture(scope="module")
 def pyramid_4m():
-    """4 m, 8 × 8 pixels, modulation 3 λ/D, 20 modes; its D, R = D⁺ and mode maps."""
+    """4 m, 8 × 8 pixels, modulation 3 λ/D, 20 modes; its mode maps, R = D⁺ and modes."""
     mds = modes.compute(modes_config(4.0, 8, 20), progress=False)
     model = pyramid_model(Pyramid(4.0, 8, WL, 3.0, pupil_samples=4), batch=16, workers=1)
     phases = mode_phases(modal_basis(mds), model.sensor)
     D = model.jacobian(phases)
-    return model, phases, np.linalg.pinv(D)
+    return model, phases, np.linalg.pinv(D), mds
 
 
-def residual_screens(model, phases, n, noise_rms, seed):
-    """Fitting residuals of von Kármán screens (r0 = 0.15 m at 500 nm) plus Gaussian modal
-    errors of ``noise_rms`` rad per mode (0.15: SR 0.04)."""
+def fitting(model, mds, n, seed):
+    """Fitting residuals of von Kármán screens (r0 = 0.15 m at 500 nm) on the pyramid's pupil
+    pixels, (n, n_pixels), and the influence matrix and commands that fitted them."""
     pyr = model.sensor
     p = pyr.pupil_mask()
-    rng = np.random.default_rng(seed)
+    basis = modal_basis(mds)
+    grid = basis.pupil_grid(pyr.pupil_samples)
+    assert np.array_equal(grid.mask(), p)
+    F = basis.mirror.influence_matrix(grid.coordinates, p)
     r0 = 0.15 * (WL / 5e-7) ** 1.2
-    scr = phase_screens(pyr.n_pupil, pyr.diameter / pyr.n_pupil, r0, 25.0, n, rng) * p
-    res = fitting_residuals(scr, phases, p)
-    res[:, p] += (rng.normal(0.0, noise_rms, (n, phases.shape[0])) @ phases[:, p]).reshape(n, -1)
+    rng = np.random.default_rng(seed)
+    scr = phase_screens(pyr.n_pupil, pyr.diameter / pyr.n_pupil, r0, 25.0, n, rng)[:, p]
+    return fitting_residuals(scr, F, basis.m2c), F, basis.m2c
+
+
+def residual_screens(model, mds, phases, n, noise_rms, seed):
+    """Fitting residuals plus Gaussian modal errors of ``noise_rms`` rad per mode (0.15: SR
+    0.04), (n, n_pup, n_pup)."""
+    p = model.sensor.pupil_mask()
+    fit, *_ = fitting(model, mds, n, seed)
+    rng = np.random.default_rng(seed + 100)
+    res = np.zeros((n, *p.shape))
+    res[:, p] = fit + rng.normal(0.0, noise_rms, (n, phases.shape[0])) @ phases[:, p]
     return res
 
 
 def test_gains_are_one_on_a_flat_wavefront(pyramid_4m):
-    model, phases, R = pyramid_4m
+    model, phases, R, mds = pyramid_4m
     n = model.sensor.n_fft
     flat = ResidualCoherence(np.ones((n, n), dtype=complex), floor=1.0, variance=0.0)
     np.testing.assert_allclose(ResidualOpticalGains(model, phases, R)(flat), 1.0, atol=1e-12)
@@ -54,9 +68,9 @@ def test_convolutional_gains_against_diffractive_push_pull(pyramid_4m):
     coherence for each screen's own phase): measured 3.8 % mean deviation over the modes and
     3–4 % low on tip and tilt at this point (SR 0.04); the test allows 8 % and 6 %. The gains
     themselves are far below 1 (≈ 0.4–0.7), so a model without the residual fails it."""
-    model, phases, R = pyramid_4m
+    model, phases, R, mds = pyramid_4m
     p = model.sensor.pupil_mask()
-    res = residual_screens(model, phases, 6, 0.15, seed=1)
+    res = residual_screens(model, mds, phases, 6, 0.15, seed=1)
     g_conv = ResidualOpticalGains(model, phases, R)(residual_coherence(res, p, model.sensor.n_fft))
     a = 0.01
     g_pp = np.zeros(phases.shape[0])
@@ -70,34 +84,40 @@ def test_convolutional_gains_against_diffractive_push_pull(pyramid_4m):
 
 
 def test_fitting_residual_removes_the_modes_and_piston_only(pyramid_4m):
-    model, phases, _ = pyramid_4m
+    model, phases, _, mds = pyramid_4m
     p = model.sensor.pupil_mask()
-    c = np.random.default_rng(2).normal(size=phases.shape[0])
-    in_span = np.tensordot(c, phases, axes=1) + 0.7
-    np.testing.assert_allclose(fitting_residuals(in_span[None] * p, phases, p), 0.0, atol=1e-10)
-    screen = residual_screens(model, phases, 1, 0.0, seed=3)  # already a fitting residual
-    np.testing.assert_allclose(fitting_residuals(screen, phases, p), screen, atol=1e-10)
+    fit, F, m2c = fitting(model, mds, 2, seed=3)
+    c = np.random.default_rng(2).normal(size=(2, m2c.shape[1]))
+    in_span = (F @ (m2c @ c.T)).T + 0.7
+    np.testing.assert_allclose(fitting_residuals(in_span, F, m2c), 0.0, atol=1e-9)
+    np.testing.assert_allclose(fitting_residuals(fit, F, m2c), fit, atol=1e-9)
+    assert fit.shape == (2, p.sum())
 
 
-def residual_model(pyramid_4m, fitting):
-    model, phases, R = pyramid_4m
+def residual_model(pyramid_4m, fit):
+    """The residual model of the 4 m pyramid on its own grid (the science grid), the modes'
+    maps as the mirror operator."""
+    model, phases, R, _ = pyramid_4m
     pyr = model.sensor
+    p = pyr.pupil_mask()
     sensor = PyramidNoise(
-        signal=lambda x: model.signal(x).astype(float),
+        signal_of=lambda x: model.signal(x).astype(float),
         optical_gains=ResidualOpticalGains(model, phases, R),
-        pupil=pyr.pupil_mask(),
+        pupil=p,
         n_fft=pyr.n_fft,
         reconstructor=R,
         reference_intensity=model.i0.astype(float),
         photon_fraction=model.detector_fraction * (1 - model.outside_valid_fraction),
+        science_pupil=p,
     )
-    return ResidualNoiseModel(sensor, phases, pyr.pupil_mask(), fitting, 0.3, 2, draws=2)
+    maps = phases[:, p].T
+    return ResidualNoiseModel(sensor, lambda c: maps @ c, p, fit, phases.shape[0], 0.3, 2, draws=2)
 
 
 def test_without_a_residual_the_model_is_the_linear_one(pyramid_4m):
     """No fitting residual and a bright star: g_i → 1 and v_i → δ(g) σ²_i (the linear model)."""
-    model, phases, _ = pyramid_4m
-    rm = residual_model(pyramid_4m, np.zeros((2, *model.sensor.pupil_mask().shape)))
+    model, *_ = pyramid_4m
+    rm = residual_model(pyramid_4m, np.zeros((2, int(model.sensor.pupil_mask().sum()))))
     st = rm.solve(1e9, 0.5, np.random.default_rng(0))
     assert st.converged
     np.testing.assert_allclose(st.optical_gains, 1.0, atol=1e-4)
@@ -109,8 +129,8 @@ def test_without_a_residual_the_model_is_the_linear_one(pyramid_4m):
 def test_the_residual_raises_the_noise_and_more_so_at_low_flux(pyramid_4m):
     """With a fitting residual the gains fall below 1 and the noise exceeds the linear model's;
     the fainter star leaves a larger residual, lower gains and a larger excess."""
-    model, phases, _ = pyramid_4m
-    rm = residual_model(pyramid_4m, residual_screens(model, phases, 2, 0.0, seed=6))
+    model, phases, _, mds = pyramid_4m
+    rm = residual_model(pyramid_4m, fitting(model, mds, 2, seed=6)[0])
     delta = Integrator(0.3, 2).noise_propagation()
     flat = np.zeros((1, *rm.pupil.shape))
     ratio, gains = [], []
@@ -186,3 +206,32 @@ def test_the_summary_compares_the_loops_with_both_noise_models(ngs_system):
     )
     without = cl.summary("pwfs_ngs", c, [faint], clean, fa, sens)
     assert np.isnan(without["model_noise_residual"].sel(noise_model="residual")).all()
+
+
+def test_shack_hartmann_model_without_a_residual_is_the_linear_one(sh_system):
+    """The SH's residual model with no fitting residual and a bright star: its tilt gains are 1
+    (the flat response over itself, through R = D⁺) and the noise δ σ² of the model's slope
+    covariance (the per-frame WCoG's second-order excess vanishes with the flux noise)."""
+    from lgswfs.stages import noise_model
+
+    c, mds, datasets = sh_system
+    c = {**c, "noise_model": {"screens": 1, "draws": 2, "seed": 1}}
+    rm = noise_model.residual_model("sh_lgs", c, mds, datasets)
+    flat = ResidualNoiseModel(
+        rm.sensor, rm.mode_operator, rm.pupil, np.zeros_like(rm.fitting), rm.n_controlled, 0.3, 2
+    )
+    st = flat.solve(1e9, 0.5, np.random.default_rng(0))
+    np.testing.assert_allclose(st.optical_gains, 1.0, atol=2e-3)
+    R = rm.sensor.reconstructor
+    c_ron, c_ph = rm.sensor.covariance
+    model = (0.5 / 1e9) ** 2 * c_ron + c_ph / 1e9
+    sigma2 = np.einsum("ij,ij->i", (model @ R.T).T, R)
+    delta = Integrator(0.3, 2).noise_propagation()
+    np.testing.assert_allclose(st.noise, delta * sigma2, rtol=2e-2)
+    # about a fitting residual the spots broaden: the WCoG's gains fall below 1
+    g = rm.sensor.gains(
+        rm.residuals(
+            np.ones(rm.n_controlled), np.zeros(rm.n_controlled), np.zeros((1, 1, rm.n_controlled))
+        )
+    )
+    assert 0.5 < g.mean() < 0.999

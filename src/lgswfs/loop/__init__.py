@@ -14,7 +14,7 @@
 - :class:`ResidualNoiseModel` — the noise model at the residual, solved as a fixed point without
   a loop (:mod:`.residual_model`).
 - :class:`PyramidNoise` — a pyramid's optical gains and measurement noise about residuals.
-- :func:`fitting_residuals` — what the modes cannot fit of phase screens.
+- :class:`ShackHartmannNoise` — the same for a Shack-Hartmann.
 """
 
 from .controller import (
@@ -25,7 +25,7 @@ from .controller import (
 )
 from .end_to_end import ClosedLoop, InjectedNoiseSensor, LoopSensor
 from .optical_gains import push_pull_gains, push_pull_matrix
-from .residual_model import PyramidNoise, ResidualNoiseModel, fitting_residuals
+from .residual_model import PyramidNoise, ResidualNoiseModel, ShackHartmannNoise
 from .residual_noise import predicted_mode_noise
 
 __all__ = [
@@ -35,7 +35,7 @@ __all__ = [
     "LoopSensor",
     "PyramidNoise",
     "ResidualNoiseModel",
-    "fitting_residuals",
+    "ShackHartmannNoise",
     "matrix_noise_covariance",
     "modal_noise_factor",
     "noise_propagation_factor",

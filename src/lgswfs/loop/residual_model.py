@@ -11,12 +11,17 @@ then g·g_i and it sees its noise in units of n/g_i: the residual noise of mode 
 The residual depends on the noise, so the model is solved per magnitude as a fixed point
 (:meth:`ResidualNoiseModel.solve`):
 
-1. residual phases r = φ_fit + Σ_i (e_i + n_i) z_i: the fitting residual of independent
-   von Kármán screens (what the modes cannot fit, :func:`fitting_residuals`), the static
-   aliasing error the loop converges to on them, e = −a/g_i with a = R y(φ_fit) the
-   reconstructed signal of the fitting residual, and Gaussian noise errors n_i of variance v_i;
-2. the optical gains about them from their coherence (:class:`~lgswfs.pyramid.ResidualOpticalGains`,
-   the convolutional model) and the photon noise of their mean intensity;
+1. residual phases r = φ_fit + Σ_i (e_i + n_i) z_i on the science grid: the fitting residual
+   of independent von Kármán screens (what the modes cannot fit,
+   :func:`lgswfs.optics.modal_basis.fitting_residuals`), the static aliasing error the loop
+   converges to on them, e = −a/g_i with a = R y(φ_fit) the reconstructed signal of the fitting
+   residual, and Gaussian noise errors n_i of variance v_i;
+2. the sensor's optical gains and measurement noise about them: for the pyramid
+   (:class:`PyramidNoise`) the convolutional model with their coherence
+   (:class:`~lgswfs.pyramid.ResidualOpticalGains`) and the photon noise of their mean
+   intensity; for the SH (:class:`ShackHartmannNoise`) each slope's response to a tilt pushed
+   and pulled about them and the estimator's variance about their images (the per-frame WCoG
+   to second order, :func:`lgswfs.loop.residual_noise.sh_slope_variances`);
 3. v_i from (1) with those; repeat from 1 until Σ v_i changes by less than ``tolerance``.
 
 Nothing is taken from a loop: the screens are the model's own (their seeds are not the loops'),
@@ -31,37 +36,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..optics.coherence import residual_coherence
+from ..units import RAD_TO_ARCSEC
 from .controller import modal_noise_factor
-
-
-def fitting_residuals(screens: np.ndarray, mode_maps: np.ndarray, pupil: np.ndarray) -> np.ndarray:
-    """What the modes cannot fit of each screen: φ − Σ c_i z_i, c the least-squares fit over
-    the pupil with piston free, rad, zero outside the pupil.
-
-    Parameters
-    ----------
-    screens : numpy.ndarray
-        Phases, rad, (n_screens, n, n).
-    mode_maps : numpy.ndarray
-        The mirror's modes on the same grid, rad, (n_modes, n, n).
-    pupil : numpy.ndarray
-        Boolean pupil, (n, n).
-
-    Returns
-    -------
-    numpy.ndarray
-        (n_screens, n, n), piston removed.
-    """
-    p = np.asarray(pupil, dtype=bool)
-    B = np.asarray(mode_maps, dtype=float)[:, p].T
-    B = np.column_stack([B, np.ones(B.shape[0])])  # piston is free
-    phi = np.asarray(screens, dtype=float)[:, p].T
-    coef, *_ = np.linalg.lstsq(B, phi, rcond=None)
-    out = np.zeros(np.shape(screens))
-    out[:, p] = (phi - B @ coef).T
-    return out
+from .end_to_end import ShackHartmannSensor, block_mean
+from .residual_noise import sh_slope_variances
 
 
 @dataclass(frozen=True)
@@ -99,7 +80,7 @@ class PyramidNoise:
 
     Parameters
     ----------
-    signal : callable
+    signal_of : callable
         Noiseless reduced intensity of a phase on the sensor's pupil grid (rad, (n, n)) →
         ΔI, (n_measurements,).
     optical_gains : callable
@@ -115,22 +96,38 @@ class PyramidNoise:
         I0 on the flat wavefront, per photon in the measurement pixels, (n_measurements,).
     photon_fraction : float
         Share of the pupil's photons in the measurement pixels.
+    science_pupil : numpy.ndarray
+        Boolean pupil of the science grid the residuals live on, (N, N), N a multiple of n.
     """
 
-    signal: Callable[[np.ndarray], np.ndarray]
+    signal_of: Callable[[np.ndarray], np.ndarray]
     optical_gains: Callable
     pupil: np.ndarray
     n_fft: int
     reconstructor: np.ndarray
     reference_intensity: np.ndarray
     photon_fraction: float
+    science_pupil: np.ndarray
 
     def __post_init__(self) -> None:
         self._ron_diag = np.einsum("ij,ij->i", self.reconstructor, self.reconstructor)
+        self._factor = self.science_pupil.shape[0] // self.pupil.shape[0]
+
+    def sensed(self, phase: np.ndarray) -> np.ndarray:
+        """A science-grid phase as the pyramid sees it: block means on its grid, (n, n)."""
+        if self._factor == 1:
+            return phase
+        return block_mean(phase, self._factor, self.science_pupil)
+
+    def signal(self, phase: np.ndarray) -> np.ndarray:
+        """Noiseless ΔI of a science-grid phase, (n_measurements,)."""
+        return self.signal_of(self.sensed(phase))
 
     def gains(self, residuals: np.ndarray) -> np.ndarray:
-        """g_i about the residuals (rad, (n_res, n, n)) from their coherence, (n_controlled,)."""
-        return self.optical_gains(residual_coherence(residuals, self.pupil, self.n_fft))
+        """g_i about science-grid residuals (rad, (n_res, N, N)) from their coherence on the
+        pyramid's grid, (n_controlled,)."""
+        sensed = np.array([self.sensed(r) for r in residuals])
+        return self.optical_gains(residual_coherence(sensed, self.pupil, self.n_fft))
 
     def measurement_noise(self, residuals: np.ndarray, n_photons: float, ron: float):
         """σ²_i per frame about the residuals: RON of the pixels and photon noise of their mean
@@ -143,48 +140,141 @@ class PyramidNoise:
 
 
 @dataclass
+class ShackHartmannNoise:
+    """A Shack-Hartmann's optical gains and measurement noise about residual phases.
+
+    Optical gains: each slope's response to a tilt of ``tilt_arcsec`` pushed and pulled about
+    every residual, over its response on the flat wavefront (x slopes
+    from the tip, y slopes from the tilt), averaged over the residuals; the modal gains are the
+    diagonal of R diag(g_slopes) D. Noise: the estimator's slope variance about the residuals'
+    images (:func:`lgswfs.loop.residual_noise.sh_slope_variances`: the per-frame WCoG to second
+    order, the matched filter's linear variance), which rescales the model's slope covariance
+    (its correlations kept), through R.
+
+    Parameters
+    ----------
+    loop_sensor : ShackHartmannSensor
+        The loop's sensor (frames, estimator).
+    reconstructor : numpy.ndarray
+        R, (n_controlled, 2 n_sub).
+    interaction_matrix : numpy.ndarray
+        D of the controlled modes, (2 n_sub, n_controlled).
+    covariance : tuple of scipy.sparse matrices
+        The model's slope covariances for RON = 1 e⁻, N = 1 and photon noise, N = 1, arcsec²
+        (x of every subaperture, then y).
+    science_pupil : numpy.ndarray
+        Boolean pupil of the science grid the residuals live on, (N, N), N a multiple of the
+        SH's grid.
+    tilt_arcsec : float
+        The pushed tip and tilt, arcsec on the sky (well inside the estimator's linear range).
+    """
+
+    loop_sensor: ShackHartmannSensor
+    reconstructor: np.ndarray
+    interaction_matrix: np.ndarray
+    covariance: tuple
+    science_pupil: np.ndarray
+    tilt_arcsec: float = 0.02
+
+    def __post_init__(self) -> None:
+        sh = self.loop_sensor.model.sensor
+        n = sh.pupil_samples * sh.n_subapertures
+        self._factor = self.science_pupil.shape[0] // n
+        x_m = (np.arange(n) + 0.5 - n / 2) * sh.diameter / n
+        slope = 2 * np.pi / sh.wavelength * self.tilt_arcsec / RAD_TO_ARCSEC  # rad of phase per m
+        x = np.broadcast_to(slope * x_m[None, :], (n, n))
+        self._tilts = np.stack([x, x.T])  # tip (along x), tilt (along y)
+        self._flat = self._tilt_response(np.zeros((n, n)))
+
+    def sensed(self, phase: np.ndarray) -> np.ndarray:
+        """A science-grid phase on the SH's grid (block means), (n, n)."""
+        if self._factor == 1:
+            return phase
+        return block_mean(phase, self._factor, self.science_pupil)
+
+    def signal(self, phase: np.ndarray) -> np.ndarray:
+        """Noiseless slopes of a science-grid phase, (2 n_sub,)."""
+        return self.loop_sensor.measure(self.sensed(phase), None, 0.0, None)
+
+    def _tilt_response(self, phase: np.ndarray) -> np.ndarray:
+        """x slopes' response to the tip and y slopes' to the tilt about a phase, (2 n_sub,)."""
+        n_sub = self.interaction_matrix.shape[0] // 2
+        measure = self.loop_sensor.measure
+        out = []
+        for t, part in zip(self._tilts, (slice(0, n_sub), slice(n_sub, None)), strict=True):
+            push, pull = measure(phase + t, None, 0.0, None), measure(phase - t, None, 0.0, None)
+            out.append((push - pull)[part])
+        return np.concatenate(out)
+
+    def gains(self, residuals: np.ndarray) -> np.ndarray:
+        """Modal optical gains about science-grid residuals, (n_controlled,)."""
+        g = np.mean([self._tilt_response(self.sensed(r)) for r in residuals], axis=0)
+        g = g / self._flat
+        return np.einsum("ij,j,ji->i", self.reconstructor, g, self.interaction_matrix)
+
+    def measurement_noise(self, residuals: np.ndarray, n_photons: float, ron: float):
+        """σ²_i per frame about the residuals, rad², (n_controlled,)."""
+        c_ron, c_ph = self.covariance
+        model = (ron / n_photons) ** 2 * c_ron + c_ph / n_photons
+        sensed = np.array([self.sensed(r) for r in residuals])
+        var = sh_slope_variances(self.loop_sensor, sensed, n_photons, ron)["full"]
+        d = sp.diags(np.sqrt(np.concatenate([var[:, 0], var[:, 1]]) / model.diagonal()))
+        scaled = d @ model @ d
+        R = self.reconstructor
+        return np.einsum("ij,ij->i", (scaled @ R.T).T, R)
+
+
+@dataclass
 class ResidualNoiseModel:
     """The residual noise model of a loop (module docstring).
 
     Parameters
     ----------
-    sensor : PyramidNoise
+    sensor : PyramidNoise or ShackHartmannNoise
         Its ``signal``, ``reconstructor``, ``gains`` and ``measurement_noise`` about residuals.
-    mode_maps : numpy.ndarray
-        Controlled modes on the sensor's pupil grid, rad (1 rad RMS), (n_controlled, n, n).
+    mode_operator : callable
+        Coefficients of the controlled modes (rad RMS, (n_controlled,)) → the mirror's phase on
+        the science grid's pupil pixels, rad, (n_pixels,).
     pupil : numpy.ndarray
-        Boolean pupil of the sensor's grid, (n, n).
+        Boolean pupil of the science grid, (N, N).
     fitting : numpy.ndarray
-        Fitting residuals of the model's screens (:func:`fitting_residuals`), rad, (n_s, n, n).
+        Fitting residuals of the model's screens on the pupil's pixels
+        (:func:`lgswfs.optics.modal_basis.fitting_residuals`), rad, (n_screens, n_pixels).
+    n_controlled : int
+        Controlled modes.
     gain, delay_frames : float, int
         The integrator.
     draws : int
         Noise draws per screen in the residuals of one iteration.
     """
 
-    sensor: PyramidNoise
-    mode_maps: np.ndarray
+    sensor: PyramidNoise | ShackHartmannNoise
+    mode_operator: Callable[[np.ndarray], np.ndarray]
     pupil: np.ndarray
     fitting: np.ndarray
+    n_controlled: int
     gain: float
     delay_frames: int
     draws: int = 4
     _aliasing: np.ndarray = field(init=False, repr=False)
-    _maps: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         R = self.sensor.reconstructor
         # a = R y(φ_fit): what the sensor reads of each screen's fitting residual
-        self._aliasing = np.array([R @ self.sensor.signal(f) for f in self.fitting])
-        self._maps = self.mode_maps[:, self.pupil].T  # (n_pixels, n_controlled)
+        self._aliasing = np.array([R @ self.sensor.signal(self._phase(f)) for f in self.fitting])
+
+    def _phase(self, pixels: np.ndarray) -> np.ndarray:
+        out = np.zeros(self.pupil.shape)
+        out[self.pupil] = pixels
+        return out
 
     def fitting_variance(self) -> float:
         """Mean pupil variance of the fitting residuals, rad²."""
-        return float(np.mean([np.var(f[self.pupil]) for f in self.fitting]))
+        return float(np.mean(np.var(self.fitting, axis=1)))
 
     def residuals(self, gains: np.ndarray, noise: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Residual phases about which the loop runs with these gains and modal noise
-        variances, rad, (n_screens × draws, n, n).
+        variances, rad, (n_screens × draws, N, N).
 
         ``normal``: standard normal draws, (n_screens, draws, n_controlled), the same at every
         iteration of :meth:`solve` (common random numbers: the fixed point is then a
@@ -192,9 +282,7 @@ class ResidualNoiseModel:
         out = []
         for fit, a, z in zip(self.fitting, self._aliasing, normal, strict=True):
             for zk in z:
-                r = fit.copy()
-                r[self.pupil] += self._maps @ (-a / gains + zk * np.sqrt(noise))
-                out.append(r)
+                out.append(self._phase(fit + self.mode_operator(-a / gains + zk * np.sqrt(noise))))
         return np.asarray(out)
 
     def solve(
@@ -223,7 +311,7 @@ class ResidualNoiseModel:
         max_noise : float
             Σ v_i, rad², beyond which the loop is declared lost.
         """
-        n_ctrl = self.mode_maps.shape[0]
+        n_ctrl = self.n_controlled
         normal = rng.standard_normal((self.fitting.shape[0], self.draws, n_ctrl))
         g = np.ones(n_ctrl)
         flat = np.zeros((1, *self.pupil.shape))

@@ -27,7 +27,7 @@ def modal_variances(reconstructor: np.ndarray, factors: tuple) -> tuple[np.ndarr
     return tuple(_modal_diagonal(reconstructor, L @ L.T) for L in factors[:2])
 
 
-def _sh_slope_variances(
+def sh_slope_variances(
     base: ShackHartmannSensor, snapshots: np.ndarray, n_photons: float, ron: float
 ) -> dict[str, np.ndarray]:
     """Per-slope noise variance (arcsec², (n_sub, 2)) of the SH estimators about the loop's
@@ -72,7 +72,7 @@ def predicted_mode_noise(
     model = (ron / n) ** 2 * (L_ron @ L_ron.T) + (L_ph @ L_ph.T) / n
     out = {"injected": _modal_diagonal(R, model)}
     if isinstance(base, ShackHartmannSensor):
-        var = _sh_slope_variances(base, snapshots, n, ron)
+        var = sh_slope_variances(base, snapshots, n, ron)
         ref = model.diagonal()  # the model's slope variances, x of every subaperture then y
         for name in ("frozen", "full"):
             d = np.sqrt(np.concatenate([var[name][:, 0], var[name][:, 1]]) / ref)

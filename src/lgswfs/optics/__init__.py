@@ -6,6 +6,7 @@
   (:mod:`.deformable_mirror`).
 - :class:`ModalBasis` — tip, tilt, focus + Karhunen-Loève modes on the DM (:mod:`.modal_basis`).
 - :func:`kl_basis` — the double diagonalisation that builds a :class:`ModalBasis`.
+- :func:`fitting_residuals` — what a basis's modes cannot fit of phase screens (least squares).
 - :func:`evaluate_modes` — phase maps of a basis's modes on a pupil grid, rad.
 - :func:`residual_coherence` — the long-exposure coherence J(ρ) of residual phases
   (:mod:`.coherence`).
@@ -17,7 +18,7 @@
 
 from .coherence import ResidualCoherence, residual_coherence
 from .deformable_mirror import DeformableMirror
-from .modal_basis import ModalBasis, evaluate_modes, kl_basis
+from .modal_basis import ModalBasis, evaluate_modes, fitting_residuals, kl_basis
 from .photometry import collecting_area, photons, photons_per_frame
 from .pupil import PupilGrid
 from .zernike import zernike
@@ -29,6 +30,7 @@ __all__ = [
     "ResidualCoherence",
     "collecting_area",
     "evaluate_modes",
+    "fitting_residuals",
     "kl_basis",
     "photons",
     "photons_per_frame",

@@ -245,6 +245,37 @@ def evaluate_modes(
     return out
 
 
+def fitting_residuals(screens: np.ndarray, influence: sp.spmatrix, m2c: np.ndarray) -> np.ndarray:
+    """What the modes cannot fit of phase screens: φ − φ̄ − B c, c the least-squares fit of the
+    mode maps B = F M2C over the pupil with piston free.
+
+    With B̃ the piston-removed maps, c = (B̃ᵀB̃)⁻¹ B̃ᵀ φ and B̃ᵀB̃ = M2Cᵀ (FᵀF) M2C − n b̄ b̄ᵀ (b̄
+    the maps' pupil means, n the pupil's pixels): no dense pixels × modes matrix is formed.
+
+    Parameters
+    ----------
+    screens : numpy.ndarray
+        Phases on the pupil's pixels, rad, (n_screens, n_pixels).
+    influence : scipy.sparse matrix
+        F, the mirror's influence functions on those pixels, (n_pixels, n_actuators).
+    m2c : numpy.ndarray
+        Commands of the modes, (n_actuators, n_modes).
+
+    Returns
+    -------
+    numpy.ndarray
+        The residuals, rad, (n_screens, n_pixels), pupil mean zero.
+    """
+    F = influence.tocsr()
+    n_px = F.shape[0]
+    mean_map = m2c.T @ np.asarray(F.sum(axis=0)).ravel() / n_px
+    gram = m2c.T @ (F.T @ F).toarray() @ m2c - n_px * np.outer(mean_map, mean_map)
+    phi = np.atleast_2d(np.asarray(screens, dtype=float))
+    phi = phi - phi.mean(axis=1, keepdims=True)
+    c = np.linalg.solve(gram, m2c.T @ (F.T @ phi.T))
+    return phi - (F @ (m2c @ c)).T
+
+
 @dataclass(frozen=True)
 class ModalBasis:
     """A modal basis as the sensors use it: the commands of each mode on its mirror, and the

@@ -33,6 +33,7 @@ from ..loop.controller import PAPER_NOISE_PROPAGATION, Integrator, noise_propaga
 from ..loop.end_to_end import (
     LoopResult,
 )
+from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
 from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
@@ -406,29 +407,16 @@ def _pooled(x: np.ndarray, sem: np.ndarray) -> tuple[float, float]:
 def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
     """σ²_fit: the residual of the least-squares fit of the modal basis to the screens of
     :func:`fit_alias` (1 … ``fit_alias_runs``), without a sensor (paper §3.1: "fitting error
-    alone").
-
-    Piston is free: the fit minimises the pupil variance of φ − B c, with B = F M2C the mode
-    maps on the science grid (F the sparse influence matrix). With B̃ the piston-removed maps,
-    c = (B̃ᵀB̃)⁻¹ B̃ᵀ φ and B̃ᵀB̃ = M2Cᵀ (FᵀF) M2C − n b̄ b̄ᵀ (b̄ the maps' pupil means), so no dense
-    pixels × modes matrix is formed.
-    """
+    alone"), piston free (:func:`lgswfs.optics.modal_basis.fitting_residuals`)."""
     grid = science_grid(modes_ds, cfg["science_samples"])
     mask = grid.mask()
     n_modes = modes_ds.sizes["mode"]
     F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
-    n_px = F.shape[0]
-    mean_map = m2c.T @ np.asarray(F.sum(axis=0)).ravel() / n_px  # pupil mean of each mode map
-    gram = m2c.T @ (F.T @ F).toarray() @ m2c - n_px * np.outer(mean_map, mean_map)
     n = cfg["fit_alias_runs"]
-    fit = np.empty(n)
+    screens = np.array([screen(cfg, grid, i + 1)[mask] for i in range(n)])
+    fit = np.var(fitting_residuals(screens, F, m2c), axis=1)
     for i in range(n):
-        phi = screen(cfg, grid, i + 1)[mask]
-        phi = phi - phi.mean()
-        c = np.linalg.solve(gram, m2c.T @ (F.T @ phi))
-        r = phi - F @ (m2c @ c)
-        fit[i] = float(np.var(r))
         log.info("fitting error, screen %d: %.4g rad²", i + 1, fit[i])
     return xr.Dataset(
         {

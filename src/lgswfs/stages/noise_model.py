@@ -10,8 +10,10 @@ closed-loop summary puts its noise next to the linear model's
 
 Modelled: the diffractive NGS pyramid (optical gains from the convolutional model about the
 residual, :class:`lgswfs.pyramid.ResidualOpticalGains`; photon noise at the residual's
-intensity). The SH and the LGS pyramid are not modelled yet: their dataset says so
-(``residual_model = "not_modelled"``) and holds NaN.
+intensity) and the SH (each slope's tilt response about the residual; the per-frame WCoG's
+variance to second order, or the matched filter's, about the residual's images). The LGS
+pyramid is not modelled yet: its dataset says so (``residual_model = "not_modelled"``) and
+holds NaN.
 """
 
 from __future__ import annotations
@@ -27,67 +29,113 @@ from tqdm.auto import tqdm
 from ..atmosphere.phase_screens import phase_screens
 from ..atmosphere.turbulence import r0_at_wavelength
 from ..estimation.performance import controlled_modes
-from ..loop.end_to_end import block_mean
-from ..loop.residual_model import PyramidNoise, ResidualNoiseModel, fitting_residuals
+from ..estimation.sensitivity import block_diagonal
+from ..loop.residual_model import PyramidNoise, ResidualNoiseModel, ShackHartmannNoise
+from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
+from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
 from ..pyramid.convolutional import ResidualOpticalGains
 from ..pyramid.design import diffractive_model
 from ..pyramid.diffractive import mode_phases
 from .common import loop_matrix, modal_basis, pyramid_reconstructor, source_of
-from .loops import science_grid, seed_stream
+from .loops import science_grid, seed_stream, sensor_and_matrix
 
 log = logging.getLogger(__name__)
 
-MODEL = "residual_noise_model_fixed_point_convolutional_optical_gains"
-MODELLED_CASES = frozenset({"pwfs_ngs"})
+MODELS = {
+    "pwfs_ngs": "residual_noise_model_fixed_point; optical gains: convolutional about the "
+    "residual's coherence; photon noise at the residual's intensity",
+    "sh_lgs": "residual_noise_model_fixed_point; optical gains: tilt push-pull about the "
+    "residuals; estimator variance about the residual's images (per-frame WCoG to second order)",
+}
+"""The residual model of each modelled case, as its dataset names it."""
+MODELLED_CASES = frozenset(MODELS)
 
 
-def model_screens(cfg: Mapping[str, Any], modes_ds: xr.Dataset, pupil_samples: int) -> np.ndarray:
+def model_screens(cfg: Mapping[str, Any], grid: PupilGrid) -> np.ndarray:
     """The model's von Kármán screens (``noise_model.screens``, its own seed) on the science
-    grid, block-averaged to a sensor's ``pupil_samples`` per subaperture as the loops sense
-    them; rad at the sensing wavelength, (n_screens, n, n), zero outside the pupil."""
+    grid's pupil pixels, rad at the sensing wavelength, (n_screens, n_pixels)."""
     nm = cfg["noise_model"]
-    grid = science_grid(modes_ds, cfg["science_samples"])
-    mask = grid.mask()
     atm = cfg["atmosphere"]
     wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
     rng = np.random.default_rng(seed_stream(nm["seed"], "noise_model_screen", cfg["system"]))
     phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], nm["screens"], rng)
-    factor = cfg["science_samples"] // pupil_samples
-    return np.array([block_mean(p * mask, factor, mask) for p in phi])
+    return phi[:, grid.mask()]
 
 
-def pyramid_ngs_model(
-    cfg: Mapping[str, Any], modes_ds: xr.Dataset, sensitivity: xr.Dataset, threads: int = 1
-) -> ResidualNoiseModel:
-    """The residual noise model of the NGS pyramid loop of a system: its diffractive model, the
-    loop's D and reconstructor, the controlled modes' maps on its pupil grid and the fitting
-    residuals of :func:`model_screens`."""
+def _pyramid_noise(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensitivity: xr.Dataset,
+    science_pupil: np.ndarray,
+    threads: int,
+) -> PyramidNoise:
+    """The NGS pyramid as the loops sense with it: its diffractive model, the loop's D and
+    reconstructor, the convolutional gains of the controlled modes on its grid."""
     model = diffractive_model(cfg["pyramid"], threads)
     pyr = model.sensor
     D = loop_matrix(sensitivity)
     ctrl = controlled_modes("ngs", D.shape[1])
     R = pyramid_reconstructor(sensitivity, D, "ngs")
-    maps = mode_phases(modal_basis(modes_ds), pyr, np.arange(D.shape[1]))
-    pupil = pyr.pupil_mask()
-    fitting = fitting_residuals(model_screens(cfg, modes_ds, pyr.pupil_samples), maps, pupil)
-    sensor = PyramidNoise(
-        signal=lambda phase: model.signal(phase).astype(np.float64),
-        optical_gains=ResidualOpticalGains(model, maps[ctrl], R, workers=threads),
-        pupil=pupil,
+    maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
+    return PyramidNoise(
+        signal_of=lambda phase: model.signal(phase).astype(np.float64),
+        optical_gains=ResidualOpticalGains(model, maps, R, workers=threads),
+        pupil=pyr.pupil_mask(),
         n_fft=pyr.n_fft,
         reconstructor=R,
         reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
         photon_fraction=float(sensitivity.attrs["photon_fraction"]),
+        science_pupil=science_pupil,
     )
+
+
+def _shack_hartmann_noise(
+    cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset], science_pupil: np.ndarray
+) -> ShackHartmannNoise:
+    """The SH as the loops sense with it (:func:`lgswfs.stages.loops.sensor_and_matrix`), with
+    the model's slope covariances of its sensitivity dataset."""
+    sensor, D = sensor_and_matrix("sh_lgs", cfg, sensor_ds)
+    ctrl = controlled_modes("lgs", D.shape[1])
+    s = sensor_ds["sensitivity"]
+    cov = tuple(block_diagonal(s[k].values) for k in ("centroid_cov_ron", "centroid_cov_photon"))
+    return ShackHartmannNoise(sensor, np.linalg.pinv(D[:, ctrl]), D[:, ctrl], cov, science_pupil)
+
+
+def residual_model(
+    case: str,
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    threads: int = 1,
+) -> ResidualNoiseModel:
+    """The residual noise model of a case's loop: its sensor (:func:`_pyramid_noise`,
+    :func:`_shack_hartmann_noise`), the mirror's controlled modes on the science grid and the
+    fitting residuals of :func:`model_screens`."""
+    grid = science_grid(modes_ds, cfg["science_samples"])
+    mask = grid.mask()
+    n_modes = modes_ds.sizes["mode"]
+    F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
+    m2c = modes_ds["m2c"].values[:, :n_modes]
+    ctrl = controlled_modes(source_of(case), n_modes)
+    if case == "pwfs_ngs":
+        sensor = _pyramid_noise(cfg, modes_ds, sensor_ds["sensitivity"], mask, threads)
+    elif case == "sh_lgs":
+        sensor = _shack_hartmann_noise(cfg, sensor_ds, mask)
+    else:
+        raise ValueError(
+            f"no residual noise model for {case!r} (modelled: {sorted(MODELLED_CASES)})"
+        )
+    m2c_ctrl = np.ascontiguousarray(m2c[:, ctrl])
     lp = cfg["loop"]
     return ResidualNoiseModel(
         sensor,
-        maps[ctrl],
-        pupil,
-        fitting,
+        lambda c: F @ (m2c_ctrl @ c),
+        mask,
+        fitting_residuals(model_screens(cfg, grid), F, m2c),
+        ctrl.size,
         lp["gain"],
         lp["delay_frames"],
         draws=cfg["noise_model"]["draws"],
@@ -109,7 +157,7 @@ def _solve(
     optical gains, (n_magnitudes, n_controlled)."""
     nm = cfg["noise_model"]
     out = {k: np.full(mags.size, np.nan) for k in _COLUMNS}
-    gains = np.full((mags.size, rm.mode_maps.shape[0]), np.nan)
+    gains = np.full((mags.size, rm.n_controlled), np.nan)
     for j, m in enumerate(tqdm(mags, disable=not progress, desc=f"{case} noise model")):
         rng = np.random.default_rng(seed_stream(nm["seed"], "noise_model", cfg["system"], m))
         st = rm.solve(
@@ -159,8 +207,8 @@ def compute(
     n_ctrl = controlled_modes(source_of(case), modes_ds.sizes["mode"]).size
     attrs: dict[str, Any] = {"system": cfg["system"], "case": case}
     if case in MODELLED_CASES:
-        rm = pyramid_ngs_model(cfg, modes_ds, sensor_ds["sensitivity"], threads)
-        attrs |= {"residual_model": MODEL, "fitting_variance": rm.fitting_variance()}
+        rm = residual_model(case, cfg, modes_ds, sensor_ds, threads)
+        attrs |= {"residual_model": MODELS[case], "fitting_variance": rm.fitting_variance()}
         n_ph = photons(cfg["photometry"], mags, float(modes_ds.attrs["diameter_m"]))
         out, gains = _solve(rm, cfg, case, mags, n_ph, progress)
     else:
