@@ -124,9 +124,12 @@ class PyramidNoise:
         return self.signal_of(self.sensed(phase))
 
     def gains(self, residuals: np.ndarray) -> np.ndarray:
-        """g_i about science-grid residuals (rad, (n_res, N, N)) from their coherence on the
-        pyramid's grid, (n_controlled,)."""
-        sensed = np.array([self.sensed(r) for r in residuals])
+        """g_i about science-grid residuals (rad, (n_res, N, N)), (n_controlled,)."""
+        return self.sensor_gains(np.array([self.sensed(r) for r in residuals]))
+
+    def sensor_gains(self, sensed: np.ndarray) -> np.ndarray:
+        """g_i about residuals on the pyramid's own grid (rad, (n_res, n, n)) from their
+        coherence, (n_controlled,)."""
         return self.optical_gains(residual_coherence(sensed, self.pupil, self.n_fft))
 
     def measurement_noise(self, residuals: np.ndarray, n_photons: float, ron: float):
@@ -208,8 +211,11 @@ class ShackHartmannNoise:
 
     def gains(self, residuals: np.ndarray) -> np.ndarray:
         """Modal optical gains about science-grid residuals, (n_controlled,)."""
-        g = np.mean([self._tilt_response(self.sensed(r)) for r in residuals], axis=0)
-        g = g / self._flat
+        return self.sensor_gains(np.array([self.sensed(r) for r in residuals]))
+
+    def sensor_gains(self, sensed: np.ndarray) -> np.ndarray:
+        """Modal optical gains about residuals on the SH's own grid, (n_controlled,)."""
+        g = np.mean([self._tilt_response(r) for r in sensed], axis=0) / self._flat
         return np.einsum("ij,j,ji->i", self.reconstructor, g, self.interaction_matrix)
 
     def measurement_noise(self, residuals: np.ndarray, n_photons: float, ron: float):

@@ -275,6 +275,11 @@ CATALOGUE: dict[str, Variable] = {
         "1", "push-pull response of the mode about the residual / its calibrated response"
     ),
     "point": Variable("1", "study point: a (system, case, magnitude) of the loop-noise study"),
+    "modal_optical_gain_model": Variable(
+        "1",
+        "the residual noise model's optical gain of the mode about the same residuals "
+        "(convolutional model for the NGS pyramid, tilt push-pull for the SH)",
+    ),
     "modal_optical_gain_frozen": Variable(
         "1", "the same for the frozen linear M (SH; the loop's estimator for other sensors)"
     ),

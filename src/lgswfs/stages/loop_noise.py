@@ -52,7 +52,14 @@ from ..loop.optical_gains import push_pull_gains
 from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .loops import build_loop, convergence, seed_stream, sensor_attrs
+from .loops import (
+    RESIDUAL_MODEL_CASES,
+    build_loop,
+    convergence,
+    residual_sensor,
+    seed_stream,
+    sensor_attrs,
+)
 
 log = logging.getLogger(__name__)
 
@@ -173,6 +180,7 @@ def one_screen(
     gains = _optical_gains(loop, base, states, maps, selected, study)
     frozen = sensors.get("frozen")
     return {
+        "gains_model": _model_gains(case, cfg, modes_ds, sensor_ds, loop, states, selected),
         "noiseless": (clean.mean, clean.sem),
         "runs": runs,
         "gains": gains,
@@ -255,6 +263,29 @@ def _optical_gains(
     )
 
 
+def _model_gains(
+    case: str,
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    loop: ClosedLoop,
+    states: list[np.ndarray],
+    selected: np.ndarray,
+) -> np.ndarray:
+    """The residual noise model's optical gains of the selected modes about each state's
+    snapshots (:func:`lgswfs.stages.loops.residual_sensor`: the convolutional model for the
+    NGS pyramid, tilt push-pull for the SH), (n_states, n_selected); NaN where the model has
+    no such sensor or a state has no snapshot."""
+    out = np.full((len(states), selected.size), np.nan)
+    if case not in RESIDUAL_MODEL_CASES:
+        return out
+    sensor = residual_sensor(case, cfg, modes_ds, sensor_ds, loop.pupil)
+    for k, snaps in enumerate(states):
+        if snaps.size and np.all(np.isfinite(snaps)):
+            out[k] = sensor.sensor_gains(snaps)[selected]
+    return out
+
+
 def compute(
     case: str,
     cfg: Mapping[str, Any],
@@ -307,6 +338,7 @@ def _dataset(
     mode_noise = v_ron[None, :] * ron**2 / n[:, None] ** 2 + v_ph[None, :] / n[:, None]
     states = np.array(["flat", "noiseless", *[f"m{m:g}" for m in mags]], dtype=object)
     gains = np.stack([p["gains"] for p in per], axis=1)  # (state, screen, gain_mode)
+    gains_model = np.stack([p["gains_model"] for p in per], axis=1)
     frozen_gains = np.stack([p["gains_frozen"] for p in per], axis=1)  # (mag, screen, mode)
     # each variant's loop runs at its own estimator's optical gains
     variant_gains = np.stack([frozen_gains if v == "frozen" else gains[2:] for v in names])
@@ -323,6 +355,9 @@ def _dataset(
             "mode_noise": variable("mode_noise", ("magnitude", "controlled_mode"), mode_noise),
             "modal_optical_gain": variable(
                 "modal_optical_gain", ("gain_state", "screen", "gain_mode"), gains
+            ),
+            "modal_optical_gain_model": variable(
+                "modal_optical_gain_model", ("gain_state", "screen", "gain_mode"), gains_model
             ),
             "modal_optical_gain_frozen": variable(
                 "modal_optical_gain_frozen", ("magnitude", "screen", "gain_mode"), frozen_gains
@@ -409,10 +444,11 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
     """The study's cases in one table: per (system, case, magnitude) point, the mean over the
     screens where the loop converged of δ_measured of each variant and of its prediction
     (δ_model), with their standard errors over those screens, how many converged, and the mean
-    optical gain of the measured modes."""
+    optical gain of the measured modes, pushed and pulled and as the residual noise model has it
+    about the same residuals."""
     variants = ["injected", "frozen", "full"]
     rows: dict[str, list] = {k: [] for k in ("system", "case", "magnitude")}
-    stats = {k: [] for k in ("d", "d_sem", "og", "og_sem", "g", "n")}
+    stats = {k: [] for k in ("d", "d_sem", "og", "og_sem", "g", "gm", "n")}
     for ds in cases:
         for m in ds["magnitude"].values:
             rows["system"].append(ds.attrs["system"])
@@ -425,8 +461,9 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             og = _per_variant(ds, "delta_model", m, variants)
             stats["og"].append([_mean_sem(x)[0] for x in og])
             stats["og_sem"].append([_mean_sem(x)[1] for x in og])
-            gains = ds["modal_optical_gain"].sel(gain_state=f"m{m:g}").values
-            stats["g"].append(np.nanmean(gains) if np.isfinite(gains).any() else np.nan)
+            for key, name in (("g", "modal_optical_gain"), ("gm", "modal_optical_gain_model")):
+                gains = ds[name].sel(gain_state=f"m{m:g}").values if name in ds else [np.nan]
+                stats[key].append(np.nanmean(gains) if np.isfinite(gains).any() else np.nan)
     point = ("point",)
     both = ("point", "loop_variant")
     tf = [ds.attrs["delta_transfer_function"] for ds in cases for _ in ds["magnitude"].values]
@@ -438,6 +475,9 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             "delta_model": variable("delta_model", both, np.array(stats["og"])),
             "delta_model_sem": variable("delta_model_sem", both, np.array(stats["og_sem"])),
             "modal_optical_gain": variable("modal_optical_gain", point, np.array(stats["g"])),
+            "modal_optical_gain_model": variable(
+                "modal_optical_gain_model", point, np.array(stats["gm"])
+            ),
             "delta_transfer_function": variable(
                 "delta_transfer_function", point, np.array(tf, dtype=float)
             ),

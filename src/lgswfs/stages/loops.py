@@ -20,6 +20,7 @@ import xarray as xr
 from ..atmosphere.phase_screens import phase_screens
 from ..atmosphere.turbulence import r0_at_wavelength
 from ..estimation.performance import controlled_modes
+from ..estimation.sensitivity import block_diagonal
 from ..lgs.guide_star import LGS_NOISELESS_MODES
 from ..loop.controller import Integrator
 from ..loop.end_to_end import (
@@ -31,8 +32,11 @@ from ..loop.end_to_end import (
     LoopSensor,
     ShackHartmannSensor,
 )
+from ..loop.residual_model import PyramidNoise, ShackHartmannNoise
 from ..optics.pupil import PupilGrid
+from ..pyramid.convolutional import ResidualOpticalGains
 from ..pyramid.design import diffractive_model, exact_lgs_sensor, local_model
+from ..pyramid.diffractive import mode_phases
 from ..shack_hartmann.design import model_of
 from .common import (
     centroider_from,
@@ -204,6 +208,66 @@ def build_loop(
         bootstrap_frames=controller.settling_frames(1e-3),
     )
     return loop, D
+
+
+def _pyramid_noise(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensitivity: xr.Dataset,
+    science_pupil: np.ndarray,
+    threads: int,
+) -> PyramidNoise:
+    """The NGS pyramid as the loops sense with it: its diffractive model, the loop's D and
+    reconstructor, the convolutional gains of the controlled modes on its grid."""
+    model = diffractive_model(cfg["pyramid"], threads)
+    pyr = model.sensor
+    D = loop_matrix(sensitivity)
+    ctrl = controlled_modes("ngs", D.shape[1])
+    R = pyramid_reconstructor(sensitivity, D, "ngs")
+    maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
+    return PyramidNoise(
+        signal_of=lambda phase: model.signal(phase).astype(np.float64),
+        optical_gains=ResidualOpticalGains(model, maps, R, workers=threads),
+        pupil=pyr.pupil_mask(),
+        n_fft=pyr.n_fft,
+        reconstructor=R,
+        reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
+        photon_fraction=float(sensitivity.attrs["photon_fraction"]),
+        science_pupil=science_pupil,
+    )
+
+
+def _shack_hartmann_noise(
+    cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset], science_pupil: np.ndarray
+) -> ShackHartmannNoise:
+    """The SH as the loops sense with it (:func:`lgswfs.stages.loops.sensor_and_matrix`), with
+    the model's slope covariances of its sensitivity dataset."""
+    sensor, D = sensor_and_matrix("sh_lgs", cfg, sensor_ds)
+    ctrl = controlled_modes("lgs", D.shape[1])
+    s = sensor_ds["sensitivity"]
+    cov = tuple(block_diagonal(s[k].values) for k in ("centroid_cov_ron", "centroid_cov_photon"))
+    return ShackHartmannNoise(sensor, np.linalg.pinv(D[:, ctrl]), D[:, ctrl], cov, science_pupil)
+
+
+RESIDUAL_MODEL_CASES = frozenset({"pwfs_ngs", "sh_lgs"})
+"""Cases whose sensor the residual noise model has (:func:`residual_sensor`)."""
+
+
+def residual_sensor(
+    case: str,
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensor_ds: Mapping[str, xr.Dataset],
+    science_pupil: np.ndarray,
+    threads: int = 1,
+) -> PyramidNoise | ShackHartmannNoise:
+    """A case's loop sensor as the residual noise model sees it: its optical gains and
+    measurement noise about residual phases (``pwfs_ngs``, ``sh_lgs``)."""
+    if case == "pwfs_ngs":
+        return _pyramid_noise(cfg, modes_ds, sensor_ds["sensitivity"], science_pupil, threads)
+    if case == "sh_lgs":
+        return _shack_hartmann_noise(cfg, sensor_ds, science_pupil)
+    raise ValueError(f"no residual noise model for {case!r} (only {sorted(RESIDUAL_MODEL_CASES)})")
 
 
 def convergence(cfg: Mapping[str, Any]) -> Convergence:

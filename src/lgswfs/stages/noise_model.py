@@ -29,17 +29,13 @@ from tqdm.auto import tqdm
 from ..atmosphere.phase_screens import phase_screens
 from ..atmosphere.turbulence import r0_at_wavelength
 from ..estimation.performance import controlled_modes
-from ..estimation.sensitivity import block_diagonal
-from ..loop.residual_model import PyramidNoise, ResidualNoiseModel, ShackHartmannNoise
+from ..loop.residual_model import ResidualNoiseModel
 from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
-from ..pyramid.convolutional import ResidualOpticalGains
-from ..pyramid.design import diffractive_model
-from ..pyramid.diffractive import mode_phases
-from .common import loop_matrix, modal_basis, pyramid_reconstructor, source_of
-from .loops import science_grid, seed_stream, sensor_and_matrix
+from .common import modal_basis, source_of
+from .loops import RESIDUAL_MODEL_CASES, residual_sensor, science_grid, seed_stream
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +46,7 @@ MODELS = {
     "residuals; estimator variance about the residual's images (per-frame WCoG to second order)",
 }
 """The residual model of each modelled case, as its dataset names it."""
-MODELLED_CASES = frozenset(MODELS)
+MODELLED_CASES = RESIDUAL_MODEL_CASES
 
 
 def model_screens(cfg: Mapping[str, Any], grid: PupilGrid) -> np.ndarray:
@@ -65,45 +61,6 @@ def model_screens(cfg: Mapping[str, Any], grid: PupilGrid) -> np.ndarray:
     return phi[:, grid.mask()]
 
 
-def _pyramid_noise(
-    cfg: Mapping[str, Any],
-    modes_ds: xr.Dataset,
-    sensitivity: xr.Dataset,
-    science_pupil: np.ndarray,
-    threads: int,
-) -> PyramidNoise:
-    """The NGS pyramid as the loops sense with it: its diffractive model, the loop's D and
-    reconstructor, the convolutional gains of the controlled modes on its grid."""
-    model = diffractive_model(cfg["pyramid"], threads)
-    pyr = model.sensor
-    D = loop_matrix(sensitivity)
-    ctrl = controlled_modes("ngs", D.shape[1])
-    R = pyramid_reconstructor(sensitivity, D, "ngs")
-    maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
-    return PyramidNoise(
-        signal_of=lambda phase: model.signal(phase).astype(np.float64),
-        optical_gains=ResidualOpticalGains(model, maps, R, workers=threads),
-        pupil=pyr.pupil_mask(),
-        n_fft=pyr.n_fft,
-        reconstructor=R,
-        reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
-        photon_fraction=float(sensitivity.attrs["photon_fraction"]),
-        science_pupil=science_pupil,
-    )
-
-
-def _shack_hartmann_noise(
-    cfg: Mapping[str, Any], sensor_ds: Mapping[str, xr.Dataset], science_pupil: np.ndarray
-) -> ShackHartmannNoise:
-    """The SH as the loops sense with it (:func:`lgswfs.stages.loops.sensor_and_matrix`), with
-    the model's slope covariances of its sensitivity dataset."""
-    sensor, D = sensor_and_matrix("sh_lgs", cfg, sensor_ds)
-    ctrl = controlled_modes("lgs", D.shape[1])
-    s = sensor_ds["sensitivity"]
-    cov = tuple(block_diagonal(s[k].values) for k in ("centroid_cov_ron", "centroid_cov_photon"))
-    return ShackHartmannNoise(sensor, np.linalg.pinv(D[:, ctrl]), D[:, ctrl], cov, science_pupil)
-
-
 def residual_model(
     case: str,
     cfg: Mapping[str, Any],
@@ -111,23 +68,16 @@ def residual_model(
     sensor_ds: Mapping[str, xr.Dataset],
     threads: int = 1,
 ) -> ResidualNoiseModel:
-    """The residual noise model of a case's loop: its sensor (:func:`_pyramid_noise`,
-    :func:`_shack_hartmann_noise`), the mirror's controlled modes on the science grid and the
-    fitting residuals of :func:`model_screens`."""
+    """The residual noise model of a case's loop: its sensor
+    (:func:`lgswfs.stages.loops.residual_sensor`), the mirror's controlled modes on the science
+    grid and the fitting residuals of :func:`model_screens`."""
     grid = science_grid(modes_ds, cfg["science_samples"])
     mask = grid.mask()
     n_modes = modes_ds.sizes["mode"]
     F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
     ctrl = controlled_modes(source_of(case), n_modes)
-    if case == "pwfs_ngs":
-        sensor = _pyramid_noise(cfg, modes_ds, sensor_ds["sensitivity"], mask, threads)
-    elif case == "sh_lgs":
-        sensor = _shack_hartmann_noise(cfg, sensor_ds, mask)
-    else:
-        raise ValueError(
-            f"no residual noise model for {case!r} (modelled: {sorted(MODELLED_CASES)})"
-        )
+    sensor = residual_sensor(case, cfg, modes_ds, sensor_ds, mask, threads)
     m2c_ctrl = np.ascontiguousarray(m2c[:, ctrl])
     lp = cfg["loop"]
     return ResidualNoiseModel(
