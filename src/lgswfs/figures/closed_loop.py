@@ -45,6 +45,26 @@ def model_strehl_curve(
     return np.exp(-base - ds.attrs["delta_model"] * noise)
 
 
+RESIDUAL_LABEL = "residual model (optical gains at the residual), photon + RON"
+
+
+def _has_residual(ds: xr.Dataset) -> bool:
+    """The summary carries the residual noise model (issue 21 datasets, a modelled sensor)."""
+    return "model_noise_residual" in ds and bool(
+        np.isfinite(ds["model_noise_residual"].sel(noise_model="residual")).any()
+    )
+
+
+def _residual_model_curve(ax, ds: xr.Dataset, colour) -> None:
+    """SR = exp(−noiseless residual − the residual model's noise) at its magnitudes."""
+    if not _has_residual(ds):
+        return
+    noise = ds["model_noise_residual"].sel(noise_model="residual").values
+    ok = np.isfinite(noise)
+    sr = np.exp(-ds.attrs["noiseless_residual"] - noise[ok])
+    ax.plot(ds["magnitude"].values[ok], sr, "s-", color=colour, ms=3, lw=2, alpha=0.45)
+
+
 CL_BASELINES = {
     "fit_alias": (
         ("-", "--"),
@@ -66,7 +86,9 @@ def plot_closed_loop(
     Left: the paper's model, SR = exp(−σ²_fit+alias − δσ²_noise) (solid: photon + RON, dashed:
     photon only). Right: the same noise model on each loop's own noiseless residual (dash-dot:
     photon + RON, dotted: photon only), the baseline its E2E points share, so that the gap
-    between points and curves is the noise propagation alone. Both: E2E markers with their
+    between points and curves is the noise propagation alone; with it, where the case has one,
+    the residual noise model on the same baseline (thick translucent line, squares at the
+    magnitudes it was solved at). Both: E2E markers with their
     frame-to-frame spread, diverged loops as × at SR = 0, the fit + alias level as a grey line.
     """
     fig = plt.figure(figsize=(11.0, 4.3 * len(systems)), layout="constrained")
@@ -86,6 +108,8 @@ def plot_closed_loop(
                 for style, photon_only in zip(styles, (False, True), strict=True):
                     sr = model_strehl_curve(ds, fine, baseline, photon_only)
                     ax.plot(fine, sr, style, color=colour, lw=1.3)
+                if baseline == "own":
+                    _residual_model_curve(ax, ds, colour)
                 sr = ds["e2e_strehl"].values
                 ok = np.isfinite(sr)
                 ax.errorbar(
@@ -111,8 +135,10 @@ def plot_closed_loop(
                 fontsize=8,
                 color="0.4",
             )
-            ax.plot([], [], styles[0], color="k", label="model: photon + RON")
-            ax.plot([], [], styles[1], color="k", label="model: photon only")
+            ax.plot([], [], styles[0], color="k", label="linear model: photon + RON")
+            ax.plot([], [], styles[1], color="k", label="linear model: photon only")
+            if baseline == "own" and any(_has_residual(ds) for _, ds in present):
+                ax.plot([], [], "s-", color="k", ms=3, lw=2, alpha=0.45, label=RESIDUAL_LABEL)
             if diverged:
                 ax.plot([], [], "x", color="k", mew=2, label="E2E loop diverged")
             ax.set_ylim(0, None)
@@ -134,44 +160,52 @@ def plot_closed_loop(
 def plot_noise_validation(
     summaries: dict[tuple[str, str], xr.Dataset], systems: list[str], path: str
 ) -> None:
-    """Companion of fig_CL: the noise part of every E2E loop against the model.
+    """Companion of fig_CL: the noise part of every E2E loop against each noise model.
 
     Per magnitude, the E2E residual minus the same loop's noiseless residual (same screen, same
-    sensor: fitting and aliasing cancel) against the model noise σ²_RON + σ²_γ; the lines are
-    δ = the transfer-function value (solid) and the paper's 0.33 (dashed). Diverged runs are left out.
+    sensor: fitting and aliasing cancel) against the model's noise contribution
+    (``model_noise_residual``): open markers the linear model (δ of the controller on the
+    flat-wavefront sensitivities), filled the residual model (optical gains and noise at the
+    residual, where the case has it). On the diagonal the model predicts the loop; the dashed
+    line is the linear model with the paper's δ = 0.33. Diverged runs are left out.
     """
     fig, axes = plt.subplots(
-        1, len(systems), figsize=(5.2 * len(systems), 4.4), layout="constrained", squeeze=False
+        1, len(systems), figsize=(5.4 * len(systems), 4.6), layout="constrained", squeeze=False
     )
     for ax, system in zip(axes[0], systems, strict=True):
         lo, hi = np.inf, 0.0
+        ratio_paper = np.nan
         for case, (colour, label) in CL_STYLE.items():
             ds = summaries.get((system, case))
             if ds is None:
                 continue
-            noise = (ds["model_sigma2_ron"] + ds["model_sigma2_photon"]).values
             excess = ds["e2e_residual"].values - ds.attrs["noiseless_residual"]
             err = ds["e2e_residual_sem"].values
-            ok = np.isfinite(excess) & (excess > 0)
-            ax.errorbar(
-                noise[ok],
-                excess[ok],
-                yerr=err[ok],
-                fmt="o",
-                color=colour,
-                ms=5,
-                capsize=2,
-                label=label,
-            )
-            lo, hi = min(lo, noise[ok].min()), max(hi, noise[ok].max())
-            d_tf, d_paper = ds.attrs["delta_transfer_function"], ds.attrs["delta_paper"]
+            for name, face in (("linear", "none"), ("residual", colour)):
+                x = ds["model_noise_residual"].sel(noise_model=name).values
+                ok = np.isfinite(excess) & (excess > 0) & np.isfinite(x) & (x > 0)
+                if not ok.any():
+                    continue
+                ax.errorbar(
+                    x[ok],
+                    excess[ok],
+                    yerr=err[ok],
+                    fmt="o",
+                    mfc=face,
+                    color=colour,
+                    ms=5,
+                    capsize=2,
+                    label=f"{label}, {name} model",
+                )
+                lo, hi = min(lo, x[ok].min(), excess[ok].min()), max(hi, x[ok].max())
+            ratio_paper = ds.attrs["delta_paper"] / ds.attrs["delta_model"]
         x = np.geomspace(lo, hi, 50)
-        ax.loglog(x, d_tf * x, "k-", lw=1, label=f"δ = {d_tf:.3f} (transfer function)")
-        ax.loglog(x, d_paper * x, "k--", lw=1, label=f"δ = {d_paper:.2f} (paper)")
-        ax.set_xlabel(r"model noise $\sigma^2_{RON} + \sigma^2_\gamma$ per frame [rad$^2$]")
+        ax.loglog(x, x, "k-", lw=1, label="loop = model")
+        ax.loglog(x, ratio_paper * x, "k--", lw=1, label="linear model with the paper's δ = 0.33")
+        ax.set_xlabel("model noise contribution to the residual [rad²]")
         ax.set_ylabel("E2E residual − noiseless residual [rad²]")
-        ax.set_title(f"{system}: noise propagated by the loops")
+        ax.set_title(f"{system}: noise propagated by the loops against the models")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7)
     fig.savefig(path, dpi=130)
     plt.close(fig)
