@@ -8,6 +8,7 @@ bad config fails with a message naming the key and nothing is written. The schem
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -50,10 +51,18 @@ def _with_defaults(validator_class: type) -> type:
 _DefaultingValidator = _with_defaults(Draft202012Validator)
 
 
+@functools.lru_cache(maxsize=4)
+def _parsed_schema(path: str, mtime: float) -> dict:
+    """The schema file parsed once per path and modification time (libyaml's loader when
+    present: the schema is read for the configuration and again for every variant)."""
+    with open(path) as fh:
+        return yaml.load(fh, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+
+
 def load_schema(path: str | Path | None = None) -> dict:
-    """Read the config schema (YAML)."""
-    with open(path or DEFAULT_SCHEMA) as fh:
-        return yaml.safe_load(fh)
+    """Read the config schema (YAML); a fresh copy for each caller."""
+    p = Path(path or DEFAULT_SCHEMA)
+    return copy.deepcopy(_parsed_schema(str(p.resolve()), p.stat().st_mtime))
 
 
 def _key(path: Iterable[Any]) -> str:
