@@ -9,7 +9,7 @@ from test_pyramid_convolutional import WL, modes_config
 
 from lgswfs.atmosphere.phase_screens import phase_screens
 from lgswfs.loop.controller import Integrator
-from lgswfs.loop.residual_model import PyramidNoise, ResidualNoiseModel
+from lgswfs.loop.residual_model import CoherenceGains, PyramidNoise, ResidualNoiseModel
 from lgswfs.optics.coherence import ResidualCoherence, residual_coherence
 from lgswfs.optics.modal_basis import fitting_residuals
 from lgswfs.pyramid.convolutional import ResidualOpticalGains
@@ -102,9 +102,8 @@ def residual_model(pyramid_4m, fit):
     p = pyr.pupil_mask()
     sensor = PyramidNoise(
         signal_of=lambda x: model.signal(x).astype(float),
-        optical_gains=ResidualOpticalGains(model, phases, R),
+        optical_gains=CoherenceGains(ResidualOpticalGains(model, phases, R), p, pyr.n_fft),
         pupil=p,
-        n_fft=pyr.n_fft,
         reconstructor=R,
         reference_intensity=model.i0.astype(float),
         photon_fraction=model.detector_fraction * (1 - model.outside_valid_fraction),

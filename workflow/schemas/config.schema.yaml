@@ -233,6 +233,9 @@ properties:
           seed: {type: integer, minimum: 0, default: 2021, description: "the model's screens and draws (not the loops' seed: the model does not depend on them)"}
           tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "relative change of the noise and of every optical gain at which the fixed point stops"}
           max_iterations: {type: integer, minimum: 1, default: 20}
+          gain_modes: {type: integer, minimum: 2, default: 12, description: "sensors without a fast gain model (the LGS pyramid): modes pushed and pulled about the residuals, geometrically spaced, the others interpolated"}
+          gain_amplitude: {type: number, exclusiveMinimum: 0, default: 0.05, description: "their push-pull amplitude, rad RMS"}
+          gain_residuals: {type: integer, minimum: 1, default: 4, description: "their residuals pushed about (spread over the screens)"}
   predictions:
     type: object
     additionalProperties: false

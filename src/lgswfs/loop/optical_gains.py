@@ -105,3 +105,30 @@ def push_pull_matrix(
         for z in tqdm(maps, disable=not progress, desc="response matrix")
     ]
     return np.stack(cols, axis=1)
+
+
+def interpolated_gains(
+    response: Callable[[np.ndarray], np.ndarray],
+    snapshots: np.ndarray,
+    mode_maps: np.ndarray,
+    modes: np.ndarray,
+    n_controlled: int,
+    amplitude: float,
+) -> np.ndarray:
+    """Push-pull gains of selected modes about the snapshots (:func:`push_pull_gains`),
+    averaged over them and interpolated linearly in mode index onto all controlled modes:
+    what a sensor too slow to push every mode gives a noise model.
+
+    Returns
+    -------
+    numpy.ndarray
+        g_i, (n_controlled,); outside the selected range the end values.
+    """
+    g = push_pull_gains(response, snapshots, mode_maps, modes, amplitude).mean(axis=0)
+    return np.interp(np.arange(n_controlled), np.asarray(modes, dtype=float), g)
+
+
+def geometric_modes(n_controlled: int, n_selected: int) -> np.ndarray:
+    """Indices of controlled modes geometrically spaced from the first to the last (the low
+    orders, where the gains change fastest, sampled densely), unique, ascending."""
+    return np.unique(np.round(np.geomspace(1, n_controlled, n_selected)).astype(int) - 1)

@@ -75,6 +75,20 @@ class ResidualState:
 
 
 @dataclass
+class CoherenceGains:
+    """Optical gains from the residuals' coherence: J (:func:`residual_coherence` on the
+    sensor's grid padded to ``n_fft``) → ``gains`` (e.g.
+    :class:`~lgswfs.pyramid.ResidualOpticalGains`)."""
+
+    gains: Callable
+    pupil: np.ndarray
+    n_fft: int
+
+    def __call__(self, sensed: np.ndarray) -> np.ndarray:
+        return self.gains(residual_coherence(sensed, self.pupil, self.n_fft))
+
+
+@dataclass
 class PyramidNoise:
     """A pyramid's optical gains and measurement noise about residual phases.
 
@@ -84,12 +98,11 @@ class PyramidNoise:
         Noiseless reduced intensity of a phase on the sensor's pupil grid (rad, (n, n)) →
         ΔI, (n_measurements,).
     optical_gains : callable
-        Coherence of residuals (:class:`~lgswfs.optics.coherence.ResidualCoherence`) → g_i of
-        the controlled modes (:class:`~lgswfs.pyramid.ResidualOpticalGains`).
+        Residual phases on the sensor's grid (rad, (n_res, n, n)) → g_i of the controlled
+        modes: :class:`CoherenceGains` (the convolutional model of a point-source pyramid) or
+        :func:`~lgswfs.loop.optical_gains.interpolated_gains` (push-pull of the sensor itself).
     pupil : numpy.ndarray
         Boolean pupil of the sensor's grid, (n, n).
-    n_fft : int
-        The sensor's FFT size (the coherence's grid).
     reconstructor : numpy.ndarray
         R, (n_controlled, n_measurements).
     reference_intensity : numpy.ndarray
@@ -101,9 +114,8 @@ class PyramidNoise:
     """
 
     signal_of: Callable[[np.ndarray], np.ndarray]
-    optical_gains: Callable
+    optical_gains: Callable[[np.ndarray], np.ndarray]
     pupil: np.ndarray
-    n_fft: int
     reconstructor: np.ndarray
     reference_intensity: np.ndarray
     photon_fraction: float
@@ -128,9 +140,8 @@ class PyramidNoise:
         return self.sensor_gains(np.array([self.sensed(r) for r in residuals]))
 
     def sensor_gains(self, sensed: np.ndarray) -> np.ndarray:
-        """g_i about residuals on the pyramid's own grid (rad, (n_res, n, n)) from their
-        coherence, (n_controlled,)."""
-        return self.optical_gains(residual_coherence(sensed, self.pupil, self.n_fft))
+        """g_i about residuals on the pyramid's own grid (rad, (n_res, n, n)), (n_controlled,)."""
+        return self.optical_gains(sensed)
 
     def measurement_noise(self, residuals: np.ndarray, n_photons: float, ron: float):
         """σ²_i per frame about the residuals: RON of the pixels and photon noise of their mean

@@ -48,7 +48,7 @@ from ..loop.end_to_end import (
     ShackHartmannSensor,
     block_mean,
 )
-from ..loop.optical_gains import push_pull_gains
+from ..loop.optical_gains import geometric_modes, push_pull_gains
 from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
@@ -97,12 +97,6 @@ def variants(loop: ClosedLoop, factors: tuple) -> dict[str, LoopSensor]:
         out["frozen"] = replace(base, frozen_denominator=True)
     out["full"] = base
     return out
-
-
-def study_modes(n_controlled: int, n_selected: int) -> np.ndarray:
-    """Indices (into the controlled modes) whose optical gains are measured: geometrically
-    spaced from the first to the last, so that the low orders are sampled densely."""
-    return np.unique(np.round(np.geomspace(1, n_controlled, n_selected)).astype(int) - 1)
 
 
 def sensor_grid_modes(loop: ClosedLoop, selected: np.ndarray) -> np.ndarray:
@@ -174,7 +168,7 @@ def one_screen(
     runs, predicted, snaps = _noisy_variants(
         loop, case, sensors, factors, cfg, study, modes_ds, index, cv, every, progress
     )
-    selected = study_modes(loop.controlled.size, study["optical_gain_modes"])
+    selected = geometric_modes(loop.controlled.size, study["optical_gain_modes"])
     maps = sensor_grid_modes(loop, selected)
     states = [np.zeros_like(clean.snapshots[:1]), clean.snapshots, *snaps]
     gains = _optical_gains(loop, base, states, maps, selected, study)

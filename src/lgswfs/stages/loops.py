@@ -32,7 +32,8 @@ from ..loop.end_to_end import (
     LoopSensor,
     ShackHartmannSensor,
 )
-from ..loop.residual_model import PyramidNoise, ShackHartmannNoise
+from ..loop.optical_gains import geometric_modes, interpolated_gains
+from ..loop.residual_model import CoherenceGains, PyramidNoise, ShackHartmannNoise
 from ..optics.pupil import PupilGrid
 from ..pyramid.convolutional import ResidualOpticalGains
 from ..pyramid.design import diffractive_model, exact_lgs_sensor, local_model
@@ -227,9 +228,56 @@ def _pyramid_noise(
     maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
     return PyramidNoise(
         signal_of=lambda phase: model.signal(phase).astype(np.float64),
-        optical_gains=ResidualOpticalGains(model, maps, R, workers=threads),
+        optical_gains=CoherenceGains(
+            ResidualOpticalGains(model, maps, R, workers=threads), pyr.pupil_mask(), pyr.n_fft
+        ),
         pupil=pyr.pupil_mask(),
-        n_fft=pyr.n_fft,
+        reconstructor=R,
+        reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
+        photon_fraction=float(sensitivity.attrs["photon_fraction"]),
+        science_pupil=science_pupil,
+    )
+
+
+def _pyramid_lgs_noise(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    sensitivity: xr.Dataset,
+    science_pupil: np.ndarray,
+    threads: int,
+) -> PyramidNoise:
+    """The LGS pyramid as the loops sense with it (the local model, or the exact 3D-LGS frames:
+    :func:`sensor_and_matrix`): its gains by push-pull of the sensor itself about the
+    residuals (``noise_model.gain_residuals`` of them), for ``noise_model.gain_modes``
+    geometrically spaced controlled modes interpolated onto the others
+    (:func:`lgswfs.loop.optical_gains.interpolated_gains`)."""
+    sensor, D = sensor_and_matrix("pwfs_lgs", cfg, {"sensitivity": sensitivity}, threads)
+    ctrl = controlled_modes("lgs", D.shape[1])
+    R = pyramid_reconstructor(sensitivity, D, "lgs")
+    nm = cfg["noise_model"]
+    selected = geometric_modes(ctrl.size, nm["gain_modes"])
+    maps = modal_basis(modes_ds).maps(ctrl[selected], sensor.samples)
+
+    def signal_of(phase: np.ndarray) -> np.ndarray:
+        return sensor.measure(phase, None, 0.0, None)
+
+    def gains(sensed: np.ndarray) -> np.ndarray:
+        # noise_model.gain_residuals of the residuals, spread over the screens
+        pick = np.unique(np.linspace(0, len(sensed) - 1, nm["gain_residuals"]).astype(int))
+        return interpolated_gains(
+            lambda ph: R @ signal_of(ph),
+            sensed[pick],
+            maps,
+            selected,
+            ctrl.size,
+            nm["gain_amplitude"],
+        )
+
+    grid = modal_basis(modes_ds).pupil_grid(sensor.samples)
+    return PyramidNoise(
+        signal_of=signal_of,
+        optical_gains=gains,
+        pupil=grid.mask(),
         reconstructor=R,
         reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
         photon_fraction=float(sensitivity.attrs["photon_fraction"]),
@@ -249,7 +297,7 @@ def _shack_hartmann_noise(
     return ShackHartmannNoise(sensor, np.linalg.pinv(D[:, ctrl]), D[:, ctrl], cov, science_pupil)
 
 
-RESIDUAL_MODEL_CASES = frozenset({"pwfs_ngs", "sh_lgs"})
+RESIDUAL_MODEL_CASES = frozenset({"pwfs_ngs", "sh_lgs", "pwfs_lgs"})
 """Cases whose sensor the residual noise model has (:func:`residual_sensor`)."""
 
 
@@ -267,6 +315,8 @@ def residual_sensor(
         return _pyramid_noise(cfg, modes_ds, sensor_ds["sensitivity"], science_pupil, threads)
     if case == "sh_lgs":
         return _shack_hartmann_noise(cfg, sensor_ds, science_pupil)
+    if case == "pwfs_lgs":
+        return _pyramid_lgs_noise(cfg, modes_ds, sensor_ds["sensitivity"], science_pupil, threads)
     raise ValueError(f"no residual noise model for {case!r} (only {sorted(RESIDUAL_MODEL_CASES)})")
 
 

@@ -10,10 +10,10 @@ closed-loop summary puts its noise next to the linear model's
 
 Modelled: the diffractive NGS pyramid (optical gains from the convolutional model about the
 residual, :class:`lgswfs.pyramid.ResidualOpticalGains`; photon noise at the residual's
-intensity) and the SH (each slope's tilt response about the residual; the per-frame WCoG's
-variance to second order, or the matched filter's, about the residual's images). The LGS
-pyramid is not modelled yet: its dataset says so (``residual_model = "not_modelled"``) and
-holds NaN.
+intensity), the SH (each slope's tilt response about the residual; the per-frame WCoG's
+variance to second order, or the matched filter's, about the residual's images) and the LGS
+pyramid (push-pull of its loop sensor about the residuals: the local model, or the exact 3D-LGS
+frames, for ``noise_model.gain_modes`` modes).
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ MODELS = {
     "residual's coherence; photon noise at the residual's intensity",
     "sh_lgs": "residual_noise_model_fixed_point; optical gains: tilt push-pull about the "
     "residuals; estimator variance about the residual's images (per-frame WCoG to second order)",
+    "pwfs_lgs": "residual_noise_model_fixed_point; optical gains: push-pull of the loop's sensor "
+    "about the residuals (selected modes, interpolated); photon noise at the residual's intensity",
 }
 """The residual model of each modelled case, as its dataset names it."""
 MODELLED_CASES = RESIDUAL_MODEL_CASES
