@@ -193,7 +193,8 @@ rule loop_noise:
 
 rule loop_noise_table:
     input:
-        loop_noise_outputs(),
+        cases=loop_noise_outputs(),
+        models=loop_noise_models(),
     output:
         "results/studies/loop_noise.nc",
     log:

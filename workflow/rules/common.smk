@@ -220,6 +220,11 @@ def loop_noise_outputs():
     return [f"results/studies/loop_noise/{s}/{c}.nc" for s, c in LOOP_NOISE]
 
 
+def loop_noise_models():
+    """The residual noise model of each studied case (its closed-loop noise-model dataset)."""
+    return [f"results/closed_loop/{s}/{c}/noise_model.nc" for s, c in LOOP_NOISE]
+
+
 def cl_magnitudes(system, case):
     """Magnitude labels of a case's runs: m<magnitude> from lgs.magnitudes or ngs.magnitudes
     (the pyramid-LGS case: the system's pwfs_lgs_magnitudes, when set)."""

@@ -6,4 +6,4 @@ from lgswfs.pipeline.runtime import logged
 
 with logged(snakemake.log[0], "fig_loop_noise", threads=snakemake.threads):
     cases = [open_dataset(p) for p in snakemake.input.cases]
-    figures.plot_loop_noise(cases, snakemake.output.figure)
+    figures.plot_loop_noise(cases, snakemake.output.figure, open_dataset(snakemake.input.table))

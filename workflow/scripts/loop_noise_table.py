@@ -5,8 +5,8 @@ from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import loop_noise
 
 with logged(snakemake.log[0], "loop_noise_table", threads=snakemake.threads):
-    cases = [open_dataset(p) for p in snakemake.input]
-    ds = loop_noise.table(cases)
+    cases = [open_dataset(p) for p in snakemake.input.cases]
+    ds = loop_noise.table(cases, [open_dataset(p) for p in snakemake.input.models])
     write_dataset(
         ds,
         snakemake.output[0],

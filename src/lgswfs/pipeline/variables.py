@@ -284,6 +284,11 @@ CATALOGUE: dict[str, Variable] = {
         "1", "the same for the frozen linear M (SH; the loop's estimator for other sensors)"
     ),
     "n_converged": Variable("1", "screens on which the variant's loop converged"),
+    "delta_residual_model": Variable(
+        "1",
+        "delta of the residual noise model (solved without a loop): its noise contribution over "
+        "the linear model's sum sigma_i^2",
+    ),
     "delta_model": Variable(
         "1",
         "delta the variant should measure: its estimator's noise about the residual (second "

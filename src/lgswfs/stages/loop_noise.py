@@ -434,13 +434,30 @@ def _variant_prediction(
     return out
 
 
-def table(cases: list[xr.Dataset]) -> xr.Dataset:
+def residual_model_delta(case: xr.Dataset, model: xr.Dataset | None) -> np.ndarray:
+    """The residual noise model's δ at a studied case's magnitudes: its noise contribution
+    (``model_noise_residual`` of the case's noise-model dataset) over the linear model's
+    Σσ²_i, the unit of ``delta_measured`` (NaN without a model or where it did not converge)."""
+    mags = case["magnitude"].values
+    if model is None:
+        return np.full(mags.size, np.nan)
+    sel = model.sel(magnitude=mags)
+    noise = np.where(sel["model_converged"].values == 1, sel["model_noise_residual"].values, np.nan)
+    return noise / case["model_sigma2_total"].values
+
+
+def table(cases: list[xr.Dataset], models: list[xr.Dataset] | None = None) -> xr.Dataset:
     """The study's cases in one table: per (system, case, magnitude) point, the mean over the
     screens where the loop converged of δ_measured of each variant and of its prediction
     (δ_model), with their standard errors over those screens, how many converged, and the mean
     optical gain of the measured modes, pushed and pulled and as the residual noise model has it
-    about the same residuals."""
+    about the same residuals; with ``models`` (the cases' noise-model datasets, in order) the
+    residual noise model's δ (:func:`residual_model_delta`), solved without any loop."""
     variants = ["injected", "frozen", "full"]
+    models = list(models) if models is not None else [None] * len(cases)
+    residual = np.concatenate(
+        [residual_model_delta(ds, m) for ds, m in zip(cases, models, strict=True)]
+    )
     rows: dict[str, list] = {k: [] for k in ("system", "case", "magnitude")}
     stats = {k: [] for k in ("d", "d_sem", "og", "og_sem", "g", "gm", "n")}
     for ds in cases:
@@ -472,6 +489,7 @@ def table(cases: list[xr.Dataset]) -> xr.Dataset:
             "modal_optical_gain_model": variable(
                 "modal_optical_gain_model", point, np.array(stats["gm"])
             ),
+            "delta_residual_model": variable("delta_residual_model", point, residual),
             "delta_transfer_function": variable(
                 "delta_transfer_function", point, np.array(tf, dtype=float)
             ),
