@@ -173,3 +173,26 @@ def test_push_pull_matrix_recovers_a_coupled_linear_response():
     np.testing.assert_allclose(
         push_pull_gains(response, snaps, z, np.arange(n), 0.05).mean(0), np.diag(C), atol=1e-12
     )
+
+
+def test_residual_model_delta_is_its_noise_over_the_linear_sum():
+    """The table's residual-model δ: the noise-model dataset's noise at the case's magnitudes
+    over the case's Σσ²_i; NaN where the model did not converge or there is none."""
+    import xarray as xr
+
+    from lgswfs.stages.loop_noise import residual_model_delta
+
+    case = xr.Dataset(
+        {"model_sigma2_total": ("magnitude", [0.5, 2.0])}, coords={"magnitude": [12.0, 13.0]}
+    )
+    model = xr.Dataset(
+        {
+            "model_noise_residual": ("magnitude", [0.01, 0.2, 0.9, 50.0]),
+            "model_converged": ("magnitude", np.array([1, 1, 1, 0], dtype=np.int8)),
+        },
+        coords={"magnitude": [10.0, 12.0, 13.0, 14.0]},
+    )
+    np.testing.assert_allclose(residual_model_delta(case, model), [0.4, 0.45])
+    late = case.assign_coords(magnitude=[13.0, 14.0])
+    np.testing.assert_allclose(residual_model_delta(late, model), [0.9 / 0.5, np.nan])
+    assert np.isnan(residual_model_delta(case, None)).all()
