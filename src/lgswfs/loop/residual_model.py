@@ -74,6 +74,12 @@ class ResidualState:
     converged: bool
 
 
+def _sensed(phase: np.ndarray, factor: int, science_pupil: np.ndarray) -> np.ndarray:
+    """A science-grid phase block-averaged by ``factor`` onto a sensor's grid (as the loops
+    do), or as it is for factor 1."""
+    return phase if factor == 1 else block_mean(phase, factor, science_pupil)
+
+
 @dataclass
 class CoherenceGains:
     """Optical gains from the residuals' coherence: J (:func:`residual_coherence` on the
@@ -127,9 +133,7 @@ class PyramidNoise:
 
     def sensed(self, phase: np.ndarray) -> np.ndarray:
         """A science-grid phase as the pyramid sees it: block means on its grid, (n, n)."""
-        if self._factor == 1:
-            return phase
-        return block_mean(phase, self._factor, self.science_pupil)
+        return _sensed(phase, self._factor, self.science_pupil)
 
     def signal(self, phase: np.ndarray) -> np.ndarray:
         """Noiseless ΔI of a science-grid phase, (n_measurements,)."""
@@ -202,9 +206,7 @@ class ShackHartmannNoise:
 
     def sensed(self, phase: np.ndarray) -> np.ndarray:
         """A science-grid phase on the SH's grid (block means), (n, n)."""
-        if self._factor == 1:
-            return phase
-        return block_mean(phase, self._factor, self.science_pupil)
+        return _sensed(phase, self._factor, self.science_pupil)
 
     def signal(self, phase: np.ndarray) -> np.ndarray:
         """Noiseless slopes of a science-grid phase, (2 n_sub,)."""
