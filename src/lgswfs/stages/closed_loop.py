@@ -468,7 +468,7 @@ def noise_propagation_table(
         nm[i, j] = int(ok.sum())
         if ok.any():
             dm[i, j], ds_[i, j] = _pooled(d[ok], e[ok])
-        for k, name in enumerate(NOISE_MODELS):
+        for k, name in enumerate(NOISE_MODELS if "e2e_over_model" in ds else ()):
             r = ds["e2e_over_model"].sel(noise_model=name).values
             re = ds["e2e_over_model_sem"].sel(noise_model=name).values
             use = ok & np.isfinite(r) & (re > 0)
