@@ -443,8 +443,9 @@ def noise_propagation_table(
     magnitudes where the model noise δσ²_noise lies between ``min_noise`` and ``max_noise`` rad²:
     large enough to stand out of the frame-to-frame scatter, small enough for the loop to stay
     linear (at SR ≳ 0.05); on the same magnitudes, ``e2e_over_model(system, case,
-    noise_model)``: the loops' noise over each noise model's, pooled the same way. Each case also carries its loop's frame model, estimator, the model
-    of its sensitivity and the kind of comparison (:data:`NAMING_ATTRS`; "" where not run).
+    noise_model)``: the loops' noise over each noise model's, pooled the same way. Each case
+    also carries its loop's frame model, estimator, the model of its sensitivity and the kind of
+    comparison (:data:`NAMING_ATTRS`; "" where not run).
     """
     systems = sorted({s for s, _ in summaries})
     cases = [c for c in CASES if any(k[1] == c for k in summaries)]
