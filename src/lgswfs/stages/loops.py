@@ -60,15 +60,22 @@ def science_grid(modes_ds: xr.Dataset, samples: int) -> PupilGrid:
     return modal_basis(modes_ds).pupil_grid(samples)
 
 
-def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarray:
-    """Static von Kármán screen ``index`` of the system (0: the E2E screen), rad at the sensing
-    wavelength, (n, n), zero outside the pupil; r0 scaled from its reference wavelength as λ^(6/5)."""
+def von_karman_screens(
+    cfg: Mapping[str, Any], grid: PupilGrid, n: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``n`` von Kármán screens of the config's atmosphere on a grid, rad at the sensing
+    wavelength (r0 scaled from its reference wavelength as λ^(6/5)), (n, N, N)."""
     atm = cfg["atmosphere"]
     wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
+    return phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], n, rng)
+
+
+def screen(cfg: Mapping[str, Any], grid: PupilGrid, index: int = 0) -> np.ndarray:
+    """Static von Kármán screen ``index`` of the system (0: the E2E screen), rad at the sensing
+    wavelength, (n, n), zero outside the pupil."""
     rng = np.random.default_rng(seed_stream(cfg["seed"], "screen", cfg["system"], index))
-    phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], 1, rng)[0]
-    return phi * grid.mask()
+    return von_karman_screens(cfg, grid, 1, rng)[0] * grid.mask()
 
 
 def sensor_and_matrix(

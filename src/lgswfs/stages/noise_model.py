@@ -26,8 +26,6 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..atmosphere.phase_screens import phase_screens
-from ..atmosphere.turbulence import r0_at_wavelength
 from ..estimation.performance import controlled_modes
 from ..loop.residual_model import ResidualNoiseModel
 from ..optics.modal_basis import fitting_residuals
@@ -35,7 +33,7 @@ from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
 from .common import modal_basis, source_of
-from .loops import RESIDUAL_MODEL_CASES, residual_sensor, science_grid, seed_stream
+from .loops import residual_sensor, science_grid, seed_stream, von_karman_screens
 
 log = logging.getLogger(__name__)
 
@@ -47,20 +45,16 @@ MODELS = {
     "pwfs_lgs": "residual_noise_model_fixed_point; optical gains: push-pull of the loop's sensor "
     "about the residuals (selected modes, interpolated); photon noise at the residual's intensity",
 }
-"""The residual model of each modelled case, as its dataset names it."""
-MODELLED_CASES = RESIDUAL_MODEL_CASES
+"""The residual model of each case (:data:`lgswfs.stages.loops.RESIDUAL_MODEL_CASES`), as its
+dataset names it."""
 
 
 def model_screens(cfg: Mapping[str, Any], grid: PupilGrid) -> np.ndarray:
     """The model's von Kármán screens (``noise_model.screens``, its own seed) on the science
     grid's pupil pixels, rad at the sensing wavelength, (n_screens, n_pixels)."""
     nm = cfg["noise_model"]
-    atm = cfg["atmosphere"]
-    wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
-    r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
     rng = np.random.default_rng(seed_stream(nm["seed"], "noise_model_screen", cfg["system"]))
-    phi = phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], nm["screens"], rng)
-    return phi[:, grid.mask()]
+    return von_karman_screens(cfg, grid, nm["screens"], rng)[:, grid.mask()]
 
 
 def residual_model(
@@ -156,18 +150,15 @@ def compute(
         model's residual phases on the sensor's grid; ``model_converged``, ``iterations``.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
-    n_ctrl = controlled_modes(source_of(case), modes_ds.sizes["mode"]).size
-    attrs: dict[str, Any] = {"system": cfg["system"], "case": case}
-    if case in MODELLED_CASES:
-        rm = residual_model(case, cfg, modes_ds, sensor_ds, threads)
-        attrs |= {"residual_model": MODELS[case], "fitting_variance": rm.fitting_variance()}
-        n_ph = photons(cfg["photometry"], mags, float(modes_ds.attrs["diameter_m"]))
-        out, gains = _solve(rm, cfg, case, mags, n_ph, progress)
-    else:
-        attrs["residual_model"] = "not_modelled"
-        log.warning("%s %s: no residual noise model for this sensor yet", cfg["system"], case)
-        out = {k: np.full(mags.size, np.nan) for k in _COLUMNS}
-        gains = np.full((mags.size, n_ctrl), np.nan)
+    rm = residual_model(case, cfg, modes_ds, sensor_ds, threads)
+    n_ph = photons(cfg["photometry"], mags, float(modes_ds.attrs["diameter_m"]))
+    out, gains = _solve(rm, cfg, case, mags, n_ph, progress)
+    attrs = {
+        "system": cfg["system"],
+        "case": case,
+        "residual_model": MODELS[case],
+        "fitting_variance": rm.fitting_variance(),
+    }
     m_dim = ("magnitude",)
     return xr.Dataset(
         {
@@ -187,7 +178,7 @@ def compute(
         coords={
             "magnitude": variable("magnitude", "magnitude", mags),
             "controlled_mode": variable(
-                "controlled_mode", "controlled_mode", np.arange(n_ctrl, dtype=np.int32)
+                "controlled_mode", "controlled_mode", np.arange(rm.n_controlled, dtype=np.int32)
             ),
         },
         attrs=attrs,
