@@ -57,6 +57,7 @@ from .loops import (
     build_loop,
     convergence,
     residual_sensor,
+    science_grid,
     seed_stream,
     sensor_attrs,
 )
@@ -141,8 +142,11 @@ def one_screen(
     index: int,
     progress: bool = True,
     threads: int = 1,
+    model_sensor: Any = None,
 ) -> dict[str, Any]:
-    """Every loop of the study on screen ``index`` and the optical gains about its residuals.
+    """Every loop of the study on screen ``index`` and the optical gains about its residuals
+    (``model_sensor``: the residual noise model's view of the sensor, for its gains beside
+    the push-pull ones; built once per case by :func:`compute`).
 
     Returns
     -------
@@ -174,7 +178,7 @@ def one_screen(
     gains = _optical_gains(loop, base, states, maps, selected, study)
     frozen = sensors.get("frozen")
     return {
-        "gains_model": _model_gains(case, cfg, modes_ds, sensor_ds, loop, states, selected),
+        "gains_model": _model_gains(model_sensor, states, selected),
         "noiseless": (clean.mean, clean.sem),
         "runs": runs,
         "gains": gains,
@@ -257,23 +261,14 @@ def _optical_gains(
     )
 
 
-def _model_gains(
-    case: str,
-    cfg: Mapping[str, Any],
-    modes_ds: xr.Dataset,
-    sensor_ds: Mapping[str, xr.Dataset],
-    loop: ClosedLoop,
-    states: list[np.ndarray],
-    selected: np.ndarray,
-) -> np.ndarray:
+def _model_gains(sensor: Any, states: list[np.ndarray], selected: np.ndarray) -> np.ndarray:
     """The residual noise model's optical gains of the selected modes about each state's
-    snapshots (:func:`lgswfs.stages.loops.residual_sensor`: the convolutional model for the
-    NGS pyramid, tilt push-pull for the SH), (n_states, n_selected); NaN where the model has
-    no such sensor or a state has no snapshot."""
+    snapshots (``sensor``: :func:`lgswfs.stages.loops.residual_sensor`, the convolutional
+    model for the NGS pyramid, tilt push-pull for the SH), (n_states, n_selected); NaN without
+    a sensor or where a state has no snapshot."""
     out = np.full((len(states), selected.size), np.nan)
-    if case not in RESIDUAL_MODEL_CASES:
+    if sensor is None:
         return out
-    sensor = residual_sensor(case, cfg, modes_ds, sensor_ds, loop.pupil)
     for k, snaps in enumerate(states):
         if snaps.size and np.all(np.isfinite(snaps)):
             out[k] = sensor.sensor_gains(snaps)[selected]
@@ -305,8 +300,14 @@ def compute(
         As for :func:`lgswfs.stages.closed_loop.run`.
     """
     screens = np.arange(1, study["screens"] + 1)
+    pupil = science_grid(modes_ds, cfg["science_samples"]).mask()
+    model_sensor = (
+        residual_sensor(case, cfg, modes_ds, sensor_ds, pupil)
+        if case in RESIDUAL_MODEL_CASES
+        else None
+    )
     per = [
-        one_screen(case, cfg, study, modes_ds, sensor_ds, int(s), progress, threads)
+        one_screen(case, cfg, study, modes_ds, sensor_ds, int(s), progress, threads, model_sensor)
         for s in screens
     ]
     return _dataset(case, cfg, study, modes_ds, per, screens)

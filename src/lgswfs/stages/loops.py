@@ -233,12 +233,25 @@ def _pyramid_noise(
     ctrl = controlled_modes("ngs", D.shape[1])
     R = pyramid_reconstructor(sensitivity, D, "ngs")
     maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
+    gains = CoherenceGains(
+        ResidualOpticalGains(model, maps, R, workers=threads), pyr.pupil_mask(), pyr.n_fft
+    )
+    return _intensity_noise(
+        lambda phase: model.signal(phase).astype(np.float64),
+        gains,
+        pyr.pupil_mask(),
+        R,
+        sensitivity,
+        science_pupil,
+    )
+
+
+def _intensity_noise(signal_of, gains, pupil, R, sensitivity, science_pupil) -> PyramidNoise:
+    """A pyramid's :class:`PyramidNoise` with the I0 and photon fraction of its sensitivity."""
     return PyramidNoise(
-        signal_of=lambda phase: model.signal(phase).astype(np.float64),
-        optical_gains=CoherenceGains(
-            ResidualOpticalGains(model, maps, R, workers=threads), pyr.pupil_mask(), pyr.n_fft
-        ),
-        pupil=pyr.pupil_mask(),
+        signal_of=signal_of,
+        optical_gains=gains,
+        pupil=pupil,
         reconstructor=R,
         reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
         photon_fraction=float(sensitivity.attrs["photon_fraction"]),
@@ -263,7 +276,8 @@ def _pyramid_lgs_noise(
     R = pyramid_reconstructor(sensitivity, D, "lgs")
     nm = cfg["noise_model"]
     selected = geometric_modes(ctrl.size, nm["gain_modes"])
-    maps = modal_basis(modes_ds).maps(ctrl[selected], sensor.samples)
+    basis = modal_basis(modes_ds)
+    maps = basis.maps(ctrl[selected], sensor.samples)
 
     def signal_of(phase: np.ndarray) -> np.ndarray:
         return sensor.measure(phase, None, 0.0, None)
@@ -280,16 +294,8 @@ def _pyramid_lgs_noise(
             nm["gain_amplitude"],
         )
 
-    grid = modal_basis(modes_ds).pupil_grid(sensor.samples)
-    return PyramidNoise(
-        signal_of=signal_of,
-        optical_gains=gains,
-        pupil=grid.mask(),
-        reconstructor=R,
-        reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
-        photon_fraction=float(sensitivity.attrs["photon_fraction"]),
-        science_pupil=science_pupil,
-    )
+    pupil = basis.pupil_grid(sensor.samples).mask()
+    return _intensity_noise(signal_of, gains, pupil, R, sensitivity, science_pupil)
 
 
 def _shack_hartmann_noise(
