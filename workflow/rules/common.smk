@@ -5,6 +5,7 @@ import re
 from snakemake.exceptions import WorkflowError
 
 from lgswfs.pipeline.config import (
+    case_magnitudes,
     claims_slice,
     closed_loop_slice,
     estimators_loop_slice,
@@ -226,13 +227,8 @@ def loop_noise_models():
 
 
 def cl_magnitudes(system, case):
-    """Magnitude labels of a case's runs: m<magnitude> from lgs.magnitudes or ngs.magnitudes
-    (the pyramid-LGS case: the system's pwfs_lgs_magnitudes, when set)."""
-    source = case.rsplit("_", 1)[1]
-    mags = config[source]["magnitudes"]
-    if case == "pwfs_lgs":
-        mags = config["closed_loop"]["systems"][system].get("pwfs_lgs_magnitudes", mags)
-    return [f"m{m:g}" for m in mags]
+    """Magnitude labels of a case's runs: m<magnitude> (lgswfs.pipeline.config.case_magnitudes)."""
+    return [f"m{m:g}" for m in case_magnitudes(config, system, case)]
 
 
 def cl_exact_pyramid(system, case):

@@ -650,18 +650,23 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
     }
 
 
+def case_magnitudes(cfg: Mapping, system: str, case: str) -> list[float]:
+    """The magnitudes of a closed-loop case's loops: ``lgs.magnitudes`` or ``ngs.magnitudes``
+    (the pyramid-LGS case: the system's ``pwfs_lgs_magnitudes``, when set)."""
+    mags = cfg[case.rsplit("_", 1)[1]]["magnitudes"]
+    if case == "pwfs_lgs":
+        mags = cfg["closed_loop"]["systems"][system].get("pwfs_lgs_magnitudes", mags)
+    return [float(m) for m in mags]
+
+
 def noise_model_slice(cfg: Mapping, system: str, case: str) -> dict:
     """The config slice of the residual noise model of one case of a closed-loop system: the
     system's slice, the model's settings (``closed_loop.noise_model``) and the case's
     magnitudes (those of its loops)."""
-    source = case.rsplit("_", 1)[1]
-    mags = cfg[source]["magnitudes"]
-    if case == "pwfs_lgs":
-        mags = cfg["closed_loop"]["systems"][system].get("pwfs_lgs_magnitudes", mags)
     return {
         **closed_loop_slice(cfg, system),
         "case": case,
-        "magnitudes": [float(m) for m in mags],
+        "magnitudes": case_magnitudes(cfg, system, case),
         "noise_model": cfg["closed_loop"]["noise_model"],
     }
 
