@@ -234,3 +234,35 @@ def test_shack_hartmann_model_without_a_residual_is_the_linear_one(sh_system):
         )
     )
     assert 0.5 < g.mean() < 0.999
+
+
+def test_shack_hartmann_tilt_gains_against_modal_push_pull(sh_system):
+    """The SH model's modal gains (each slope's tilt response about the residuals, through
+    R diag(g) D) against the direct route: push-pull of each mode through the loop's sensor and
+    reconstructor about the same residuals (loop.optical_gains). They share the frames only;
+    the tilt route assumes one gain per slope. Tolerance 2 % (the loop-noise study at 8 m:
+    0.929 against 0.929)."""
+    from lgswfs.loop.optical_gains import geometric_modes, push_pull_gains
+    from lgswfs.stages import noise_model
+
+    c, mds, datasets = sh_system
+    c = {**c, "noise_model": {"screens": 2, "draws": 1, "seed": 3}}
+    rm = noise_model.residual_model("sh_lgs", c, mds, datasets)
+    res = rm.residuals(
+        np.ones(rm.n_controlled), np.zeros(rm.n_controlled), np.zeros((2, 1, rm.n_controlled))
+    )
+    sensor = rm.sensor
+    g_model = sensor.gains(res)
+    selected = geometric_modes(rm.n_controlled, 5)
+    maps = []
+    for i in selected:
+        u = np.zeros(rm.n_controlled)
+        u[i] = 1.0
+        maps.append(rm._phase(rm.mode_operator(u)))
+
+    def response(ph):
+        return sensor.reconstructor @ sensor.signal(ph)
+
+    g_pp = push_pull_gains(response, res, np.array(maps), selected, 0.05).mean(axis=0)
+    assert np.all(g_pp < 0.99)  # the residual does lower the gains: the comparison is not 1 = 1
+    np.testing.assert_allclose(g_model[selected], g_pp, rtol=0.02)
