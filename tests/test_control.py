@@ -3,6 +3,7 @@ Monte Carlo loop, stability."""
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from lgswfs.loop.controller import (
     Integrator,
@@ -101,3 +102,42 @@ def test_matrix_response_noise_covariance_against_a_vector_monte_carlo():
     assert abs(b.mean() - want) < 4 * b.std(ddof=1) / np.sqrt(b.size)
     with pytest.raises(ValueError, match="unstable"):
         matrix_noise_covariance(0.3, 2, 5 * np.eye(2), np.eye(2))
+
+
+def _lyapunov_covariance(gain, d, G, S):
+    """The stacked loop's stationary covariance by the discrete Lyapunov equation (the direct
+    O((d n)³) route), u_k's block."""
+    n = G.shape[0]
+    A = np.zeros((d * n, d * n))
+    A[:n, :n] = np.eye(n)
+    A[:n, (d - 1) * n :] -= gain * G
+    for b in range(1, d):
+        A[b * n : (b + 1) * n, (b - 1) * n : b * n] = np.eye(n)
+    B = np.zeros((d * n, n))
+    B[:n] = gain * np.eye(n)
+    return scipy.linalg.solve_discrete_lyapunov(A, B @ S @ B.T)[:n, :n]
+
+
+@pytest.mark.parametrize("delay", [1, 2, 3])
+def test_matrix_noise_covariance_against_the_lyapunov_equation(delay):
+    """The eigen-decomposition route against the Lyapunov equation of the stacked loop, for a
+    response with cross-talk and complex eigenvalues and a correlated noise, to round-off; and
+    at g·g_i = 1/4 with d = 2, where the two poles of the mode coincide."""
+    rng = np.random.default_rng(delay)
+    n = 6
+    G = 0.6 * np.eye(n) + 0.1 * rng.normal(size=(n, n))
+    X = rng.normal(size=(n, 2 * n))
+    S = X @ X.T / n
+    np.testing.assert_allclose(
+        matrix_noise_covariance(0.3, delay, G, S),
+        _lyapunov_covariance(0.3, delay, G, S),
+        atol=1e-12,
+        rtol=1e-10,
+    )
+    if delay == 2:
+        G = np.diag([0.25 / 0.3, 0.5])
+        np.testing.assert_allclose(
+            np.diag(matrix_noise_covariance(0.3, 2, G, np.eye(2))),
+            modal_noise_factor(0.3, 2, np.diag(G)),
+            rtol=1e-6,
+        )

@@ -312,6 +312,39 @@ def test_jacobian_is_the_limit_of_push_pull():
         m.interaction_matrix(ph, method="finite")
 
 
+def test_jacobian_about_a_residual_is_the_limit_of_push_pull_about_it():
+    """About a residual of 1 rad RMS (the loop's operating point), the Jacobian is the limit of
+    push-pull of the full non-linear frames about the same residual: halving a divides the gap
+    by 4. The optical gains it holds are below 1 (the residual lowers the response), and about
+    zero it is the flat-wavefront Jacobian itself."""
+    m = pyramid_model(sensor(modulation_lambda_over_d=3.0, pupil_samples=4))
+    x, y = m.sensor.pupil_grid.meshgrid()
+    rng = np.random.default_rng(5)
+    freqs = [(1, 0), (0, 1), (2, 1), (3, 3)]
+    ph = np.stack(
+        [np.cos(2 * np.pi * (k * x + q * y) / D_TEL + rng.uniform(0, 6)) for k, q in freqs]
+    )
+    ph /= ph[:, m.sensor.pupil_mask()].std(axis=1)[:, None, None]
+    residual = rng.standard_normal(ph.shape[1:]) * m.sensor.pupil_mask()
+    J = m.jacobian(ph, about=residual)
+
+    def push_pull(a):
+        cols = [
+            (m.signal(residual + a * p).astype(float) - m.signal(residual - a * p)) / (2 * a)
+            for p in ph
+        ]
+        return np.stack(cols, axis=1)
+
+    def gap(a):
+        return np.linalg.norm(push_pull(a) - J) / np.linalg.norm(J)
+
+    assert 3.4 < gap(0.1) / gap(0.05) < 4.6
+    flat = m.jacobian(ph)
+    np.testing.assert_array_equal(m.jacobian(ph, about=np.zeros_like(residual)), flat)
+    gains = np.einsum("ij,ij->j", J, flat) / np.einsum("ij,ij->j", flat, flat)
+    assert np.all(gains < 0.95) and np.all(gains > 0.1)
+
+
 def test_threads_share_the_jacobian_modes_without_changing_it():
     """Consistency check: the modes split between two threads give the same D as one thread."""
     pyr = Pyramid(D_TEL, 8, WL, 3.0, pupil_samples=4)

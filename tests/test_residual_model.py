@@ -125,18 +125,24 @@ def test_without_a_residual_the_model_is_the_linear_one(pyramid_4m):
     np.testing.assert_allclose(st.noise, delta * flat, rtol=1e-3)
 
 
-def test_the_residual_raises_the_noise_and_more_so_at_low_flux(pyramid_4m):
+def test_a_larger_residual_lowers_the_gains_and_raises_the_noise(pyramid_4m):
     """With a fitting residual the gains fall below 1 and the noise exceeds the linear model's;
-    the fainter star leaves a larger residual, lower gains and a larger excess."""
+    a larger residual (the same screens at full strength against 0.3 of it: 3.8 against
+    0.29 rad²) lowers the gains (0.40 against 0.92) and raises the excess (1.80 against 1.03).
+    The noise's own residual barely moves the gains of this modulated 4 m pyramid (its 20 modes
+    are low orders, which only shift the modulation ring: 0.922 at 0.29 rad² of residual,
+    0.924 at 0.88 rad², the Jacobian about such residuals agrees), so the residual's size is set
+    by the fitting, not the flux."""
     model, phases, _, mds = pyramid_4m
-    rm = residual_model(pyramid_4m, fitting(model, mds, 2, seed=6)[0])
+    fit = fitting(model, mds, 2, seed=6)[0]
     delta = Integrator(0.3, 2).noise_propagation()
-    flat = np.zeros((1, *rm.pupil.shape))
+    flat = np.zeros((1, *model.sensor.pupil_mask().shape))
     ratio, gains = [], []
-    for n_ph in (3e4, 3e3):
-        st = rm.solve(n_ph, 0.5, np.random.default_rng(0))
+    for scale in (0.3, 1.0):
+        rm = residual_model(pyramid_4m, scale * fit)
+        st = rm.solve(3e3, 0.5, np.random.default_rng(0))
         assert st.converged
-        linear = delta * rm.sensor.measurement_noise(flat, n_ph, 0.5).sum()
+        linear = delta * rm.sensor.measurement_noise(flat, 3e3, 0.5).sum()
         ratio.append(st.noise.sum() / linear)
         gains.append(st.optical_gains.mean())
     assert 1.0 < ratio[0] < ratio[1]
@@ -266,3 +272,52 @@ def test_shack_hartmann_tilt_gains_against_modal_push_pull(sh_system):
     g_pp = push_pull_gains(response, res, np.array(maps), selected, 0.05).mean(axis=0)
     assert np.all(g_pp < 0.99)  # the residual does lower the gains: the comparison is not 1 = 1
     np.testing.assert_allclose(g_model[selected], g_pp, rtol=0.02)
+
+
+def test_cross_talk_with_a_diagonal_response_is_the_diagonal_model(pyramid_4m):
+    """The cross-talk route (the loop's noise covariance with a response matrix, the static
+    error −G⁻¹a) given the diagonal model's own gains as a diagonal response reproduces the
+    diagonal model's fixed point (δ(g·g_i)/g_i² σ²_i, −a/g_i), to the iteration's tolerance."""
+    import dataclasses
+
+    from lgswfs.loop.residual_model import CrossTalk
+
+    model, phases, R, mds = pyramid_4m
+    fit = 0.5 * fitting(model, mds, 2, seed=6)[0]
+    diagonal = residual_model(pyramid_4m, fit)
+    assert diagonal.cross_talk() is None
+    g0 = diagonal.solve(1e12, 0.0, np.random.default_rng(0), tolerance=1e-8).optical_gains
+    with_g = residual_model(pyramid_4m, fit)
+    with_g.sensor = dataclasses.replace(with_g.sensor, response_of=lambda r: np.diag(g0))
+    with_g._cross_talk = CrossTalk(np.stack([np.diag(g0)] * fit.shape[0]), g0)
+    a = diagonal.solve(3e3, 0.5, np.random.default_rng(1), tolerance=1e-8)
+    b = with_g.solve(3e3, 0.5, np.random.default_rng(1), tolerance=1e-8)
+    assert a.converged and b.converged
+    np.testing.assert_allclose(b.noise, a.noise, rtol=1e-6)
+    np.testing.assert_allclose(b.optical_gains, a.optical_gains, rtol=1e-6)
+
+
+def test_the_cross_talk_is_computed_once_about_the_noiseless_residual(pyramid_4m):
+    """With the diffractive Jacobian as the response: one G per screen, about the diagonal
+    model's noiseless residual (its diagonal near the convolutional gains g₀, 8 %), kept for
+    the next magnitude; the noise it propagates differs from the diagonal model's."""
+    import dataclasses
+
+    model, phases, R, mds = pyramid_4m
+    fit = fitting(model, mds, 2, seed=6)[0]
+    rm = residual_model(pyramid_4m, fit)
+    calls = []
+
+    def response_of(r):
+        calls.append(1)
+        return R @ model.jacobian(phases, about=r)
+
+    rm.sensor = dataclasses.replace(rm.sensor, response_of=response_of)
+    xt = rm.cross_talk()
+    assert xt.responses.shape == (2, phases.shape[0], phases.shape[0]) and len(calls) == 2
+    diag = np.diagonal(xt.responses, axis1=1, axis2=2).mean(axis=0)
+    assert np.mean(np.abs(diag / xt.reference_gains - 1)) < 0.08
+    st = rm.solve(3e3, 0.5, np.random.default_rng(0))
+    assert st.converged and len(calls) == 2
+    plain = residual_model(pyramid_4m, fit).solve(3e3, 0.5, np.random.default_rng(0))
+    assert abs(st.noise.sum() / plain.noise.sum() - 1) > 0.01

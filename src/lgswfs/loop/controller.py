@@ -28,7 +28,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 PAPER_NOISE_PROPAGATION = 0.33
 """δ the paper uses (§2.1)."""
@@ -190,10 +189,16 @@ def matrix_noise_covariance(
 
     The loop of all controlled modes at once: u_k = u_{k−1} + g (G e_k + w_k), e_k = −u_{k−d}
     (the noise part of the residual; the static screen's is rejected), w white with covariance
-    Σ. With the state s_k = (u_k, …, u_{k−d+1}), s_k = A s_{k−1} + B w_k, and its stationary
-    covariance P = A P Aᵀ + B Σ Bᵀ (a discrete Lyapunov equation); the residual's covariance
-    is that of u_{k−d}, the last block of P propagated once. For a diagonal G it is
-    diag(δ(g·g_i)/g_i²) Σ on the diagonal (:func:`modal_noise_factor`).
+    Σ. With G = V Λ V⁻¹ the loop falls apart into scalar loops of complex gain g λ_j driven by
+    ν = V⁻¹ w, of covariance S = V⁻¹ Σ V⁻ᴴ; the impulse response h_j of loop j (state
+    s = (u_k, …, u_{k−d+1}), companion matrix A_j) gives
+
+        Cov(e) = V (g² S ∘ H) Vᴴ,   H_jk = Σ_t h_j(t) h_k(t)* = X_jk[0, 0],
+
+    summed in blocks of frames until the slowest pole has decayed to 10⁻⁸ (10⁻¹⁶ in
+    variance). For a diagonal G it is δ(g·g_i)/g_i² Σ_ii on the diagonal
+    (:func:`modal_noise_factor`); it is the stationary solution of the discrete Lyapunov
+    equation of the stacked loop, in O(n² T) instead of O((d n)³).
 
     Parameters
     ----------
@@ -209,7 +214,7 @@ def matrix_noise_covariance(
     Returns
     -------
     numpy.ndarray
-        Residual covariance, rad², (n, n).
+        Residual covariance, rad², float64 (n, n).
 
     Raises
     ------
@@ -217,19 +222,45 @@ def matrix_noise_covariance(
         If the loop with this response is unstable.
     """
     G = np.asarray(response, dtype=float)
-    n, d = G.shape[0], int(delay_frames)
-    # u_k = u_{k-1} - g G u_{k-d} + g w_k, state (u_k, u_{k-1}, …, u_{k-d+1}); for d = 1 the
-    # feedback acts on u_{k-1} itself
-    A = np.zeros((d * n, d * n))
-    A[:n, :n] = np.eye(n)
-    A[:n, (d - 1) * n :] -= gain * G
-    for b in range(1, d):
-        A[b * n : (b + 1) * n, (b - 1) * n : b * n] = np.eye(n)
-    if np.max(np.abs(np.linalg.eigvals(A))) >= 1:
+    d = int(delay_frames)
+    lam, V = np.linalg.eig(G)
+    radius = _pole_radius(gain * lam, d)
+    if radius >= 1:
         raise ValueError(
             "unstable loop: the response puts a closed-loop pole outside the unit circle"
         )
-    B = np.zeros((d * n, n))
-    B[:n] = gain * np.eye(n)
-    P = scipy.linalg.solve_discrete_lyapunov(A, B @ np.asarray(noise_covariance) @ B.T)
-    return P[:n, :n]  # e_k = −u_{k−d}: stationary, its covariance is that of u_k
+    Vinv = np.linalg.inv(V)
+    S = Vinv @ np.asarray(noise_covariance, dtype=float) @ Vinv.conj().T
+    H = _impulse_gram(gain * lam, d, radius)
+    P = V @ (gain**2 * S * H) @ V.conj().T
+    return P.real
+
+
+def _pole_radius(loop_gains: np.ndarray, d: int) -> float:
+    """Largest |z| of the roots of z^d − z^{d−1} + γ = 0 over the γ, from the companion
+    matrices of u_k = u_{k−1} − γ u_{k−d}."""
+    A = np.zeros((loop_gains.size, d, d), dtype=complex)
+    A[:, 0, 0] = 1.0
+    A[:, 0, d - 1] -= loop_gains
+    for b in range(1, d):
+        A[:, b, b - 1] = 1.0
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def _impulse_gram(loop_gains: np.ndarray, d: int, radius: float, block: int = 256) -> np.ndarray:
+    """H_jk = Σ_t h_j(t) h_k(t)* of the loops u_k = u_{k−1} − γ_j u_{k−d} + x_k (h: the
+    response to x = δ_k), complex (n, n), summed ``block`` frames at a time until radius^t
+    < 10⁻⁸."""
+    n = loop_gains.size
+    frames = d + 1 if radius < 1e-8 else int(np.ceil(np.log(1e-8) / np.log(radius))) + d + 1
+    H = np.zeros((n, n), dtype=complex)
+    past = np.zeros((d, n), dtype=complex)  # u_{t−1}, …, u_{t−d}
+    for t0 in range(0, frames, block):
+        h = np.empty((min(block, frames - t0), n), dtype=complex)
+        for i in range(h.shape[0]):
+            u = past[0] - loop_gains * past[d - 1] + (1.0 if t0 + i == 0 else 0.0)
+            past = np.roll(past, 1, axis=0)
+            past[0] = u
+            h[i] = u
+        H += h.T @ h.conj()
+    return H

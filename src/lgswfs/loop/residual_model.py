@@ -40,7 +40,7 @@ import scipy.sparse as sp
 
 from ..optics.coherence import residual_coherence
 from ..units import RAD_TO_ARCSEC
-from .controller import modal_noise_factor
+from .controller import matrix_noise_covariance, modal_noise_factor
 from .end_to_end import ShackHartmannSensor, block_mean
 from .residual_noise import sh_slope_variances
 
@@ -117,6 +117,10 @@ class PyramidNoise:
         Share of the pupil's photons in the measurement pixels.
     science_pupil : numpy.ndarray
         Boolean pupil of the science grid the residuals live on, (N, N), N a multiple of n.
+    response_of : callable, optional
+        A residual on the sensor's grid (rad, (n, n)) → the full modal response about it,
+        G = R J(residual) Z of the controlled modes, (n_controlled, n_controlled): the optical
+        gains and the cross-talk (:class:`CrossTalk`). None: the diagonal gains only.
     """
 
     signal_of: Callable[[np.ndarray], np.ndarray]
@@ -126,6 +130,7 @@ class PyramidNoise:
     reference_intensity: np.ndarray
     photon_fraction: float
     science_pupil: np.ndarray
+    response_of: Callable[[np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self._ron_diag = np.einsum("ij,ij->i", self.reconstructor, self.reconstructor)
@@ -147,14 +152,28 @@ class PyramidNoise:
         """g_i about residuals on the pyramid's own grid (rad, (n_res, n, n)), (n_controlled,)."""
         return self.optical_gains(sensed)
 
+    def response(self, phase: np.ndarray) -> np.ndarray:
+        """G about a science-grid residual (``response_of``), (n_controlled, n_controlled)."""
+        return self.response_of(self.sensed(phase))
+
+    def _pixel_variance(self, residuals: np.ndarray, n_photons: float, ron: float):
+        """Per-pixel noise variance of ΔI per frame about the residuals: RON and the photon
+        noise of their mean intensity, (n_measurements,)."""
+        n = n_photons * self.photon_fraction
+        mean = self.reference_intensity + np.mean([self.signal(r) for r in residuals], axis=0)
+        return (ron / n) ** 2 + np.clip(mean, 0.0, None) / n
+
     def measurement_noise(self, residuals: np.ndarray, n_photons: float, ron: float):
         """σ²_i per frame about the residuals: RON of the pixels and photon noise of their mean
         intensity, through R, rad², (n_controlled,)."""
-        n = n_photons * self.photon_fraction
-        mean = self.reference_intensity + np.mean([self.signal(r) for r in residuals], axis=0)
         R = self.reconstructor
-        photon = np.einsum("ij,j,ij->i", R, np.clip(mean, 0.0, None), R) / n
-        return (ron / n) ** 2 * self._ron_diag + photon
+        return np.einsum("ij,j,ij->i", R, self._pixel_variance(residuals, n_photons, ron), R)
+
+    def measurement_covariance(self, residuals: np.ndarray, n_photons: float, ron: float):
+        """Σ = R C Rᵀ per frame about the residuals (C the pixels' variances, independent),
+        rad², (n_controlled, n_controlled); its diagonal is :meth:`measurement_noise`."""
+        R = self.reconstructor
+        return (R * self._pixel_variance(residuals, n_photons, ron)) @ R.T
 
 
 @dataclass
@@ -243,6 +262,61 @@ class ShackHartmannNoise:
         return np.einsum("ij,ij->i", (scaled @ R.T).T, R)
 
 
+@dataclass(frozen=True)
+class CrossTalk:
+    """A sensor's full modal response about each screen's residual, and the loop's noise and
+    static error with it.
+
+    About a static residual the sensor's response to mode j is not only in mode i = j: the
+    residual's own structure mixes the modes (measured for the 16 m NGS pyramid: the diagonal
+    gains alone predict δ = 0.37 where the injected loops give 0.41–0.48, the full response
+    0.43–0.47). The response of screen s, G_s = R J(r_s) Z, is computed once about the
+    residual without noise (the diagonal model's fixed point at zero noise); at a magnitude
+    its columns are scaled by the change of the diagonal gains with the noise,
+    G_s diag(g/g₀) (``reference_gains`` g₀), and the loop's noise is the covariance of the loop
+    with that response (:func:`~lgswfs.loop.controller.matrix_noise_covariance`), its static
+    error −G⁻¹ a (what zeroes R y at convergence).
+
+    Attributes
+    ----------
+    responses : numpy.ndarray
+        G_s of each screen, (n_screens, n_controlled, n_controlled).
+    reference_gains : numpy.ndarray
+        g₀, the diagonal gains the responses were computed with, (n_controlled,).
+    """
+
+    responses: np.ndarray
+    reference_gains: np.ndarray
+
+    def at(self, gains: np.ndarray) -> np.ndarray:
+        """G_s diag(g/g₀) of every screen for the diagonal gains g, (n_screens, n, n)."""
+        return self.responses * (gains / self.reference_gains)[None, None, :]
+
+    def propagate(
+        self,
+        gains: np.ndarray,
+        covariance: np.ndarray,
+        aliasing: np.ndarray,
+        gain: float,
+        delay_frames: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per screen: the residual noise variance of each mode (the diagonal of the loop's
+        noise covariance), rad², and the static error −G⁻¹ a, rad; and the optical gains
+        diag G averaged over the screens, each (n_screens, n_controlled) but the last.
+
+        Raises
+        ------
+        ValueError
+            If a screen's loop is unstable with its response.
+        """
+        G = self.at(gains)
+        noise = np.array(
+            [np.diag(matrix_noise_covariance(gain, delay_frames, g, covariance)) for g in G]
+        )
+        static = -np.array([np.linalg.solve(g, a) for g, a in zip(G, aliasing, strict=True)])
+        return noise, static, np.diagonal(G, axis1=1, axis2=2).mean(axis=0)
+
+
 @dataclass
 class ResidualNoiseModel:
     """The residual noise model of a loop (module docstring).
@@ -276,6 +350,7 @@ class ResidualNoiseModel:
     delay_frames: int
     draws: int = 4
     _aliasing: np.ndarray = field(init=False, repr=False)
+    _cross_talk: CrossTalk | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         R = self.sensor.reconstructor
@@ -293,16 +368,58 @@ class ResidualNoiseModel:
 
     def residuals(self, gains: np.ndarray, noise: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Residual phases about which the loop runs with these gains and modal noise
-        variances, rad, (n_screens × draws, N, N).
+        variances, rad, (n_screens × draws, N, N): the static error −a/g_i of each screen.
 
         ``normal``: standard normal draws, (n_screens, draws, n_controlled), the same at every
         iteration of :meth:`solve` (common random numbers: the fixed point is then a
         deterministic function of the draws)."""
+        n_s = self.fitting.shape[0]
+        return self._residuals(
+            -self._aliasing / gains, np.broadcast_to(noise, (n_s, noise.size)), normal
+        )
+
+    def _residuals(self, static: np.ndarray, noise: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """Residual phases with each screen's static modal error and modal noise variances
+        (both (n_screens, n_controlled)), rad, (n_screens × draws, N, N)."""
         out = []
-        for fit, a, z in zip(self.fitting, self._aliasing, normal, strict=True):
+        for fit, e, v, z in zip(self.fitting, static, noise, normal, strict=True):
             for zk in z:
-                out.append(self._phase(fit + self.mode_operator(-a / gains + zk * np.sqrt(noise))))
+                out.append(self._phase(fit + self.mode_operator(e + zk * np.sqrt(v))))
         return np.asarray(out)
+
+    def cross_talk(self, tolerance: float = 0.01, max_iterations: int = 20) -> CrossTalk | None:
+        """The sensor's full response about each screen's residual without noise (computed
+        once, then kept), or None for a sensor without ``response_of`` (:class:`CrossTalk`)."""
+        if getattr(self.sensor, "response_of", None) is None:
+            return None
+        if self._cross_talk is None:
+            zero = np.zeros(self.n_controlled)
+            normal = np.zeros((self.fitting.shape[0], 1, self.n_controlled))
+            g = np.ones(self.n_controlled)
+            for _ in range(max_iterations):  # the diagonal fixed point at zero noise
+                res = self.residuals(g, zero, normal)
+                g_new = np.clip(self.sensor.gains(res), 1e-3, None)
+                done = float(np.max(np.abs(g_new / g - 1))) < tolerance
+                g = g_new
+                if done:
+                    break
+            res = self.residuals(g, zero, normal)
+            self._cross_talk = CrossTalk(np.array([self.sensor.response(r) for r in res]), g)
+        return self._cross_talk
+
+    def _noise(self, gains, residuals, n_photons, ron, cross_talk):
+        """(per-screen modal noise, per-screen static error, σ²_i, reported gains) about the
+        residuals for the diagonal gains."""
+        n_s = self.fitting.shape[0]
+        if cross_talk is None:
+            sigma2 = self.sensor.measurement_noise(residuals, n_photons, ron)
+            v = modal_noise_factor(self.gain, self.delay_frames, gains) * sigma2
+            return np.broadcast_to(v, (n_s, v.size)), -self._aliasing / gains, sigma2, gains
+        cov = self.sensor.measurement_covariance(residuals, n_photons, ron)
+        noise, static, g = cross_talk.propagate(
+            gains, cov, self._aliasing, self.gain, self.delay_frames
+        )
+        return noise, static, np.diag(cov).copy(), g
 
     def solve(
         self,
@@ -314,6 +431,9 @@ class ResidualNoiseModel:
         max_noise: float = 10.0,
     ) -> ResidualState:
         """The fixed point residual → gains → noise → residual at one flux (module docstring).
+
+        With a sensor that has its full response (:meth:`cross_talk`), the noise and static
+        error are those of the loop with the cross-talk (:class:`CrossTalk`).
 
         Parameters
         ----------
@@ -332,22 +452,26 @@ class ResidualNoiseModel:
         """
         n_ctrl = self.n_controlled
         normal = rng.standard_normal((self.fitting.shape[0], self.draws, n_ctrl))
-        g = np.ones(n_ctrl)
+        xt = self.cross_talk(tolerance, max_iterations)
+        g = np.ones(n_ctrl) if xt is None else xt.reference_gains
         flat = np.zeros((1, *self.pupil.shape))
-        sigma2 = self.sensor.measurement_noise(flat, n_photons, ron)
-        v = modal_noise_factor(self.gain, self.delay_frames, g) * sigma2
+        noise, static, sigma2, reported = self._noise(g, flat, n_photons, ron, xt)
+        v = noise.mean(axis=0)
         for it in range(1, max_iterations + 1):
-            res = self.residuals(g, v, normal)
+            res = self._residuals(static, noise, normal)
             g_new = np.clip(self.sensor.gains(res), 1e-3, None)
-            sigma2 = self.sensor.measurement_noise(res, n_photons, ron)
             variance = float(np.mean([np.var(r[self.pupil]) for r in res]))
-            new = modal_noise_factor(self.gain, self.delay_frames, g_new) * sigma2
+            try:
+                noise, static, sigma2, reported = self._noise(g_new, res, n_photons, ron, xt)
+            except ValueError:  # the cross-talk puts a pole outside the unit circle
+                return ResidualState(v, reported, sigma2, variance, it, False)
+            new = noise.mean(axis=0)
             change = max(
                 abs(new.sum() - v.sum()) / max(v.sum(), 1e-30), float(np.max(np.abs(g_new / g - 1)))
             )
             v, g = new, g_new
             if v.sum() > max_noise:
-                return ResidualState(v, g, sigma2, variance, it, False)
+                return ResidualState(v, reported, sigma2, variance, it, False)
             if change < tolerance:
-                return ResidualState(v, g, sigma2, variance, it, True)
-        return ResidualState(v, g, sigma2, variance, max_iterations, False)
+                return ResidualState(v, reported, sigma2, variance, it, True)
+        return ResidualState(v, reported, sigma2, variance, max_iterations, False)

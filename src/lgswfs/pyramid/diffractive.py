@@ -600,6 +600,15 @@ class PyramidModel:
             acc *= w[0]
         return self._to_detector(acc[:, 0::2] + acc[:, 1::2])
 
+    def _weighted_fields(self, e: np.ndarray) -> np.ndarray:
+        """w_k E_k of every modulation point for a pupil field, complex64 (K, n_fft, n_fft)."""
+        pts = self._modulation
+        n = self.sensor.n_fft
+        out = np.empty((pts.n_points, n, n), dtype=np.complex64)
+        for idx, g in self._output_fields(e, pts):
+            out[idx] = g * pts.weights[idx, None, None]
+        return out
+
     @property
     def normalisation(self) -> float:
         """Factor from :meth:`incoherent_frame` units to I / N_det (one over the flux a flat
@@ -673,13 +682,18 @@ class PyramidModel:
         """
         return self.reduced_intensity(self.frame(phase))
 
-    def jacobian(self, mode_phases: np.ndarray, progress: bool = False) -> np.ndarray:
-        """Exact linear response of the reduced intensity to each mode, at a flat wavefront.
+    def jacobian(
+        self, mode_phases: np.ndarray, progress: bool = False, about: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Exact linear response of the reduced intensity to each mode, at a flat wavefront or
+        about a phase.
 
-        With E_k the output field of modulation point k for the flat wavefront and E'_k that of
-        the pupil field i ψ A (the derivative of A e^{iψ a} at a = 0), the frame's derivative is
-        Σ_k w_k 2 Re(E_k* E'_k): one propagation per mode instead of push-pull's two, and no
-        difference of nearly equal float32 frames.
+        With E_k the output field of modulation point k for the pupil field A e^{iφ} (φ =
+        ``about``, 0 by default) and E'_k that of i ψ A e^{iφ} (the derivative of
+        A e^{i(φ + ψ a)} at a = 0), the frame's derivative is Σ_k w_k 2 Re(E_k* E'_k): one
+        propagation per mode instead of push-pull's two, and no difference of nearly equal
+        float32 frames. About a residual φ it is the sensor's response there (its optical gains
+        and cross-talk, :func:`lgswfs.loop.optical_gains.push_pull_matrix` without the O(a²)).
 
         Parameters
         ----------
@@ -687,27 +701,31 @@ class PyramidModel:
             Mode phase maps at 1 rad RMS, rad, shape (n_modes, n_pup, n_pup).
         progress : bool
             Show a progress bar.
+        about : numpy.ndarray, optional
+            Phase about which to linearise, rad, (n_pup, n_pup); None: the flat wavefront (whose
+            reference fields are kept for the next call).
 
         Returns
         -------
         numpy.ndarray
             D, ΔI per rad RMS, float64, shape (4 N_sap, n_modes).
         """
-        pts = self._modulation
-        n = self.sensor.n_fft
-        if self._reference_fields is None:
-            # w_k E_k of the flat wavefront, kept for the next call (the pipeline calls this in
-            # chunks of modes): K n_fft² × 8 bytes (170 MB at 40 m)
-            reference = np.empty((pts.n_points, n, n), dtype=np.complex64)
-            for idx, g in self._output_fields(self._field0, pts):
-                reference[idx] = g * pts.weights[idx, None, None]
-            self._reference_fields = reference
+        if about is None:
+            if self._reference_fields is None:
+                # w_k E_k of the flat wavefront, kept for the next call (the pipeline calls
+                # this in chunks of modes): K n_fft² × 8 bytes (170 MB at 40 m)
+                self._reference_fields = self._weighted_fields(self._field0)
+            base, reference = self._field0, self._reference_fields
+        else:
+            base = self.pupil_field(about)
+            reference = self._weighted_fields(base)
         phases = np.asarray(mode_phases)
         D = np.empty((self.n_valid, phases.shape[0]))
         bar = tqdm(total=phases.shape[0], disable=not progress, desc="PWFS Jacobian")
         n_threads = max(1, min(self.workers, phases.shape[0]))
+        fields = (base, reference)
         if n_threads == 1:
-            self._jacobian_columns(phases, D, range(phases.shape[0]), self._buffers, bar)
+            self._jacobian_columns(phases, D, range(phases.shape[0]), fields, self._buffers, bar)
         else:
             # the modes are shared between threads, each with its own buffers and one-thread
             # FFTs: numpy and scipy.fft release the GIL, so the cores stay busy (threaded FFTs
@@ -719,6 +737,7 @@ class PyramidModel:
                         phases,
                         D,
                         range(t, phases.shape[0], n_threads),
+                        fields,
                         {},
                         bar,
                         1,
@@ -735,18 +754,21 @@ class PyramidModel:
         phases: np.ndarray,
         D: np.ndarray,
         columns: Iterable[int],
+        fields: tuple[np.ndarray, np.ndarray],
         buffers: dict,
         bar: tqdm,
         workers: int | None = None,
     ) -> None:
-        """Fill the columns ``columns`` of D (:meth:`jacobian`) with the model's reference
-        fields, using ``buffers`` for the work arrays."""
+        """Fill the columns ``columns`` of D (:meth:`jacobian`) from the pupil field linearised
+        about and its weighted output fields (``fields``), using ``buffers`` for the work
+        arrays."""
         pts = self._modulation
         n = self.sensor.n_fft
-        ref = self._reference_fields.view(np.float32)
+        base, reference = fields
+        ref = reference.view(np.float32)
         scale = np.float32(2 * self._norm * self._valid_norm)
         for i in columns:
-            e1 = (1j * phases[i].astype(np.float32) * self._field0).astype(np.complex64)
+            e1 = (1j * phases[i].astype(np.float32) * base).astype(np.complex64)
             acc = np.zeros((n, 2 * n), dtype=np.float32)
             for idx, g in self._output_fields(e1, pts, buffers, workers):
                 acc += np.einsum("kij,kij->ij", ref[idx], g.view(np.float32))

@@ -226,7 +226,9 @@ def _pyramid_noise(
     threads: int,
 ) -> PyramidNoise:
     """The NGS pyramid as the loops sense with it: its diffractive model, the loop's D and
-    reconstructor, the convolutional gains of the controlled modes on its grid."""
+    reconstructor, the convolutional gains of the controlled modes on its grid, and its full
+    response about a residual, R J(residual) Z (the diffractive Jacobian about it: the
+    cross-talk, :class:`lgswfs.loop.residual_model.CrossTalk`)."""
     model = diffractive_model(cfg["pyramid"], threads)
     pyr = model.sensor
     D = loop_matrix(sensitivity)
@@ -236,6 +238,10 @@ def _pyramid_noise(
     gains = CoherenceGains(
         ResidualOpticalGains(model, maps, R, workers=threads), pyr.pupil_mask(), pyr.n_fft
     )
+
+    def response_of(residual: np.ndarray) -> np.ndarray:
+        return R @ model.jacobian(maps, about=residual)
+
     return _intensity_noise(
         lambda phase: model.signal(phase).astype(np.float64),
         gains,
@@ -243,10 +249,13 @@ def _pyramid_noise(
         R,
         sensitivity,
         science_pupil,
+        response_of,
     )
 
 
-def _intensity_noise(signal_of, gains, pupil, R, sensitivity, science_pupil) -> PyramidNoise:
+def _intensity_noise(
+    signal_of, gains, pupil, R, sensitivity, science_pupil, response_of=None
+) -> PyramidNoise:
     """A pyramid's :class:`PyramidNoise` with the I0 and photon fraction of its sensitivity."""
     return PyramidNoise(
         signal_of=signal_of,
@@ -256,6 +265,7 @@ def _intensity_noise(signal_of, gains, pupil, R, sensitivity, science_pupil) -> 
         reference_intensity=sensitivity["reference_intensity"].values.ravel().astype(float),
         photon_fraction=float(sensitivity.attrs["photon_fraction"]),
         science_pupil=science_pupil,
+        response_of=response_of,
     )
 
 

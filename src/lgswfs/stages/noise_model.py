@@ -9,8 +9,9 @@ closed-loop summary puts its noise next to the linear model's
 (``model_noise_residual(noise_model, magnitude)``).
 
 Modelled: the diffractive NGS pyramid (optical gains from the convolutional model about the
-residual, :class:`lgswfs.pyramid.ResidualOpticalGains`; photon noise at the residual's
-intensity), the SH (each slope's tilt response about the residual; the per-frame WCoG's
+residual, :class:`lgswfs.pyramid.ResidualOpticalGains`; the cross-talk between modes from its
+diffractive Jacobian about each screen's noiseless residual,
+:class:`lgswfs.loop.residual_model.CrossTalk`; photon noise at the residual's intensity), the SH (each slope's tilt response about the residual; the per-frame WCoG's
 variance to second order, or the matched filter's, about the residual's images) and the LGS
 pyramid (push-pull of its loop sensor about the residuals: the local model, or the exact 3D-LGS
 frames, for ``noise_model.gain_modes`` modes).
@@ -39,7 +40,8 @@ log = logging.getLogger(__name__)
 
 MODELS = {
     "pwfs_ngs": "residual_noise_model_fixed_point; optical gains: convolutional about the "
-    "residual's coherence; photon noise at the residual's intensity",
+    "residual's coherence; cross-talk: the diffractive Jacobian about each screen's noiseless "
+    "residual, its columns scaled by the gains' change; photon noise at the residual's intensity",
     "sh_lgs": "residual_noise_model_fixed_point; optical gains: tilt push-pull about the "
     "residuals; estimator variance about the residual's images (per-frame WCoG to second order)",
     "pwfs_lgs": "residual_noise_model_fixed_point; optical gains: push-pull of the loop's sensor "
