@@ -321,3 +321,51 @@ def test_the_cross_talk_is_computed_once_about_the_noiseless_residual(pyramid_4m
     assert st.converged and len(calls) == 2
     plain = residual_model(pyramid_4m, fit).solve(3e3, 0.5, np.random.default_rng(0))
     assert abs(st.noise.sum() / plain.noise.sum() - 1) > 0.01
+
+
+@pytest.mark.slow
+def test_the_cross_talk_predicts_a_diffractive_loop_the_diagonal_does_not(pyramid_4m):
+    """Monte Carlo: a closed loop of the diffractive 4 m pyramid (integrator 0.3, 2 frames of
+    delay) on a static fitting residual (4.0 rad², SR 0.02), white pixel noise added to every
+    frame, 8000 frames. The variance of its modal coefficients about their mean against the
+    covariance of the loop with the full response G = R J(r∞) Z about its noiseless residual
+    r∞ (:func:`~lgswfs.loop.controller.matrix_noise_covariance`), and with its diagonal only
+    (δ(g·G_ii)/G_ii² σ²_i). Measured on 20 000 frames: 0.02579 ± 0.00028 against 0.02582 with
+    the cross-talk, 0.02300 (−11 %, 10 standard errors) without. Tolerance: 4 batch-means
+    standard errors; the diagonal must be outside them."""
+    from lgswfs.loop.controller import matrix_noise_covariance, modal_noise_factor
+
+    model, phases, R, mds = pyramid_4m
+    p = model.sensor.pupil_mask()
+    r_fit = np.zeros(p.shape)
+    r_fit[p] = fitting(model, mds, 2, seed=6)[0][1]
+    Zp = phases[:, p]
+    g, d, sigma = 0.3, 2, 0.001
+    rng = np.random.default_rng(1)
+
+    def run(n, c0, noisy):
+        applied = [c0.copy()] * d  # the commands of the last d frames, oldest first
+        out = np.empty((n, c0.size))
+        for k in range(n):
+            e = r_fit.copy()
+            e[p] -= applied[0] @ Zp
+            y = model.signal(e).astype(float)
+            if noisy:
+                y = y + sigma * rng.standard_normal(y.size)
+            applied = applied[1:] + [applied[-1] + g * (R @ y)]
+            out[k] = applied[0]
+        return out
+
+    c_inf = run(400, np.zeros(phases.shape[0]), False)[-1]
+    r_inf = r_fit.copy()
+    r_inf[p] -= c_inf @ Zp
+    G = R @ model.jacobian(phases, about=r_inf)
+    S = sigma**2 * R @ R.T
+    want = np.trace(matrix_noise_covariance(g, d, G, S))
+    diagonal = np.sum(modal_noise_factor(g, d, np.diag(G)) * np.diag(S))
+    c = run(8200, c_inf, True)[200:]
+    tr = ((c - c.mean(axis=0)) ** 2).sum(axis=1)
+    b = tr.reshape(-1, 500).mean(axis=1)
+    se = b.std(ddof=1) / np.sqrt(b.size)
+    assert abs(b.mean() - want) < 4 * se
+    assert abs(b.mean() - diagonal) > 4 * se
