@@ -230,6 +230,11 @@ CATALOGUE: dict[str, Variable] = {
     "model_strehl_own_noiseless": Variable(
         "1", "model SR with this loop's own noiseless residual instead of fit_alias"
     ),
+    "model_strehl_residual": Variable(
+        "1",
+        "model SR with this loop's own noiseless residual and the residual noise model's noise "
+        "(optical gains, cross-talk and estimator statistics at the residual)",
+    ),
     "model_strehl_own_noiseless_photon": Variable(
         "1", "model SR with this loop's own noiseless residual, photon noise only"
     ),

@@ -69,7 +69,7 @@ def _cl_limit(
     ``model_strehl_photon``) against exp(−σ²_fit+alias), the E2E (``e2e_strehl``) and the model
     with the loop's own noiseless level (``model_strehl_own_noiseless``) against that level."""
     ds = inp.get(f"closed_loop/{inp.named('closed_loop', d)}/{case}")
-    own = variable in ("e2e_strehl", "model_strehl_own_noiseless")
+    own = variable in ("e2e_strehl", "model_strehl_own_noiseless", "model_strehl_residual")
     noise_free = ds.attrs["noiseless_residual" if own else "fit_alias"]
     f = inp.fraction if fraction is None else fraction
     return _limit(ds, variable, f * np.exp(-noise_free))
@@ -176,13 +176,16 @@ def _fit_alias_strehl(inp: Inputs, d: float) -> tuple[float, float, str]:
 
 
 def _e2e_drop(inp: Inputs, d: float) -> tuple[float, float, str]:
+    """Linear model − E2E limiting magnitude (the paper's); the note adds the residual noise
+    model's, whose drop should be the loops' (issue 21: within 0.1 mag)."""
     model = _cl_limit(inp, d, "pwfs_ngs", "model_strehl_own_noiseless")
     e2e = _cl_limit(inp, d, "pwfs_ngs", "e2e_strehl")
-    return (
-        model - e2e,
-        0.0,
-        f"model {model:.2f}, E2E {e2e:.2f} (log-SR interpolation between integer magnitudes)",
-    )
+    note = f"model {model:.2f}, E2E {e2e:.2f}"
+    ds = inp.get(f"closed_loop/{inp.named('closed_loop', d)}/pwfs_ngs")
+    if "model_strehl_residual" in ds and np.isfinite(ds["model_strehl_residual"].values).any():
+        residual = _cl_limit(inp, d, "pwfs_ngs", "model_strehl_residual")
+        note += f", residual noise model {residual:.2f} ({residual - e2e:+.2f} from the E2E)"
+    return model - e2e, 0.0, note + " (log-SR interpolation between integer magnitudes)"
 
 
 def _scao_gain(inp: Inputs, d: float) -> tuple[float, float, str]:

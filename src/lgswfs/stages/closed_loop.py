@@ -262,7 +262,8 @@ def summary(
     sensor as the E2E points, so that only the noise propagation separates them).
 
     ``model_noise_residual(noise_model, magnitude)``: ``linear`` δσ²_noise, ``residual`` that
-    of ``noise_model_ds`` (NaN without it); ``e2e_over_model``: the loops' excess over each.
+    of ``noise_model_ds`` (NaN without it); ``e2e_over_model``: the loops' excess over each;
+    ``model_strehl_residual``: the residual model's SR on the loop's own noiseless residual.
 
     The linear noise model is the sensitivity model of the sensitivity dataset, whatever the
     loop's estimator; the dataset names the loop's frame model and estimator (``sensor_model``,
@@ -304,6 +305,9 @@ def summary(
             "delta_measured": variable("delta_measured", m, d_meas),
             "delta_measured_sem": variable("delta_measured_sem", m, d_sem),
             **_against_noise_models(models, excess, d_sem * noise),
+            "model_strehl_residual": variable(
+                "model_strehl_residual", m, np.exp(-base - models[1])
+            ),
         },
         coords={
             "magnitude": variable("magnitude", "magnitude", mag),
