@@ -75,7 +75,7 @@ rule closed_loop_noise_model:
         "logs/closed_loop/{system}/{case}_noise_model.log",
     benchmark:
         "benchmarks/closed_loop/{system}/{case}_noise_model.tsv"
-    threads: 1
+    threads: noise_model_threads
     resources:
         mem_mb=cl_mem_mb,
         runtime=60,

@@ -242,6 +242,13 @@ def cl_threads(wildcards):
     return 2 if cl_exact_pyramid(wildcards.system, wildcards.case) else 1
 
 
+def noise_model_threads(wildcards):
+    """Two threads for the residual noise models whose sensor keeps two cores busy: the NGS
+    pyramid (its diffractive Jacobian about each screen's residual, modes shared between
+    threads) and the exact 3D-LGS pyramid; one otherwise."""
+    return 2 if wildcards.case == "pwfs_ngs" or cl_exact_pyramid(wildcards.system, wildcards.case) else 1
+
+
 def cl_inputs(system, case):
     """Datasets a case of a system reads: ``modes`` and the SH ``spots`` (the weighting masks
     and reference images of its WCoG) + ``calibration`` + ``sensitivity``, or the pyramid

@@ -6,7 +6,7 @@
 - :class:`LoopSensor` — what a sensor gives the loop: a frame's measurement and its noise.
 - :class:`InjectedNoiseSensor` — a sensor's noiseless measurement plus the model's noise.
 - :func:`modal_noise_factor` — δ(g·g_i)/g_i²: the noise a mode's loop propagates at gain g_i.
-- :func:`matrix_noise_covariance` — the same for a response matrix with cross-talk (Lyapunov).
+- :func:`matrix_noise_covariance` — the same for a response matrix with cross-talk.
 - :func:`push_pull_gains` — modal optical gains about residual phases (:mod:`.optical_gains`).
 - :func:`push_pull_matrix` — the full modal response about residual phases.
 - :func:`predicted_mode_noise` — each estimator's modal noise about the loop's residuals
@@ -15,6 +15,8 @@
   a loop (:mod:`.residual_model`).
 - :class:`PyramidNoise` — a pyramid's optical gains and measurement noise about residuals.
 - :class:`ShackHartmannNoise` — the same for a Shack-Hartmann.
+- :class:`CrossTalk` — a sensor's full modal response about each screen's residual, and the
+  loop's noise with it.
 """
 
 from .controller import (
@@ -25,11 +27,12 @@ from .controller import (
 )
 from .end_to_end import ClosedLoop, InjectedNoiseSensor, LoopSensor
 from .optical_gains import push_pull_gains, push_pull_matrix
-from .residual_model import PyramidNoise, ResidualNoiseModel, ShackHartmannNoise
+from .residual_model import CrossTalk, PyramidNoise, ResidualNoiseModel, ShackHartmannNoise
 from .residual_noise import predicted_mode_noise
 
 __all__ = [
     "ClosedLoop",
+    "CrossTalk",
     "InjectedNoiseSensor",
     "Integrator",
     "LoopSensor",

@@ -24,6 +24,11 @@ The residual depends on the noise, so the model is solved per magnitude as a fix
    to second order, :func:`lgswfs.loop.residual_noise.sh_slope_variances`);
 3. v_i from (1) with those; repeat from 1 until Σ v_i changes by less than ``tolerance``.
 
+For a sensor that gives its full response about a residual (``response_of``: the NGS pyramid's
+diffractive Jacobian), the loop's noise is that of the integrator with the response matrix of
+each screen, cross-talk included, and its static error −G⁻¹a (:class:`CrossTalk`): the
+diagonal gains alone under-predict the 8 and 16 m NGS pyramid loops' noise by 12–20 %.
+
 Nothing is taken from a loop: the screens are the model's own (their seeds are not the loops'),
 the only inputs are the sensor's model, its interaction matrix and reconstructor, the controller
 and the photometry. Where no fixed point exists below ``max_noise`` rad² (the gains collapse as

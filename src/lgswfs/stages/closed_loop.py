@@ -304,10 +304,7 @@ def summary(
             "deviation_residual": variable("deviation_residual", m, excess - delta * noise),
             "delta_measured": variable("delta_measured", m, d_meas),
             "delta_measured_sem": variable("delta_measured_sem", m, d_sem),
-            **_against_noise_models(models, excess, d_sem * noise),
-            "model_strehl_residual": variable(
-                "model_strehl_residual", m, np.exp(-base - models[1])
-            ),
+            **_against_noise_models(models, excess, d_sem * noise, base),
         },
         coords={
             "magnitude": variable("magnitude", "magnitude", mag),
@@ -348,15 +345,19 @@ def _model_curves(
 
 
 def _against_noise_models(
-    models: np.ndarray, excess: np.ndarray, excess_sem: np.ndarray
+    models: np.ndarray, excess: np.ndarray, excess_sem: np.ndarray, noiseless: float
 ) -> dict[str, tuple]:
     """Each noise model's noise (rad², (noise_model, magnitude)) and the loops' excess over
-    their noiseless residual divided by it, with its standard error."""
+    their noiseless residual divided by it, with its standard error; the residual model's SR
+    on the loop's noiseless residual (rad²)."""
     nm = ("noise_model", "magnitude")
     return {
         "model_noise_residual": variable("model_noise_residual", nm, models),
         "e2e_over_model": variable("e2e_over_model", nm, excess / models),
         "e2e_over_model_sem": variable("e2e_over_model_sem", nm, excess_sem / models),
+        "model_strehl_residual": variable(
+            "model_strehl_residual", ("magnitude",), np.exp(-noiseless - models[1])
+        ),
     }
 
 
