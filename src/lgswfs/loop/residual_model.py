@@ -138,7 +138,6 @@ class PyramidNoise:
     response_of: Callable[[np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
-        self._ron_diag = np.einsum("ij,ij->i", self.reconstructor, self.reconstructor)
         self._factor = self.science_pupil.shape[0] // self.pupil.shape[0]
 
     def sensed(self, phase: np.ndarray) -> np.ndarray:
