@@ -246,7 +246,7 @@ def noise_model_threads(wildcards):
     """Two threads for the residual noise models whose sensor keeps two cores busy: the NGS
     pyramid (its diffractive Jacobian about each screen's residual, modes shared between
     threads) and the exact 3D-LGS pyramid; one otherwise."""
-    return 2 if wildcards.case == "pwfs_ngs" or cl_exact_pyramid(wildcards.system, wildcards.case) else 1
+    return 2 if wildcards.case == "pwfs_ngs" else cl_threads(wildcards)
 
 
 def cl_inputs(system, case):

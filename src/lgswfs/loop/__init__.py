@@ -2,6 +2,8 @@
 
 - :class:`Integrator` — pure integrator with gain and delay (:mod:`.controller`).
 - :func:`noise_propagation_factor` — δ: measurement noise to residual variance.
+- :class:`UnstableLoopError` — a gain and response with a closed-loop pole outside the unit
+  circle.
 - :class:`ClosedLoop` — end-to-end loop on a static screen with any sensor (:mod:`.end_to_end`).
 - :class:`LoopSensor` — what a sensor gives the loop: a frame's measurement and its noise.
 - :class:`InjectedNoiseSensor` — a sensor's noiseless measurement plus the model's noise.
@@ -21,6 +23,7 @@
 
 from .controller import (
     Integrator,
+    UnstableLoopError,
     matrix_noise_covariance,
     modal_noise_factor,
     noise_propagation_factor,
@@ -39,6 +42,7 @@ __all__ = [
     "PyramidNoise",
     "ResidualNoiseModel",
     "ShackHartmannNoise",
+    "UnstableLoopError",
     "matrix_noise_covariance",
     "modal_noise_factor",
     "noise_propagation_factor",

@@ -33,6 +33,11 @@ PAPER_NOISE_PROPAGATION = 0.33
 """δ the paper uses (§2.1)."""
 
 
+class UnstableLoopError(ValueError):
+    """The loop with this gain and sensor response has a closed-loop pole on or outside the
+    unit circle."""
+
+
 @dataclass(frozen=True)
 class Integrator:
     """Pure integrator with gain g and a delay of d frames.
@@ -78,7 +83,9 @@ class Integrator:
         """Frames for a transient to decay to ``tolerance`` of its initial value (slowest pole)."""
         r = float(np.abs(self.poles(optical_gain)).max())
         if r >= 1.0:
-            raise ValueError(f"unstable loop (gain {self.gain} × optical gain {optical_gain})")
+            raise UnstableLoopError(
+                f"unstable loop (gain {self.gain} × optical gain {optical_gain})"
+            )
         if r < 1e-12:  # dead-beat: the transient is gone once the delay has passed
             return self.delay_frames + 1
         return int(np.ceil(np.log(tolerance) / np.log(r))) + self.delay_frames
@@ -88,7 +95,7 @@ class Integrator:
         sensor of gain ``optical_gain`` relative to its calibration (the loop gain becomes
         g·optical_gain; the noise enters the measurement as it is)."""
         if not self.is_stable(optical_gain):
-            raise ValueError(
+            raise UnstableLoopError(
                 f"unstable loop: gain {self.gain} × optical gain {optical_gain} with "
                 f"{self.delay_frames} frames of delay"
             )
@@ -226,7 +233,7 @@ def matrix_noise_covariance(
     lam, V = np.linalg.eig(G)
     radius = _pole_radius(gain * lam, d)
     if radius >= 1:
-        raise ValueError(
+        raise UnstableLoopError(
             "unstable loop: the response puts a closed-loop pole outside the unit circle"
         )
     Vinv = np.linalg.inv(V)
@@ -254,13 +261,13 @@ def _impulse_gram(loop_gains: np.ndarray, d: int, radius: float, block: int = 25
     n = loop_gains.size
     frames = d + 1 if radius < 1e-8 else int(np.ceil(np.log(1e-8) / np.log(radius))) + d + 1
     H = np.zeros((n, n), dtype=complex)
-    past = np.zeros((d, n), dtype=complex)  # u_{t−1}, …, u_{t−d}
+    buf = np.zeros((d + block, n), dtype=complex)  # d rows of history, then the block's frames
     for t0 in range(0, frames, block):
-        h = np.empty((min(block, frames - t0), n), dtype=complex)
-        for i in range(h.shape[0]):
-            u = past[0] - loop_gains * past[d - 1] + (1.0 if t0 + i == 0 else 0.0)
-            past = np.roll(past, 1, axis=0)
-            past[0] = u
-            h[i] = u
-        H += h.T @ h.conj()
+        b = min(block, frames - t0)
+        for r in range(d, d + b):
+            buf[r] = buf[r - 1] - loop_gains * buf[r - d]
+            if t0 == 0 and r == d:
+                buf[r] += 1.0  # the impulse at t = 0
+        H += buf[d : d + b].T @ buf[d : d + b].conj()
+        buf[:d] = buf[b : b + d]
     return H

@@ -45,7 +45,7 @@ import scipy.sparse as sp
 
 from ..optics.coherence import residual_coherence
 from ..units import RAD_TO_ARCSEC
-from .controller import matrix_noise_covariance, modal_noise_factor
+from .controller import UnstableLoopError, matrix_noise_covariance, modal_noise_factor
 from .end_to_end import ShackHartmannSensor, block_mean
 from .residual_noise import sh_slope_variances
 
@@ -397,18 +397,13 @@ class ResidualNoiseModel:
         if getattr(self.sensor, "response_of", None) is None:
             return None
         if self._cross_talk is None:
-            zero = np.zeros(self.n_controlled)
+            # the diagonal model's fixed point without noise (infinite flux, no cross-talk)
             normal = np.zeros((self.fitting.shape[0], 1, self.n_controlled))
-            g = np.ones(self.n_controlled)
-            for _ in range(max_iterations):  # the diagonal fixed point at zero noise
-                res = self.residuals(g, zero, normal)
-                g_new = np.clip(self.sensor.gains(res), 1e-3, None)
-                done = float(np.max(np.abs(g_new / g - 1))) < tolerance
-                g = g_new
-                if done:
-                    break
-            res = self.residuals(g, zero, normal)
-            self._cross_talk = CrossTalk(np.array([self.sensor.response(r) for r in res]), g)
+            st = self._fixed_point(np.inf, 0.0, normal, tolerance, max_iterations, None)
+            res = self.residuals(st.optical_gains, np.zeros(self.n_controlled), normal)
+            self._cross_talk = CrossTalk(
+                np.array([self.sensor.response(r) for r in res]), st.optical_gains
+            )
         return self._cross_talk
 
     def _noise(self, gains, residuals, n_photons, ron, cross_talk):
@@ -454,10 +449,22 @@ class ResidualNoiseModel:
         max_noise : float
             Σ v_i, rad², beyond which the loop is declared lost.
         """
-        n_ctrl = self.n_controlled
-        normal = rng.standard_normal((self.fitting.shape[0], self.draws, n_ctrl))
+        normal = rng.standard_normal((self.fitting.shape[0], self.draws, self.n_controlled))
         xt = self.cross_talk(tolerance, max_iterations)
-        g = np.ones(n_ctrl) if xt is None else xt.reference_gains
+        return self._fixed_point(n_photons, ron, normal, tolerance, max_iterations, xt, max_noise)
+
+    def _fixed_point(
+        self,
+        n_photons: float,
+        ron: float,
+        normal: np.ndarray,
+        tolerance: float,
+        max_iterations: int,
+        xt: CrossTalk | None,
+        max_noise: float = 10.0,
+    ) -> ResidualState:
+        """:meth:`solve` for given draws, with or without the cross-talk ``xt``."""
+        g = np.ones(self.n_controlled) if xt is None else xt.reference_gains
         flat = np.zeros((1, *self.pupil.shape))
         noise, static, sigma2, reported = self._noise(g, flat, n_photons, ron, xt)
         v = noise.mean(axis=0)
@@ -467,7 +474,7 @@ class ResidualNoiseModel:
             variance = float(np.mean([np.var(r[self.pupil]) for r in res]))
             try:
                 noise, static, sigma2, reported = self._noise(g_new, res, n_photons, ron, xt)
-            except ValueError:  # the cross-talk puts a pole outside the unit circle
+            except UnstableLoopError:  # e.g. the cross-talk puts a pole outside the unit circle
                 return ResidualState(v, reported, sigma2, variance, it, False)
             new = noise.mean(axis=0)
             change = max(
