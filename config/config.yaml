@@ -257,6 +257,12 @@ predictions:                        # fig_CL_40m (§3.2): model curves
     harmoni_cropped: {shack_hartmann: harmoni_cropped, pyramid: 40m, fit_alias_from: 16m}       # studies.harmoni: HARMONI's cropping field
   limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [7.0, 9.0] # §3.2: expected LGS return
+  noise_model:                      # NOT in the paper (issue 21): the residual noise model on the 40 m telescope's own sensors
+    systems: [40m]                  # ASSUMPTION: the HARMONI systems and the variants keep the linear model (cost: ~5 min per SH design)
+    magnitude_step: 1.0             # solved every magnitude where the linear noise is 0.02-3 rad² (its ratio to the linear model interpolated)
+    screens: 1                      # ASSUMPTION: 1 screen × 2 draws; ~5000 subapertures average each slope's statistics
+    draws: 2
+    cross_talk: false               # ASSUMPTION: the NGS pyramid's diagonal gains (its cross-talk: an eigen-decomposition of 4000 modes per iteration)
 
 ltao:                               # §3.3, App. C: 6 LGS around the pupil, combined by GLS
   n_lgs: 6                          # §3.3

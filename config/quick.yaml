@@ -73,6 +73,7 @@ predictions:
     12m_coarse_cropped: {shack_hartmann: 12m_coarse_cropped, pyramid: 12m, fit_alias_from: 4m}
     # each sensor with its best linear estimator as a design choice (results/estimators compares them)
     12m_best: {shack_hartmann: 12m_mf, pyramid: 12m_weighted, fit_alias_from: 4m}
+  noise_model: {systems: [12m]}     # the residual noise model on the 12 m telescope's own sensors
 
 estimators:
   systems:

@@ -190,3 +190,31 @@ def test_lgs_loop_claims_say_which_loops_test_the_model_independently():
         assert "small pwfs_lgs δ = 0.230" in consistency
         assert "frames pyramid_local_geometric" in consistency
         assert "pwfs_ngs" not in note  # the NGS loop is not an LGS claim
+
+
+def test_prediction_claims_read_the_residual_noise_model_and_report_the_linear_one():
+    """A 40 m prediction with the residual noise model: the claim's value (and verdict) is the
+    residual model's limiting magnitude, ``computed_linear`` the linear model's; a prediction
+    without it gives the linear value in both."""
+    cases = ["sh_lgs", "pwfs_lgs", "pwfs_ngs"]
+    thresholds = [0.5, 0.8]
+    lin = np.array([[8.3, 7.3], [9.3, 8.1], [14.4, 13.6]])
+    dims = ("case", "threshold")
+    pred = xr.Dataset(
+        {
+            "limiting_magnitude": (dims, lin),
+            "limiting_magnitude_photon": (dims, lin + 0.5),
+            "limiting_magnitude_residual_noise": (dims, lin - [[0.2], [0.1], [0.4]]),
+        },
+        coords={"case": cases, "threshold": thresholds},
+        attrs={"diameter_m": 40.0},
+    )
+    cfg = {**CFG, "predictions": {"p40": 40.0}}
+    row = claims.table(cfg, {"prediction/p40": pred}).sel(claim="sec3.2.sh_lgs_in_return_band")
+    assert float(row["computed"]) == pytest.approx(8.1)
+    assert float(row["computed_linear"]) == pytest.approx(8.3)
+    only_linear = pred.drop_vars("limiting_magnitude_residual_noise")
+    row = claims.table(cfg, {"prediction/p40": only_linear}).sel(
+        claim="sec3.2.pwfs_lgs_in_return_band"
+    )
+    assert float(row["computed"]) == float(row["computed_linear"]) == pytest.approx(9.3)

@@ -4,6 +4,7 @@ import copy
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import yaml
 
@@ -104,6 +105,31 @@ def test_a_study_of_an_unknown_design_is_named(paper):
     with pytest.raises(ConfigError, match="unknown pyramid design '9m'") as exc:
         validate_config(cfg)
     assert exc.value.key == "studies.pwfs_source_size.pyramid"
+
+
+def test_the_residual_noise_model_of_an_unknown_prediction_system_is_named(paper):
+    cfg = copy.deepcopy(paper)
+    cfg["predictions"]["noise_model"]["systems"] = ["40m", "30m"]
+    with pytest.raises(ConfigError, match="'30m' is not a predictions system") as exc:
+        validate_config(cfg)
+    assert exc.value.key == "predictions.noise_model.systems[1]"
+
+
+def test_a_prediction_noise_model_slice_overrides_the_closed_loop_settings(paper):
+    """The prediction's own screens, draws and switches replace the closed-loop model's; its
+    seed, tolerance and gain settings are the closed-loop model's; magnitudes every step."""
+    from lgswfs.pipeline.config import prediction_noise_model_slice
+
+    cfg = validate_config(paper)
+    s = prediction_noise_model_slice(cfg, "40m")
+    nm = s["noise_model"]
+    assert (nm["screens"], nm["draws"], nm["cross_talk"]) == (1, 2, False)
+    assert nm["seed"] == cfg["closed_loop"]["noise_model"]["seed"]
+    assert "systems" not in nm
+    assert s["pyramid"]["telescope"] == s["shack_hartmann"]["telescope"] == "40m"
+    first, last, _ = cfg["predictions"]["magnitude_range"]
+    assert s["magnitudes"][0] == first and s["magnitudes"][-1] <= last
+    assert np.allclose(np.diff(s["magnitudes"]), nm["magnitude_step"])
 
 
 def test_missing_required_key_is_named(paper):

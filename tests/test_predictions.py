@@ -71,3 +71,78 @@ def test_ron_crossing_of_the_ltao_systems():
     # less RON, fainter limit
     lim = ds["limiting_magnitude_subelectron"].sel(threshold=0.5).values
     assert lim[0] > lim[1]
+
+
+def _noise_model_ds(mags, ratio, linear, converged):
+    """A prediction's residual noise-model dataset with a given ratio to the linear noise."""
+    import xarray as xr
+
+    from lgswfs.stages.common import CASES
+
+    res = np.where(np.asarray(converged) >= 0, ratio * linear, np.nan)
+    dims = ("case", "magnitude")
+    n = len(CASES)
+    return xr.Dataset(
+        {
+            "model_noise_residual": (dims, np.tile(res, (n, 1))),
+            "model_noise_linear": (dims, np.tile(linear, (n, 1))),
+            "model_converged": (dims, np.tile(np.asarray(converged, np.int8), (n, 1))),
+        },
+        coords={"case": list(CASES), "magnitude": mags},
+    )
+
+
+def test_residual_noise_interpolates_the_ratio_and_holds_it_outside_the_solved_magnitudes():
+    """The ratio of the two models is linear in magnitude between solved points, constant
+    beyond them, and the loop is lost (infinite noise) from the first lost magnitude on."""
+    from lgswfs.stages.predictions import residual_noise
+
+    coarse = np.array([6.0, 7.0, 8.0, 9.0, 10.0])
+    linear = 10 ** (0.8 * (coarse - 9))
+    # not solved at 6 (-1); ratio 1.2 at 7, 1.4 at 8, lost at 10
+    ratio = np.array([np.nan, 1.2, 1.4, 1.6, 2.0])
+    nm = _noise_model_ds(coarse, ratio, linear, [-1, 1, 1, 1, 0])
+    fine = np.array([5.0, 7.0, 7.5, 8.25, 9.0, 9.5, 10.0, 11.0])
+    lin = np.ones(fine.size)
+    out = residual_noise(nm, "sh_lgs", fine, lin)
+    np.testing.assert_allclose(out[:6], [1.2, 1.2, 1.3, 1.45, 1.6, 1.8])
+    assert np.all(np.isinf(out[6:]))
+
+
+def test_a_constant_noise_ratio_moves_a_ron_limited_limit_by_its_log(monkeypatch):
+    """RON-limited noise ∝ 10^{0.8 m}: a residual model with κ times the linear noise reaches
+    the same noise 2.5 log10(κ) / 2 mag brighter, so the limiting magnitude moves by that."""
+    import xarray as xr
+
+    from lgswfs.stages.predictions import curves
+
+    kappa = 1.5
+    cfg = {
+        "magnitudes": list(np.round(np.arange(3, 16, 0.01), 6)),
+        "limiting_fractions": [0.5],
+        "ron_electrons": 2.0,
+        "photometry": {
+            "frame_rate_hz": 1000.0,
+            "zero_point_photons_per_s_per_m2": 8.96e9,
+            "throughput": 1.0,
+        },
+        "loop": {"gain": 0.3, "delay_frames": 2, "noise_propagation": "transfer_function"},
+        "diameter_m": 40.0,
+    }
+
+    import lgswfs.stages.predictions as pred
+
+    coarse = np.arange(3.0, 16.0, 1.0)
+    ones = np.ones(coarse.size)
+    nm = _noise_model_ds(coarse, kappa * ones, ones, ones)
+    # V_RON only (no photon noise)
+    monkeypatch.setattr(pred, "noise_sums", lambda case, ds: (1e12, 0.0, 1.0))
+    ds = curves(cfg, {"sh_lgs": {}}, xr.Dataset({"fit_alias": 1.9}), nm)
+    lin = float(ds["limiting_magnitude"].sel(case="sh_lgs", threshold=0.5))
+    res = float(ds["limiting_magnitude_residual_noise"].sel(case="sh_lgs", threshold=0.5))
+    assert lin - res == pytest.approx(2.5 * np.log10(kappa) / 2, abs=2e-3)
+    linear = -np.log(ds["model_strehl"].sel(case="sh_lgs").values) - 1.9
+    ok = (linear > 1e-3) & (linear < 100)  # where log(SR) keeps the linear noise's digits
+    np.testing.assert_allclose(
+        ds["model_noise_residual"].sel(case="sh_lgs").values[ok], kappa * linear[ok], rtol=1e-9
+    )

@@ -9,6 +9,7 @@ from test_pyramid_convolutional import WL, modes_config
 
 from lgswfs.atmosphere.phase_screens import phase_screens
 from lgswfs.loop.controller import Integrator
+from lgswfs.loop.optical_gains import SelectedModeGains, geometric_modes
 from lgswfs.loop.residual_model import CoherenceGains, PyramidNoise, ResidualNoiseModel
 from lgswfs.optics.coherence import ResidualCoherence, residual_coherence
 from lgswfs.optics.modal_basis import fitting_residuals
@@ -81,6 +82,25 @@ def test_convolutional_gains_against_diffractive_push_pull(pyramid_4m):
     assert np.all(g_pp < 0.8)
     assert np.mean(np.abs(g_conv / g_pp - 1)) < 0.08
     np.testing.assert_allclose(g_conv[:2], g_pp[:2], rtol=0.06)
+
+
+def test_gains_of_selected_modes_are_those_of_the_full_computation(pyramid_4m):
+    """Each mode's convolutional gain reads only its own response and reconstructor row, so
+    computing a subset gives the full computation's values at those modes exactly, and
+    SelectedModeGains interpolates between them (end values outside)."""
+    model, phases, R, mds = pyramid_4m
+    p = model.sensor.pupil_mask()
+    coherence = residual_coherence(
+        residual_screens(model, mds, phases, 3, 0.15, seed=4), p, model.sensor.n_fft
+    )
+    full = ResidualOpticalGains(model, phases, R)(coherence)
+    sel = geometric_modes(phases.shape[0], 6)
+    sub = SelectedModeGains(ResidualOpticalGains(model, phases[sel], R[sel]), sel, len(full))
+    g = sub(coherence)
+    np.testing.assert_allclose(g[sel], full[sel], rtol=1e-12)
+    k = np.arange(len(full))
+    np.testing.assert_allclose(g, np.interp(k, sel, full[sel]), rtol=1e-12)
+    assert sel[0] == 0 and sel[-1] == len(full) - 1
 
 
 def test_fitting_residual_removes_the_modes_and_piston_only(pyramid_4m):

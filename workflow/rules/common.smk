@@ -13,6 +13,7 @@ from lgswfs.pipeline.config import (
     loop_noise_slice,
     ltao_slice,
     noise_model_slice,
+    prediction_noise_model_slice,
     prediction_slice,
     ConfigError,
     pyramid_slice,
@@ -380,6 +381,8 @@ def table_path(vdir):
 
 # Predictions: model curves of the systems without loops
 PREDICTIONS = list(config["predictions"]["systems"])
+# the baseline's prediction systems with the residual noise model (variants keep the linear one)
+NOISE_MODEL_PREDICTIONS = list(config["predictions"]["noise_model"]["systems"])
 
 
 def fit_alias_path(system):
@@ -401,7 +404,28 @@ def prediction_inputs_of(vdir, prediction):
 
 
 def prediction_inputs(wildcards):
-    return prediction_inputs_of(wildcards.vdir, wildcards.prediction)
+    out = prediction_inputs_of(wildcards.vdir, wildcards.prediction)
+    if not wildcards.vdir and wildcards.prediction in NOISE_MODEL_PREDICTIONS:
+        out["noise_model"] = f"results/predictions/{wildcards.prediction}_noise_model.nc"
+    return out
+
+
+
+def prediction_noise_model_inputs(wildcards):
+    """The datasets of a prediction system's sensors as its loops would read them."""
+    system = config["predictions"]["systems"][wildcards.prediction]
+    sh = system["shack_hartmann"]
+    out = prediction_inputs_of("", wildcards.prediction)
+    del out["fit_alias"]
+    return {"modes": modes_of_pwfs("", system["pyramid"]), "sh_spots": sh_spots_path("", sh), **out}
+
+
+def prediction_noise_model_mem_mb(wildcards):
+    """The science grid's influence matrix and screens, the NGS pyramid's diffractive model."""
+    system = config["predictions"]["systems"][wildcards.prediction]
+    tel = config["telescopes"][config["pyramid"][system["pyramid"]]["telescope"]]
+    n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
+    return int(2000 + n**2 * 8 * 1e-6 * 3 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 4 / 1e6)
 
 
 def prediction_path(vdir, prediction):

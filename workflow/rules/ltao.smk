@@ -108,6 +108,29 @@ rule prediction:
         "../scripts/prediction.py"
 
 
+rule prediction_noise_model:
+    input:
+        unpack(prediction_noise_model_inputs),
+    output:
+        "results/predictions/{prediction}_noise_model.nc",
+    wildcard_constraints:
+        prediction=_alternatives(NOISE_MODEL_PREDICTIONS) if NOISE_MODEL_PREDICTIONS else "(?!)",
+    params:
+        cfg=lambda wildcards: prediction_noise_model_slice(config, wildcards.prediction),
+    log:
+        "logs/predictions/{prediction}_noise_model.log",
+    benchmark:
+        "benchmarks/predictions/{prediction}_noise_model.tsv"
+    threads: 1
+    resources:
+        mem_mb=prediction_noise_model_mem_mb,
+        runtime=60,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/prediction_noise_model.py"
+
+
 rule fig_CL_prediction:
     input:
         prediction="results/predictions/{prediction}.nc",

@@ -269,6 +269,19 @@ properties:
         default: [0.5, 0.8]
         description: "limiting magnitude: where SR falls to each of these fractions of its noise-free value (the claims' verdicts use the first; the paper does not define it)"
       lgs_return_magnitudes: {type: array, minItems: 2, maxItems: 2, items: {type: number}, default: [7.0, 9.0], description: "expected LGS return, shaded (§3.2)"}
+      noise_model:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the noise model at the residual (issue 21) on a prediction system's own telescope and sensors: its fixed point per case on a coarse magnitude grid, the curves' noise interpolated between (the other settings: closed_loop.noise_model)"
+        properties:
+          systems: {type: array, uniqueItems: true, items: {$ref: "#/$defs/name"}, default: [], description: "prediction systems whose curves get the residual model (the variants' predictions keep the linear model)"}
+          magnitude_step: {type: number, exclusiveMinimum: 0, default: 1.0, description: "the coarse grid: every magnitude_step of the curves' grid"}
+          noise_range_rad2: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, default: [0.02, 3.0], description: "the fixed point is solved where the linear model's noise lies in this range, rad²; outside it the residual model's ratio to the linear one is held at the nearest solved magnitude"}
+          screens: {type: integer, minimum: 1, default: 1, description: "von Kármán screens (a 40 m pupil has ~5000 subapertures to average each slope's statistics over)"}
+          draws: {type: integer, minimum: 1, default: 2, description: "noise draws per screen in each iteration's residuals"}
+          cross_talk: {type: boolean, default: false, description: "the NGS pyramid's cross-talk between modes (an eigen-decomposition of the controlled modes' response per iteration: minutes at 5000 modes)"}
+          ngs_gain_modes: {type: integer, minimum: 2, default: 64, description: "the NGS pyramid's convolutional optical gains computed for this many geometrically spaced controlled modes, interpolated in mode index (all 4000 at 40 m: ~70 s per iteration)"}
   ltao:
     type: object
     additionalProperties: false

@@ -15,7 +15,8 @@ with logged(snakemake.log[0], "prediction", threads=snakemake.threads):
         "pwfs_lgs": {"sensitivity": open_dataset(i.pwfs_lgs)},
         "pwfs_ngs": {"sensitivity": open_dataset(i.pwfs_ngs)},
     }
-    ds = predictions.curves(cfg, sensors, open_dataset(i.fit_alias))
+    noise_model = open_dataset(i.noise_model) if "noise_model" in i.keys() else None
+    ds = predictions.curves(cfg, sensors, open_dataset(i.fit_alias), noise_model)
     write_dataset(
         ds,
         snakemake.output[0],

@@ -16,9 +16,11 @@ def plot_prediction(
     shade: tuple[float, float] | None = None,
     note: str | None = None,
 ) -> None:
-    """fig_CL_40m: model SR against magnitude (solid photon + RON, dashed photon only), limiting
-    magnitudes marked, the expected LGS return shaded; ``note`` (e.g. the pyramid-LGS model
-    and its measured error) under the axes."""
+    """fig_CL_40m: model SR against magnitude (photon + RON: solid with the residual noise
+    model where the dataset has it, dash-dotted with the linear model; dashed: photon only, the
+    linear model), limiting magnitudes marked (of the residual model when present), the
+    expected LGS return shaded; ``note`` (e.g. the pyramid-LGS model and its measured error)
+    under the axes."""
     fig, ax = plt.subplots(figsize=(7.5, 4.5 if note else 4.2), layout="constrained")
     if note:
         fig.text(0.01, 0.005, note, fontsize=6.5, va="bottom")
@@ -26,17 +28,29 @@ def plot_prediction(
     m = ds["magnitude"].values
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
+    residual = "model_strehl_residual_noise" in ds
     for i, case in enumerate(ds["case"].values):
         colour, label = CL_STYLE[case]
         lims = np.atleast_1d(ds["limiting_magnitude"][i].values)
-        lim = float(lims[0])
         at = ", ".join(f"{x:.1f}" for x in lims)
+        if residual:
+            lims = np.atleast_1d(ds["limiting_magnitude_residual_noise"][i].values)
+            at_res = ", ".join(f"{x:.1f}" for x in lims)
+            ax.plot(
+                m,
+                ds["model_strehl_residual_noise"][i],
+                "-",
+                color=colour,
+                label=f"{label}: residual noise model (limit {at_res})",
+            )
+        lim = float(lims[0])
         ax.plot(
             m,
             ds["model_strehl"][i],
-            "-",
+            "-." if residual else "-",
             color=colour,
-            label=f"{label}: photon + RON (limit {at})",
+            lw=1.0 if residual else 1.5,
+            label=f"{label}: {'linear model, ' if residual else ''}photon + RON (limit {at})",
         )
         ax.plot(m, ds["model_strehl_photon"][i], "--", color=colour, label=f"{label}: photon only")
         if np.isfinite(lim):

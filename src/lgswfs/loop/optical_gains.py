@@ -16,6 +16,8 @@ O(a²) in the curvature of the response; the sensor is read without noise.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -126,6 +128,31 @@ def interpolated_gains(
     """
     g = push_pull_gains(response, snapshots, mode_maps, modes, amplitude).mean(axis=0)
     return np.interp(np.arange(n_controlled), np.asarray(modes, dtype=float), g)
+
+
+@dataclass(frozen=True)
+class SelectedModeGains:
+    """Optical gains computed for selected modes only and interpolated linearly in mode index
+    onto all controlled modes (outside the selected range: the end values), for a gain model
+    too slow to run on every mode (the convolutional pyramid's at 40 m).
+
+    Parameters
+    ----------
+    gains : callable
+        Any arguments → g of the selected modes, (n_selected,).
+    modes : numpy.ndarray
+        The selected controlled modes' indices, ascending (:func:`geometric_modes`).
+    n_controlled : int
+        Controlled modes.
+    """
+
+    gains: Callable[..., np.ndarray]
+    modes: np.ndarray
+    n_controlled: int
+
+    def __call__(self, *args: Any) -> np.ndarray:
+        g = self.gains(*args)
+        return np.interp(np.arange(self.n_controlled), np.asarray(self.modes, dtype=float), g)
 
 
 def geometric_modes(n_controlled: int, n_selected: int) -> np.ndarray:

@@ -308,6 +308,11 @@ def _check_prediction_systems(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
             )
+    for i, name in enumerate(cfg.get("predictions", {}).get("noise_model", {}).get("systems", [])):
+        if name not in cfg["predictions"].get("systems", {}):
+            raise ConfigError(
+                f"predictions.noise_model.systems[{i}]", f"'{name}' is not a predictions system"
+            )
 
 
 def _check_estimator_systems(cfg: Mapping) -> None:
@@ -343,6 +348,11 @@ def _check_estimator_systems(cfg: Mapping) -> None:
         if system["fit_alias_from"] not in cfg.get("closed_loop", {}).get("systems", {}):
             raise ConfigError(
                 f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
+            )
+    for i, name in enumerate(cfg.get("predictions", {}).get("noise_model", {}).get("systems", [])):
+        if name not in cfg["predictions"].get("systems", {}):
+            raise ConfigError(
+                f"predictions.noise_model.systems[{i}]", f"'{name}' is not a predictions system"
             )
         loop = system.get("loop")
         if loop is not None:
@@ -642,11 +652,19 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
         "convergence": cl["convergence"],
         "shack_hartmann": shack_hartmann_slice(cfg, names["shack_hartmann"]),
         "pyramid": pyramid_slice(cfg, names["pyramid"]),
+        **_loop_environment(cfg),
+        "seed": cfg["seed"],
+    }
+
+
+def _loop_environment(cfg: Mapping) -> dict:
+    """What a loop of any system runs in: the atmosphere, the photometry, the detector's RON
+    and the controller."""
+    return {
         "atmosphere": cfg["atmosphere"],
         "photometry": cfg["photometry"],
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "loop": cfg["loop"],
-        "seed": cfg["seed"],
     }
 
 
@@ -705,6 +723,26 @@ def prediction_slice(cfg: Mapping, name: str) -> dict:
         "ron_electrons": cfg["detector"]["ron_electrons"],
         "photometry": cfg["photometry"],
         "loop": cfg["loop"],
+    }
+
+
+def prediction_noise_model_slice(cfg: Mapping, name: str) -> dict:
+    """The config slice of the residual noise model of a prediction system: what its loops would
+    be (the system's telescope, SH and pyramid, the atmosphere, the loop), the model's settings
+    (``closed_loop.noise_model`` updated by ``predictions.noise_model``) and the coarse magnitude
+    grid it is solved on."""
+    p = cfg["predictions"]
+    system = p["systems"][name]
+    first, last, _ = p["magnitude_range"]
+    settings = {k: v for k, v in p["noise_model"].items() if k != "systems"}
+    return {
+        "system": name,
+        "science_samples": cfg["closed_loop"]["science_samples"],
+        "shack_hartmann": shack_hartmann_slice(cfg, system["shack_hartmann"]),
+        "pyramid": pyramid_slice(cfg, system["pyramid"]),
+        **_loop_environment(cfg),
+        "noise_model": {**cfg["closed_loop"]["noise_model"], **settings},
+        "magnitudes": _grid(first, last, settings["magnitude_step"]),
     }
 
 

@@ -227,6 +227,11 @@ CATALOGUE: dict[str, Variable] = {
         "1", "model SR = exp(-fit_alias - delta (sigma^2_RON + sigma^2_gamma))"
     ),
     "model_strehl_photon": Variable("1", "model SR, photon noise only"),
+    "model_strehl_residual_noise": Variable(
+        "1",
+        "model SR = exp(-fit_alias - the residual noise model's noise (optical gains and "
+        "estimator statistics at the residual))",
+    ),
     "model_strehl_own_noiseless": Variable(
         "1", "model SR with this loop's own noiseless residual instead of fit_alias"
     ),
@@ -322,7 +327,18 @@ CATALOGUE: dict[str, Variable] = {
         "pupil variance of the model's residual phases (fitting + aliasing + noise) on the "
         "sensor's grid",
     ),
-    "model_converged": Variable("1", "1 if the residual noise model reached its fixed point"),
+    "model_converged": Variable(
+        "1", "1 if the residual noise model reached its fixed point, 0 if not (-1: not solved)"
+    ),
+    "model_noise_linear": Variable(
+        "rad2",
+        "the linear model's noise delta (sigma^2_RON + sigma^2_gamma) of the sensor the residual "
+        "model runs (flat-wavefront sensitivities)",
+    ),
+    "mean_optical_gain": Variable(
+        "1",
+        "the residual noise model's optical gains at its fixed point, mean over the controlled modes",
+    ),
     "iterations": Variable("1", "fixed-point iterations of the residual noise model"),
     "residual_optical_gain": Variable(
         "1",
@@ -360,6 +376,9 @@ CATALOGUE: dict[str, Variable] = {
     ),
     "ron_crossing_note": Variable("1", "what ron_pwfs_overtakes_sh means at this threshold"),
     "limiting_magnitude_photon": Variable("mag", "the same, photon noise only"),
+    "limiting_magnitude_residual_noise": Variable(
+        "mag", "the same, with the residual noise model's noise (model_strehl_residual_noise)"
+    ),
     "sensor_system": Variable(
         "1",
         "sensor system of fig_CL_LTAO (single sensors, LTAO combinations, Ingot; lgswfs.stages.ltao)",
@@ -485,6 +504,11 @@ CATALOGUE: dict[str, Variable] = {
     "computed": Variable("1", "value computed by the pipeline"),
     "computed_sem": Variable(
         "1", "standard error of the computed value (E2E only; 0 for model values)"
+    ),
+    "computed_linear": Variable(
+        "1",
+        "the computed value with the linear noise model (flat-wavefront sensitivities); "
+        "'computed' and the verdict use the residual noise model where a dataset has it",
     ),
     "computed_at_threshold": Variable(
         "1", "value computed with the limiting magnitude read at each threshold (the row's unit)"

@@ -54,6 +54,10 @@ class Claim:
     note: str = ""
 
 
+NOISE_MODELS = ("residual", "linear")
+"""The noise models a claim is computed with: the default (the verdict's) first."""
+
+
 class Inputs:
     """The datasets and the config slice a claim reads, with lookups that raise
     :class:`NotComputedError` with the reason."""
@@ -63,14 +67,31 @@ class Inputs:
         cfg: Mapping[str, Any],
         datasets: Mapping[str, xr.Dataset],
         fraction: float | None = None,
+        noise_model: str = "residual",
     ) -> None:
         self.cfg = cfg
         self.datasets = datasets
         self.fraction = float(cfg["limiting_fractions"][0] if fraction is None else fraction)
         """The limiting-magnitude threshold (fraction of the noise-free SR) claims read at."""
+        if noise_model not in NOISE_MODELS:
+            raise ValueError(f"noise_model must be one of {NOISE_MODELS}, got {noise_model!r}")
+        self.noise_model = noise_model
+        """The noise model of the limiting magnitudes :meth:`limit` reads."""
 
-    def limit(self, ds: xr.Dataset, variable: str = "limiting_magnitude", **sel: str) -> float:
-        """A limiting magnitude of a prediction or LTAO dataset at :attr:`fraction`."""
+    def limit(
+        self,
+        ds: xr.Dataset,
+        variable: str = "limiting_magnitude",
+        noise_model: str | None = None,
+        **sel: str,
+    ) -> float:
+        """A limiting magnitude of a prediction or LTAO dataset at :attr:`fraction`: with the
+        residual noise model (``<variable>_residual_noise``) where the dataset has it and the
+        noise model (``noise_model``, default :attr:`noise_model`) is ``residual``, else the
+        linear model's."""
+        model = self.noise_model if noise_model is None else noise_model
+        if model == "residual" and f"{variable}_residual_noise" in ds:
+            variable = f"{variable}_residual_noise"
         if "threshold" not in ds[variable].dims:
             return float(ds[variable].sel(**sel))
         return float(ds[variable].sel(threshold=self.fraction, **sel))

@@ -11,6 +11,10 @@ written in the row), and computes its value from the pipeline's datasets. The ve
 - ``not computed`` when an input is missing — the configuration has no telescope of the claim's
   diameter, or a dataset was not made — with the reason; never a placeholder.
 
+A limiting magnitude of a prediction is read with the residual noise model where the
+prediction has it (``limiting_magnitude_residual_noise``: the default, the verdict's); the
+column ``computed_linear`` gives every claim with the linear model as well.
+
 Tolerances, unless a row says otherwise: a number quoted plainly agrees within half a unit of its
 last digit; "about / around / ≈" within the stated width; "almost the same" within 0.25 mag.
 
@@ -79,12 +83,23 @@ def table(cfg: Mapping[str, Any], datasets: Mapping[str, xr.Dataset]) -> xr.Data
 
     fractions = [float(f) for f in cfg["limiting_fractions"]]
     inputs = [Inputs(cfg, datasets, f) for f in fractions]
+    linear = Inputs(cfg, datasets, fractions[0], noise_model="linear")
     rows = []
     at_threshold = []
     for cl in CLAIMS:
         value, sem, v, note, values = _evaluate(cl, inputs, fractions)
         at_threshold.append(values)
-        rows.append((cl, value, sem, v, note, *_study_range(cl, v, datasets, fractions[0])))
+        rows.append(
+            (
+                cl,
+                value,
+                sem,
+                v,
+                note,
+                *_study_range(cl, v, datasets, fractions[0]),
+                _value(cl, linear),
+            )
+        )
     return _table_dataset(rows, at_threshold, fractions)
 
 
@@ -134,7 +149,8 @@ def _table_dataset(
     rows: list[tuple], at_threshold: list[list[float]], fractions: list[float]
 ) -> xr.Dataset:
     """The table's dataset: rows of (claim, value, sem, verdict, note, study low, study high,
-    study verdict), one per claim; ``at_threshold`` the values at each threshold."""
+    study verdict, value with the linear noise model), one per claim; ``at_threshold`` the
+    values at each threshold."""
 
     def col(name, values):
         arr = np.asarray(values, dtype=object if isinstance(values[0], str) else float)
@@ -151,6 +167,7 @@ def _table_dataset(
             "tolerance": col("tolerance", [r[0].tolerance for r in rows]),
             "computed": col("computed", [r[1] for r in rows]),
             "computed_sem": col("computed_sem", [r[2] for r in rows]),
+            "computed_linear": col("computed_linear", [r[8] for r in rows]),
             "computed_at_threshold": variable(
                 "computed_at_threshold", ("claim", "threshold"), np.array(at_threshold, dtype=float)
             ),

@@ -208,8 +208,9 @@ def _harmoni_like_80(inp: Inputs) -> tuple[float, float, str]:
     h, ref = _harmoni_limit(inp, "shack_hartmann"), _harmoni_limit(inp, "reference")
     note = f"HARMONI SH {h:.2f}, 80×80 SH {ref:.2f} (same modes, weighting, IM method)"
     try:
-        cl = inp.limit(_prediction(inp, 40.0), case="sh_lgs")
-        note += f"; against fig_CL_40m's SH ({cl:.2f}) {h - cl:+.2f}"
+        # the HARMONI systems have the linear model only: compare like with like
+        cl = inp.limit(_prediction(inp, 40.0), noise_model="linear", case="sh_lgs")
+        note += f"; against fig_CL_40m's SH ({cl:.2f}, linear model) {h - cl:+.2f}"
     except NotComputedError:
         pass
     return h - ref, 0.0, note
@@ -229,8 +230,11 @@ def _harmoni_cropping(inp: Inputs) -> tuple[float, float, str]:
 
 
 def _ron_loss(inp: Inputs, d: float, case: str) -> float:
+    """The limit lost to the RON: photon-only against photon + RON, both of the linear model
+    (the residual model has no photon-only curve)."""
     p = _prediction(inp, d)
-    return inp.limit(p, "limiting_magnitude_photon", case=case) - inp.limit(p, case=case)
+    photon = inp.limit(p, "limiting_magnitude_photon", case=case)
+    return photon - inp.limit(p, noise_model="linear", case=case)
 
 
 def _best(inp: Inputs, d: float, sh: str, pw: str) -> tuple[float, float, str]:

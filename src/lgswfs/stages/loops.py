@@ -32,7 +32,7 @@ from ..loop.end_to_end import (
     LoopSensor,
     ShackHartmannSensor,
 )
-from ..loop.optical_gains import geometric_modes, interpolated_gains
+from ..loop.optical_gains import SelectedModeGains, geometric_modes, interpolated_gains
 from ..loop.residual_model import CoherenceGains, PyramidNoise, ShackHartmannNoise
 from ..optics.pupil import PupilGrid
 from ..pyramid.convolutional import ResidualOpticalGains
@@ -224,20 +224,28 @@ def _pyramid_noise(
     sensitivity: xr.Dataset,
     science_pupil: np.ndarray,
     threads: int,
+    cross_talk: bool = True,
 ) -> PyramidNoise:
     """The NGS pyramid as the loops sense with it: its diffractive model, the loop's D and
-    reconstructor, the convolutional gains of the controlled modes on its grid, and its full
-    response about a residual, R J(residual) Z (the diffractive Jacobian about it: the
-    cross-talk, :class:`lgswfs.loop.residual_model.CrossTalk`)."""
+    reconstructor, the convolutional gains of the controlled modes on its grid (of
+    ``noise_model.ngs_gain_modes`` geometrically spaced ones, interpolated, when set), and
+    (with ``cross_talk``) its full response about a residual, R J(residual) Z (the diffractive
+    Jacobian about it: the cross-talk, :class:`lgswfs.loop.residual_model.CrossTalk`)."""
     model = diffractive_model(cfg["pyramid"], threads)
     pyr = model.sensor
     D = loop_matrix(sensitivity)
     ctrl = controlled_modes("ngs", D.shape[1])
     R = pyramid_reconstructor(sensitivity, D, "ngs")
     maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
-    gains = CoherenceGains(
-        ResidualOpticalGains(model, maps, R, workers=threads), pyr.pupil_mask(), pyr.n_fft
-    )
+    n_selected = cfg.get("noise_model", {}).get("ngs_gain_modes")
+    if n_selected is None or n_selected >= ctrl.size:
+        model_gains = ResidualOpticalGains(model, maps, R, workers=threads)
+    else:  # the convolutional gains of selected modes, interpolated
+        sel = geometric_modes(ctrl.size, n_selected)
+        model_gains = SelectedModeGains(
+            ResidualOpticalGains(model, maps[sel], R[sel], workers=threads), sel, ctrl.size
+        )
+    gains = CoherenceGains(model_gains, pyr.pupil_mask(), pyr.n_fft)
 
     def response_of(residual: np.ndarray) -> np.ndarray:
         return R @ model.jacobian(maps, about=residual)
@@ -249,7 +257,7 @@ def _pyramid_noise(
         R,
         sensitivity,
         science_pupil,
-        response_of,
+        response_of if cross_talk else None,
     )
 
 
@@ -333,9 +341,13 @@ def residual_sensor(
     threads: int = 1,
 ) -> PyramidNoise | ShackHartmannNoise:
     """A case's loop sensor as the residual noise model sees it: its optical gains and
-    measurement noise about residual phases (``pwfs_ngs``, ``sh_lgs``)."""
+    measurement noise about residual phases (the NGS pyramid's cross-talk unless
+    ``noise_model.cross_talk`` is false)."""
     if case == "pwfs_ngs":
-        return _pyramid_noise(cfg, modes_ds, sensor_ds["sensitivity"], science_pupil, threads)
+        cross_talk = cfg.get("noise_model", {}).get("cross_talk", True)
+        return _pyramid_noise(
+            cfg, modes_ds, sensor_ds["sensitivity"], science_pupil, threads, cross_talk
+        )
     if case == "sh_lgs":
         return _shack_hartmann_noise(cfg, sensor_ds, science_pupil)
     if case == "pwfs_lgs":

@@ -27,13 +27,14 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..estimation.performance import controlled_modes
+from ..estimation.performance import controlled_modes, noise_variances
+from ..loop.controller import noise_propagation_factor
 from ..loop.residual_model import ResidualNoiseModel
 from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
-from .common import modal_basis, source_of
+from .common import CASES, modal_basis, noise_sums, source_of
 from .loops import residual_sensor, science_grid, seed_stream, von_karman_screens
 
 log = logging.getLogger(__name__)
@@ -49,6 +50,18 @@ MODELS = {
 }
 """The residual model of each case (:data:`lgswfs.stages.loops.RESIDUAL_MODEL_CASES`), as its
 dataset names it."""
+
+
+def description(case: str, cfg: Mapping[str, Any]) -> str:
+    """:data:`MODELS` of a case, saying so when the NGS pyramid's cross-talk is switched off
+    (``noise_model.cross_talk``)."""
+    if case == "pwfs_ngs" and not cfg["noise_model"].get("cross_talk", True):
+        return (
+            "residual_noise_model_fixed_point; optical gains: convolutional about the residual's "
+            "coherence; no cross-talk (noise_model.cross_talk false: diagonal gains); photon "
+            "noise at the residual's intensity"
+        )
+    return MODELS[case]
 
 
 def model_screens(cfg: Mapping[str, Any], grid: PupilGrid) -> np.ndarray:
@@ -158,7 +171,7 @@ def compute(
     attrs = {
         "system": cfg["system"],
         "case": case,
-        "residual_model": MODELS[case],
+        "residual_model": description(case, cfg),
         "fitting_variance": rm.fitting_variance(),
     }
     m_dim = ("magnitude",)
@@ -184,4 +197,97 @@ def compute(
             ),
         },
         attrs=attrs,
+    )
+
+
+def linear_noise(
+    case: str,
+    cfg: Mapping[str, Any],
+    sensor_ds: Mapping[str, xr.Dataset],
+    mags: np.ndarray,
+    diameter_m: float,
+) -> np.ndarray:
+    """The linear model's noise δ(σ²_RON + σ²_γ) of a case at magnitudes ``mags``, rad², as
+    :func:`lgswfs.stages.predictions.curves` computes it, but with the interaction matrix of the
+    sensor the residual model runs (the loop's, :func:`lgswfs.stages.common.noise_sums` with
+    ``loop``: a corrected local pyramid model's loop senses with the local model itself), so
+    that the ratio of the two models is the residual's effect alone."""
+    lp = cfg["loop"]
+    delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
+    n_ph = photons(cfg["photometry"], mags, diameter_m)
+    sums = noise_sums(case, sensor_ds, loop=True)
+    ron, ph = noise_variances(sums, n_ph, cfg["ron_electrons"])
+    return delta * (ron + ph)
+
+
+def _case_inputs(case: str, inputs: Mapping[str, xr.Dataset]) -> dict[str, xr.Dataset]:
+    """A case's datasets among a prediction's (``sh_spots``, ``sh_calibration``,
+    ``sh_sensitivity``, ``pwfs_lgs``, ``pwfs_ngs``), named as the loops read them."""
+    if case == "sh_lgs":
+        return {k: inputs[f"sh_{k}"] for k in ("spots", "calibration", "sensitivity")}
+    return {"sensitivity": inputs[case]}
+
+
+def prediction(
+    cfg: Mapping[str, Any],
+    modes_ds: xr.Dataset,
+    inputs: Mapping[str, xr.Dataset],
+    threads: int = 1,
+    progress: bool = True,
+) -> xr.Dataset:
+    """The residual noise model of a prediction system's three cases on its coarse magnitude
+    grid (:func:`lgswfs.pipeline.config.prediction_noise_model_slice`).
+
+    Each case is solved (:func:`compute`, on the system's own telescope and sensors) at the
+    grid's magnitudes where its linear noise lies in ``noise_model.noise_range_rad2``: below,
+    the residual is the noiseless one and the ratio of the two models settles; above, the loop
+    is near losing lock and the curves are far below every limiting threshold.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``model_noise_residual`` and ``model_noise_linear`` (case, magnitude), rad² (the first
+        NaN where not solved); ``model_converged`` (case, magnitude): 1 converged, 0 not (the
+        loop taken as lost), −1 not solved; ``mean_optical_gain``,
+        ``model_residual_variance`` (case, magnitude).
+    """
+    mags = np.asarray(cfg["magnitudes"], dtype=float)
+    diameter = float(modes_ds.attrs["diameter_m"])
+    low, high = cfg["noise_model"]["noise_range_rad2"]
+    shape = (len(CASES), mags.size)
+    out = {k: np.full(shape, np.nan) for k in ("res", "lin", "gain", "var")}
+    converged = np.full(shape, -1, dtype=np.int8)
+    for i, case in enumerate(CASES):
+        ds = _case_inputs(case, inputs)
+        out["lin"][i] = linear_noise(case, cfg, ds, mags, diameter)
+        solve = (out["lin"][i] >= low) & (out["lin"][i] <= high)
+        log.info("%s %s: solved at m = %s", cfg["system"], case, mags[solve].tolist())
+        if not solve.any():
+            continue
+        one = compute(
+            case, {**cfg, "magnitudes": mags[solve].tolist()}, modes_ds, ds, threads, progress
+        )
+        out["res"][i, solve] = one["model_noise_residual"].values
+        out["gain"][i, solve] = one["residual_optical_gain"].mean("controlled_mode").values
+        out["var"][i, solve] = one["model_residual_variance"].values
+        converged[i, solve] = one["model_converged"].values
+    dims = ("case", "magnitude")
+    return xr.Dataset(
+        {
+            "model_noise_residual": variable("model_noise_residual", dims, out["res"]),
+            "model_noise_linear": variable("model_noise_linear", dims, out["lin"]),
+            "model_converged": variable("model_converged", dims, converged),
+            "mean_optical_gain": variable("mean_optical_gain", dims, out["gain"]),
+            "model_residual_variance": variable("model_residual_variance", dims, out["var"]),
+        },
+        coords={
+            "case": variable("case", "case", np.array(CASES, dtype=object)),
+            "magnitude": variable("magnitude", "magnitude", mags),
+        },
+        attrs={
+            "system": cfg["system"],
+            "diameter_m": diameter,
+            "residual_model": " | ".join(f"{c}: {description(c, cfg)}" for c in CASES),
+            "cross_talk": int(bool(cfg["noise_model"].get("cross_talk", True))),
+        },
     )

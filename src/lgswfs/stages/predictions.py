@@ -9,6 +9,11 @@ of a closed-loop system (``fit_alias_from``): the 40 m system has the same pitch
 16 m ones, and the paper notes that the performance is then nearly independent of the diameter
 (an ASSUMPTION: the 40 m loops are not run).
 
+With a residual noise model (``noise_model_ds``, :func:`lgswfs.stages.noise_model.prediction`,
+issue 21) the curves are given a second time with its noise: the ratio of its noise to the
+linear model's, solved on a coarse grid, is interpolated linearly in magnitude and held at the
+nearest solved magnitude outside it; from the first magnitude where its loop is lost, SR = 0.
+
 Limiting magnitude (the paper does not define it): where SR falls to each of the
 ``limiting_fractions`` of its noise-free value exp(−σ²_fit+alias); RON- and photon-limited curves
 have different slopes, so differences between systems depend on the threshold (a ``threshold``
@@ -30,10 +35,54 @@ from ..pipeline.variables import variable
 from .common import CASES, noise_sums
 
 
+def residual_noise(
+    noise_model_ds: xr.Dataset, case: str, mags: np.ndarray, linear: np.ndarray
+) -> np.ndarray:
+    """The residual noise model's noise of a case on the curves' grid, rad²: its ratio to the
+    linear model's ``linear`` (rad², on ``mags``) interpolated from the solved magnitudes
+    (module docstring); infinite from the first solved magnitude where the loop is lost."""
+    nm = noise_model_ds.sel(case=case)
+    solved = nm["model_converged"].values >= 0
+    if not solved.any():
+        raise ValueError(f"the noise-model dataset has no solved magnitude for {case}")
+    m = nm["magnitude"].values[solved]
+    ratio = (nm["model_noise_residual"].values / nm["model_noise_linear"].values)[solved]
+    out = np.interp(mags, m, ratio) * linear
+    lost = m[nm["model_converged"].values[solved] == 0]
+    if lost.size:
+        out[mags >= lost.min()] = np.inf
+    return out
+
+
+def _residual_curves(
+    noise_model_ds: xr.Dataset,
+    cases: list[str],
+    mags: np.ndarray,
+    noise: np.ndarray,
+    fa: float,
+    thresholds: np.ndarray,
+) -> dict[str, tuple]:
+    """The residual noise model's noise, SR and limiting magnitudes of the cases, from the
+    linear model's noise ``noise`` (rad², (case, magnitude))."""
+    dims = ("case", "magnitude")
+    res = np.array([residual_noise(noise_model_ds, c, mags, noise[i]) for i, c in enumerate(cases)])
+    sr_res = np.exp(-fa - res)
+    return {
+        "model_noise_residual": variable("model_noise_residual", dims, res),
+        "model_strehl_residual_noise": variable("model_strehl_residual_noise", dims, sr_res),
+        "limiting_magnitude_residual_noise": variable(
+            "limiting_magnitude_residual_noise",
+            ("case", "threshold"),
+            np.array([limiting_magnitudes(mags, s, thresholds) for s in sr_res]),
+        ),
+    }
+
+
 def curves(
     cfg: Mapping[str, Any],
     sensor_ds: Mapping[str, Mapping[str, xr.Dataset]],
     fit_alias_ds: xr.Dataset,
+    noise_model_ds: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """Model SR curves and limiting magnitudes of the three cases of a system.
 
@@ -46,6 +95,9 @@ def curves(
         Per case, the datasets :func:`lgswfs.stages.closed_loop.noise_model` reads.
     fit_alias_ds : xarray.Dataset
         A ``fit_alias`` dataset.
+    noise_model_ds : xarray.Dataset, optional
+        The system's residual noise model: adds ``model_noise_residual``,
+        ``model_strehl_residual_noise`` and ``limiting_magnitude_residual_noise``.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
@@ -55,19 +107,25 @@ def curves(
     cases = [c for c in CASES if c in sensor_ds]
     sr = np.empty((len(cases), mags.size))
     sr_ph = np.empty_like(sr)
+    noise = np.empty_like(sr)
     fractions = np.asarray(cfg["limiting_fractions"], dtype=float)
     thresholds = fractions * np.exp(-fa)
     sums = np.empty((len(cases), 3))
     for i, case in enumerate(cases):
         sums[i] = noise_sums(case, sensor_ds[case])
         ron, ph = noise_variances(tuple(sums[i]), n_ph, cfg["ron_electrons"])
-        sr[i] = np.exp(-fa - delta * (ron + ph))
+        noise[i] = delta * (ron + ph)
+        sr[i] = np.exp(-fa - noise[i])
         sr_ph[i] = np.exp(-fa - delta * ph)
     lim = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr])
     lim_ph = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr_ph])
     dims = ("case", "magnitude")
+    extra = {}
+    if noise_model_ds is not None:
+        extra = _residual_curves(noise_model_ds, cases, mags, noise, fa, thresholds)
     return xr.Dataset(
         {
+            **extra,
             "model_strehl": variable("model_strehl", dims, sr),
             "model_strehl_photon": variable("model_strehl_photon", dims, sr_ph),
             "n_photons": variable("n_photons", ("magnitude",), n_ph),
