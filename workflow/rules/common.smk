@@ -421,20 +421,16 @@ def prediction_noise_model_inputs(wildcards):
 
 
 def prediction_noise_model_mem_mb(wildcards):
-    """The science grid's influence matrix and screens, the NGS pyramid's diffractive model."""
+    """The science grid's influence matrix (≈ 21 actuators per pixel, CSR) and the NGS pyramid's
+    mode maps (every mode's with the cross-talk, else those of its selected gains)."""
+    nm = config["predictions"]["noise_model"]
     system = config["predictions"]["systems"][wildcards.prediction]
-    tel = config["telescopes"][config["pyramid"][system["pyramid"]]["telescope"]]
+    pw = config["pyramid"][system["pyramid"]]
+    tel = config["telescopes"][pw["telescope"]]
     n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
-    return int(2000 + n**2 * 8 * 1e-6 * 3 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 4 / 1e6)
-
-
-def prediction_path(vdir, prediction):
-    return _placed(
-        vdir,
-        f"predictions/{prediction}.nc",
-        lambda c: prediction_slice(c, prediction),
-        prediction_inputs_of(vdir, prediction).values(),
-    )
+    n_maps = tel["n_modes"] if nm["cross_talk"] else nm["ngs_gain_modes"]
+    pupil = pw["n_subapertures"] * pw["pupil_samples"]
+    return int(2500 + n**2 * 21 * 12 / 1e6 + n_maps * pupil**2 * 8 * 2 / 1e6)
 
 
 # LTAO: the designs whose asterism of LGS is combined by GLS

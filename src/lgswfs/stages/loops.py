@@ -236,14 +236,18 @@ def _pyramid_noise(
     D = loop_matrix(sensitivity)
     ctrl = controlled_modes("ngs", D.shape[1])
     R = pyramid_reconstructor(sensitivity, D, "ngs")
-    maps = mode_phases(modal_basis(modes_ds), pyr, ctrl)
+    basis = modal_basis(modes_ds)
     n_selected = cfg.get("noise_model", {}).get("ngs_gain_modes")
+    maps = None  # every controlled mode's map: the cross-talk's and the full gains' only
+    if cross_talk or n_selected is None or n_selected >= ctrl.size:
+        maps = mode_phases(basis, pyr, ctrl)
     if n_selected is None or n_selected >= ctrl.size:
         model_gains = ResidualOpticalGains(model, maps, R, workers=threads)
     else:  # the convolutional gains of selected modes, interpolated
         sel = geometric_modes(ctrl.size, n_selected)
+        selected = mode_phases(basis, pyr, ctrl[sel]) if maps is None else maps[sel]
         model_gains = SelectedModeGains(
-            ResidualOpticalGains(model, maps[sel], R[sel], workers=threads), sel, ctrl.size
+            ResidualOpticalGains(model, selected, R[sel], workers=threads), sel, ctrl.size
         )
     gains = CoherenceGains(model_gains, pyr.pupil_mask(), pyr.n_fft)
 
