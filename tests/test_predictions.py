@@ -141,8 +141,51 @@ def test_a_constant_noise_ratio_moves_a_ron_limited_limit_by_its_log(monkeypatch
     lin = float(ds["limiting_magnitude"].sel(case="sh_lgs", threshold=0.5))
     res = float(ds["limiting_magnitude_residual_noise"].sel(case="sh_lgs", threshold=0.5))
     assert lin - res == pytest.approx(2.5 * np.log10(kappa) / 2, abs=2e-3)
-    linear = -np.log(ds["model_strehl"].sel(case="sh_lgs").values) - 1.9
+    with np.errstate(divide="ignore"):  # SR underflows to 0 at the faint end
+        linear = -np.log(ds["model_strehl"].sel(case="sh_lgs").values) - 1.9
     ok = (linear > 1e-3) & (linear < 100)  # where log(SR) keeps the linear noise's digits
     np.testing.assert_allclose(
         ds["model_noise_residual"].sel(case="sh_lgs").values[ok], kappa * linear[ok], rtol=1e-9
     )
+
+
+def test_the_noise_model_is_solved_only_where_the_linear_noise_is_in_its_range(monkeypatch):
+    """prediction() solves the fixed point at the grid's magnitudes whose linear noise lies in
+    noise_range_rad2 and marks the others not solved (-1, NaN)."""
+    import xarray as xr
+
+    from lgswfs.stages import noise_model
+
+    mags = np.arange(5.0, 12.0)
+    linear = 0.01 * 3.0 ** (mags - 5)  # 0.01 ... 7.3 rad²
+    monkeypatch.setattr(noise_model, "linear_noise", lambda *a: linear)
+    solved = []
+
+    def compute(case, cfg, *a, **k):
+        m = np.asarray(cfg["magnitudes"])
+        solved.append(m)
+        n = m.size
+        return xr.Dataset(
+            {
+                "model_noise_residual": ("magnitude", 1.2 * linear[np.isin(mags, m)]),
+                "residual_optical_gain": (("magnitude", "controlled_mode"), np.full((n, 3), 0.9)),
+                "model_residual_variance": ("magnitude", np.ones(n)),
+                "model_converged": ("magnitude", np.ones(n, np.int8)),
+            }
+        )
+
+    monkeypatch.setattr(noise_model, "compute", compute)
+    cfg = {
+        "system": "s",
+        "magnitudes": list(mags),
+        "noise_model": {"noise_range_rad2": [0.02, 3.0]},
+    }
+    modes = xr.Dataset(attrs={"diameter_m": 40.0})
+    ds = noise_model.prediction("sh_lgs", cfg, modes, {})
+    inside = (linear >= 0.02) & (linear <= 3.0)
+    np.testing.assert_array_equal(solved[0], mags[inside])
+    conv = ds["model_converged"].sel(case="sh_lgs").values
+    np.testing.assert_array_equal(conv, np.where(inside, 1, -1))
+    ratio = (ds["model_noise_residual"] / ds["model_noise_linear"]).sel(case="sh_lgs").values
+    np.testing.assert_allclose(ratio[inside], 1.2)
+    assert np.all(np.isnan(ratio[~inside]))

@@ -406,31 +406,53 @@ def prediction_inputs_of(vdir, prediction):
 def prediction_inputs(wildcards):
     out = prediction_inputs_of(wildcards.vdir, wildcards.prediction)
     if not wildcards.vdir and wildcards.prediction in NOISE_MODEL_PREDICTIONS:
-        out["noise_model"] = f"results/predictions/{wildcards.prediction}_noise_model.nc"
+        for case in CL_CASES:
+            out[f"noise_model_{case}"] = prediction_noise_model_path(wildcards.prediction, case)
     return out
+
+
+def prediction_noise_model_path(prediction, case):
+    return f"results/predictions/{prediction}_noise_model/{case}.nc"
 
 
 
 def prediction_noise_model_inputs(wildcards):
-    """The datasets of a prediction system's sensors as its loops would read them."""
+    """The datasets of a prediction system's case as its loops would read them."""
     system = config["predictions"]["systems"][wildcards.prediction]
-    sh = system["shack_hartmann"]
-    out = prediction_inputs_of("", wildcards.prediction)
-    del out["fit_alias"]
-    return {"modes": modes_of_pwfs("", system["pyramid"]), "sh_spots": sh_spots_path("", sh), **out}
+    sh, pw = system["shack_hartmann"], system["pyramid"]
+    out = {"modes": modes_of_pwfs("", pw)}
+    if wildcards.case == "sh_lgs":
+        out["spots"] = sh_spots_path("", sh)
+        out["calibration"] = sh_calibration_path("", sh)
+        out["sensitivity"] = sh_sensitivity_path("", sh)
+    else:
+        out["sensitivity"] = pwfs_sensitivity_path("", pw, wildcards.case.rsplit("_", 1)[1])
+    return out
 
 
 def prediction_noise_model_mem_mb(wildcards):
-    """The science grid's influence matrix (≈ 21 actuators per pixel, CSR) and the NGS pyramid's
-    mode maps (every mode's with the cross-talk, else those of its selected gains)."""
+    """The science grid's influence matrix (≈ 21 actuators per pixel, CSR), the sensor's model
+    (measured at 40 m: see the benchmarks) and, for the NGS pyramid, its mode maps (every
+    mode's with the cross-talk, else those of its selected gains)."""
     nm = config["predictions"]["noise_model"]
     system = config["predictions"]["systems"][wildcards.prediction]
     pw = config["pyramid"][system["pyramid"]]
     tel = config["telescopes"][pw["telescope"]]
     n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
-    n_maps = tel["n_modes"] if nm["cross_talk"] else nm["ngs_gain_modes"]
-    pupil = pw["n_subapertures"] * pw["pupil_samples"]
-    return int(2500 + n**2 * 21 * 12 / 1e6 + n_maps * pupil**2 * 8 * 2 / 1e6)
+    mem = 2500 + n**2 * 21 * 12 / 1e6 + 4000 * (tel["n_subapertures"] / 80) ** 2
+    if wildcards.case == "pwfs_ngs":
+        n_maps = tel["n_modes"] if nm["cross_talk"] else nm["ngs_gain_modes"]
+        mem += n_maps * (pw["n_subapertures"] * pw["pupil_samples"]) ** 2 * 8 * 2 / 1e6
+    return int(mem)
+
+
+def prediction_path(vdir, prediction):
+    return _placed(
+        vdir,
+        f"predictions/{prediction}.nc",
+        lambda c: prediction_slice(c, prediction),
+        prediction_inputs_of(vdir, prediction).values(),
+    )
 
 
 # LTAO: the designs whose asterism of LGS is combined by GLS

@@ -112,15 +112,16 @@ rule prediction_noise_model:
     input:
         unpack(prediction_noise_model_inputs),
     output:
-        "results/predictions/{prediction}_noise_model.nc",
+        "results/predictions/{prediction}_noise_model/{case}.nc",
     wildcard_constraints:
         prediction=_alternatives(NOISE_MODEL_PREDICTIONS) if NOISE_MODEL_PREDICTIONS else "(?!)",
+        case=_alternatives(CL_CASES),
     params:
         cfg=lambda wildcards: prediction_noise_model_slice(config, wildcards.prediction),
     log:
-        "logs/predictions/{prediction}_noise_model.log",
+        "logs/predictions/{prediction}_noise_model/{case}.log",
     benchmark:
-        "benchmarks/predictions/{prediction}_noise_model.tsv"
+        "benchmarks/predictions/{prediction}_noise_model/{case}.tsv"
     threads: 1
     resources:
         mem_mb=prediction_noise_model_mem_mb,

@@ -1,5 +1,7 @@
 """Rule `prediction`: model SR curves and limiting magnitudes of a system (fig_CL_40m)."""
 
+import xarray as xr
+
 from lgswfs.pipeline.datasets import open_dataset, write_dataset
 from lgswfs.pipeline.runtime import logged
 from lgswfs.stages import predictions
@@ -15,7 +17,12 @@ with logged(snakemake.log[0], "prediction", threads=snakemake.threads):
         "pwfs_lgs": {"sensitivity": open_dataset(i.pwfs_lgs)},
         "pwfs_ngs": {"sensitivity": open_dataset(i.pwfs_ngs)},
     }
-    noise_model = open_dataset(i.noise_model) if "noise_model" in i.keys() else None
+    cases = [k for k in i.keys() if k.startswith("noise_model_")]
+    noise_model = (
+        xr.concat([open_dataset(i[k]) for k in cases], dim="case", combine_attrs="drop")
+        if cases
+        else None
+    )
     ds = predictions.curves(cfg, sensors, open_dataset(i.fit_alias), noise_model)
     write_dataset(
         ds,

@@ -1,5 +1,5 @@
-"""Rule `prediction_noise_model`: the residual noise model of a prediction system's three cases on
-a coarse magnitude grid, on its own telescope and sensors (issue 21)."""
+"""Rule `prediction_noise_model`: the residual noise model of one case of a prediction system on
+a coarse magnitude grid, on its own telescope and sensor (issue 21)."""
 
 from lgswfs.pipeline.datasets import open_dataset, write_dataset
 from lgswfs.pipeline.runtime import logged
@@ -7,9 +7,10 @@ from lgswfs.stages import noise_model
 
 with logged(snakemake.log[0], "prediction_noise_model", threads=snakemake.threads):
     cfg = snakemake.params.cfg
+    case = snakemake.wildcards.case
     inputs = {k: open_dataset(v) for k, v in snakemake.input.items() if k != "modes"}
     ds = noise_model.prediction(
-        cfg, open_dataset(snakemake.input.modes), inputs, threads=snakemake.threads
+        case, cfg, open_dataset(snakemake.input.modes), inputs, threads=snakemake.threads
     )
     write_dataset(
         ds,
@@ -17,5 +18,5 @@ with logged(snakemake.log[0], "prediction_noise_model", threads=snakemake.thread
         stage="prediction_noise_model",
         config_slice=cfg,
         model=ds.attrs["residual_model"],
-        title=f"residual noise model, {cfg['system']}",
+        title=f"residual noise model, {cfg['system']} {case}",
     )

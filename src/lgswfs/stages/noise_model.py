@@ -34,7 +34,7 @@ from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
-from .common import CASES, modal_basis, noise_sums, source_of
+from .common import modal_basis, noise_sums, source_of
 from .loops import residual_sensor, science_grid, seed_stream, von_karman_screens
 
 log = logging.getLogger(__name__)
@@ -220,74 +220,69 @@ def linear_noise(
     return delta * (ron + ph)
 
 
-def _case_inputs(case: str, inputs: Mapping[str, xr.Dataset]) -> dict[str, xr.Dataset]:
-    """A case's datasets among a prediction's (``sh_spots``, ``sh_calibration``,
-    ``sh_sensitivity``, ``pwfs_lgs``, ``pwfs_ngs``), named as the loops read them."""
-    if case == "sh_lgs":
-        return {k: inputs[f"sh_{k}"] for k in ("spots", "calibration", "sensitivity")}
-    return {"sensitivity": inputs[case]}
-
-
 def prediction(
+    case: str,
     cfg: Mapping[str, Any],
     modes_ds: xr.Dataset,
-    inputs: Mapping[str, xr.Dataset],
+    sensor_ds: Mapping[str, xr.Dataset],
     threads: int = 1,
     progress: bool = True,
 ) -> xr.Dataset:
-    """The residual noise model of a prediction system's three cases on its coarse magnitude
+    """The residual noise model of one case of a prediction system on its coarse magnitude
     grid (:func:`lgswfs.pipeline.config.prediction_noise_model_slice`).
 
-    Each case is solved (:func:`compute`, on the system's own telescope and sensors) at the
-    grid's magnitudes where its linear noise lies in ``noise_model.noise_range_rad2``: below,
-    the residual is the noiseless one and the ratio of the two models settles; above, the loop
-    is near losing lock and the curves are far below every limiting threshold.
+    The case is solved (:func:`compute`, on the system's own telescope and sensor, as its loops
+    would read them: ``sensor_ds``) at the grid's magnitudes where its linear noise
+    (:func:`linear_noise`) lies in ``noise_model.noise_range_rad2``: below, the residual is the
+    noiseless one and the ratio of the two models settles; above, the loop is near losing lock
+    and the curves are far below every limiting threshold.
 
     Returns
     -------
     xarray.Dataset
         ``model_noise_residual`` and ``model_noise_linear`` (case, magnitude), rad² (the first
-        NaN where not solved); ``model_converged`` (case, magnitude): 1 converged, 0 not (the
-        loop taken as lost), −1 not solved; ``mean_optical_gain``,
-        ``model_residual_variance`` (case, magnitude).
+        NaN where not solved), the case dimension of length 1; ``model_converged``: 1
+        converged, 0 not (the loop taken as lost), −1 not solved; ``mean_optical_gain``,
+        ``model_residual_variance``.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     diameter = float(modes_ds.attrs["diameter_m"])
     low, high = cfg["noise_model"]["noise_range_rad2"]
-    shape = (len(CASES), mags.size)
-    out = {k: np.full(shape, np.nan) for k in ("res", "lin", "gain", "var")}
-    converged = np.full(shape, -1, dtype=np.int8)
-    for i, case in enumerate(CASES):
-        ds = _case_inputs(case, inputs)
-        out["lin"][i] = linear_noise(case, cfg, ds, mags, diameter)
-        solve = (out["lin"][i] >= low) & (out["lin"][i] <= high)
-        log.info("%s %s: solved at m = %s", cfg["system"], case, mags[solve].tolist())
-        if not solve.any():
-            continue
+    out = {k: np.full(mags.size, np.nan) for k in ("res", "gain", "var")}
+    converged = np.full(mags.size, -1, dtype=np.int8)
+    linear = linear_noise(case, cfg, sensor_ds, mags, diameter)
+    solve = (linear >= low) & (linear <= high)
+    log.info("%s %s: solved at m = %s", cfg["system"], case, mags[solve].tolist())
+    if solve.any():
         one = compute(
-            case, {**cfg, "magnitudes": mags[solve].tolist()}, modes_ds, ds, threads, progress
+            case,
+            {**cfg, "magnitudes": mags[solve].tolist()},
+            modes_ds,
+            sensor_ds,
+            threads,
+            progress,
         )
-        out["res"][i, solve] = one["model_noise_residual"].values
-        out["gain"][i, solve] = one["residual_optical_gain"].mean("controlled_mode").values
-        out["var"][i, solve] = one["model_residual_variance"].values
-        converged[i, solve] = one["model_converged"].values
+        out["res"][solve] = one["model_noise_residual"].values
+        out["gain"][solve] = one["residual_optical_gain"].mean("controlled_mode").values
+        out["var"][solve] = one["model_residual_variance"].values
+        converged[solve] = one["model_converged"].values
     dims = ("case", "magnitude")
     return xr.Dataset(
         {
-            "model_noise_residual": variable("model_noise_residual", dims, out["res"]),
-            "model_noise_linear": variable("model_noise_linear", dims, out["lin"]),
-            "model_converged": variable("model_converged", dims, converged),
-            "mean_optical_gain": variable("mean_optical_gain", dims, out["gain"]),
-            "model_residual_variance": variable("model_residual_variance", dims, out["var"]),
+            "model_noise_residual": variable("model_noise_residual", dims, out["res"][None]),
+            "model_noise_linear": variable("model_noise_linear", dims, linear[None]),
+            "model_converged": variable("model_converged", dims, converged[None]),
+            "mean_optical_gain": variable("mean_optical_gain", dims, out["gain"][None]),
+            "model_residual_variance": variable("model_residual_variance", dims, out["var"][None]),
         },
         coords={
-            "case": variable("case", "case", np.array(CASES, dtype=object)),
+            "case": variable("case", "case", np.array([case], dtype=object)),
             "magnitude": variable("magnitude", "magnitude", mags),
         },
         attrs={
             "system": cfg["system"],
+            "case": case,
             "diameter_m": diameter,
-            "residual_model": " | ".join(f"{c}: {description(c, cfg)}" for c in CASES),
-            "cross_talk": int(bool(cfg["noise_model"].get("cross_talk", True))),
+            "residual_model": description(case, cfg),
         },
     )
