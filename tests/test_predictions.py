@@ -19,32 +19,37 @@ def test_limiting_magnitude_of_an_analytic_curve():
     assert np.isnan(limiting_magnitude(m, sr, 1e-300))
 
 
+LTAO_CFG = {
+    "magnitudes": list(np.arange(3, 16, 0.01)),
+    "diameter_m": 40.0,
+    "photometry": {
+        "frame_rate_hz": 1000.0,
+        "zero_point_photons_per_s_per_m2": 8.96e9,
+        "throughput": 1.0,
+    },
+    "loop": {"gain": 0.3, "delay_frames": 2, "noise_propagation": "transfer_function"},
+    "limiting_fractions": [0.5, 0.8],
+    "ron_electrons": 2.0,
+    "sub_electron_ron": [0.2, 0.5],
+    "ron_sweep_electrons": list(np.arange(0, 12.01, 0.25)),
+}
+LTAO_SUMS = {
+    "sh_single": (1e12, 1e7, 1.0),
+    "sh_ltao": (4e10, 2e5, 1.0),
+    "pwfs_single": (1e11, 5e6, 1.0),
+    "pwfs_ltao": (1e10, 4e5, 1.0),
+    "ingot_ltao": (5e9, 2e5, 1.0),
+}
+"""An LTAO configuration and its systems' sums (V_RON, V_γ, photon fraction) for
+:func:`lgswfs.stages.ltao.curves`."""
+
+
 def test_ron_crossing_of_the_ltao_systems():
     """Two systems with known V_RON, V_γ: the pyramid (less RON-sensitive, more photon-sensitive)
     overtakes the SH at the RON where both reach half their noise-free SR at the same flux."""
     from lgswfs.stages.ltao import curves
 
-    cfg = {
-        "magnitudes": list(np.arange(3, 16, 0.01)),
-        "diameter_m": 40.0,
-        "photometry": {
-            "frame_rate_hz": 1000.0,
-            "zero_point_photons_per_s_per_m2": 8.96e9,
-            "throughput": 1.0,
-        },
-        "loop": {"gain": 0.3, "delay_frames": 2, "noise_propagation": "transfer_function"},
-        "limiting_fractions": [0.5, 0.8],
-        "ron_electrons": 2.0,
-        "sub_electron_ron": [0.2, 0.5],
-        "ron_sweep_electrons": list(np.arange(0, 12.01, 0.25)),
-    }
-    sums = {
-        "sh_single": (1e12, 1e7, 1.0),
-        "sh_ltao": (4e10, 2e5, 1.0),
-        "pwfs_single": (1e11, 5e6, 1.0),
-        "pwfs_ltao": (1e10, 4e5, 1.0),
-        "ingot_ltao": (5e9, 2e5, 1.0),
-    }
+    cfg, sums = LTAO_CFG, LTAO_SUMS
     ds = curves(cfg, sums, 1.9)
     # at the limiting magnitude δ σ² = ln 2 for both: V_RON,i a + V_γ,i b = ln 2 / δ with
     # a = r²/N², b = 1/N, solved for the common (r, N)
@@ -189,3 +194,36 @@ def test_the_noise_model_is_solved_only_where_the_linear_noise_is_in_its_range(m
     ratio = (ds["model_noise_residual"] / ds["model_noise_linear"]).sel(case="sh_lgs").values
     np.testing.assert_allclose(ratio[inside], 1.2)
     assert np.all(np.isnan(ratio[~inside]))
+
+
+def test_ltao_systems_take_their_single_sensor_s_noise_ratio():
+    """With a prediction's residual-model ratio κ(m) per sensor, every LTAO system's residual
+    curve is exp(−σ²_fit+alias − κ δσ²) of its own linear noise, the SH systems with the SH's κ
+    and the pyramid ones with the pyramid's; κ = 1 gives the linear limits back."""
+    import xarray as xr
+
+    from lgswfs.stages.ltao import curves
+
+    mags = np.asarray(LTAO_CFG["magnitudes"])
+    kappa = {"sh_lgs": 1.0 + 0.02 * (mags - 3), "pwfs_lgs": np.ones(mags.size)}
+    pred = xr.Dataset(
+        {"noise_ratio_residual": (("case", "magnitude"), np.array(list(kappa.values())))},
+        coords={"case": list(kappa), "magnitude": mags},
+    )
+    ds = curves(LTAO_CFG, LTAO_SUMS, 1.9, pred)
+    lin = ds["limiting_magnitude"].sel(threshold=0.5)
+    res = ds["limiting_magnitude_residual_noise"].sel(threshold=0.5)
+    for system in ("pwfs_single", "pwfs_ltao", "ingot_ltao"):
+        assert float(res.sel(sensor_system=system)) == pytest.approx(
+            float(lin.sel(sensor_system=system)), abs=1e-9
+        )
+    for system in ("sh_single", "sh_ltao"):
+        assert float(res.sel(sensor_system=system)) < float(lin.sel(sensor_system=system))
+        with np.errstate(divide="ignore"):
+            noise = -np.log(ds["model_strehl"].sel(sensor_system=system).values) - 1.9
+        ok = (noise > 1e-3) & (noise < 50)
+        np.testing.assert_allclose(
+            ds["model_strehl_residual_noise"].sel(sensor_system=system).values[ok],
+            np.exp(-1.9 - kappa["sh_lgs"][ok] * noise[ok]),
+            rtol=1e-9,
+        )

@@ -8,15 +8,16 @@ from lgswfs.stages import ltao
 with logged(snakemake.log[0], "ltao", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     i = snakemake.input
+    prediction = open_dataset(i.prediction)
     sums = ltao.systems(
         cfg,
-        open_dataset(i.prediction),
+        prediction,
         open_dataset(i.sh_calibration),
         open_dataset(i.pw_sensitivity),
         open_dataset(i.sh_asterism),
         open_dataset(i.pw_asterism),
     )
-    ds = ltao.curves(cfg, sums, float(open_dataset(i.fit_alias)["fit_alias"]))
+    ds = ltao.curves(cfg, sums, float(open_dataset(i.fit_alias)["fit_alias"]), prediction)
     write_dataset(
         ds,
         snakemake.output[0],

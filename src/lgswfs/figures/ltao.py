@@ -60,9 +60,12 @@ sensors' estimators (like for like), dotted the paper's routes."""
 
 
 def _panel_strehl(ax: Axes, ds: xr.Dataset, shade: tuple[float, float] | None) -> None:
-    """Model SR of the like-for-like systems and the band of the sub-electron pyramid system."""
+    """Model SR of the like-for-like systems (with the residual noise model, solid, and the
+    linear model, dash-dotted, when the dataset has both) and the band of the sub-electron
+    pyramid system (linear)."""
     m = ds["magnitude"].values
     thr = ds["threshold"].values
+    residual = "model_strehl_residual_noise" in ds
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
     for name in ds["sensor_system"].values:
@@ -70,12 +73,22 @@ def _panel_strehl(ax: Axes, ds: xr.Dataset, shade: tuple[float, float] | None) -
         if style != "-":
             continue
         lim = float(ds["limiting_magnitude"].sel(sensor_system=name)[0])
+        if residual:
+            lim_res = float(ds["limiting_magnitude_residual_noise"].sel(sensor_system=name)[0])
+            ax.plot(
+                m,
+                ds["model_strehl_residual_noise"].sel(sensor_system=name),
+                "-",
+                color=colour,
+                label=f"{label}: limit {lim_res:.2f} (residual model; linear {lim:.2f})",
+            )
         ax.plot(
             m,
             ds["model_strehl"].sel(sensor_system=name),
-            style,
+            "-." if residual else style,
             color=colour,
-            label=f"{label}: limit {lim:.2f}",
+            lw=1.0 if residual else 1.5,
+            label=None if residual else f"{label}: limit {lim:.2f}",
         )
     sub = ds["sub_electron_ron"].values
     lo, hi = (

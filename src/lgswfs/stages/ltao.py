@@ -175,8 +175,51 @@ def ron_crossing(rons: np.ndarray, pwfs_minus_sh: np.ndarray) -> tuple[float, st
     return x, "RON above which the pyramid system is ahead"
 
 
+def residual_ratio(prediction: xr.Dataset, system: str) -> np.ndarray | None:
+    """The single sensor's noise ratio residual / linear model (``noise_ratio_residual`` of the
+    prediction, on its magnitudes) that an LTAO system of the same sensor takes, or None if
+    the prediction has no residual model.
+
+    The same ratio at the same magnitude: each LGS of the asterism gives its sensor the single
+    sensor's photons per subaperture, hence its estimator statistics, and the optical gains do
+    not move with the noise level where the limits are read (40 m: the SH's mean gain 0.927 to
+    0.926, the LGS pyramid's 0.995, from m = 5 to 10), so the lower noise of the combination
+    does not change them."""
+    if "noise_ratio_residual" not in prediction:
+        return None
+    case = "sh_lgs" if system.startswith("sh_") else "pwfs_lgs"
+    return prediction["noise_ratio_residual"].sel(case=case).values
+
+
+def _residual_variables(
+    mags: np.ndarray,
+    ratios: Mapping[str, np.ndarray],
+    noise: Callable[[str, float], np.ndarray],
+    cases: list[str],
+    ron: float,
+    fit_alias: float,
+    thresholds: np.ndarray,
+) -> dict[str, tuple]:
+    """Each system's SR and limiting magnitudes with the residual model's ratio (``ratios``:
+    system → ratio on ``mags``) applied to its linear noise."""
+    sr = np.array([np.exp(-fit_alias - ratios[c] * noise(c, ron)) for c in cases])
+    return {
+        "model_strehl_residual_noise": variable(
+            "model_strehl_residual_noise", ("sensor_system", "magnitude"), sr
+        ),
+        "limiting_magnitude_residual_noise": variable(
+            "limiting_magnitude_residual_noise",
+            ("sensor_system", "threshold"),
+            np.array([limiting_magnitudes(mags, s, thresholds) for s in sr]),
+        ),
+    }
+
+
 def curves(
-    cfg: Mapping[str, Any], sums: Mapping[str, tuple[float, float, float]], fit_alias: float
+    cfg: Mapping[str, Any],
+    sums: Mapping[str, tuple[float, float, float]],
+    fit_alias: float,
+    prediction: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """SR curves of the systems at the configured RON, their limiting magnitudes at each
     threshold, the pyramid LTAO system at each sub-electron RON, and the limiting magnitudes of
@@ -192,6 +235,10 @@ def curves(
         System → (V_RON, V_γ, photon fraction) (:func:`systems`).
     fit_alias : float
         σ²_fit+alias, rad².
+    prediction : xarray.Dataset, optional
+        The single sensors' prediction: with a residual noise model, every system's curves and
+        limits with it too (``model_strehl_residual_noise``, ``limiting_magnitude_residual_noise``;
+        :func:`residual_ratio`); the RON sweep and the sub-electron pyramid stay linear.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     lp = cfg["loop"]
@@ -202,24 +249,17 @@ def curves(
     subs = np.asarray(cfg["sub_electron_ron"], dtype=float)
     rons = np.asarray(cfg["ron_sweep_electrons"], dtype=float)
     cases = list(sums)
-    strehl = _strehl_model(
-        photons(cfg["photometry"], mags, cfg["diameter_m"]), sums, fit_alias, delta
-    )
+    n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
+    noise = _noise_model(n_ph, sums, delta)
+
+    def strehl(name: str, ron: float) -> np.ndarray:
+        return np.exp(-fit_alias - noise(name, ron))
 
     sr = np.array([strehl(c, ron0) for c in cases])
     lim = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr])
     sr_sub = np.array([strehl("pwfs_ltao", r) for r in subs])
     lim_sub = np.array([limiting_magnitudes(mags, s, thresholds) for s in sr_sub])
     ltao = [c for c in (*HEADLINE, *PAPER_ROUTES) if c in sums]
-    sweep = np.array(
-        [[limiting_magnitudes(mags, strehl(c, r), thresholds) for r in rons] for c in ltao]
-    )  # (ltao, ron, threshold)
-    like = _crossings(HEADLINE, ltao, rons, sweep)
-    paper = (
-        _crossings(PAPER_ROUTES, ltao, rons, sweep)
-        if set(PAPER_ROUTES) <= set(ltao)
-        else [(np.nan, "")] * len(like)
-    )
     data = {
         "model_strehl": variable("model_strehl", ("sensor_system", "magnitude"), sr),
         "limiting_magnitude": variable("limiting_magnitude", ("sensor_system", "threshold"), lim),
@@ -234,11 +274,12 @@ def curves(
         "limiting_magnitude_subelectron": variable(
             "limiting_magnitude_subelectron", ("sub_electron_ron", "threshold"), lim_sub
         ),
-        "limiting_magnitude_vs_ron": variable(
-            "limiting_magnitude_vs_ron", ("ltao", "ron", "threshold"), sweep
-        ),
-        **_crossing_variables(like, paper),
+        **_ron_sweep(mags, strehl, ltao, rons, thresholds),
     }
+    if prediction is not None and "noise_ratio_residual" in prediction:
+        at = prediction["magnitude"].values
+        ratios = {c: np.interp(mags, at, residual_ratio(prediction, c)) for c in cases}
+        data.update(_residual_variables(mags, ratios, noise, cases, ron0, fit_alias, thresholds))
     coords = {
         "sensor_system": variable("sensor_system", "sensor_system", np.array(cases, dtype=object)),
         "magnitude": variable("magnitude", "magnitude", mags),
@@ -256,21 +297,44 @@ def curves(
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _strehl_model(
-    n_photons: np.ndarray,
-    sums: Mapping[str, tuple[float, float, float]],
-    fit_alias: float,
-    delta: float,
+def _noise_model(
+    n_photons: np.ndarray, sums: Mapping[str, tuple[float, float, float]], delta: float
 ) -> Callable[[str, float], np.ndarray]:
-    """SR(magnitude) of a system at a RON (e⁻): exp(−σ²_fit+alias − δ (V_RON σ²/N² + V_γ/N)),
-    N the photons per frame at each magnitude (``n_photons``) times the system's fraction."""
+    """The linear noise δ (V_RON σ²/N² + V_γ/N) of a system at a RON σ (e⁻), rad², per
+    magnitude, N the photons per frame (``n_photons``) times the system's fraction."""
 
-    def strehl(name: str, ron: float) -> np.ndarray:
+    def noise(name: str, ron: float) -> np.ndarray:
         v_ron, v_ph, frac = sums[name]
         n = n_photons * frac
-        return np.exp(-fit_alias - delta * (v_ron * ron**2 / n**2 + v_ph / n))
+        return delta * (v_ron * ron**2 / n**2 + v_ph / n)
 
-    return strehl
+    return noise
+
+
+def _ron_sweep(
+    mags: np.ndarray,
+    strehl: Callable[[str, float], np.ndarray],
+    ltao: list[str],
+    rons: np.ndarray,
+    thresholds: np.ndarray,
+) -> dict[str, tuple]:
+    """The LTAO systems' limiting magnitudes against RON and the RONs where the pyramid
+    systems overtake the SH ones (like for like, and in the paper's routes when present)."""
+    sweep = np.array(
+        [[limiting_magnitudes(mags, strehl(c, r), thresholds) for r in rons] for c in ltao]
+    )  # (ltao, ron, threshold)
+    like = _crossings(HEADLINE, ltao, rons, sweep)
+    paper = (
+        _crossings(PAPER_ROUTES, ltao, rons, sweep)
+        if set(PAPER_ROUTES) <= set(ltao)
+        else [(np.nan, "")] * len(like)
+    )
+    return {
+        "limiting_magnitude_vs_ron": variable(
+            "limiting_magnitude_vs_ron", ("ltao", "ron", "threshold"), sweep
+        ),
+        **_crossing_variables(like, paper),
+    }
 
 
 def _crossings(

@@ -67,8 +67,11 @@ def _residual_curves(
     dims = ("case", "magnitude")
     res = np.array([residual_noise(noise_model_ds, c, mags, noise[i]) for i, c in enumerate(cases)])
     sr_res = np.exp(-fa - res)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(noise > 0, res / noise, 1.0)
     return {
         "model_noise_residual": variable("model_noise_residual", dims, res),
+        "noise_ratio_residual": variable("noise_ratio_residual", dims, ratio),
         "model_strehl_residual_noise": variable("model_strehl_residual_noise", dims, sr_res),
         "limiting_magnitude_residual_noise": variable(
             "limiting_magnitude_residual_noise",
@@ -96,7 +99,8 @@ def curves(
     fit_alias_ds : xarray.Dataset
         A ``fit_alias`` dataset.
     noise_model_ds : xarray.Dataset, optional
-        The system's residual noise model: adds ``model_noise_residual``,
+        The system's residual noise model: adds ``model_noise_residual``, its ratio to the
+        linear model's ``noise_ratio_residual`` (what LTAO reads),
         ``model_strehl_residual_noise`` and ``limiting_magnitude_residual_noise``.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
