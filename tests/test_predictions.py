@@ -217,6 +217,9 @@ def test_ltao_systems_take_their_single_sensor_s_noise_ratio():
         assert float(res.sel(sensor_system=system)) == pytest.approx(
             float(lin.sel(sensor_system=system)), abs=1e-9
         )
+    np.testing.assert_allclose(
+        ds["limiting_magnitude_subelectron_residual_noise"], ds["limiting_magnitude_subelectron"]
+    )
     for system in ("sh_single", "sh_ltao"):
         assert float(res.sel(sensor_system=system)) < float(lin.sel(sensor_system=system))
         with np.errstate(divide="ignore"):

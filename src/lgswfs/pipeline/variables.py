@@ -376,6 +376,11 @@ CATALOGUE: dict[str, Variable] = {
     ),
     "ron_crossing_note": Variable("1", "what ron_pwfs_overtakes_sh means at this threshold"),
     "limiting_magnitude_photon": Variable("mag", "the same, photon noise only"),
+    "limiting_magnitude_subelectron_residual_noise": Variable(
+        "mag",
+        "the pyramid LTAO system's limiting magnitude at each sub-electron RON, with the residual "
+        "noise model's ratio",
+    ),
     "noise_ratio_residual": Variable(
         "1",
         "the residual noise model's noise over the linear model's at the same magnitude "

@@ -191,19 +191,32 @@ def residual_ratio(prediction: xr.Dataset, system: str) -> np.ndarray | None:
     return prediction["noise_ratio_residual"].sel(case=case).values
 
 
+def _ratios(prediction: xr.Dataset, mags: np.ndarray, cases: list[str]) -> dict[str, np.ndarray]:
+    """Each system's :func:`residual_ratio`, interpolated onto ``mags``."""
+    at = prediction["magnitude"].values
+    return {c: np.interp(mags, at, residual_ratio(prediction, c)) for c in cases}
+
+
 def _residual_variables(
     mags: np.ndarray,
     ratios: Mapping[str, np.ndarray],
     noise: Callable[[str, float], np.ndarray],
-    cases: list[str],
-    ron: float,
+    rons: tuple[float, np.ndarray],
     fit_alias: float,
     thresholds: np.ndarray,
 ) -> dict[str, tuple]:
     """Each system's SR and limiting magnitudes with the residual model's ratio (``ratios``:
-    system → ratio on ``mags``) applied to its linear noise."""
-    sr = np.array([np.exp(-fit_alias - ratios[c] * noise(c, ron)) for c in cases])
+    system → ratio on ``mags``) applied to its linear noise at the RON ``rons[0]``, and the
+    pyramid LTAO system's limits at the sub-electron RONs ``rons[1]``."""
+    ron, subs = rons
+    sr = np.array([np.exp(-fit_alias - ratios[c] * noise(c, ron)) for c in ratios])
+    sub = [np.exp(-fit_alias - ratios["pwfs_ltao"] * noise("pwfs_ltao", r)) for r in subs]
     return {
+        "limiting_magnitude_subelectron_residual_noise": variable(
+            "limiting_magnitude_subelectron_residual_noise",
+            ("sub_electron_ron", "threshold"),
+            np.array([limiting_magnitudes(mags, s, thresholds) for s in sub]),
+        ),
         "model_strehl_residual_noise": variable(
             "model_strehl_residual_noise", ("sensor_system", "magnitude"), sr
         ),
@@ -237,8 +250,9 @@ def curves(
         σ²_fit+alias, rad².
     prediction : xarray.Dataset, optional
         The single sensors' prediction: with a residual noise model, every system's curves and
-        limits with it too (``model_strehl_residual_noise``, ``limiting_magnitude_residual_noise``;
-        :func:`residual_ratio`); the RON sweep and the sub-electron pyramid stay linear.
+        limits with it too (``model_strehl_residual_noise``, ``limiting_magnitude_residual_noise``,
+        ``limiting_magnitude_subelectron_residual_noise``; :func:`residual_ratio`); the RON
+        sweep stays linear.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     lp = cfg["loop"]
@@ -277,9 +291,8 @@ def curves(
         **_ron_sweep(mags, strehl, ltao, rons, thresholds),
     }
     if prediction is not None and "noise_ratio_residual" in prediction:
-        at = prediction["magnitude"].values
-        ratios = {c: np.interp(mags, at, residual_ratio(prediction, c)) for c in cases}
-        data.update(_residual_variables(mags, ratios, noise, cases, ron0, fit_alias, thresholds))
+        ratios = _ratios(prediction, mags, cases)
+        data.update(_residual_variables(mags, ratios, noise, (ron0, subs), fit_alias, thresholds))
     coords = {
         "sensor_system": variable("sensor_system", "sensor_system", np.array(cases, dtype=object)),
         "magnitude": variable("magnitude", "magnitude", mags),
