@@ -115,21 +115,38 @@ def test_the_residual_noise_model_of_an_unknown_prediction_system_is_named(paper
     assert exc.value.key == "predictions.noise_model.systems[1]"
 
 
-def test_a_prediction_noise_model_slice_overrides_the_closed_loop_settings(paper):
+def test_a_sensor_noise_model_slice_overrides_the_closed_loop_settings(paper):
     """The prediction's own screens, draws and switches replace the closed-loop model's; its
-    seed, tolerance and gain settings are the closed-loop model's; magnitudes every step."""
-    from lgswfs.pipeline.config import prediction_noise_model_slice
+    seed, tolerance and gain settings are the closed-loop model's; magnitudes every step; the
+    screens are the telescope's (``system``), and only the case's sensor is in the slice."""
+    from lgswfs.pipeline.config import sensor_noise_model_slice
 
     cfg = validate_config(paper)
-    s = prediction_noise_model_slice(cfg, "40m")
+    s = sensor_noise_model_slice(cfg, "pwfs_ngs", "40m")
     nm = s["noise_model"]
     assert (nm["screens"], nm["draws"], nm["cross_talk"]) == (1, 2, False)
     assert nm["seed"] == cfg["closed_loop"]["noise_model"]["seed"]
     assert "systems" not in nm
-    assert s["pyramid"]["telescope"] == s["shack_hartmann"]["telescope"] == "40m"
+    assert s["system"] == s["pyramid"]["telescope"] == "40m" and "shack_hartmann" not in s
+    sh = sensor_noise_model_slice(cfg, "sh_lgs", "40m_cl")
+    assert sh["system"] == "40m" and "pyramid" not in sh
     first, last, _ = cfg["predictions"]["magnitude_range"]
     assert s["magnitudes"][0] == first and s["magnitudes"][-1] <= last
     assert np.allclose(np.diff(s["magnitudes"]), nm["magnitude_step"])
+
+
+def test_prediction_systems_that_share_a_sensor_share_its_noise_model(paper):
+    from lgswfs.pipeline.config import noise_model_designs
+
+    cfg = copy.deepcopy(paper)
+    cfg["predictions"]["noise_model"]["systems"] = ["40m", "harmoni"]
+    pairs = noise_model_designs(validate_config(cfg))
+    assert pairs == [
+        ("sh_lgs", "40m_cl"),
+        ("pwfs_lgs", "40m"),
+        ("pwfs_ngs", "40m"),
+        ("sh_lgs", "harmoni"),
+    ]
 
 
 def test_missing_required_key_is_named(paper):

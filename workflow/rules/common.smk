@@ -13,8 +13,9 @@ from lgswfs.pipeline.config import (
     loop_noise_slice,
     ltao_slice,
     noise_model_slice,
-    prediction_noise_model_slice,
+    noise_model_designs,
     prediction_slice,
+    sensor_noise_model_slice,
     ConfigError,
     pyramid_slice,
     shack_hartmann_slice,
@@ -381,8 +382,10 @@ def table_path(vdir):
 
 # Predictions: model curves of the systems without loops
 PREDICTIONS = list(config["predictions"]["systems"])
-# the baseline's prediction systems with the residual noise model (variants keep the linear one)
+# the baseline's prediction systems with the residual noise model (variants keep the linear one),
+# and their (case, sensor design) pairs: one noise-model job each
 NOISE_MODEL_PREDICTIONS = list(config["predictions"]["noise_model"]["systems"])
+NOISE_MODEL_DESIGNS = noise_model_designs(config)
 
 
 def fit_alias_path(system):
@@ -406,43 +409,42 @@ def prediction_inputs_of(vdir, prediction):
 def prediction_inputs(wildcards):
     out = prediction_inputs_of(wildcards.vdir, wildcards.prediction)
     if not wildcards.vdir and wildcards.prediction in NOISE_MODEL_PREDICTIONS:
+        system = config["predictions"]["systems"][wildcards.prediction]
         for case in CL_CASES:
-            out[f"noise_model_{case}"] = prediction_noise_model_path(wildcards.prediction, case)
+            design = system["shack_hartmann" if case == "sh_lgs" else "pyramid"]
+            out[f"noise_model_{case}"] = f"results/predictions/noise_model/{case}_{design}.nc"
     return out
-
-
-def prediction_noise_model_path(prediction, case):
-    return f"results/predictions/{prediction}_noise_model/{case}.nc"
-
 
 
 def prediction_noise_model_inputs(wildcards):
-    """The datasets of a prediction system's case as its loops would read them."""
-    system = config["predictions"]["systems"][wildcards.prediction]
-    sh, pw = system["shack_hartmann"], system["pyramid"]
-    out = {"modes": modes_of_pwfs("", pw)}
-    if wildcards.case == "sh_lgs":
-        out["spots"] = sh_spots_path("", sh)
-        out["calibration"] = sh_calibration_path("", sh)
-        out["sensitivity"] = sh_sensitivity_path("", sh)
-    else:
-        out["sensitivity"] = pwfs_sensitivity_path("", pw, wildcards.case.rsplit("_", 1)[1])
-    return out
+    """The datasets of a sensor design in a case as its loops would read them."""
+    case, design = wildcards.case, wildcards.design
+    if case == "sh_lgs":
+        return {
+            "modes": modes_of_sh("", design),
+            "spots": sh_spots_path("", design),
+            "calibration": sh_calibration_path("", design),
+            "sensitivity": sh_sensitivity_path("", design),
+        }
+    return {
+        "modes": modes_of_pwfs("", design),
+        "sensitivity": pwfs_sensitivity_path("", design, case.rsplit("_", 1)[1]),
+    }
 
 
 def prediction_noise_model_mem_mb(wildcards):
     """The science grid's influence matrix (≈ 21 actuators per pixel, CSR), the sensor's model
-    (measured at 40 m: see the benchmarks) and, for the NGS pyramid, its mode maps (every
-    mode's with the cross-talk, else those of its selected gains)."""
+    (3.8–4.6 GB measured at 40 m) and, for the NGS pyramid, its mode maps (every mode's with
+    the cross-talk, else those of its selected gains)."""
     nm = config["predictions"]["noise_model"]
-    system = config["predictions"]["systems"][wildcards.prediction]
-    pw = config["pyramid"][system["pyramid"]]
-    tel = config["telescopes"][pw["telescope"]]
+    family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
+    sensor = config[family][wildcards.design]
+    tel = config["telescopes"][sensor["telescope"]]
     n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
     mem = 2500 + n**2 * 21 * 12 / 1e6 + 4000 * (tel["n_subapertures"] / 80) ** 2
     if wildcards.case == "pwfs_ngs":
         n_maps = tel["n_modes"] if nm["cross_talk"] else nm["ngs_gain_modes"]
-        mem += n_maps * (pw["n_subapertures"] * pw["pupil_samples"]) ** 2 * 8 * 2 / 1e6
+        mem += n_maps * (sensor["n_subapertures"] * sensor["pupil_samples"]) ** 2 * 8 * 2 / 1e6
     return int(mem)
 
 

@@ -112,16 +112,16 @@ rule prediction_noise_model:
     input:
         unpack(prediction_noise_model_inputs),
     output:
-        "results/predictions/{prediction}_noise_model/{case}.nc",
+        "results/predictions/noise_model/{case}_{design}.nc",
     wildcard_constraints:
-        prediction=_alternatives(NOISE_MODEL_PREDICTIONS) if NOISE_MODEL_PREDICTIONS else "(?!)",
         case=_alternatives(CL_CASES),
+        design=_alternatives(sorted({d for _, d in NOISE_MODEL_DESIGNS})) if NOISE_MODEL_DESIGNS else "(?!)",
     params:
-        cfg=lambda wildcards: prediction_noise_model_slice(config, wildcards.prediction),
+        cfg=lambda wildcards: sensor_noise_model_slice(config, wildcards.case, wildcards.design),
     log:
-        "logs/predictions/{prediction}_noise_model/{case}.log",
+        "logs/predictions/noise_model/{case}_{design}.log",
     benchmark:
-        "benchmarks/predictions/{prediction}_noise_model/{case}.tsv"
+        "benchmarks/predictions/noise_model/{case}_{design}.tsv"
     threads: 1
     resources:
         mem_mb=prediction_noise_model_mem_mb,

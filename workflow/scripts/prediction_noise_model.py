@@ -1,5 +1,5 @@
-"""Rule `prediction_noise_model`: the residual noise model of one case of a prediction system on
-a coarse magnitude grid, on its own telescope and sensor (issue 21)."""
+"""Rule `prediction_noise_model`: the residual noise model of one sensor design in one case on a
+coarse magnitude grid, on its own telescope (issue 21)."""
 
 from lgswfs.pipeline.datasets import open_dataset, write_dataset
 from lgswfs.pipeline.runtime import logged
@@ -18,5 +18,5 @@ with logged(snakemake.log[0], "prediction_noise_model", threads=snakemake.thread
         stage="prediction_noise_model",
         config_slice=cfg,
         model=ds.attrs["residual_model"],
-        title=f"residual noise model, {cfg['system']} {case}",
+        title=f"residual noise model, {case} {snakemake.wildcards.design}",
     )

@@ -726,24 +726,46 @@ def prediction_slice(cfg: Mapping, name: str) -> dict:
     }
 
 
-def prediction_noise_model_slice(cfg: Mapping, name: str) -> dict:
-    """The config slice of the residual noise model of a prediction system: what its loops would
-    be (the system's telescope, SH and pyramid, the atmosphere, the loop), the model's settings
-    (``closed_loop.noise_model`` updated by ``predictions.noise_model``) and the coarse magnitude
-    grid it is solved on."""
+def sensor_noise_model_slice(cfg: Mapping, case: str, design: str) -> dict:
+    """The config slice of the residual noise model of one sensor design in one case
+    (``sh_lgs``: a Shack-Hartmann design; ``pwfs_lgs``, ``pwfs_ngs``: a pyramid design), as the
+    predictions use it: what its loops would be (its telescope, the atmosphere, the loop), the
+    model's settings (``closed_loop.noise_model`` updated by ``predictions.noise_model``) and
+    the coarse magnitude grid it is solved on. Its screens are the telescope's (``system``:
+    the telescope's name), the same for every sensor on it."""
     p = cfg["predictions"]
-    system = p["systems"][name]
     first, last, _ = p["magnitude_range"]
     settings = {k: v for k, v in p["noise_model"].items() if k != "systems"}
+    if case == "sh_lgs":
+        sensor = {"shack_hartmann": shack_hartmann_slice(cfg, design)}
+    else:
+        sensor = {"pyramid": pyramid_slice(cfg, design)}
+    (only,) = sensor.values()
     return {
-        "system": name,
+        "system": only["telescope"],
+        "case": case,
         "science_samples": cfg["closed_loop"]["science_samples"],
-        "shack_hartmann": shack_hartmann_slice(cfg, system["shack_hartmann"]),
-        "pyramid": pyramid_slice(cfg, system["pyramid"]),
+        **sensor,
         **_loop_environment(cfg),
         "noise_model": {**cfg["closed_loop"]["noise_model"], **settings},
         "magnitudes": _grid(first, last, settings["magnitude_step"]),
     }
+
+
+def noise_model_designs(cfg: Mapping) -> list[tuple[str, str]]:
+    """The (case, design) pairs of ``predictions.noise_model.systems``, each once (prediction
+    systems that share a sensor share its noise model)."""
+    out: list[tuple[str, str]] = []
+    for name in cfg["predictions"]["noise_model"]["systems"]:
+        system = cfg["predictions"]["systems"][name]
+        for case, family in (
+            ("sh_lgs", "shack_hartmann"),
+            ("pwfs_lgs", "pyramid"),
+            ("pwfs_ngs", "pyramid"),
+        ):
+            if (case, system[family]) not in out:
+                out.append((case, system[family]))
+    return out
 
 
 def _grid(first: float, last: float, step: float) -> list[float]:

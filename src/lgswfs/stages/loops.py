@@ -66,7 +66,7 @@ def von_karman_screens(
     """``n`` von Kármán screens of the config's atmosphere on a grid, rad at the sensing
     wavelength (r0 scaled from its reference wavelength as λ^(6/5)), (n, N, N)."""
     atm = cfg["atmosphere"]
-    wl = cfg["shack_hartmann"]["wavelength_sensing_m"]
+    wl = cfg.get("shack_hartmann", cfg.get("pyramid"))["wavelength_sensing_m"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], wl)
     return phase_screens(grid.n_pixels, grid.pixel_size, r0, atm["L0_m"], n, rng)
 

@@ -228,10 +228,10 @@ def prediction(
     threads: int = 1,
     progress: bool = True,
 ) -> xr.Dataset:
-    """The residual noise model of one case of a prediction system on its coarse magnitude
-    grid (:func:`lgswfs.pipeline.config.prediction_noise_model_slice`).
+    """The residual noise model of one sensor design in one case on its coarse magnitude grid
+    (:func:`lgswfs.pipeline.config.sensor_noise_model_slice`).
 
-    The case is solved (:func:`compute`, on the system's own telescope and sensor, as its loops
+    The case is solved (:func:`compute`, on the design's own telescope and sensor, as its loops
     would read them: ``sensor_ds``) at the grid's magnitudes where its linear noise
     (:func:`linear_noise`) lies in ``noise_model.noise_range_rad2``: below, the residual is the
     noiseless one and the ratio of the two models settles; above, the loop is near losing lock
