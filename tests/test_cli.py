@@ -170,3 +170,28 @@ def test_usage_errors_exit_with_2(argv, capsys):
         cli.main(argv)
     assert exc.value.code == 2
     assert "usage: lgswfs" in capsys.readouterr().err
+
+
+def test_claims_show_the_linear_model_beside_a_residual_value(tmp_path, capsys):
+    """A 40 m prediction with the residual noise model: the row shows its value and, beside
+    it, the linear model's."""
+    dims = ("case", "threshold")
+    lin = np.array([[8.3, 7.3], [9.3, 8.1], [14.4, 13.6]])
+    pred = xr.Dataset(
+        {
+            "limiting_magnitude": (dims, lin),
+            "limiting_magnitude_photon": (dims, lin + 0.5),
+            "limiting_magnitude_residual_noise": (dims, lin - 0.25),
+        },
+        coords={"case": ["sh_lgs", "pwfs_lgs", "pwfs_ngs"], "threshold": [0.5, 0.8]},
+        attrs={"diameter_m": 40.0},
+    )
+    cfg = {**CFG, "predictions": {"p40": 40.0}}
+    path = tmp_path / "claims.nc"
+    ds = claims.table(cfg, {"prediction/p40": pred})
+    write_dataset(ds, path, stage="claims", config_slice=cfg, model="paper_claims_against_pipeline")
+    code, out, _ = run(capsys, "claims", str(path))
+    row = next(r for r in out.splitlines() if r.startswith("sec3.2.sh_lgs_in_return_band"))
+    assert code == 0 and "8.05 mag (linear model 8.3)" in row
+    ron = next(r for r in out.splitlines() if r.startswith("sec3.2.sh_ron_matters"))
+    assert "linear model" not in ron  # both models: the same RON loss (linear)

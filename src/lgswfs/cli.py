@@ -16,6 +16,7 @@ import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from .pipeline.datasets import describe, open_dataset
@@ -62,7 +63,8 @@ def _value(value: float, sem: float, unit: str) -> str:
 
 
 def claims_rows(ds: xr.Dataset, differs: bool = False) -> list[tuple[str, str, str, str]]:
-    """The rows of a claims dataset: (claim, paper value, computed ± sem, verdict).
+    """The rows of a claims dataset: (claim, paper value, computed ± sem, verdict); the value
+    with the linear noise model beside the computed one where they differ.
 
     Parameters
     ----------
@@ -80,14 +82,18 @@ def claims_rows(ds: xr.Dataset, differs: bool = False) -> list[tuple[str, str, s
     if missing or "claim" not in ds.dims:
         raise DatasetError(f"not a claims table (no {', '.join(missing or ['claim dimension'])})")
     rows = []
-    for cid, paper, value, sem, unit, verdict in zip(
-        ds["claim"].values, *(ds[v].values for v in CLAIMS_VARIABLES), strict=True
+    linear = ds["computed_linear"].values if "computed_linear" in ds else ds["computed"].values
+    for (cid, paper, value, sem, unit, verdict), lin in zip(
+        zip(ds["claim"].values, *(ds[v].values for v in CLAIMS_VARIABLES), strict=True),
+        linear,
+        strict=True,
     ):
         if differs and verdict == AGREES:
             continue
-        rows.append(
-            (str(cid), str(paper), _value(float(value), float(sem), str(unit)), str(verdict))
-        )
+        text = _value(float(value), float(sem), str(unit))
+        if np.isfinite(lin) and not np.isclose(lin, value, rtol=1e-9, atol=1e-12):
+            text += f" (linear model {lin:.4g})"
+        rows.append((str(cid), str(paper), text, str(verdict)))
     return rows
 
 
