@@ -6,13 +6,18 @@ matrix and reconstructor, :mod:`lgswfs.stages.loops`), fitting residuals of the 
 screens (seeded by ``closed_loop.noise_model.seed``, not the loops' seed), and solves the fixed
 point of :class:`lgswfs.loop.residual_model.ResidualNoiseModel` at each magnitude. The
 closed-loop summary puts its noise next to the linear model's
-(``model_noise_residual(noise_model, magnitude)``).
+(``model_noise_residual(noise_model, magnitude)``). :func:`prediction` does the same for a
+sensor design of the predictions (40 m, where no loop runs) on a coarse magnitude grid, with the
+linear noise of the same sensor beside it (:func:`linear_noise`), whose ratio the prediction and
+LTAO stages apply.
 
 Modelled: the diffractive NGS pyramid (optical gains from the convolutional model about the
 residual, :class:`lgswfs.pyramid.ResidualOpticalGains`; the cross-talk between modes from its
 diffractive Jacobian about each screen's noiseless residual,
-:class:`lgswfs.loop.residual_model.CrossTalk`; photon noise at the residual's intensity), the SH (each slope's tilt response about the residual; the per-frame WCoG's
-variance to second order, or the matched filter's, about the residual's images) and the LGS
+:class:`lgswfs.loop.residual_model.CrossTalk`, unless ``noise_model.cross_talk`` is false;
+photon noise at the residual's intensity), the SH (each slope's tilt response about the
+residual; the per-frame WCoG's variance to second order, or the matched filter's, about the
+residual's images) and the LGS
 pyramid (push-pull of its loop sensor about the residuals: the local model, or the exact 3D-LGS
 frames, for ``noise_model.gain_modes`` modes).
 """
