@@ -192,9 +192,16 @@ def residual_ratio(prediction: xr.Dataset, system: str) -> np.ndarray | None:
 
 
 def _ratios(prediction: xr.Dataset, mags: np.ndarray, cases: list[str]) -> dict[str, np.ndarray]:
-    """Each system's :func:`residual_ratio`, interpolated onto ``mags``."""
+    """Each system's :func:`residual_ratio`, interpolated onto ``mags``. Where the single
+    sensor's loop is lost (an infinite ratio) the last finite ratio is held: the combination,
+    whose noise is lower, is not lost there."""
     at = prediction["magnitude"].values
-    return {c: np.interp(mags, at, residual_ratio(prediction, c)) for c in cases}
+    out = {}
+    for c in cases:
+        r = residual_ratio(prediction, c)
+        finite = np.isfinite(r)
+        out[c] = np.interp(mags, at[finite], r[finite])
+    return out
 
 
 def _residual_variables(
