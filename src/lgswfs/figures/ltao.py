@@ -90,6 +90,8 @@ def _panel_strehl(ax: Axes, ds: xr.Dataset, shade: tuple[float, float] | None) -
             lw=1.0 if residual else 1.5,
             label=None if residual else f"{label}: limit {lim:.2f}",
         )
+    if residual:  # one legend entry for the linear curves
+        ax.plot([], [], "-.", color="0.3", lw=1.0, label="dash-dotted: the linear noise model")
     sub = ds["sub_electron_ron"].values
     lo, hi = (
         ds["model_strehl_subelectron"].min("sub_electron_ron"),
