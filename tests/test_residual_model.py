@@ -317,6 +317,26 @@ def test_cross_talk_with_a_diagonal_response_is_the_diagonal_model(pyramid_4m):
     np.testing.assert_allclose(b.optical_gains, a.optical_gains, rtol=1e-6)
 
 
+def test_a_response_that_destabilises_the_loop_is_a_lost_loop_not_an_error(pyramid_4m):
+    """A cross-talk response with a negative eigenvalue (a mode sensed with its sign reversed)
+    puts a closed-loop pole outside the unit circle from the first iteration: the fixed point
+    reports the loop lost (not converged, NaN noise) instead of raising."""
+    import dataclasses
+
+    from lgswfs.loop.residual_model import CrossTalk
+
+    model, phases, R, mds = pyramid_4m
+    fit = 0.5 * fitting(model, mds, 2, seed=6)[0]
+    rm = residual_model(pyramid_4m, fit)
+    g0 = np.ones(phases.shape[0])
+    G = np.diag(g0)
+    G[3, 3] = -0.5
+    rm.sensor = dataclasses.replace(rm.sensor, response_of=lambda r: G)
+    rm._cross_talk = CrossTalk(np.stack([G] * fit.shape[0]), g0)
+    st = rm.solve(3e3, 0.5, np.random.default_rng(1))
+    assert not st.converged and np.isnan(st.noise.sum())
+
+
 def test_the_cross_talk_is_computed_once_about_the_noiseless_residual(pyramid_4m):
     """With the diffractive Jacobian as the response: one G per screen, about the diagonal
     model's noiseless residual (its diagonal near the convolutional gains g₀, 8 %), kept for

@@ -466,7 +466,11 @@ class ResidualNoiseModel:
         """:meth:`solve` for given draws, with or without the cross-talk ``xt``."""
         g = np.ones(self.n_controlled) if xt is None else xt.reference_gains
         flat = np.zeros((1, *self.pupil.shape))
-        noise, static, sigma2, reported = self._noise(g, flat, n_photons, ron, xt)
+        try:
+            noise, static, sigma2, reported = self._noise(g, flat, n_photons, ron, xt)
+        except UnstableLoopError:  # unstable already about the noiseless residual
+            lost = np.full(self.n_controlled, np.nan)
+            return ResidualState(lost, g, lost, float("nan"), 0, False)
         v = noise.mean(axis=0)
         for it in range(1, max_iterations + 1):
             res = self._residuals(static, noise, normal)
