@@ -100,7 +100,7 @@ def _noise_model_ds(mags, ratio, linear, converged):
 def test_residual_noise_interpolates_the_ratio_and_holds_it_outside_the_solved_magnitudes():
     """The ratio of the two models is linear in magnitude between solved points, constant
     beyond them, and the loop is lost (infinite noise) from the first lost magnitude on."""
-    from lgswfs.stages.predictions import residual_noise
+    from lgswfs.stages.predictions import noise_ratio
 
     coarse = np.array([6.0, 7.0, 8.0, 9.0, 10.0])
     linear = 10 ** (0.8 * (coarse - 9))
@@ -108,8 +108,7 @@ def test_residual_noise_interpolates_the_ratio_and_holds_it_outside_the_solved_m
     ratio = np.array([np.nan, 1.2, 1.4, 1.6, 2.0])
     nm = _noise_model_ds(coarse, ratio, linear, [-1, 1, 1, 1, 0])
     fine = np.array([5.0, 7.0, 7.5, 8.25, 9.0, 9.5, 10.0, 11.0])
-    lin = np.ones(fine.size)
-    out = residual_noise(nm, "sh_lgs", fine, lin)
+    out = noise_ratio(nm, "sh_lgs", fine)
     np.testing.assert_allclose(out[:6], [1.2, 1.2, 1.3, 1.45, 1.6, 1.8])
     assert np.all(np.isinf(out[6:]))
 

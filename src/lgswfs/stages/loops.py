@@ -238,10 +238,10 @@ def _pyramid_noise(
     R = pyramid_reconstructor(sensitivity, D, "ngs")
     basis = modal_basis(modes_ds)
     n_selected = cfg.get("noise_model", {}).get("ngs_gain_modes")
-    maps = None  # every controlled mode's map: the cross-talk's and the full gains' only
-    if cross_talk or n_selected is None or n_selected >= ctrl.size:
-        maps = mode_phases(basis, pyr, ctrl)
-    if n_selected is None or n_selected >= ctrl.size:
+    every_mode = n_selected is None or n_selected >= ctrl.size
+    # every controlled mode's map only where they are used: the cross-talk, all modes' gains
+    maps = mode_phases(basis, pyr, ctrl) if cross_talk or every_mode else None
+    if every_mode:
         model_gains = ResidualOpticalGains(model, maps, R, workers=threads)
     else:  # the convolutional gains of selected modes, interpolated
         sel = geometric_modes(ctrl.size, n_selected)

@@ -44,10 +44,14 @@ from .loops import residual_sensor, science_grid, seed_stream, von_karman_screen
 
 log = logging.getLogger(__name__)
 
+_CROSS_TALK = (
+    "cross-talk: the diffractive Jacobian about each screen's noiseless residual, its columns "
+    "scaled by the gains' change"
+)
+
 MODELS = {
     "pwfs_ngs": "residual_noise_model_fixed_point; optical gains: convolutional about the "
-    "residual's coherence; cross-talk: the diffractive Jacobian about each screen's noiseless "
-    "residual, its columns scaled by the gains' change; photon noise at the residual's intensity",
+    f"residual's coherence; {_CROSS_TALK}; photon noise at the residual's intensity",
     "sh_lgs": "residual_noise_model_fixed_point; optical gains: tilt push-pull about the "
     "residuals; estimator variance about the residual's images (per-frame WCoG to second order)",
     "pwfs_lgs": "residual_noise_model_fixed_point; optical gains: push-pull of the loop's sensor "
@@ -61,10 +65,8 @@ def description(case: str, cfg: Mapping[str, Any]) -> str:
     """:data:`MODELS` of a case, saying so when the NGS pyramid's cross-talk is switched off
     (``noise_model.cross_talk``)."""
     if case == "pwfs_ngs" and not cfg["noise_model"].get("cross_talk", True):
-        return (
-            "residual_noise_model_fixed_point; optical gains: convolutional about the residual's "
-            "coherence; no cross-talk (noise_model.cross_talk false: diagonal gains); photon "
-            "noise at the residual's intensity"
+        return MODELS[case].replace(
+            _CROSS_TALK, "no cross-talk (noise_model.cross_talk false: diagonal gains)"
         )
     return MODELS[case]
 

@@ -35,19 +35,17 @@ from ..pipeline.variables import variable
 from .common import CASES, noise_sums
 
 
-def residual_noise(
-    noise_model_ds: xr.Dataset, case: str, mags: np.ndarray, linear: np.ndarray
-) -> np.ndarray:
-    """The residual noise model's noise of a case on the curves' grid, rad²: its ratio to the
-    linear model's ``linear`` (rad², on ``mags``) interpolated from the solved magnitudes
-    (module docstring); infinite from the first solved magnitude where the loop is lost."""
+def noise_ratio(noise_model_ds: xr.Dataset, case: str, mags: np.ndarray) -> np.ndarray:
+    """The residual noise model's noise over the linear model's for a case on the curves'
+    magnitudes ``mags``: interpolated from the solved magnitudes and held outside them (module
+    docstring); infinite from the first solved magnitude where the loop is lost."""
     nm = noise_model_ds.sel(case=case)
     solved = nm["model_converged"].values >= 0
     if not solved.any():
         raise ValueError(f"the noise-model dataset has no solved magnitude for {case}")
     m = nm["magnitude"].values[solved]
     ratio = (nm["model_noise_residual"].values / nm["model_noise_linear"].values)[solved]
-    out = np.interp(mags, m, ratio) * linear
+    out = np.interp(mags, m, ratio)
     lost = m[nm["model_converged"].values[solved] == 0]
     if lost.size:
         out[mags >= lost.min()] = np.inf
@@ -65,10 +63,9 @@ def _residual_curves(
     """The residual noise model's noise, SR and limiting magnitudes of the cases, from the
     linear model's noise ``noise`` (rad², (case, magnitude))."""
     dims = ("case", "magnitude")
-    res = np.array([residual_noise(noise_model_ds, c, mags, noise[i]) for i, c in enumerate(cases)])
+    ratio = np.array([noise_ratio(noise_model_ds, c, mags) for c in cases])
+    res = ratio * noise
     sr_res = np.exp(-fa - res)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(noise > 0, res / noise, 1.0)
     return {
         "model_noise_residual": variable("model_noise_residual", dims, res),
         "noise_ratio_residual": variable("noise_ratio_residual", dims, ratio),
