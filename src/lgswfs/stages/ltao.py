@@ -175,18 +175,16 @@ def ron_crossing(rons: np.ndarray, pwfs_minus_sh: np.ndarray) -> tuple[float, st
     return x, "RON above which the pyramid system is ahead"
 
 
-def residual_ratio(prediction: xr.Dataset, system: str) -> np.ndarray | None:
-    """The single sensor's noise ratio residual / linear model (``noise_ratio_residual`` of the
-    prediction, on its magnitudes) that an LTAO system of the same sensor takes, or None if
-    the prediction has no residual model.
+def residual_ratio(prediction: xr.Dataset, system: str) -> np.ndarray:
+    """The single sensor's noise ratio residual / linear model (``noise_ratio_residual`` of a
+    prediction with the residual noise model, on its magnitudes) that an LTAO system of the
+    same sensor takes.
 
     The same ratio at the same magnitude: each LGS of the asterism gives its sensor the single
     sensor's photons per subaperture, hence its estimator statistics, and the optical gains do
     not move with the noise level where the limits are read (40 m: the SH's mean gain 0.927 to
     0.926, the LGS pyramid's 0.995, from m = 5 to 10), so the lower noise of the combination
     does not change them."""
-    if "noise_ratio_residual" not in prediction:
-        return None
     case = "sh_lgs" if system.startswith("sh_") else "pwfs_lgs"
     return prediction["noise_ratio_residual"].sel(case=case).values
 
