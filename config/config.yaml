@@ -258,7 +258,8 @@ predictions:                        # fig_CL_40m (§3.2): model curves
   limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [7.0, 9.0] # §3.2: expected LGS return
   noise_model:                      # NOT in the paper (issue 21): the residual noise model on the 40 m telescope's own sensors
-    systems: [40m]                  # ASSUMPTION: the HARMONI systems and the variants keep the linear model (cost: ~5 min per SH design)
+    systems: [40m]                  # ASSUMPTION: the HARMONI systems keep the linear model (cost: ~5 min per SH design)
+    variants: baseline              # ASSUMPTION: the conclusions study's variants take the baseline sensors' ratio residual / linear (own: a noise model per changed sensor)
     magnitude_step: 1.0             # solved every magnitude where the linear noise is 0.02-3 rad² (its ratio to the linear model interpolated)
     screens: 1                      # ASSUMPTION: 1 screen × 2 draws; ~5000 subapertures average each slope's statistics
     draws: 2
@@ -281,6 +282,7 @@ estimators:                         # NOT in the paper (results/estimators, fig_
   bound_magnitude_step: 1.0         # the bounds' Fisher matrices every magnitude (and at the design one), interpolated
   linear_range_samples: 32          # tilts from 0.02″ to 6″ (or half the field), geometric
   linear_range_max_arcsec: 6.0
+  noise_model: {systems: [40m]}     # NOT in the paper (issue 21): the 40 m estimators also with the residual noise model (+1 job: the matched filter's)
 
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
   sodium_profiles:                  # alternatives to the stand-in (lgs.sodium_profile)

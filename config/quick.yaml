@@ -81,6 +81,7 @@ estimators:
     4m: {shack_hartmann: 4m, matched_filter: 4m_mf, pyramid: 4m, fit_alias_from: 4m,
          loop: {closed_loop: 4m, magnitudes: [10, 12]}}
   linear_range_samples: 16
+  noise_model: {systems: [12m]}     # and with the residual noise model
 
 ltao: {n_lgs: 6, shack_hartmann: 12m, pyramid: 12m, prediction: 12m}
 

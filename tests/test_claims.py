@@ -145,6 +145,13 @@ def test_study_range_only_beside_a_computed_claim():
     assert "fewer than two SH weighting widths" in str(
         ds["note"].sel(claim="sec2.3.wcog_wider_more_ron").values
     )
+    # a study with the residual noise model: its range is the residual model's (the verdicts')
+    study["ltao_sh_minus_pwfs_residual_noise"] = ("variant", [-0.2, 0.3])
+    row = claims.table(CFG, {"conclusions": study, "ltao": ltao}).sel(
+        claim="abstract.ltao_sh_minus_pwfs"
+    )
+    assert (float(row["study_low"]), float(row["study_high"])) == (-0.2, 0.3)
+    assert str(row["study_verdict"].values) == "agrees in 1 of 2 configurations"
 
 
 def test_lgs_loop_claims_say_which_loops_test_the_model_independently():

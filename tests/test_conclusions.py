@@ -189,7 +189,9 @@ def _dry_run_outputs(tmp_path: Path, config: dict, target: str) -> list[str]:
 def test_rules_rerun_only_what_a_variant_changes(tmp_path):
     """In a dry run of the small profile's conclusions study, a weighting variant's folder holds
     the SH chain and what reads it (never the pyramid, the modes or the loops); a sodium variant's
-    also the pyramid's LGS sensitivity and asterism, never its NGS one."""
+    also the pyramid's LGS sensitivity and asterism, never its NGS one; the residual noise
+    models are the baseline's unless ``predictions.noise_model.variants`` is ``own``, and then
+    only those of the sensors the variant changes."""
     cfg = yaml.safe_load((ROOT / "config" / "quick.yaml").read_text())
     cfg["conclusions_study"] = {
         "sodium_profiles": {"thin": THIN},
@@ -218,3 +220,81 @@ def test_rules_rerun_only_what_a_variant_changes(tmp_path):
     }
     # the baseline's datasets the variants read are planned once, at their usual place
     assert outputs.count(f"results/sensitivity/pwfs_{design_pw}_ngs.nc") == 1
+    # the variants' predictions take the baseline sensors' residual noise models ...
+    system = cfg["predictions"]["systems"][cfg["ltao"]["prediction"]]
+    models = {
+        case: f"predictions/noise_model/{case}_{system[family]}.nc"
+        for case, family in (
+            ("sh_lgs", "shack_hartmann"),
+            ("pwfs_lgs", "pyramid"),
+            ("pwfs_ngs", "pyramid"),
+        )
+    }
+    assert set(models.values()) <= {o.removeprefix("results/") for o in outputs}
+    # ... or, with variants: own, a noise model of each sensor the variant changes
+    cfg["predictions"]["noise_model"]["variants"] = "own"
+    outputs = _dry_run_outputs(tmp_path, cfg, "results/studies/conclusions.nc")
+    assert in_variant("w2") == sh_chain | {models["sh_lgs"]}
+    assert in_variant("na_thin") == sh_chain | {
+        f"sensitivity/pwfs_{design_pw}_lgs.nc",
+        f"asterism/pwfs_{design_pw}.nc",
+        models["sh_lgs"],
+        models["pwfs_lgs"],
+    }
+
+
+def _ltao_like(limits: dict[str, np.ndarray]) -> xr.Dataset:
+    """An LTAO dataset with the study's systems: each limit name → (system, threshold) values."""
+    n = len(conclusions.SYSTEMS)
+    dims = ("sensor_system", "threshold")
+    return xr.Dataset(
+        {
+            **{k: (dims, v) for k, v in limits.items()},
+            "v_ron": ("sensor_system", np.ones(n)),
+            "v_photon": ("sensor_system", np.ones(n)),
+        },
+        coords={"sensor_system": list(conclusions.SYSTEMS), "threshold": [0.5, 0.8]},
+        attrs={"diameter_m": 40.0},
+    )
+
+
+def test_study_gives_both_noise_models_conclusions():
+    """With the residual noise model's limits beside the linear ones, each conclusion comes in
+    both models, each the difference of its own model's limits; the baseline's single-sensor
+    limits of each model must be the prediction's."""
+    rng = np.random.default_rng(1)
+    n = len(conclusions.SYSTEMS)
+    lin, res = rng.uniform(8, 12, (n, 2)), rng.uniform(8, 12, (n, 2))
+    lt = _ltao_like({"limiting_magnitude": lin, "limiting_magnitude_residual_noise": res})
+    table = xr.Dataset(
+        {
+            "normalised_variance_ron": ("sensor", [1.0, 2.0]),
+            "normalised_variance_photon": ("sensor", [1.0, 2.0]),
+        },
+        coords={"sensor": ["shack_hartmann", "pyramid"]},
+    )
+    pred = xr.Dataset(
+        {
+            "limiting_magnitude": (("case", "threshold"), lin[:2]),
+            "limiting_magnitude_residual_noise": (("case", "threshold"), res[:2]),
+        },
+        coords={"case": ["sh_lgs", "pwfs_lgs"], "threshold": [0.5, 0.8]},
+    )
+    ds = conclusions.study(pred, lt, table, {}, "baseline", 0.5)
+    i = {s: k for k, s in enumerate(conclusions.SYSTEMS)}
+    for suffix, lim in (("", lin), ("_residual_noise", res)):
+        np.testing.assert_allclose(
+            ds["scao_pwfs_minus_sh" + suffix].values[0], lim[i["pwfs_single"]] - lim[i["sh_single"]]
+        )
+        np.testing.assert_allclose(
+            ds["ltao_sh_minus_pwfs" + suffix].values[0], lim[i["sh_ltao"]] - lim[i["pwfs_ltao"]]
+        )
+    bad = pred.copy()
+    bad["limiting_magnitude_residual_noise"] = bad["limiting_magnitude_residual_noise"] + 0.1
+    with pytest.raises(ValueError, match="limiting_magnitude_residual_noise"):
+        conclusions.study(bad, lt, table, {}, "baseline", 0.5)
+    # the linear model alone (no residual limits): the conclusions of the linear model only
+    only = conclusions.study(
+        pred, lt.drop_vars("limiting_magnitude_residual_noise"), table, {}, "b", 0.5
+    )
+    assert "scao_pwfs_minus_sh" in only and "scao_pwfs_minus_sh_residual_noise" not in only

@@ -146,7 +146,12 @@ def test_prediction_systems_that_share_a_sensor_share_its_noise_model(paper):
         ("pwfs_lgs", "40m"),
         ("pwfs_ngs", "40m"),
         ("sh_lgs", "harmoni"),
+        ("sh_lgs", "40m_mf"),  # the 40 m estimators' matched filter; their WCoG and pyramid shared
     ]
+    # an estimators system that is not one is named
+    cfg["estimators"]["noise_model"]["systems"] = ["40m", "30m"]
+    with pytest.raises(ConfigError, match=r"estimators\.noise_model\.systems\[1\]"):
+        validate_config(cfg)
 
 
 def test_missing_required_key_is_named(paper):

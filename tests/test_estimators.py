@@ -5,6 +5,7 @@ the weighted estimator, the shift theorem of the spot model and the linear range
 import numpy as np
 import pytest
 import scipy.sparse as sp
+import xarray as xr
 from conftest import top_hat_lgs
 from test_matched_filter import pixel_gaussian
 
@@ -16,7 +17,12 @@ from lgswfs.estimation.best_estimators import (
 )
 from lgswfs.estimation.performance import modal_noise_sums, noise_variances, score_noise_sums
 from lgswfs.shack_hartmann.matched_filter import matched_filter, tilt_information
-from lgswfs.stages.estimators import linear_range
+from lgswfs.stages.estimators import (
+    ESTIMATORS,
+    LTAO_ESTIMATORS,
+    linear_range,
+    residual_ratios,
+)
 
 
 @pytest.fixture(scope="module")
@@ -270,3 +276,36 @@ def test_weighted_pyramid_design_through_the_sensitivity_stage():
     v = explicit_sums(D, w["noise_weight"].values.ravel(), [np.ones_like(i0), i0])
     assert np.sum(w.attrs["n_sap"] / w["s_ron"].values ** 2) == pytest.approx(v[0], rel=1e-9)
     assert np.sum(1 / w["s_gamma"].values ** 2) == pytest.approx(v[1], rel=1e-9)
+
+
+def _noise_model(case: str, ratio: list[float], converged: list[int]) -> xr.Dataset:
+    """A residual noise-model dataset of one case on magnitudes 5, 6, 7, 8 (linear noise 1)."""
+    dims = ("case", "magnitude")
+    return xr.Dataset(
+        {
+            "model_noise_residual": (dims, [ratio]),
+            "model_noise_linear": (dims, [[1.0] * len(ratio)]),
+            "model_converged": (dims, [converged]),
+        },
+        coords={"case": [case], "magnitude": [5.0, 6.0, 7.0, 8.0]},
+    )
+
+
+def test_each_estimator_takes_its_designs_residual_ratio():
+    """The WCoG the SH design's ratio, the matched filters (weighted too) the matched-filter
+    design's, the pyramids the pyramid's; the LTAO estimators hold the last finite ratio where
+    the single loop is lost, the single ones are lost (infinite) there; the bounds and an
+    estimator whose design has no noise model get NaN."""
+    models = {
+        "shack_hartmann": _noise_model("sh_lgs", [1.1, 1.2, 1.3, 1.4], [1, 1, 1, 1]),
+        "matched_filter": _noise_model("sh_lgs", [1.0, 1.5, 2.0, np.nan], [1, 1, 1, 0]),
+    }
+    names = ESTIMATORS + LTAO_ESTIMATORS
+    mags = np.array([5.0, 6.5, 7.5, 8.0])
+    r = dict(zip(names, residual_ratios(names, models, mags), strict=True))
+    np.testing.assert_allclose(r["sh_wcog"], [1.1, 1.25, 1.35, 1.4])
+    for e in ("sh_matched_filter", "sh_matched_filter_weighted"):
+        np.testing.assert_allclose(r[e], [1.0, 1.75, 2.0, np.inf])
+    np.testing.assert_allclose(r["ltao_sh_matched_filter_weighted"], [1.0, 1.75, 2.0, 2.0])
+    for e in ("sh_crb", "pwfs", "pwfs_weighted", "pwfs_crb", "ltao_pwfs", "ltao_sh_crb"):
+        assert np.isnan(r[e]).all(), e

@@ -98,18 +98,19 @@ def _noise_model_ds(mags, ratio, linear, converged):
 
 
 def test_residual_noise_interpolates_the_ratio_and_holds_it_outside_the_solved_magnitudes():
-    """The ratio of the two models is linear in magnitude between solved points, constant
-    beyond them, and the loop is lost (infinite noise) from the first lost magnitude on."""
-    from lgswfs.stages.predictions import noise_ratio
+    """The ratio of the two models is linear in magnitude between converged points, constant
+    beyond them (up to the first lost magnitude), and the loop is lost (infinite noise) from the
+    first lost magnitude on."""
+    from lgswfs.stages.common import noise_ratio
 
     coarse = np.array([6.0, 7.0, 8.0, 9.0, 10.0])
     linear = 10 ** (0.8 * (coarse - 9))
-    # not solved at 6 (-1); ratio 1.2 at 7, 1.4 at 8, lost at 10
-    ratio = np.array([np.nan, 1.2, 1.4, 1.6, 2.0])
+    # not solved at 6 (-1); ratio 1.2 at 7, 1.4 at 8, lost at 10 (no ratio there)
+    ratio = np.array([np.nan, 1.2, 1.4, 1.6, np.nan])
     nm = _noise_model_ds(coarse, ratio, linear, [-1, 1, 1, 1, 0])
     fine = np.array([5.0, 7.0, 7.5, 8.25, 9.0, 9.5, 10.0, 11.0])
     out = noise_ratio(nm, "sh_lgs", fine)
-    np.testing.assert_allclose(out[:6], [1.2, 1.2, 1.3, 1.45, 1.6, 1.8])
+    np.testing.assert_allclose(out[:6], [1.2, 1.2, 1.3, 1.45, 1.6, 1.6])
     assert np.all(np.isinf(out[6:]))
 
 

@@ -12,6 +12,7 @@ from lgswfs.pipeline.config import (
     estimators_slice,
     loop_noise_slice,
     ltao_slice,
+    ESTIMATOR_NOISE_MODELS,
     noise_model_slice,
     noise_model_designs,
     prediction_slice,
@@ -382,8 +383,9 @@ def table_path(vdir):
 
 # Predictions: model curves of the systems without loops
 PREDICTIONS = list(config["predictions"]["systems"])
-# the baseline's prediction systems with the residual noise model (variants keep the linear one),
-# and their (case, sensor design) pairs: one noise-model job each
+# the prediction systems with the residual noise model and their (case, sensor design) pairs:
+# one noise-model job each; a variant's the baseline's unless predictions.noise_model.variants is
+# "own" and the variant changes the sensor
 NOISE_MODEL_PREDICTIONS = list(config["predictions"]["noise_model"]["systems"])
 NOISE_MODEL_DESIGNS = noise_model_designs(config)
 
@@ -393,54 +395,80 @@ def fit_alias_path(system):
     return f"results/closed_loop/{system}/fit_alias.nc"
 
 
+def noise_model_inputs_of(vdir, case, design):
+    """The datasets of a sensor design in a case as its loops would read them."""
+    if case == "sh_lgs":
+        return {
+            "modes": modes_of_sh(vdir, design),
+            "spots": sh_spots_path(vdir, design),
+            "calibration": sh_calibration_path(vdir, design),
+            "sensitivity": sh_sensitivity_path(vdir, design),
+        }
+    return {
+        "modes": modes_of_pwfs(vdir, design),
+        "sensitivity": pwfs_sensitivity_path(vdir, design, case.rsplit("_", 1)[1]),
+    }
+
+
+def _ngs_without_lgs(cfg_slice, case):
+    """A noise model's slice as it depends on the LGS (the NGS pyramid's not at all)."""
+    if case != "pwfs_ngs":
+        return cfg_slice
+    return cfg_slice | {"pyramid": _without_lgs(cfg_slice["pyramid"], "ngs")}
+
+
+def noise_model_path(vdir, case, design):
+    """The residual noise model a variant's prediction reads: the baseline's
+    (``predictions.noise_model.variants: baseline``) or, with ``own``, the variant's where it
+    changes the sensor."""
+    relpath = f"predictions/noise_model/{case}_{design}.nc"
+    if _config_of(vdir)["predictions"]["noise_model"]["variants"] == "baseline":
+        return f"results/{relpath}"
+    return _placed(
+        vdir,
+        relpath,
+        lambda c: _ngs_without_lgs(sensor_noise_model_slice(c, case, design), case),
+        noise_model_inputs_of(vdir, case, design).values(),
+    )
+
+
 def prediction_inputs_of(vdir, prediction):
-    """Datasets of the model curves of a prediction system: per case, as the loops read them."""
+    """Datasets of the model curves of a prediction system: per case, as the loops read them,
+    and the residual noise model of each case's sensor if the system has it."""
     system = config["predictions"]["systems"][prediction]
     sh, pw = system["shack_hartmann"], system["pyramid"]
-    return {
+    out = {
         "sh_calibration": sh_calibration_path(vdir, sh),
         "sh_sensitivity": sh_sensitivity_path(vdir, sh),
         "pwfs_lgs": pwfs_sensitivity_path(vdir, pw, "lgs"),
         "pwfs_ngs": pwfs_sensitivity_path(vdir, pw, "ngs"),
         "fit_alias": fit_alias_path(system["fit_alias_from"]),
     }
-
-
-def prediction_inputs(wildcards):
-    out = prediction_inputs_of(wildcards.vdir, wildcards.prediction)
-    if not wildcards.vdir and wildcards.prediction in NOISE_MODEL_PREDICTIONS:
-        system = config["predictions"]["systems"][wildcards.prediction]
+    if prediction in NOISE_MODEL_PREDICTIONS:
         for case in CL_CASES:
-            design = system["shack_hartmann" if case == "sh_lgs" else "pyramid"]
-            out[f"noise_model_{case}"] = f"results/predictions/noise_model/{case}_{design}.nc"
+            design = sh if case == "sh_lgs" else pw
+            out[f"noise_model_{case}"] = noise_model_path(vdir, case, design)
     return out
 
 
+def prediction_inputs(wildcards):
+    return prediction_inputs_of(wildcards.vdir, wildcards.prediction)
+
+
 def prediction_noise_model_inputs(wildcards):
-    """The datasets of a sensor design in a case as its loops would read them."""
-    case, design = wildcards.case, wildcards.design
-    if case == "sh_lgs":
-        return {
-            "modes": modes_of_sh("", design),
-            "spots": sh_spots_path("", design),
-            "calibration": sh_calibration_path("", design),
-            "sensitivity": sh_sensitivity_path("", design),
-        }
-    return {
-        "modes": modes_of_pwfs("", design),
-        "sensitivity": pwfs_sensitivity_path("", design, case.rsplit("_", 1)[1]),
-    }
+    return noise_model_inputs_of(wildcards.vdir, wildcards.case, wildcards.design)
 
 
 def prediction_noise_model_mem_mb(wildcards):
     """The science grid's influence matrix (≈ 21 actuators per pixel, CSR), the sensor's model
     (3.8–4.6 GB measured at 40 m) and, for the NGS pyramid, its mode maps (every mode's with
     the cross-talk, else those of its selected gains)."""
-    nm = config["predictions"]["noise_model"]
+    cfg = cfg_of(wildcards)
+    nm = cfg["predictions"]["noise_model"]
     family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
-    sensor = config[family][wildcards.design]
-    tel = config["telescopes"][sensor["telescope"]]
-    n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
+    sensor = cfg[family][wildcards.design]
+    tel = cfg["telescopes"][sensor["telescope"]]
+    n = tel["n_subapertures"] * cfg["closed_loop"]["science_samples"]
     mem = 2500 + n**2 * 21 * 12 / 1e6 + 4000 * (tel["n_subapertures"] / 80) ** 2
     if wildcards.case == "pwfs_ngs":
         n_maps = tel["n_modes"] if nm["cross_talk"] else nm["ngs_gain_modes"]
@@ -537,8 +565,9 @@ def claims_inputs(wildcards):
 
 
 def estimators_inputs(wildcards):
-    """The system's WCoG and matched-filter SH datasets, the pyramid's LGS sensitivity and
-    fit + alias."""
+    """The system's WCoG and matched-filter SH datasets, the pyramid's LGS sensitivity,
+    fit + alias and, for the systems of ``estimators.noise_model``, each design's residual
+    noise model."""
     system = config["estimators"]["systems"][wildcards.system]
     out = {}
     for role in ("shack_hartmann", "matched_filter"):
@@ -548,6 +577,9 @@ def estimators_inputs(wildcards):
         out[f"{role}_sensitivity"] = sh_sensitivity_path("", d)
     out["pwfs"] = pwfs_sensitivity_path("", system["pyramid"])
     out["fit_alias"] = fit_alias_path(system["fit_alias_from"])
+    if wildcards.system in config["estimators"]["noise_model"]["systems"]:
+        for case, role in ESTIMATOR_NOISE_MODELS:
+            out[f"noise_model_{role}"] = noise_model_path("", case, system[role])
     return out
 
 

@@ -112,16 +112,18 @@ rule prediction_noise_model:
     input:
         unpack(prediction_noise_model_inputs),
     output:
-        "results/predictions/noise_model/{case}_{design}.nc",
+        "results/{vdir}predictions/noise_model/{case}_{design}.nc",
     wildcard_constraints:
         case=_alternatives(CL_CASES),
         design=_alternatives(sorted({d for _, d in NOISE_MODEL_DESIGNS})) if NOISE_MODEL_DESIGNS else "(?!)",
     params:
-        cfg=lambda wildcards: sensor_noise_model_slice(config, wildcards.case, wildcards.design),
+        cfg=lambda wildcards: sensor_noise_model_slice(
+            cfg_of(wildcards), wildcards.case, wildcards.design
+        ),
     log:
-        "logs/predictions/noise_model/{case}_{design}.log",
+        "logs/{vdir}predictions/noise_model/{case}_{design}.log",
     benchmark:
-        "benchmarks/predictions/noise_model/{case}_{design}.tsv"
+        "benchmarks/{vdir}predictions/noise_model/{case}_{design}.tsv"
     threads: 1
     resources:
         mem_mb=prediction_noise_model_mem_mb,

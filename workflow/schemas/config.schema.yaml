@@ -282,6 +282,7 @@ properties:
           draws: {type: integer, minimum: 1, default: 2, description: "noise draws per screen in each iteration's residuals"}
           cross_talk: {type: boolean, default: false, description: "the NGS pyramid's cross-talk between modes (an eigen-decomposition of the controlled modes' response per iteration: minutes at 5000 modes)"}
           ngs_gain_modes: {type: integer, minimum: 2, default: 64, description: "the NGS pyramid's convolutional optical gains computed for this many geometrically spaced controlled modes, interpolated in mode index (all 4000 at 40 m: ~70 s per iteration)"}
+          variants: {enum: [baseline, own], default: baseline, description: "the variants' predictions (conclusions study): the baseline sensors' ratio residual / linear (baseline) or a noise model of each sensor a variant changes (own: ~5 min per SH and ~4 min per LGS pyramid at 40 m)"}
   ltao:
     type: object
     additionalProperties: false
@@ -356,6 +357,16 @@ properties:
         minimum: 4
         default: 32
         description: tilts, geometrically spaced from 0.02″ to half the SH's field (at most linear_range_max_arcsec), at which the linear range is measured
+      noise_model:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "NOT in the paper (issue 21): the estimators of these systems also with the residual noise model (one noise-model job per design: the WCoG's, the matched filter's, the pyramid's; shared with the predictions')"
+        properties:
+          systems:
+            type: array
+            default: []
+            items: {$ref: "#/$defs/name"}
       linear_range_max_arcsec:
         type: number
         exclusiveMinimum: 0.02

@@ -20,6 +20,11 @@ with logged(snakemake.log[0], "estimators", threads=snakemake.threads):
         sh["matched_filter"],
         open_dataset(i.pwfs),
         open_dataset(i.fit_alias),
+        {
+            k.removeprefix("noise_model_"): open_dataset(v)
+            for k, v in i.items()
+            if k.startswith("noise_model_")
+        },
     )
     write_dataset(
         ds,

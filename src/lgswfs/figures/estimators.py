@@ -35,19 +35,45 @@ def _sr_panel(
     shade: tuple[float, float] | None,
     title: str,
 ) -> None:
-    """Model SR against magnitude of some estimators, their limiting magnitudes in the legend."""
+    """Model SR against magnitude of some estimators, their limiting magnitudes in the legend:
+    with the residual noise model solid where the dataset has it (the linear model's dash-dot
+    beside it), else the linear model's."""
     m = ds["magnitude"].values
     if shade is not None:
         ax.axvspan(*shade, color="gold", alpha=0.3, label="expected LGS return")
+    both = False
     for est in estimators:
         colour, ls, label = ESTIMATOR_STYLE[est.removeprefix("ltao_")]
-        lims = np.atleast_1d(ds["limiting_magnitude"].sel(estimator=est).values)
+        lin = ds["strehl"].sel(estimator=est)
+        suffix = _residual_suffix(ds, est)
+        lims = np.atleast_1d(ds["limiting_magnitude" + suffix].sel(estimator=est).values)
         at = ", ".join(f"{x:.2f}" for x in lims)
-        ax.plot(m, ds["strehl"].sel(estimator=est), ls, color=colour, label=f"{label} ({at})")
+        ax.plot(
+            m, ds["strehl" + suffix].sel(estimator=est), ls, color=colour, label=f"{label} ({at})"
+        )
+        if suffix:
+            both = True
+            ax.plot(m, lin, "-.", color=colour, lw=0.8)
     ax.set_ylabel("Strehl ratio at 589 nm (model)")
     ax.set_ylim(0, None)
     fr = ", ".join(f"{t:g}" for t in ds["threshold"].values)
-    ax.set_title(f"{title}; legend: limiting magnitude at SR = {fr} × noise-free", fontsize=9)
+    models = (
+        "\nsolid: residual noise model (bounds: dotted, linear), dash-dot: linear" if both else ""
+    )
+    ax.set_title(
+        f"{title}; legend: limiting magnitude at SR = {fr} × noise-free{models}", fontsize=9
+    )
+
+
+def _residual_suffix(ds: xr.Dataset, est: str) -> str:
+    """``_residual_noise`` if the dataset has the residual noise model's SR of an estimator."""
+    if "strehl_residual_noise" not in ds:
+        return ""
+    return (
+        "_residual_noise"
+        if np.isfinite(ds["strehl_residual_noise"].sel(estimator=est)).any()
+        else ""
+    )
 
 
 def _design_magnitude_line(ax: Axes, ds: xr.Dataset) -> None:
@@ -127,7 +153,10 @@ def _panel_efficiency(ax: Axes, ds: xr.Dataset) -> None:
     ax.minorticks_off()
     ax.set_ylabel("modal noise / Cramér-Rao bound of the sensor")
     has_ltao = any(e.startswith("ltao_") for e in names)
-    ax.set_title("efficiency (1 = the bound" + ("; dashed: LTAO)" if has_ltao else ")"), fontsize=9)
+    ax.set_title(
+        "efficiency, linear noise model (1 = the bound" + ("; dashed: LTAO)" if has_ltao else ")"),
+        fontsize=9,
+    )
     ax.legend(fontsize=6.5, loc="center right", ncol=2)
 
 

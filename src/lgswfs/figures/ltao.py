@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
@@ -198,8 +200,25 @@ def _conclusion_values(ds: xr.Dataset, c: str) -> np.ndarray:
 
 
 def _conclusions(ds: xr.Dataset) -> list[str]:
-    """The conclusions of the study: its variables with a paper value."""
-    return [v for v in ds.data_vars if "paper_value" in ds[v].attrs]
+    """The conclusions of the study: its variables with a paper value (the linear noise
+    model's; the residual model's are :func:`_models`')."""
+    return [
+        v
+        for v in ds.data_vars
+        if "paper_value" in ds[v].attrs and not str(v).endswith("_residual_noise")
+    ]
+
+
+def _models(ds: xr.Dataset, c: str) -> list[tuple[str, dict[str, Any], str]]:
+    """A conclusion's variables, the residual noise model's first where the study has it, with
+    their marker styles and legend suffixes: filled for the residual model, open for the
+    linear."""
+    out = []
+    if f"{c}_residual_noise" in ds:
+        out.append((f"{c}_residual_noise", {}, " (residual noise model)"))
+    linear = {"mfc": "none"} if out else {}
+    out.append((c, linear, " (linear noise model)" if out else ""))
+    return out
 
 
 def _panel_profiles(ax: Axes, profiles: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
@@ -228,8 +247,10 @@ def _panel_vs_variant(ax: Axes, ds: xr.Dataset) -> None:
     other = any(k == "override" for k in kind)
     for c in _conclusions(ds):
         paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
-        y = _conclusion_values(ds, c)
-        ax.plot(range(len(na)), y[na], "o", ms=7, color=_CONCLUSION_COLOURS[c], label=label)
+        for v, style, model in _models(ds, c):
+            y = _conclusion_values(ds, v)
+            colour = _CONCLUSION_COLOURS[c]
+            ax.plot(range(len(na)), y[na], "o", ms=7, color=colour, label=label + model, **style)
         ax.axhline(paper, color=_CONCLUSION_COLOURS[c], ls="--", lw=0.9)
     ax.set_xticks(
         range(len(na)),
@@ -261,8 +282,11 @@ def _panel_vs_weighting(ax: Axes, ds: xr.Dataset) -> None:
     order = np.argsort(wx)
     for c in _conclusions(ds):
         paper, label = ds[c].attrs["paper_value"], ds[c].attrs["long_name"]
-        y = _conclusion_values(ds, c)
-        ax.plot(wx[order], y[np.array(w)[order]], "o-", color=_CONCLUSION_COLOURS[c], label=label)
+        for v, style, model in _models(ds, c):
+            y = _conclusion_values(ds, v)[np.array(w)[order]]
+            line = "o-." if style else "o-"
+            colour = _CONCLUSION_COLOURS[c]
+            ax.plot(wx[order], y, line, color=colour, label=label + model, **style)
         ax.axhline(paper, color=_CONCLUSION_COLOURS[c], ls="--", lw=0.9)
     ax.set_xscale("log")
     ax.set_xticks(wx[order], [f"{x:g}" for x in wx[order]])

@@ -349,11 +349,6 @@ def _check_estimator_systems(cfg: Mapping) -> None:
             raise ConfigError(
                 f"{key}.fit_alias_from", f"'{system['fit_alias_from']}' is not a closed_loop system"
             )
-    for i, name in enumerate(cfg.get("predictions", {}).get("noise_model", {}).get("systems", [])):
-        if name not in cfg["predictions"].get("systems", {}):
-            raise ConfigError(
-                f"predictions.noise_model.systems[{i}]", f"'{name}' is not a predictions system"
-            )
         loop = system.get("loop")
         if loop is not None:
             cl = cfg.get("closed_loop", {}).get("systems", {}).get(loop["closed_loop"])
@@ -367,6 +362,16 @@ def _check_estimator_systems(cfg: Mapping) -> None:
                     f"{key}.loop.closed_loop",
                     f"'{loop['closed_loop']}' is not on the telescope {wcog['telescope']}",
                 )
+
+
+def _check_estimator_noise_models(cfg: Mapping) -> None:
+    """Check that ``estimators.noise_model.systems`` names estimators systems."""
+    e = cfg.get("estimators", {})
+    for i, name in enumerate(e.get("noise_model", {}).get("systems", [])):
+        if name not in e.get("systems", {}):
+            raise ConfigError(
+                f"estimators.noise_model.systems[{i}]", f"'{name}' is not an estimators system"
+            )
 
 
 def _check_ltao_pyramid_estimator(cfg: Mapping) -> None:
@@ -465,6 +470,7 @@ def check_consistency(cfg: Mapping) -> None:
     _check_ltao_designs(cfg)
     _check_prediction_systems(cfg)
     _check_estimator_systems(cfg)
+    _check_estimator_noise_models(cfg)
     _check_ltao_pyramid_estimator(cfg)
     _check_ltao_prediction(cfg)
     _check_closed_loop_systems(cfg)
@@ -735,7 +741,7 @@ def sensor_noise_model_slice(cfg: Mapping, case: str, design: str) -> dict:
     the telescope's name), the same for every sensor on it."""
     p = cfg["predictions"]
     first, last, _ = p["magnitude_range"]
-    settings = {k: v for k, v in p["noise_model"].items() if k != "systems"}
+    settings = {k: v for k, v in p["noise_model"].items() if k not in ("systems", "variants")}
     if case == "sh_lgs":
         sensor = {"shack_hartmann": shack_hartmann_slice(cfg, design)}
     else:
@@ -752,20 +758,34 @@ def sensor_noise_model_slice(cfg: Mapping, case: str, design: str) -> dict:
     }
 
 
+ESTIMATOR_NOISE_MODELS = (
+    ("sh_lgs", "shack_hartmann"),
+    ("sh_lgs", "matched_filter"),
+    ("pwfs_lgs", "pyramid"),
+)
+"""The (case, role) of each residual noise model an estimators system reads."""
+
+
 def noise_model_designs(cfg: Mapping) -> list[tuple[str, str]]:
-    """The (case, design) pairs of ``predictions.noise_model.systems``, each once (prediction
-    systems that share a sensor share its noise model)."""
-    out: list[tuple[str, str]] = []
-    for name in cfg["predictions"]["noise_model"]["systems"]:
-        system = cfg["predictions"]["systems"][name]
+    """The (case, design) pairs of ``predictions.noise_model.systems`` and of
+    ``estimators.noise_model.systems`` (:data:`ESTIMATOR_NOISE_MODELS`), each once (systems
+    that share a sensor share its noise model)."""
+    pairs = [
+        (case, cfg["predictions"]["systems"][name][family])
+        for name in cfg["predictions"]["noise_model"]["systems"]
         for case, family in (
             ("sh_lgs", "shack_hartmann"),
             ("pwfs_lgs", "pyramid"),
             ("pwfs_ngs", "pyramid"),
-        ):
-            if (case, system[family]) not in out:
-                out.append((case, system[family]))
-    return out
+        )
+    ]
+    e = cfg.get("estimators", {})
+    pairs += [
+        (case, e["systems"][name][role])
+        for name in e.get("noise_model", {}).get("systems", [])
+        for case, role in ESTIMATOR_NOISE_MODELS
+    ]
+    return list(dict.fromkeys(pairs))
 
 
 def _grid(first: float, last: float, step: float) -> list[float]:

@@ -396,6 +396,11 @@ CATALOGUE: dict[str, Variable] = {
     "v_ron": Variable("rad2", "summed modal RON variance for RON = 1 e-, N_ph = 1"),
     # --- estimators (beyond the paper: each sensor at its best estimator, Cramér-Rao bounds)
     "strehl": Variable("1", "model SR = exp(-fit_alias - delta sigma^2_noise) of the estimator"),
+    "strehl_residual_noise": Variable(
+        "1",
+        "the same, with the residual noise model's ratio to the linear noise of the estimator's "
+        "design (NaN: none, e.g. the bounds)",
+    ),
     "modal_noise": Variable(
         "rad2", "noise variance per frame summed over the controlled modes (photon + RON)"
     ),
@@ -471,6 +476,12 @@ CATALOGUE: dict[str, Variable] = {
     "description": Variable("1", "the variant's change"),
     "scao_pwfs_minus_sh": Variable("mag", "single PWFS − single SH, LGS"),
     "ltao_sh_minus_pwfs": Variable("mag", "6 SH − 6 PWFS, GLS (LTAO)"),
+    "scao_pwfs_minus_sh_residual_noise": Variable(
+        "mag", "single PWFS − single SH, LGS, with the residual noise model"
+    ),
+    "ltao_sh_minus_pwfs_residual_noise": Variable(
+        "mag", "6 SH − 6 PWFS, GLS (LTAO), with the residual noise model"
+    ),
     # --- App. A (centroid variances as the phase difference across the subaperture)
     "variance_mc": Variable(
         "rad2",

@@ -132,10 +132,12 @@ def _study_range(
 ) -> tuple[float, float, str]:
     """For a claim the conclusions study computes in every variant: the lowest and highest value
     over the variants at ``fraction`` and in how many of them the claim agrees (else NaN, NaN,
-    "")."""
+    ""), with the residual noise model where the study has it (the verdicts' model)."""
     if cl.id not in STUDY_ROWS or "conclusions" not in datasets or v == "not computed":
         return np.nan, np.nan, ""
-    y = datasets["conclusions"][STUDY_ROWS[cl.id]]
+    study = datasets["conclusions"]
+    name = STUDY_ROWS[cl.id]
+    y = study.get(f"{name}_residual_noise", study[name])
     y = (y.sel(threshold=fraction) if "threshold" in y.dims else y).values
     n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
     return (

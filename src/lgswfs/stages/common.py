@@ -129,3 +129,22 @@ def pyramid_reconstructor(sensitivity: xr.Dataset, D: np.ndarray, source: str) -
     if "noise_weight" in sensitivity:
         return weighted_reconstructor(Dc, sensitivity["noise_weight"].values.ravel())
     return np.linalg.pinv(Dc)
+
+
+def noise_ratio(noise_model_ds: xr.Dataset, case: str, mags: np.ndarray) -> np.ndarray:
+    """The residual noise model's noise over the linear model's for a case on the curves'
+    magnitudes ``mags``: interpolated linearly in magnitude from those where its loop converged
+    and held outside them (:mod:`lgswfs.stages.predictions`); infinite from the first solved magnitude where the loop is
+    lost (the last converged ratio held up to it)."""
+    nm = noise_model_ds.sel(case=case)
+    state = nm["model_converged"].values
+    converged = state == 1
+    if not converged.any():
+        raise ValueError(f"the noise-model dataset has no converged magnitude for {case}")
+    m = nm["magnitude"].values
+    ratio = nm["model_noise_residual"].values / nm["model_noise_linear"].values
+    out = np.interp(mags, m[converged], ratio[converged])
+    lost = m[state == 0]
+    if lost.size:
+        out[mags >= lost.min()] = np.inf
+    return out

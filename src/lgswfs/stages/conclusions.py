@@ -47,6 +47,10 @@ SYSTEMS = (
 NOISE_SUMS = ("v_ron", "v_photon")
 """Summed modal noise variances (fig_CL_LTAO's) stored per variant."""
 
+LIMITS = ("limiting_magnitude", "limiting_magnitude_residual_noise")
+"""The limiting magnitudes stored per variant: the linear noise model's and, where the LTAO
+datasets have it, the residual noise model's (:mod:`lgswfs.stages.ltao`)."""
+
 CONCLUSIONS = {
     "scao_pwfs_minus_sh": ("pwfs_single", "sh_single", 1.0),
     "ltao_sh_minus_pwfs": ("sh_ltao", "pwfs_ltao", 0.3),
@@ -121,11 +125,11 @@ def _variant_dataset(lt_ds: xr.Dataset, table: xr.Dataset, **attrs: Any) -> xr.D
     sel = {"sensor_system": list(SYSTEMS)}
     return xr.Dataset(
         {
-            "limiting_magnitude": variable(
-                "limiting_magnitude",
-                ("sensor_system", "threshold"),
-                lt_ds["limiting_magnitude"].sel(sel).values,
-            ),
+            **{
+                v: variable(v, ("sensor_system", "threshold"), lt_ds[v].sel(sel).values)
+                for v in LIMITS
+                if v in lt_ds
+            },
             **{
                 v: (("sensor_system",), lt_ds[v].sel(sel).values, lt_ds[v].attrs)
                 for v in NOISE_SUMS
@@ -194,16 +198,22 @@ def study(
             )
         }
     )
-    lim = ds["limiting_magnitude"]
-    for c, (a, b, paper) in CONCLUSIONS.items():
-        diff = (lim.sel(sensor_system=a) - lim.sel(sensor_system=b)).values
-        ds[c] = variable(c, ("variant", "threshold"), diff, paper_value=paper)
-    # the single-sensor limiting magnitudes of the baseline must be fig_CL_40m's
-    single = baseline_prediction["limiting_magnitude"].sel(case=["sh_lgs", "pwfs_lgs"]).values
-    if not np.allclose(single, base["limiting_magnitude"].values[:2], atol=1e-9, equal_nan=True):
-        raise ValueError("fig_CL_LTAO's single-sensor limiting magnitudes differ from fig_CL_40m's")
+    for limit in (v for v in LIMITS if v in ds):
+        _check_single_sensor(baseline_prediction, base, limit)
+        lim = ds[limit]
+        suffix = limit.removeprefix("limiting_magnitude")
+        for c, (a, b, paper) in CONCLUSIONS.items():
+            diff = (lim.sel(sensor_system=a) - lim.sel(sensor_system=b)).values
+            ds[c + suffix] = variable(c + suffix, ("variant", "threshold"), diff, paper_value=paper)
     ds.attrs = {"diameter_m": float(baseline_ltao.attrs["diameter_m"])}
     return ds
+
+
+def _check_single_sensor(prediction: xr.Dataset, base: xr.Dataset, limit: str) -> None:
+    """The baseline's single-sensor limiting magnitudes (``limit``) must be fig_CL_40m's."""
+    single = prediction[limit].sel(case=["sh_lgs", "pwfs_lgs"]).values
+    if not np.allclose(single, base[limit].values[:2], atol=1e-9, equal_nan=True):
+        raise ValueError(f"fig_CL_LTAO's single-sensor {limit} differ from fig_CL_40m's")
 
 
 def profile_curves(profiles: Mapping[str, Mapping[str, Any]], n: int = 400) -> dict[str, tuple]:

@@ -32,6 +32,19 @@ constraint gives up, which is zero unless the field crops the spots); the ratios
 Also the centroiders' linear range: the tilt at which the noiseless diffractive response departs
 10 % from linear, per subaperture and axis, for the WCoG (its per-frame denominator, as the
 loops apply it) and the matched filter (linear in the pixels).
+
+With the residual noise model (issue 21; the system in ``estimators.noise_model``), each linear
+estimator's noise is also multiplied by the ratio residual / linear of the residual noise model
+of its design (:data:`RESIDUAL_MODELS`; :func:`lgswfs.stages.common.noise_ratio`): the
+WCoG's of the SH design, the matched filter's of the matched-filter design (the design's own
+optical gains and estimator variance about the residual), the pyramid's of the pyramid design.
+Two estimators take a ratio computed for another estimator of the same pixels: the weighted
+reconstructions (``*_weighted``) their unweighted design's (the weighting changes how the
+slopes are combined, not the gains or the slopes' variance at the residual), and the LTAO
+estimators the single sensor's (each LGS gives its sensor the single sensor's photons per
+subaperture: :func:`lgswfs.stages.ltao.residual_ratio`), the last finite ratio held where the
+single loop is lost. The bounds have none (the Fisher information about the residual's images is
+not computed): NaN.
 """
 
 from __future__ import annotations
@@ -66,9 +79,22 @@ from ..shack_hartmann.design import design_centroider, model_of
 from ..shack_hartmann.design import sensor as sh_sensor
 from ..shack_hartmann.diffractive import ShackHartmann, SpotModel, spot_model
 from ..shack_hartmann.matched_filter import derivative_images, tilt_information
-from .common import centroider_from_calibration, noise_sums
+from .common import centroider_from_calibration, noise_ratio, noise_sums
 
 log = logging.getLogger(__name__)
+
+RESIDUAL_MODELS = {
+    "sh_wcog": "shack_hartmann",
+    "sh_matched_filter": "matched_filter",
+    "sh_matched_filter_weighted": "matched_filter",
+    "pwfs": "pyramid",
+    "pwfs_weighted": "pyramid",
+    "ltao_sh_matched_filter_weighted": "matched_filter",
+    "ltao_pwfs": "pyramid",
+    "ltao_pwfs_weighted": "pyramid",
+}
+"""Linear estimator → the design (role in the system) whose residual noise model gives its ratio
+residual / linear (module docstring); the bounds have none."""
 
 ESTIMATORS = (
     "sh_wcog",
@@ -681,6 +707,55 @@ def _strehl_curves(
     }
 
 
+def residual_ratios(
+    estimators: tuple[str, ...],
+    noise_models: Mapping[str, xr.Dataset],
+    mags: np.ndarray,
+) -> np.ndarray:
+    """Each estimator's noise ratio residual / linear model on ``mags`` (module docstring): the
+    residual noise model of its design (``noise_models``: role → a noise-model dataset of one
+    case), the last finite ratio held for the LTAO estimators, NaN for the bounds and where the
+    design has no noise model. (n_estimator, n_mag)."""
+    out = np.full((len(estimators), mags.size), np.nan)
+    for i, name in enumerate(estimators):
+        role = RESIDUAL_MODELS.get(name)
+        if role not in noise_models:
+            continue
+        ds = noise_models[role]
+        r = noise_ratio(ds, str(ds["case"].values[0]), mags)
+        if name.startswith("ltao_"):
+            finite = np.isfinite(r)
+            r = np.interp(mags, mags[finite], r[finite])
+        out[i] = r
+    return out
+
+
+def _residual_curves(
+    ratios: np.ndarray,
+    model_curves: Mapping[str, np.ndarray],
+    grids: _MagnitudeGrids,
+    fit_alias: float,
+    delta: float,
+    thresholds: np.ndarray,
+) -> dict[str, tuple]:
+    """The estimators' SR and limiting magnitudes with the residual noise model: the linear
+    model's noise δ σ²_noise times ``ratios`` (:func:`residual_ratios`); NaN where it has none."""
+    sr = np.exp(-fit_alias - ratios * delta * model_curves["modal_noise"])
+    floor = thresholds * np.exp(-fit_alias)
+    lim = np.full((len(sr), thresholds.size), np.nan)
+    for i, s in enumerate(sr):
+        if np.isfinite(ratios[i]).any():
+            lim[i] = limiting_magnitudes(grids.magnitudes, s, floor)
+    by_estimator = ("estimator", "magnitude")
+    return {
+        "noise_ratio_residual": variable("noise_ratio_residual", by_estimator, ratios),
+        "strehl_residual_noise": variable("strehl_residual_noise", by_estimator, sr),
+        "limiting_magnitude_residual_noise": variable(
+            "limiting_magnitude_residual_noise", ("estimator", "threshold"), lim
+        ),
+    }
+
+
 def _ratios_to_bounds_at_design(
     sums: Mapping[str, tuple[float, float, float]],
     bounds: Mapping[str, np.ndarray],
@@ -864,9 +939,11 @@ def curves(
     sh_mf: Mapping[str, xr.Dataset],
     pwfs: xr.Dataset,
     fit_alias_ds: xr.Dataset,
+    noise_models: Mapping[str, xr.Dataset] | None = None,
     progress: bool = True,
 ) -> xr.Dataset:
-    """SR curves, limiting magnitudes and linear ranges of the estimators of one system.
+    """SR curves, limiting magnitudes and linear ranges of the estimators of one system, and
+    with ``noise_models`` those of the residual noise model.
 
     Parameters
     ----------
@@ -882,6 +959,9 @@ def curves(
         The pyramid's LGS sensitivity dataset.
     fit_alias_ds : xarray.Dataset
         A ``fit_alias`` dataset.
+    noise_models : mapping, optional
+        Role (``shack_hartmann``, ``matched_filter``, ``pyramid``) → the residual noise model of
+        that design (a ``prediction_noise_model`` dataset: :mod:`lgswfs.stages.noise_model`).
     """
     grids = _magnitude_grids(cfg, sh_mf["calibration"])
     ron = float(cfg["ron_electrons"])
@@ -924,6 +1004,10 @@ def curves(
         **checks,
         **ltao_attrs,
     }
-    return _estimators_dataset(
+    ds = _estimators_dataset(
         cfg, estimators, model_curves, bounds, grids, fractions, lin, sh_wcog["calibration"], attrs
     )
+    if noise_models:
+        ratios = residual_ratios(estimators, noise_models, grids.magnitudes)
+        ds = ds.assign(_residual_curves(ratios, model_curves, grids, fa, delta, fractions))
+    return ds

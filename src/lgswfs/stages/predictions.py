@@ -32,24 +32,7 @@ from ..estimation.performance import limiting_magnitudes, noise_variances
 from ..loop.controller import noise_propagation_factor
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .common import CASES, noise_sums
-
-
-def noise_ratio(noise_model_ds: xr.Dataset, case: str, mags: np.ndarray) -> np.ndarray:
-    """The residual noise model's noise over the linear model's for a case on the curves'
-    magnitudes ``mags``: interpolated from the solved magnitudes and held outside them (module
-    docstring); infinite from the first solved magnitude where the loop is lost."""
-    nm = noise_model_ds.sel(case=case)
-    solved = nm["model_converged"].values >= 0
-    if not solved.any():
-        raise ValueError(f"the noise-model dataset has no solved magnitude for {case}")
-    m = nm["magnitude"].values[solved]
-    ratio = (nm["model_noise_residual"].values / nm["model_noise_linear"].values)[solved]
-    out = np.interp(mags, m, ratio)
-    lost = m[nm["model_converged"].values[solved] == 0]
-    if lost.size:
-        out[mags >= lost.min()] = np.inf
-    return out
+from .common import CASES, noise_ratio, noise_sums
 
 
 def _residual_curves(
