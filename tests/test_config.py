@@ -318,3 +318,30 @@ def test_a_loop_noise_study_of_an_unknown_system_or_case_is_named(paper):
     with pytest.raises(ConfigError, match="sh_ngs") as exc:
         validate_config(cfg)
     assert exc.value.key.startswith("studies.loop_noise.systems.8m")
+
+
+def test_a_telescopes_pupil_is_checked_at_start_up(paper):
+    """A segmented pupil needs a diameter that holds it, brings its own obstruction, and takes
+    only its own dimensions; a pupil that is not one is refused, the key named."""
+    cfg = copy.deepcopy(paper)
+    cfg["telescopes"]["40m"]["pupil"] = {"kind": "elt"}
+    with pytest.raises(ConfigError, match=r"telescopes\.40m\.diameter_m.*40\.17"):
+        validate_config(cfg)
+    cfg["telescopes"]["40m"]["diameter_m"] = 40.2
+    validate_config(cfg)
+    cfg["telescopes"]["40m"]["central_obstruction"] = 0.28
+    with pytest.raises(ConfigError, match=r"telescopes\.40m\.central_obstruction"):
+        validate_config(cfg)
+    cfg["telescopes"]["40m"]["central_obstruction"] = 0.0
+    cfg["telescopes"]["40m"]["pupil"] = {"kind": "elt", "gap_m": 2.0}  # wider than a segment
+    with pytest.raises(ConfigError, match=r"telescopes\.40m\.pupil.*gap"):
+        validate_config(cfg)
+    cfg["telescopes"]["40m"]["pupil"] = {"kind": "elt", "central_hole_m": 3.0}  # the GMT's
+    with pytest.raises(ConfigError, match=r"telescopes\.40m\.pupil.*central_hole_m"):
+        validate_config(cfg)
+    cfg["telescopes"]["40m"]["pupil"] = {"kind": "circular", "spiders": {"count": 4, "width_m": 30}}
+    with pytest.raises(ConfigError, match=r"telescopes\.40m\.pupil.*vane"):
+        validate_config(cfg)
+    cfg["telescopes"]["40m"]["pupil"] = {"kind": "hexagon"}
+    with pytest.raises(ConfigError, match=r"telescopes\.40m\.pupil\.kind"):
+        validate_config(cfg)

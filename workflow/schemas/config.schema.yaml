@@ -426,6 +426,36 @@ $defs:
     type: array
     minItems: 1
     items: {type: number, minimum: -5, maximum: 30}
+  pupil:
+    type: object
+    additionalProperties: false
+    description: >
+      the telescope's aperture (lgswfs.optics.aperture; absent: the circle of diameter_m with
+      central_obstruction): circular (optional spiders) or a segmented telescope's, whose
+      dimensions default to the published ones (metres, degrees); diameter_m must hold it
+    required: [kind]
+    properties:
+      kind: {enum: [circular, elt, tmt, gmt]}
+      spiders:
+        type: object
+        additionalProperties: false
+        required: [count, width_m]
+        description: "circular only: count vanes of width_m from the obstruction to the edge, the first at angle_deg, evenly spaced"
+        properties:
+          count: {type: integer, minimum: 1, maximum: 12}
+          width_m: {type: number, exclusiveMinimum: 0}
+          angle_deg: {type: number, default: 0.0}
+      segment_size_m: {type: number, exclusiveMinimum: 0, description: "elt, tmt: a hexagonal segment's size corner to corner"}
+      gap_m: {type: number, minimum: 0, description: "elt, tmt: gap between segments; gmt: between the central and off-axis mirrors"}
+      spider_width_m: {type: number, exclusiveMinimum: 0, description: "elt, tmt: width of the six spiders"}
+      inner_hole_m: {type: number, exclusiveMinimum: 0, description: "elt: flat-to-flat width of the central hexagon without segments"}
+      outline_m: {type: number, exclusiveMinimum: 0, description: "elt, tmt: the diameter the rows of segments end at"}
+      obstruction_m: {type: number, minimum: 0, description: "tmt: the secondary's central obstruction"}
+      central_diameter_m: {type: number, exclusiveMinimum: 0, description: "gmt: the central mirror"}
+      off_axis_diameter_m: {type: number, exclusiveMinimum: 0, description: "gmt: an off-axis mirror"}
+      central_hole_m: {type: number, minimum: 0, description: "gmt: the central mirror's hole"}
+      off_axis_tilt_deg: {type: number, minimum: 0, maximum: 45, description: "gmt: the off-axis mirrors' tilt"}
+      truss_size_m: {type: number, minimum: 0, description: "gmt: circumdiameter of the secondary's truss triangle"}
   telescope:
     type: object
     additionalProperties: false
@@ -433,6 +463,7 @@ $defs:
     properties:
       diameter_m: {type: number, exclusiveMinimum: 0, maximum: 100}
       central_obstruction: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0}
+      pupil: {$ref: "#/$defs/pupil"}
       n_subapertures:
         type: integer
         minimum: 2

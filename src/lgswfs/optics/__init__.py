@@ -1,6 +1,12 @@
 """The telescope's optics: pupil, deformable mirror, modal basis, photometry.
 
 - :class:`PupilGrid` — square grid of pixel centres over the aperture (:mod:`.pupil`).
+- :class:`Aperture` — where the pupil transmits: outer circle, obstruction, spiders, segments
+  (:mod:`.aperture`).
+- :func:`elt` — the ELT's: 798 hexagonal segments, six spiders.
+- :func:`tmt` — TMT's: 492 hexagonal segments, its obstruction and spiders.
+- :func:`gmt` — the GMT's: seven circular mirrors and the secondary's truss.
+- :func:`aperture_from_config` — a telescope's aperture from its ``pupil`` configuration.
 - :func:`zernike` — the Noll-normalised Zernike polynomials the basis starts from (:mod:`.zernike`).
 - :class:`DeformableMirror` — Fried-geometry DM with Gaussian influence functions
   (:mod:`.deformable_mirror`).
@@ -16,6 +22,8 @@
 - :func:`collecting_area` — collecting area of the pupil, m².
 """
 
+from .aperture import Aperture, elt, gmt, tmt
+from .aperture import from_config as aperture_from_config
 from .coherence import ResidualCoherence, residual_coherence
 from .deformable_mirror import DeformableMirror
 from .modal_basis import ModalBasis, evaluate_modes, fitting_residuals, kl_basis
@@ -24,16 +32,21 @@ from .pupil import PupilGrid
 from .zernike import zernike
 
 __all__ = [
+    "Aperture",
     "DeformableMirror",
     "ModalBasis",
     "PupilGrid",
     "ResidualCoherence",
+    "aperture_from_config",
     "collecting_area",
+    "elt",
     "evaluate_modes",
     "fitting_residuals",
+    "gmt",
     "kl_basis",
     "photons",
     "photons_per_frame",
     "residual_coherence",
+    "tmt",
     "zernike",
 ]

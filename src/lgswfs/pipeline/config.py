@@ -19,6 +19,7 @@ from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
 
 from ..lgs.sodium_profile import check_profile, read_profile
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.deformable_mirror import DeformableMirror
 from ..pyramid.diffractive import Pyramid
 
@@ -162,6 +163,31 @@ def _check_telescope_modes(cfg: Mapping) -> None:
                 f"{key}.n_modes",
                 f"{tel['n_modes']} modes but the DM has only {dm.n_valid} valid actuators "
                 f"(at most {dm.n_valid - 1} modes, piston excluded)",
+            )
+
+
+def _check_pupils(cfg: Mapping) -> None:
+    """Check that each telescope's ``pupil`` makes a pupil that its ``diameter_m`` holds (a
+    segmented one brings its own central obstruction)."""
+    for name, tel in cfg["telescopes"].items():
+        if "pupil" not in tel:
+            continue
+        key = f"telescopes.{name}"
+        try:
+            aperture = aperture_from_config(tel)
+        except ValueError as err:
+            raise ConfigError(f"{key}.pupil", str(err)) from None
+        kind = tel["pupil"]["kind"]
+        if kind != "circular" and tel["central_obstruction"] != 0:
+            raise ConfigError(
+                f"{key}.central_obstruction",
+                f"the {kind} pupil has its own obstruction: leave central_obstruction at 0",
+            )
+        if aperture.diameter > tel["diameter_m"] * (1 + 1e-9):
+            raise ConfigError(
+                f"{key}.diameter_m",
+                f"{tel['diameter_m']} m does not hold the {kind} pupil, whose mirrors reach a "
+                f"diameter of {aperture.diameter:.4f} m",
             )
 
 
@@ -461,6 +487,7 @@ def check_consistency(cfg: Mapping) -> None:
         Naming the offending key.
     """
     _check_telescope_modes(cfg)
+    _check_pupils(cfg)
     _check_sensor_telescopes(cfg)
     _check_pyramid_sampling(cfg)
     _check_study_designs(cfg)
