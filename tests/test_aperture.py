@@ -106,9 +106,16 @@ def test_annulus_with_vanes_has_the_closed_form_area():
     assert a.area() == pytest.approx(exact, rel=1e-6)
 
 
-def test_a_circular_aperture_sampled_at_pixel_centres_is_the_pupil_grids_mask():
-    grid = PupilGrid(8.0, 64, 0.14)
-    assert np.array_equal(ap.circular(8.0, 0.14).transmission(grid.coordinates) > 0, grid.mask())
+def test_a_circular_aperture_sampled_at_pixel_centres_is_the_annulus():
+    """The pupil grid's mask of a circular aperture: the pixel centres with ε R ≤ r ≤ R (the
+    grid's default aperture: the disc)."""
+    grid = PupilGrid(8.0, 64, ap.circular(8.0, 0.14))
+    x, y = grid.meshgrid()
+    r = np.hypot(x, y)
+    np.testing.assert_array_equal(grid.mask(), (r <= 4.0) & (r >= 0.14 * 4.0))
+    np.testing.assert_array_equal(grid.aperture.transmission(grid.coordinates) > 0, grid.mask())
+    np.testing.assert_array_equal(PupilGrid(8.0, 64).mask(), r <= 4.0)
+    assert grid.central_obstruction == pytest.approx(0.14)
 
 
 def test_supersampled_transmission_is_the_fraction_of_the_pixel_that_transmits():

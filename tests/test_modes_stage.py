@@ -69,3 +69,44 @@ def test_stored_basis_reads_back_the_same(basis_8m):
     assert back.kind == basis.kind and back.mirror == basis.mirror
     assert back.pupil_grid() == basis.pupil_grid()
     np.testing.assert_array_equal(back.maps(slice(0, 3)), basis.maps(slice(0, 3)))
+
+
+@pytest.mark.parametrize(
+    "pupil",
+    [
+        {"kind": "circular", "spiders": {"count": 4, "width_m": 0.15, "angle_deg": 45.0}},
+        {"kind": "gmt"},
+    ],
+)
+def test_modes_on_a_real_pupil_are_orthonormal_on_it_and_read_back(tmp_path, pupil):
+    """The KL basis of an obstructed, spidered (or the GMT's) pupil: the dataset's pupil is the
+    aperture's (no light on the vanes), the modes are orthonormal on it, and the basis read from
+    the file has the same aperture."""
+    from lgswfs.optics.aperture import from_config
+
+    gmt = pupil["kind"] == "gmt"
+    cfg = {
+        **CFG,
+        "diameter_m": 25.5 if gmt else 4.0,
+        "central_obstruction": 0.0 if gmt else 0.28,
+        "pupil": pupil,
+        "n_subapertures": 16 if gmt else 8,
+        "n_modes": 60 if gmt else 30,
+        "pixels_per_subaperture": 4 if gmt else 6,
+    }
+    ds = modes.compute(cfg, progress=False)
+    path = tmp_path / "modes.nc"
+    write_dataset(ds, path, stage="modes", config_slice=cfg, model=modes.MODEL)
+    ds = open_dataset(path)
+    basis = modal_basis(ds)
+    grid = basis.pupil_grid()
+    mask = ds["pupil"].values.astype(bool)
+    x, y = grid.meshgrid()
+    np.testing.assert_array_equal(mask, from_config(cfg).transmits(x, y))
+    assert basis.aperture == from_config(cfg)
+    if not gmt:  # a vane at 45° through (1, 1) m blocks it, the obstruction the centre
+        i = np.argmin(np.abs(grid.coordinates - 1.0))
+        assert not mask[i, i] and not mask[mask.shape[0] // 2, mask.shape[1] // 2]
+    A = basis.maps()[:, mask]
+    n = cfg["n_modes"]
+    assert np.abs(A @ A.T / mask.sum() - np.eye(n)).max() < 1e-6

@@ -4,6 +4,7 @@ convergence in modulation points and pupil sampling, and the geometric-optics ga
 import numpy as np
 import pytest
 
+from lgswfs.optics.aperture import circular
 from lgswfs.pyramid.diffractive import (
     Pyramid,
     default_modulation_points,
@@ -114,7 +115,7 @@ def test_valid_pixels_are_the_pupil():
     np.testing.assert_array_equal(model.valid_pixels, inside)
     assert model.n_sap == inside.sum()
     # an obstructed pupil loses its centre
-    obstructed = pyramid_model(sensor(central_obstruction=0.3))
+    obstructed = pyramid_model(sensor(aperture=circular(D_TEL, 0.3)))
     assert not obstructed.valid_pixels[N // 2, N // 2]
     assert obstructed.n_sap < model.n_sap
 

@@ -31,6 +31,7 @@ import yaml
 
 from lgswfs.estimation.sensitivity import least_squares_variances
 from lgswfs.lgs.guide_star import LaserGuideStar
+from lgswfs.optics.aperture import from_config as aperture_from_config
 from lgswfs.pipeline.config import telescope_slice, validate_config
 from lgswfs.pyramid import convolutional as pc
 from lgswfs.pyramid.diffractive import Pyramid, mode_phases, pyramid_model
@@ -99,7 +100,7 @@ def main() -> None:
         0.0,
         pupil_samples=ps,
         padding=design.get("padding", 2.0),
-        central_obstruction=tel.get("central_obstruction", 0.0),
+        aperture=aperture_from_config({"diameter_m": diameter, **tel}),
     )
     valid_threshold = design.get("valid_pixel_threshold", 0.5)
     t0 = time.perf_counter()

@@ -266,7 +266,7 @@ class ExactLGSPyramidSensor:
     def __post_init__(self) -> None:
         pyr = self.model.model.sensor
         n_in = pyr.n_subapertures * self.samples
-        grid_in = PupilGrid(pyr.diameter, n_in, pyr.central_obstruction)
+        grid_in = PupilGrid(pyr.diameter, n_in, pyr.aperture)
         inside = grid_in.mask()
         _, idx = distance_transform_edt(~inside, return_indices=True)
         self._fill = (idx[0], idx[1])

@@ -32,6 +32,8 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from ..atmosphere.turbulence import phase_covariance, phase_variance, r0_at_wavelength
+from .aperture import Aperture
+from .aperture import from_config as aperture_from_config
 from .deformable_mirror import DeformableMirror
 from .pupil import PupilGrid
 from .zernike import zernike
@@ -169,7 +171,7 @@ def kl_basis(
     return ModalBasis(
         m2c=m2c,
         mirror=dm,
-        central_obstruction=grid.central_obstruction,
+        aperture=grid.aperture,
         pixels_per_subaperture=grid.n_pixels // dm.n_subapertures,
         variance=variance,
         kind=kind,
@@ -293,8 +295,8 @@ class ModalBasis:
         producing each mode at 1 rad RMS on the pupil.
     mirror : DeformableMirror
         The mirror the commands drive.
-    central_obstruction : float
-        Of the pupil, fraction of the diameter.
+    aperture : Aperture
+        The telescope's aperture (:mod:`lgswfs.optics.aperture`).
     pixels_per_subaperture : int
         Sampling of the pupil the basis is orthonormal on.
     variance : numpy.ndarray
@@ -305,7 +307,7 @@ class ModalBasis:
 
     m2c: np.ndarray
     mirror: DeformableMirror
-    central_obstruction: float
+    aperture: Aperture
     pixels_per_subaperture: int
     variance: np.ndarray
     kind: list[str]
@@ -328,7 +330,7 @@ class ModalBasis:
     def pupil_grid(self, pixels_per_subaperture: int | None = None) -> PupilGrid:
         """A pupil grid of the basis's telescope (by default the one it is orthonormal on)."""
         p = int(pixels_per_subaperture or self.pixels_per_subaperture)
-        return PupilGrid(self.diameter, self.n_subapertures * p, self.central_obstruction)
+        return PupilGrid(self.diameter, self.n_subapertures * p, self.aperture)
 
     def maps(
         self, modes: slice | np.ndarray = slice(None), pixels_per_subaperture: int | None = None
@@ -341,9 +343,10 @@ def from_config(
     cfg: Mapping[str, Any], workers: int | None = None, progress: bool = True
 ) -> ModalBasis:
     """The basis of a telescope's config slice (:func:`lgswfs.pipeline.config.telescope_slice`: diameter_m,
-    central_obstruction, n_subapertures, mechanical_coupling, valid_actuator_margin, n_modes,
-    pixels_per_subaperture, atmosphere {r0_m, r0_wavelength_m, L0_m}, wavelength_sensing_m):
-    :func:`kl_basis` on its mirror and pupil, r0 scaled to the sensing wavelength."""
+    central_obstruction, pupil, n_subapertures, mechanical_coupling, valid_actuator_margin,
+    n_modes, pixels_per_subaperture, atmosphere {r0_m, r0_wavelength_m, L0_m},
+    wavelength_sensing_m): :func:`kl_basis` on its mirror and aperture
+    (:func:`lgswfs.optics.aperture.from_config`), r0 scaled to the sensing wavelength."""
     dm = DeformableMirror(
         cfg["diameter_m"],
         cfg["n_subapertures"],
@@ -353,7 +356,7 @@ def from_config(
     grid = PupilGrid(
         cfg["diameter_m"],
         cfg["n_subapertures"] * cfg["pixels_per_subaperture"],
-        cfg["central_obstruction"],
+        aperture_from_config(cfg),
     )
     atm = cfg["atmosphere"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], cfg["wavelength_sensing_m"])

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .aperture import Aperture, circular
+
 
 @dataclass(frozen=True)
 class PupilGrid:
@@ -21,19 +23,22 @@ class PupilGrid:
         Width of the grid, m (the telescope diameter).
     n_pixels : int
         Pixels across the grid.
-    central_obstruction : float
-        Obstruction diameter as a fraction of ``diameter``.
+    aperture : Aperture, optional
+        The telescope's aperture (:mod:`lgswfs.optics.aperture`); default (None) the disc of
+        ``diameter``.
     """
 
     diameter: float
     n_pixels: int
-    central_obstruction: float = 0.0
+    aperture: Aperture | None = None
 
     def __post_init__(self) -> None:
         if self.diameter <= 0:
             raise ValueError(f"diameter must be positive, got {self.diameter}")
         if self.n_pixels < 2:
             raise ValueError(f"n_pixels must be at least 2, got {self.n_pixels}")
+        if self.aperture is None:
+            object.__setattr__(self, "aperture", circular(self.diameter))
 
     @property
     def pixel_size(self) -> float:
@@ -51,9 +56,13 @@ class PupilGrid:
         x, y = np.meshgrid(c, c, indexing="xy")
         return x, y
 
+    @property
+    def central_obstruction(self) -> float:
+        """The aperture's central obstruction, fraction of ``diameter``."""
+        return self.aperture.obstruction / self.diameter
+
     def mask(self) -> np.ndarray:
-        """Boolean pupil, shape (n_pixels, n_pixels): pixel centres inside the annulus."""
+        """Boolean pupil, shape (n_pixels, n_pixels): the pixel centres the aperture
+        transmits."""
         x, y = self.meshgrid()
-        r = np.hypot(x, y)
-        radius = self.diameter / 2
-        return (r <= radius) & (r >= self.central_obstruction * radius)
+        return self.aperture.transmits(x, y)

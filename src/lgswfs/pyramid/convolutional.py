@@ -129,6 +129,7 @@ import scipy.fft
 from scipy.special import ndtr
 
 from ..lgs.guide_star import LaserGuideStar
+from ..optics.aperture import Aperture
 from ..optics.coherence import ResidualCoherence
 from ..optics.pupil import PupilGrid
 from ..units import RAD_TO_ARCSEC
@@ -482,7 +483,7 @@ def full_aperture_image(
     n_fft: int,
     samples_per_lambda_over_d: float,
     n_pupil_points: int | None = None,
-    central_obstruction: float = 0.0,
+    aperture: Aperture | None = None,
     max_lost_fraction: float = 1e-3,
     chunk: int = 4096,
 ) -> np.ndarray:
@@ -508,8 +509,8 @@ def full_aperture_image(
     n_pupil_points : int, optional
         Pupil points across the aperture for the average (default: enough that the kernels of
         neighbouring points are ≤ σ_beam/2 apart, at least 16, at most 256).
-    central_obstruction : float
-        Obstruction diameter / D.
+    aperture : Aperture, optional
+        The telescope's aperture (default the disc of ``diameter``): the pupil points averaged.
     max_lost_fraction : float
         Largest share of the source allowed outside the focal field (n_fft / samples per λ/D
         wide; the model's grid is periodic and would fold it back onto other faces).
@@ -532,7 +533,7 @@ def full_aperture_image(
     if n_pupil_points is None:
         reach = diameter * float(np.abs(lgs.offsets_arcsec_per_m).max())  # arcsec across D
         n_pupil_points = int(np.clip(np.ceil(2 * reach / max(sigma, 1e-12)), 16, 256))
-    grid = PupilGrid(diameter, n_pupil_points, central_obstruction)
+    grid = PupilGrid(diameter, n_pupil_points, aperture)
     x, y = grid.meshgrid()
     inside = grid.mask()
     src = lgs_source(lgs, x[inside], y[inside])

@@ -30,6 +30,7 @@ from tqdm.auto import tqdm
 from ..estimation.sensitivity import least_squares_variances
 from ..lgs.guide_star import LaserGuideStar
 from ..lgs.guide_star import from_config as lgs_from_config
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.modal_basis import ModalBasis
 from .correction import spatial_frequency
 from .diffractive import Pyramid, PyramidModel, mode_phases, pyramid_model
@@ -64,7 +65,7 @@ def diffractive_model(cfg: Mapping[str, Any], workers: int = 1) -> PyramidModel:
         else cfg["n_modulation_points"],
         pupil_samples=cfg["pupil_samples"],
         padding=cfg["padding"],
-        central_obstruction=tel.get("central_obstruction", 0.0),
+        aperture=aperture_from_config(tel),
     )
     return pyramid_model(pyr, valid_threshold=cfg["valid_pixel_threshold"], workers=workers)
 

@@ -84,6 +84,7 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from ..estimation import sensitivity as _sensitivity
+from ..optics.aperture import Aperture
 from ..optics.modal_basis import ModalBasis
 from ..optics.pupil import PupilGrid
 
@@ -138,8 +139,8 @@ class Pyramid:
     padding : float
         Minimum focal-plane samples per λ/D. The four pupil images need at least 2 (the grid
         holding them is twice the pupil), so values below 2 change nothing.
-    central_obstruction : float
-        Obstruction diameter / D.
+    aperture : Aperture, optional
+        The telescope's aperture (default the disc of ``diameter``).
     """
 
     diameter: float
@@ -149,7 +150,7 @@ class Pyramid:
     n_modulation_points: int | None = None
     pupil_samples: int = 2
     padding: float = 2.0
-    central_obstruction: float = 0.0
+    aperture: Aperture | None = None
 
     def __post_init__(self) -> None:
         if self.n_subapertures < 1 or self.pupil_samples < 1:
@@ -188,7 +189,7 @@ class Pyramid:
     @property
     def pupil_grid(self) -> PupilGrid:
         """Pupil sampling of the sensor (n_pup pixels across)."""
-        return PupilGrid(self.diameter, self.n_pupil, self.central_obstruction)
+        return PupilGrid(self.diameter, self.n_pupil, self.aperture)
 
     def pupil_mask(self) -> np.ndarray:
         """Telescope pupil on the sensor's pupil grid, boolean (n_pup, n_pup)."""

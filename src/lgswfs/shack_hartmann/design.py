@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..lgs.guide_star import from_config as lgs_from_config
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.photometry import photons
 from .calibration import optical_gains
 from .centroiding import Centroider, centroider
@@ -32,7 +33,7 @@ def sensor(cfg: Mapping[str, Any]) -> ShackHartmann:
         wavelength=cfg["wavelength_sensing_m"],
         pupil_samples=cfg["pupil_samples"],
         valid_threshold=cfg["valid_subaperture_threshold"],
-        central_obstruction=tel["central_obstruction"],
+        aperture=aperture_from_config(tel),
     )
 
 

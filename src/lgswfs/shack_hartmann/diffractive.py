@@ -29,6 +29,7 @@ import numpy as np
 import scipy.fft
 
 from ..lgs.guide_star import LaserGuideStar
+from ..optics.aperture import Aperture
 from ..optics.pupil import PupilGrid
 from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 
@@ -55,8 +56,8 @@ class ShackHartmann:
         Pupil samples across one subaperture.
     valid_threshold : float
         A subaperture is valid when at least this fraction of it is illuminated.
-    central_obstruction : float
-        Obstruction diameter / D.
+    aperture : Aperture, optional
+        The telescope's aperture (default the disc of ``diameter``).
     square_pupil : bool
         A square pupil of side D that fills every subaperture (for single-subaperture studies).
     """
@@ -68,7 +69,7 @@ class ShackHartmann:
     wavelength: float
     pupil_samples: int = 8
     valid_threshold: float = 0.5
-    central_obstruction: float = 0.0
+    aperture: Aperture | None = None
     square_pupil: bool = False
 
     def __post_init__(self) -> None:
@@ -103,9 +104,7 @@ class ShackHartmann:
     @property
     def pupil_grid(self) -> PupilGrid:
         """Pupil sampling of the sensor (N · pupil_samples pixels across)."""
-        return PupilGrid(
-            self.diameter, self.n_subapertures * self.pupil_samples, self.central_obstruction
-        )
+        return PupilGrid(self.diameter, self.n_subapertures * self.pupil_samples, self.aperture)
 
     def pixel_coordinates(self) -> np.ndarray:
         """Centres of the detector pixels of a subaperture, arcsec, shape (n_pixels,)."""

@@ -6,6 +6,7 @@ import it and never each other.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 
 import numpy as np
@@ -14,6 +15,7 @@ import xarray as xr
 
 from ..estimation.best_estimators import weighted_noise_sums, weighted_reconstructor
 from ..estimation.performance import block_noise_sums, controlled_modes, modal_noise_sums
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.deformable_mirror import DeformableMirror
 from ..optics.modal_basis import ModalBasis
 from ..shack_hartmann.centroiding import Centroider, centroider, weighting
@@ -24,8 +26,13 @@ CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 
 def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
     """The basis of a ``modes`` dataset (:func:`lgswfs.stages.modes.compute`): its mirror, its
-    pupil's obstruction and sampling, M2C, each mode's turbulence variance and kind."""
+    aperture (its ``pupil`` attribute, else the disc with its ``central_obstruction``) and
+    sampling, M2C, each mode's turbulence variance and kind."""
     a = modes_ds.attrs
+    telescope = {"diameter_m": float(a["diameter_m"])}
+    telescope["central_obstruction"] = float(a["central_obstruction"])
+    if "pupil" in a:
+        telescope["pupil"] = json.loads(a["pupil"])
     return ModalBasis(
         m2c=modes_ds["m2c"].values,
         mirror=DeformableMirror(
@@ -35,7 +42,7 @@ def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
             float(a["valid_actuator_margin"]),
             float(a["influence_threshold"]),
         ),
-        central_obstruction=float(a["central_obstruction"]),
+        aperture=aperture_from_config(telescope),
         pixels_per_subaperture=int(a["pixels_per_subaperture"]),
         variance=modes_ds["turbulence_variance"].values,
         kind=[str(k) for k in modes_ds["mode_kind"].values],

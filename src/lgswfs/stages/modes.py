@@ -8,6 +8,7 @@ maps (4000 modes × 320² pixels would be 3 GB at 40 m). :func:`mirror`, :func:`
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Mapping
 from typing import Any
@@ -62,9 +63,10 @@ def compute(
     basis = basis_from_config(cfg, workers=workers, progress=progress)
     log.info("%d valid actuators", basis.mirror.n_valid)
 
-    return basis_dataset(
-        basis, {"r0_sensing_m": r0, "L0_m": atm["L0_m"], "wavelength_sensing_m": wl}
-    )
+    attrs = {"r0_sensing_m": r0, "L0_m": atm["L0_m"], "wavelength_sensing_m": wl}
+    if "pupil" in cfg:  # the aperture, as stages.common.modal_basis rebuilds it
+        attrs["pupil"] = json.dumps(cfg["pupil"], sort_keys=True)
+    return basis_dataset(basis, attrs)
 
 
 def basis_dataset(basis: ModalBasis, attrs: Mapping[str, Any] | None = None) -> xr.Dataset:
