@@ -8,6 +8,7 @@ import pytest
 import xarray as xr
 from conftest import CLAIMS_CONFIG as CFG
 
+from lgswfs.optics.aperture import circular
 from lgswfs.optics.photometry import photons
 from lgswfs.stages import claims, claims_registry
 
@@ -106,7 +107,7 @@ def test_ltao_claims_from_a_synthetic_dataset():
     assert float(c.sel(claim="sec3.3.sh_ltao_gain")) == pytest.approx(4.4)
     assert float(c.sel(claim="abstract.ltao_sh_minus_pwfs")) == pytest.approx(0.3)
     # 0.3 mag is 24 % fewer photons: N_ph(m + 0.3) / N_ph(m) from the pipeline's photometry
-    n = photons(CFG["photometry"], [10.0, 10.3], 40.0)
+    n = photons(CFG["photometry"], [10.0, 10.3], circular(40.0))
     assert float(c.sel(claim="sec3.3.sh_photon_saving")) == pytest.approx(1 - n[1] / n[0])
     assert str(ds["verdict"].sel(claim="sec3.3.sh_photon_saving").values) == "agrees"
     assert str(ds["verdict"].sel(claim="sec3.3.ron_crossing").values) == "agrees"

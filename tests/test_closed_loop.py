@@ -12,6 +12,7 @@ from conftest import direct_wcog, small_config
 
 from lgswfs.loop.controller import Integrator
 from lgswfs.loop.end_to_end import ClosedLoop, Convergence
+from lgswfs.optics.aperture import circular
 from lgswfs.pipeline.datasets import missing_attributes
 from lgswfs.stages import loops
 from lgswfs.stages.common import modal_basis
@@ -322,7 +323,7 @@ def synthetic_summary(case: str, magnitudes: list[float], sums=(3e3, 40.0, 1.0))
     from lgswfs.optics.photometry import photons
 
     m = np.asarray(magnitudes, dtype=float)
-    n = photons(PHOTOMETRY["photometry"], m, 4.0)
+    n = photons(PHOTOMETRY["photometry"], m, circular(4.0))
     s_ron, s_ph = noise_variances(sums, n, 2.0)
     base, fa, delta = 1.7, 2.2, 0.242
     dims = ("magnitude",)
@@ -370,7 +371,7 @@ def test_fig_cl_model_curves_are_exact_between_the_magnitudes(tmp_path):
         )
     mid = np.array([7.3, 12.6])
     s_ron, s_ph = noise_variances(
-        (3e3, 40.0, 1.0), photons(PHOTOMETRY["photometry"], mid, 4.0), 2.0
+        (3e3, 40.0, 1.0), photons(PHOTOMETRY["photometry"], mid, circular(4.0)), 2.0
     )
     np.testing.assert_allclose(
         cl_figures.model_strehl_curve(ds, mid, "own"), np.exp(-1.7 - 0.242 * (s_ron + s_ph)), 1e-10

@@ -16,6 +16,7 @@ from lgswfs.estimation.best_estimators import (
     weighted_noise_sums,
 )
 from lgswfs.estimation.performance import modal_noise_sums, noise_variances, score_noise_sums
+from lgswfs.optics.aperture import circular
 from lgswfs.shack_hartmann.matched_filter import matched_filter, tilt_information
 from lgswfs.stages.estimators import (
     ESTIMATORS,
@@ -257,7 +258,7 @@ def test_weighted_pyramid_design_through_the_sensitivity_stage():
     w = pw_stage.sensitivity(pyramid_slice(cfg, "4m_w"), modes, progress=False)
     assert "noise_weight" not in ls and w.attrs["estimator"] == "weighted"
     np.testing.assert_allclose(w["interaction_matrix"], ls["interaction_matrix"])
-    n = float(photons(cfg["photometry"], [11.0], 4.0)[0]) * w.attrs["photon_fraction"]
+    n = float(photons(cfg["photometry"], [11.0], circular(4.0))[0]) * w.attrs["photon_fraction"]
     ron = cfg["detector"]["ron_electrons"]
 
     def noise(sums):

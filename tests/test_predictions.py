@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from lgswfs.estimation.performance import limiting_magnitude
+from lgswfs.optics.aperture import circular
 from lgswfs.optics.photometry import photons
 
 
@@ -68,7 +69,7 @@ def test_ron_crossing_of_the_ltao_systems():
     )
     # the sub-electron pyramid system is pwfs_ltao at those RONs
     v_ron, v_ph, _ = sums["pwfs_ltao"]
-    n = photons(cfg["photometry"], ds["magnitude"].values, 40.0)
+    n = photons(cfg["photometry"], ds["magnitude"].values, circular(40.0))
     expected = np.exp(-1.9 - ds.attrs["delta"] * (v_ron * 0.2**2 / n**2 + v_ph / n))
     np.testing.assert_allclose(
         ds["model_strehl_subelectron"].sel(sub_electron_ron=0.2), expected, rtol=1e-12

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
+from lgswfs.optics.aperture import circular
 from lgswfs.pipeline.config import shack_hartmann_slice, telescope_slice, validate_config
 from lgswfs.pipeline.datasets import missing_attributes, open_dataset, write_dataset
 from lgswfs.stages import modes as modes_stage
@@ -92,7 +93,7 @@ def test_tilt_only_bound_is_the_full_pixel_bound_at_8m(case, matched_filter_case
     gx, gy = derivative_images(model, 0.05)
     T = mf["interaction_matrix"].values
     for mag in (6.0, 10.0, 14.0):
-        n = float(photons(cfg["photometry"], [mag], 8.0)[0])
+        n = float(photons(cfg["photometry"], [mag], circular(8.0))[0])
         full = fisher_bound_sum(D_pix, pixel_variances(ref, n, 2.0).ravel())
         tilt = block_fisher_bound_sum(T, tilt_information(ref, gx, gy, n, 2.0))
         assert tilt == pytest.approx(full, rel=0.01)
@@ -112,7 +113,7 @@ def test_matched_filter_design_calibrates_to_unit_gains_and_beats_the_wcog(
     mf_cfg, _, mf = matched_filter_case
     assert mf_cfg["matched_filter"]["design_magnitude"] == 11.0 and mf_cfg["ron_electrons"] == 2.0
     assert mf.attrs["centroiding"] == "matched_filter"
-    n = float(photons(cfg["photometry"], [11.0], 8.0)[0])
+    n = float(photons(cfg["photometry"], [11.0], circular(8.0))[0])
     assert mf.attrs["design_photons"] == pytest.approx(n)
     np.testing.assert_allclose(mf["optical_gain"].values, 1.0, atol=1e-4)
     cent = sh_stage.centroider_from_calibration(mf)

@@ -433,6 +433,7 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
     from _results import closed_loop_inputs
 
     from lgswfs.loop.end_to_end import Convergence
+    from lgswfs.optics.aperture import circular
     from lgswfs.optics.photometry import photons
     from lgswfs.pipeline.config import closed_loop_slice
     from lgswfs.pipeline.datasets import open_dataset
@@ -448,7 +449,7 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
     setup = time.perf_counter() - t0
     loop.bootstrap_frames = 0  # time the WFS frames, not the ideal start-up sensor
     diameter = float(modes_ds.attrs["diameter_m"])
-    n_ph = float(photons(cfg["photometry"], [magnitude], diameter)[0])
+    n_ph = float(photons(cfg["photometry"], [magnitude], circular(diameter))[0])
     ron = cfg["ron_electrons"]
     rng = np.random.default_rng(0)
     loop.run(n_ph, ron, rng, Convergence(settle=2, max_frames=2), progress=False)  # warm-up

@@ -28,6 +28,7 @@ from lgswfs.optics.photometry import photons
 from lgswfs.pipeline.config import closed_loop_slice, validate_config
 from lgswfs.pipeline.datasets import open_dataset
 from lgswfs.stages import loop_noise
+from lgswfs.stages.common import aperture_of
 from lgswfs.stages.loops import build_loop
 
 
@@ -62,7 +63,7 @@ def main() -> None:
     every = a.frames // 2
     clean = loop.run(None, 0.0, np.random.default_rng(0), cv, True, "noiseless", every)
     factors = loop_noise.noise_factors(a.case, ds)
-    n_ph = float(photons(cfg["photometry"], [a.magnitude], float(modes.attrs["diameter_m"]))[0])
+    n_ph = float(photons(cfg["photometry"], [a.magnitude], aperture_of(modes))[0])
     loop.sensor = InjectedNoiseSensor(base, *factors)
     ron = cfg["ron_electrons"]
     noisy = loop.run(n_ph, ron, np.random.default_rng(1), cv, True, "injected", every)

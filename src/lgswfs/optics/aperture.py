@@ -20,6 +20,7 @@ angles in degrees counter-clockwise from +x.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -333,7 +334,8 @@ class Aperture:
         obstruction shadows of them) less the vanes' over them
         (:meth:`Vane.area_over`; exact but for the vanes' ends, O(width²), and where vanes cross
         one another or the polygons)."""
-        mirrors = np.pi / 4 * (self.diameter**2 - self.obstruction**2)
+        eps = self.obstruction / self.diameter
+        mirrors = np.pi * self.diameter**2 / 4.0 * (1.0 - eps**2)
         if isinstance(self.segments, HexagonalSegments):
             mirrors = self.segments.area()
         elif self.segments is not None:
@@ -590,11 +592,13 @@ the name itself for an angle)."""
 
 
 def from_config(telescope: Mapping[str, Any]) -> Aperture:
-    """A telescope's aperture from its configuration: ``pupil: {kind: circular | elt | tmt |
-    gmt, ...}``; without ``pupil``, or ``kind: circular``, the circle of ``diameter_m`` with
+    """A telescope's aperture from its configuration (or from a slice or dataset attributes
+    with its :func:`config_keys`; ``pupil`` may be JSON): ``pupil: {kind: circular | elt | tmt
+    | gmt, ...}``; without ``pupil``, or ``kind: circular``, the circle of ``diameter_m`` with
     ``central_obstruction`` (and the pupil's ``spiders``). A preset's other keys override its
     dimensions (:data:`PRESET_KEYS`: ``segment_size_m`` → ``segment_size``, …)."""
-    pupil = dict(telescope.get("pupil") or {"kind": "circular"})
+    pupil = telescope.get("pupil") or {"kind": "circular"}
+    pupil = dict(json.loads(pupil) if isinstance(pupil, str) else pupil)
     kind = pupil.pop("kind")
     if kind == "circular":
         return circular(
@@ -609,3 +613,18 @@ def from_config(telescope: Mapping[str, Any]) -> Aperture:
             raise ValueError(f"{key} is not a dimension of the {kind} pupil")
         kwargs[name] = float(value)
     return PRESETS[kind](**kwargs)
+
+
+def config_keys(telescope: Mapping[str, Any], as_attributes: bool = False) -> dict[str, Any]:
+    """The settings of a telescope's configuration that make its aperture other than the disc
+    of its diameter: ``central_obstruction`` if not 0, ``pupil`` if set (JSON with
+    ``as_attributes``, for a dataset). What a config slice or dataset carries besides
+    ``diameter_m`` so that :func:`from_config` rebuilds the aperture; empty for the disc, so
+    that a disc's slices and datasets do not change."""
+    out: dict[str, Any] = {}
+    if telescope.get("central_obstruction", 0.0):
+        out["central_obstruction"] = telescope["central_obstruction"]
+    if telescope.get("pupil") is not None:
+        pupil = telescope["pupil"]
+        out["pupil"] = json.dumps(pupil, sort_keys=True) if as_attributes else pupil
+    return out

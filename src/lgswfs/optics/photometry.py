@@ -1,6 +1,7 @@
 """Photometry: photons per frame from a guide-star magnitude.
 
-N_ph = ZP · 10^(−0.4 m) · A · T_frame · throughput, with the Na-band zero point of OOMAO/OOPAO,
+N_ph = ZP · 10^(−0.4 m) · A · T_frame · throughput, A the aperture's collecting area
+(:mod:`lgswfs.optics.aperture`), with the Na-band zero point of OOMAO/OOPAO,
 ZP = 3.3e12 / 368 ≈ 8.96e9 photons/s/m² (paper Table 1).
 """
 
@@ -12,30 +13,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .aperture import Aperture
+
 #: Zero point of the sodium band (photons/s/m² for magnitude 0), paper Table 1.
 ZERO_POINT_PHOTONS_PER_S_PER_M2 = 8.96e9
 
 
-def collecting_area(diameter: float, central_obstruction: float = 0.0) -> float:
-    """Collecting area of a circular telescope.
-
-    Parameters
-    ----------
-    diameter : float
-        Pupil diameter, m.
-    central_obstruction : float
-        Obstruction diameter as a fraction of ``diameter`` (0 ≤ ε < 1).
-
-    Returns
-    -------
-    float
-        Area, m².
-    """
-    if diameter <= 0:
-        raise ValueError(f"diameter must be positive, got {diameter}")
-    if not 0.0 <= central_obstruction < 1.0:
-        raise ValueError(f"central_obstruction must be in [0, 1), got {central_obstruction}")
-    return float(np.pi * diameter**2 / 4.0 * (1.0 - central_obstruction**2))
+def collecting_area(aperture: Aperture) -> float:
+    """Collecting area of a telescope's aperture, m² (:meth:`Aperture.area`: the disc less its
+    obstruction, or its segments, less the spiders)."""
+    return aperture.area()
 
 
 def photons_per_frame(
@@ -86,10 +73,11 @@ def magnitude_from_photons(
 
 
 def photons(
-    photometry: Mapping[str, Any], magnitudes: Sequence[float] | np.ndarray, diameter: float
+    photometry: Mapping[str, Any], magnitudes: Sequence[float] | np.ndarray, aperture: Aperture
 ) -> np.ndarray:
-    """Photons per frame on the pupil of a ``diameter`` (m) telescope for the ``photometry``
-    config section (``frame_rate_hz``, ``zero_point_photons_per_s_per_m2``, ``throughput``).
+    """Photons per frame on a telescope's ``aperture`` (its collecting area:
+    :func:`collecting_area`) for the ``photometry`` config section (``frame_rate_hz``,
+    ``zero_point_photons_per_s_per_m2``, ``throughput``).
 
     Returns
     -------
@@ -98,7 +86,7 @@ def photons(
     """
     return photons_per_frame(
         np.asarray(magnitudes, dtype=float),
-        collecting_area(diameter),
+        collecting_area(aperture),
         photometry["frame_rate_hz"],
         photometry["zero_point_photons_per_s_per_m2"],
         photometry["throughput"],

@@ -19,6 +19,7 @@ from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
 
 from ..lgs.sodium_profile import check_profile, read_profile
+from ..optics.aperture import config_keys as aperture_keys
 from ..optics.aperture import from_config as aperture_from_config
 from ..optics.deformable_mirror import DeformableMirror
 from ..pyramid.diffractive import Pyramid
@@ -750,6 +751,7 @@ def prediction_slice(cfg: Mapping, name: str) -> dict:
         "system": name,
         **system,
         "diameter_m": cfg["telescopes"][tel]["diameter_m"],
+        **aperture_keys(cfg["telescopes"][tel]),
         "magnitudes": _grid(*p["magnitude_range"]),
         "limiting_fractions": p["limiting_fractions"],
         "lgs_return_magnitudes": p["lgs_return_magnitudes"],
@@ -835,6 +837,7 @@ def estimators_slice(cfg: Mapping, name: str) -> dict:
         "system": name,
         **system,
         "diameter_m": sh["telescope_config"]["diameter_m"],
+        **aperture_keys(sh["telescope_config"]),
         "magnitudes": _grid(*p["magnitude_range"]),
         "bound_magnitudes": _grid(first, last, e["bound_magnitude_step"]),
         "limiting_fractions": p["limiting_fractions"],

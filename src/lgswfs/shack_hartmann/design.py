@@ -48,7 +48,9 @@ def design_photons(cfg: Mapping[str, Any]) -> float:
     """Photons per frame on the pupil at the matched filter's design magnitude
     (``matched_filter.design_magnitude``, with the slice's ``photometry``)."""
     mag = cfg["matched_filter"]["design_magnitude"]
-    return float(photons(cfg["photometry"], [mag], cfg["telescope_config"]["diameter_m"])[0])
+    return float(
+        photons(cfg["photometry"], [mag], aperture_from_config(cfg["telescope_config"]))[0]
+    )
 
 
 def design_centroider(

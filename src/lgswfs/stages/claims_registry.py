@@ -21,6 +21,7 @@ import xarray as xr
 from ..estimation.performance import limiting_magnitude
 from ..estimation.sensitivity import mean_ratio
 from ..lgs.guide_star import LGS_NOISELESS_MODES
+from ..optics.aperture import circular
 from ..optics.photometry import photons
 from ..pipeline.paper import TABLE_2
 from .claim import Claim, Inputs, NotComputedError
@@ -484,7 +485,7 @@ CLAIMS: tuple[Claim, ...] = (
         tolerance="quoted plainly: ± half a unit of the last digit (0.05e5)",
         unit="photon",
         compute=lambda i: (
-            float(photons(i.cfg["photometry"], [10.0], 16.0)[0]),
+            float(photons(i.cfg["photometry"], [10.0], circular(16.0))[0]),
             0.0,
             "zero point × area × 1 ms",
         ),

@@ -39,6 +39,7 @@ from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
 from .common import (
     CASES,
+    aperture_of,
     modal_basis,
     noise_sums,
     source_of,
@@ -127,8 +128,10 @@ def run(
 ) -> xr.Dataset:
     """One E2E loop of a case at one magnitude (None: noiseless)."""
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, threads=threads)
-    D_m = float(modes_ds.attrs["diameter_m"])
-    n_ph = None if magnitude is None else float(photons(cfg["photometry"], [magnitude], D_m)[0])
+    aperture = aperture_of(modes_ds)
+    n_ph = (
+        None if magnitude is None else float(photons(cfg["photometry"], [magnitude], aperture)[0])
+    )
     ron = cfg["ron_electrons"]
     rng = np.random.default_rng(seed_stream(cfg["seed"], "noise", cfg["system"], case, magnitude))
     cv = convergence(cfg)
@@ -164,7 +167,7 @@ def run(
         "open_loop_variance": loop.open_loop_variance(),
         "n_modes": loop.n_modes,
         "n_controlled": int(loop.controlled.size),
-        "diameter_m": D_m,
+        "diameter_m": aperture.diameter,
         **sensor_attrs(loop.sensor, sensor_ds),
     }
     return _result_dataset(res, attrs)

@@ -6,7 +6,6 @@ import it and never each other.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 
 import numpy as np
@@ -15,6 +14,7 @@ import xarray as xr
 
 from ..estimation.best_estimators import weighted_noise_sums, weighted_reconstructor
 from ..estimation.performance import block_noise_sums, controlled_modes, modal_noise_sums
+from ..optics.aperture import Aperture
 from ..optics.aperture import from_config as aperture_from_config
 from ..optics.deformable_mirror import DeformableMirror
 from ..optics.modal_basis import ModalBasis
@@ -24,15 +24,19 @@ CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 """Sensor + guide star cases of the end-to-end loops and the predictions."""
 
 
+def aperture_of(ds: xr.Dataset) -> Aperture:
+    """The telescope's aperture of a dataset that carries it (``modes``, SH ``spots``): its
+    ``diameter_m`` and, where set, ``central_obstruction`` and ``pupil``
+    (:func:`lgswfs.optics.aperture.config_keys`)."""
+    keys = ("diameter_m", "central_obstruction", "pupil")
+    return aperture_from_config({k: ds.attrs[k] for k in keys if k in ds.attrs})
+
+
 def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
     """The basis of a ``modes`` dataset (:func:`lgswfs.stages.modes.compute`): its mirror, its
     aperture (its ``pupil`` attribute, else the disc with its ``central_obstruction``) and
     sampling, M2C, each mode's turbulence variance and kind."""
     a = modes_ds.attrs
-    telescope = {"diameter_m": float(a["diameter_m"])}
-    telescope["central_obstruction"] = float(a["central_obstruction"])
-    if "pupil" in a:
-        telescope["pupil"] = json.loads(a["pupil"])
     return ModalBasis(
         m2c=modes_ds["m2c"].values,
         mirror=DeformableMirror(
@@ -42,7 +46,7 @@ def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
             float(a["valid_actuator_margin"]),
             float(a["influence_threshold"]),
         ),
-        aperture=aperture_from_config(telescope),
+        aperture=aperture_of(modes_ds),
         pixels_per_subaperture=int(a["pixels_per_subaperture"]),
         variance=modes_ds["turbulence_variance"].values,
         kind=[str(k) for k in modes_ds["mode_kind"].values],

@@ -70,6 +70,7 @@ from ..estimation.performance import limiting_magnitudes, noise_variances, score
 from ..lgs.guide_star import LaserGuideStar, launch_angles, with_launch_angle
 from ..lgs.guide_star import from_config as lgs_from_config
 from ..loop.controller import noise_propagation_factor
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from ..pyramid.design import local_model
@@ -441,10 +442,10 @@ def _magnitude_grids(cfg: Mapping[str, Any], mf_calibration: xr.Dataset) -> _Mag
     design_mag = float(mf_calibration.attrs["design_magnitude"])
     design_ph = float(mf_calibration.attrs["design_photons"])
     bmags = np.union1d(np.asarray(cfg["bound_magnitudes"], dtype=float), [design_mag])
-    diameter = cfg["diameter_m"]
+    aperture = aperture_from_config(cfg)
     n_ph, n_ph_b = (
-        photons(cfg["photometry"], mags, diameter),
-        photons(cfg["photometry"], bmags, diameter),
+        photons(cfg["photometry"], mags, aperture),
+        photons(cfg["photometry"], bmags, aperture),
     )
     return _MagnitudeGrids(mags, n_ph, bmags, n_ph_b, design_mag, design_ph)
 

@@ -52,6 +52,7 @@ from ..loop.optical_gains import geometric_modes, push_pull_gains
 from ..loop.residual_noise import modal_variances, predicted_mode_noise
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
+from .common import aperture_of
 from .loops import (
     RESIDUAL_MODEL_CASES,
     build_loop,
@@ -212,12 +213,12 @@ def _noisy_variants(
     residuals, and the full loop's residual snapshots (NaN where it diverged)."""
     base = loop.sensor
     mags, ron = study["magnitudes"], cfg["ron_electrons"]
-    D_m = float(modes_ds.attrs["diameter_m"])
+    aperture = aperture_of(modes_ds)
     runs = {name: np.full((len(mags), 3), np.nan) for name in sensors}
     predicted = {v: np.full((len(mags), loop.controlled.size), np.nan) for v in sensors}
     snaps = []
     for j, m in enumerate(mags):
-        n_ph = float(photons(cfg["photometry"], [m], D_m)[0])
+        n_ph = float(photons(cfg["photometry"], [m], aperture)[0])
         for name, sensor in sensors.items():
             loop.sensor = sensor
             rng = _rng(cfg, case, index, name, m)
@@ -328,7 +329,7 @@ def _dataset(
     selected = per[0]["selected"]
     D_m = float(modes_ds.attrs["diameter_m"])
     frac = per[0]["photon_fraction"]
-    n = photons(cfg["photometry"], mags, D_m) * frac
+    n = photons(cfg["photometry"], mags, aperture_of(modes_ds)) * frac
     ron = cfg["ron_electrons"]
     mode_noise = v_ron[None, :] * ron**2 / n[:, None] ** 2 + v_ph[None, :] / n[:, None]
     states = np.array(["flat", "noiseless", *[f"m{m:g}" for m in mags]], dtype=object)

@@ -51,6 +51,7 @@ from ..estimation.performance import (
     score_noise_sums,
 )
 from ..loop.controller import noise_propagation_factor
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from ..pyramid import local as pyramid_local
@@ -268,7 +269,7 @@ def curves(
     subs = np.asarray(cfg["sub_electron_ron"], dtype=float)
     rons = np.asarray(cfg["ron_sweep_electrons"], dtype=float)
     cases = list(sums)
-    n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
+    n_ph = photons(cfg["photometry"], mags, aperture_from_config(cfg))
     noise = _noise_model(n_ph, sums, delta)
 
     def strehl(name: str, ron: float) -> np.ndarray:

@@ -8,7 +8,6 @@ maps (4000 modes × 320² pixels would be 3 GB at 40 m). :func:`mirror`, :func:`
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Mapping
 from typing import Any
@@ -17,6 +16,7 @@ import numpy as np
 import xarray as xr
 
 from ..atmosphere.turbulence import r0_at_wavelength
+from ..optics.aperture import config_keys as aperture_keys
 from ..optics.modal_basis import ModalBasis
 from ..optics.modal_basis import from_config as basis_from_config
 from ..pipeline.variables import variable
@@ -64,8 +64,8 @@ def compute(
     log.info("%d valid actuators", basis.mirror.n_valid)
 
     attrs = {"r0_sensing_m": r0, "L0_m": atm["L0_m"], "wavelength_sensing_m": wl}
-    if "pupil" in cfg:  # the aperture, as stages.common.modal_basis rebuilds it
-        attrs["pupil"] = json.dumps(cfg["pupil"], sort_keys=True)
+    # the aperture, as stages.common.modal_basis rebuilds it (central_obstruction: always)
+    attrs.update({k: v for k, v in aperture_keys(cfg, as_attributes=True).items() if k == "pupil"})
     return basis_dataset(basis, attrs)
 
 

@@ -35,11 +35,12 @@ from tqdm.auto import tqdm
 from ..estimation.performance import controlled_modes, noise_variances
 from ..loop.controller import noise_propagation_factor
 from ..loop.residual_model import ResidualNoiseModel
+from ..optics.aperture import Aperture
 from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
-from .common import modal_basis, noise_sums, source_of
+from .common import aperture_of, modal_basis, noise_sums, source_of
 from .loops import residual_sensor, science_grid, seed_stream, von_karman_screens
 
 log = logging.getLogger(__name__)
@@ -173,7 +174,7 @@ def compute(
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     rm = residual_model(case, cfg, modes_ds, sensor_ds, threads)
-    n_ph = photons(cfg["photometry"], mags, float(modes_ds.attrs["diameter_m"]))
+    n_ph = photons(cfg["photometry"], mags, aperture_of(modes_ds))
     out, gains = _solve(rm, cfg, case, mags, n_ph, progress)
     attrs = {
         "system": cfg["system"],
@@ -212,7 +213,7 @@ def linear_noise(
     cfg: Mapping[str, Any],
     sensor_ds: Mapping[str, xr.Dataset],
     mags: np.ndarray,
-    diameter_m: float,
+    aperture: Aperture,
 ) -> np.ndarray:
     """The linear model's noise δ(σ²_RON + σ²_γ) of a case at magnitudes ``mags``, rad², as
     :func:`lgswfs.stages.predictions.curves` computes it, but with the interaction matrix of the
@@ -221,7 +222,7 @@ def linear_noise(
     that the ratio of the two models is the residual's effect alone."""
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
-    n_ph = photons(cfg["photometry"], mags, diameter_m)
+    n_ph = photons(cfg["photometry"], mags, aperture)
     sums = noise_sums(case, sensor_ds, loop=True)
     ron, ph = noise_variances(sums, n_ph, cfg["ron_electrons"])
     return delta * (ron + ph)
@@ -254,10 +255,11 @@ def prediction(
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     diameter = float(modes_ds.attrs["diameter_m"])
+    aperture = aperture_of(modes_ds)
     low, high = cfg["noise_model"]["noise_range_rad2"]
     out = {k: np.full(mags.size, np.nan) for k in ("res", "gain", "var")}
     converged = np.full(mags.size, -1, dtype=np.int8)
-    linear = linear_noise(case, cfg, sensor_ds, mags, diameter)
+    linear = linear_noise(case, cfg, sensor_ds, mags, aperture)
     solve = (linear >= low) & (linear <= high)
     log.info("%s %s: solved at m = %s", cfg["system"], case, mags[solve].tolist())
     if solve.any():

@@ -30,6 +30,7 @@ import xarray as xr
 
 from ..estimation.performance import limiting_magnitudes, noise_variances
 from ..loop.controller import noise_propagation_factor
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from .common import CASES, noise_ratio, noise_sums
@@ -84,7 +85,7 @@ def curves(
         ``model_strehl_residual_noise`` and ``limiting_magnitude_residual_noise``.
     """
     mags = np.asarray(cfg["magnitudes"], dtype=float)
-    n_ph = photons(cfg["photometry"], mags, cfg["diameter_m"])
+    n_ph = photons(cfg["photometry"], mags, aperture_from_config(cfg))
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     fa = float(fit_alias_ds["fit_alias"])

@@ -22,6 +22,7 @@ import xarray as xr
 from tqdm.auto import tqdm
 
 from ..estimation.best_estimators import pixel_variances, weighted_variances
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.modal_basis import ModalBasis
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
@@ -235,7 +236,8 @@ def _dataset(
     attrs: dict[str, Any] = {"photon_fraction": fraction, "estimator": "least_squares"}
     if cfg.get("estimator", "least_squares") == "weighted":
         mag = cfg["weighted"]["design_magnitude"]
-        n_d = float(photons(cfg["photometry"], [mag], cfg["telescope_config"]["diameter_m"])[0])
+        aperture = aperture_from_config(cfg["telescope_config"])
+        n_d = float(photons(cfg["photometry"], [mag], aperture)[0])
         w = 1.0 / pixel_variances(I0, n_d * fraction, cfg["ron_electrons"])
         w = w / w.mean()  # the reconstructor depends on the weights' ratios only
         v_ron, v_ph = weighted_variances(D, w.ravel(), [np.ones(I0.size), np.ravel(I0)])

@@ -32,7 +32,7 @@ from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
 from ..shack_hartmann.centroiding import covariance_blocks
 from ..shack_hartmann.diffractive import detector_frame
-from .common import centroider_from_calibration
+from .common import aperture_of, centroider_from_calibration
 
 log = logging.getLogger(__name__)
 
@@ -144,7 +144,7 @@ def open_loop(
     s_ron, s_g = sensitivities(
         R, block_diagonal(covariance_blocks(cent)), block_diagonal(covariance_blocks(cent, ref)), n
     )
-    area = collecting_area(float(spots_ds.attrs["diameter_m"]))
+    area = collecting_area(aperture_of(spots_ds))
     n_ph = photons_per_frame(
         np.asarray(magnitudes, dtype=float),
         area,

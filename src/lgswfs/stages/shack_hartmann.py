@@ -20,6 +20,7 @@ import numpy as np
 import xarray as xr
 
 from ..estimation.sensitivity import block_diagonal, least_squares_variances
+from ..optics.aperture import config_keys as aperture_keys
 from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
 from ..shack_hartmann.calibration import gradient_operator, push_pull, shift_shortcut
@@ -97,6 +98,7 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
             "design": cfg["design"],
             "guide_star": source,
             "diameter_m": sh.diameter,
+            **aperture_keys(cfg["telescope_config"], as_attributes=True),
             "n_subapertures": sh.n_subapertures,
             "n_valid_subapertures": model.n_valid,
             "pixel_scale_arcsec": sh.pixel_scale_arcsec,
