@@ -69,3 +69,33 @@ def test_mask_selects_rows():
 def test_bad_coupling(bad):
     with pytest.raises(ValueError):
         DeformableMirror(8.0, 16, **bad)
+
+
+def test_valid_actuators_of_an_annulus_and_of_the_elt():
+    """Valid: within margin · pitch of the mirrors. An annulus loses the actuators deeper than
+    that in its obstruction (counted on the lattice), spiders change nothing; on the ELT the
+    distance map agrees with a brute-force distance to the sampled segments to its step."""
+    from scipy.spatial import cKDTree
+
+    from lgswfs.optics.aperture import circular, elt
+
+    disc = DeformableMirror(8.0, 16, 0.35, 0.3)
+    annulus = DeformableMirror(8.0, 16, 0.35, 0.3, aperture=circular(8.0, 0.3))
+    x, y = disc.actuator_positions()
+    r = np.hypot(x, y)
+    assert annulus.n_valid == disc.n_valid - int((r < 1.2 - 0.3 * 0.5 - 1e-9).sum()) == 208
+    vanes = circular(8.0, 0.3, {"count": 4, "width_m": 0.3})
+    assert DeformableMirror(8.0, 16, 0.35, 0.3, aperture=vanes).n_valid == annulus.n_valid
+    a = elt()
+    dm = DeformableMirror(a.diameter, 80, 0.35, 0.3, aperture=a)
+    full = DeformableMirror(a.diameter, 80, 0.35, 0.3)
+    xf, yf = full.actuator_positions()
+    d = a.distance(xf, yf, step=dm.pitch / 16)
+    c = (np.arange(1600) + 0.5 - 800) * (a.diameter / 1600)
+    gx, gy = np.meshgrid(c, c)
+    on = a._mirrors(gx, gy)
+    exact = cKDTree(np.column_stack([gx[on], gy[on]])).query(np.column_stack([xf, yf]))[0]
+    exact[a._mirrors(xf, yf)] = 0.0
+    assert np.abs(d - exact).max() <= dm.pitch / 16 + a.diameter / 1600
+    assert dm.n_valid == int((d <= 0.3 * dm.pitch + 1e-9).sum()) < full.n_valid
+    assert not (np.hypot(*dm.actuator_positions()) < 4.0).any()  # the hexagonal hole

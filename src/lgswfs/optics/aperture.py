@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 SQRT3 = np.sqrt(3.0)
 
@@ -359,6 +360,31 @@ class Aperture:
             behind |= p.blocks(x, y)
         bare = Aperture(self.diameter, segments=self.segments)
         return float((bare._mirrors(x, y) & behind).mean() * (2 * r) ** 2)
+
+    def distance(self, x: np.ndarray, y: np.ndarray, step: float) -> np.ndarray:
+        """Distance (m) from points to the nearest point of the mirrors, 0 on them: the disc
+        less its obstruction, or the segments (the vanes and opaque polygons are not counted:
+        a DM actuator under a spider still moves the light on both sides of it).
+
+        Exact without segments: max(0, r − D/2, d_obs/2 − r). With segments, from the
+        Euclidean distance transform of the mirrors sampled every ``step`` (m) over a square
+        that holds the points, at each point's nearest sample: within ``step`` of the exact
+        distance."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        if self.segments is None:
+            r = np.hypot(x, y)
+            return np.maximum.reduce(
+                [np.zeros_like(r), r - self.diameter / 2, self.obstruction / 2 - r]
+            )
+        half = max(self.diameter / 2, float(np.abs(x).max()), float(np.abs(y).max())) + step
+        n = int(np.ceil(2 * half / step))
+        c = (np.arange(n) + 0.5 - n / 2) * step
+        gx, gy = np.meshgrid(c, c)
+        light = self._mirrors(gx, gy)
+        d = ndimage.distance_transform_edt(~light) * step
+        ix = np.clip(np.rint((x + n * step / 2) / step - 0.5).astype(int), 0, n - 1)
+        iy = np.clip(np.rint((y + n * step / 2) / step - 0.5).astype(int), 0, n - 1)
+        return d[iy, ix]
 
     @property
     def n_segments(self) -> int:

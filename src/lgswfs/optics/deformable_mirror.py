@@ -2,7 +2,10 @@
 
 An ``n_subapertures`` × ``n_subapertures`` wavefront sensor has (N+1) × (N+1) actuators at the
 corners of its subapertures (Fried geometry); the pitch is D / N. Actuators whose centre lies
-within ``D/2 + margin · pitch`` of the pupil centre are valid. Each influence function is a
+within ``margin · pitch`` of the aperture's mirrors are valid: within ``D/2 + margin · pitch``
+of the centre for the disc; for an obstructed or segmented aperture
+(:mod:`lgswfs.optics.aperture`) also not deeper than that in its obstruction or between its
+segments (:meth:`lgswfs.optics.aperture.Aperture.distance`; spiders do not count). Each influence function is a
 Gaussian normalised to 1 at its actuator,
 
     IF(r) = exp(ln(c) · (r / pitch)²),
@@ -14,10 +17,13 @@ of 1 moves the phase by 1 rad at the actuator (at the sensing wavelength). Influ
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+
+from .aperture import Aperture, circular
 
 
 @dataclass(frozen=True)
@@ -33,9 +39,11 @@ class DeformableMirror:
     mechanical_coupling : float
         Influence-function value at the neighbouring actuator, 0 < c < 1.
     valid_margin : float
-        Valid actuators lie within D/2 + valid_margin · pitch of the centre (pitch units).
+        Valid actuators lie within valid_margin · pitch of the aperture's mirrors (pitch units).
     threshold : float
         Influence values below this are dropped from the sparse support.
+    aperture : Aperture, optional
+        The telescope's aperture (default, None: the disc of ``diameter``).
     """
 
     diameter: float
@@ -43,6 +51,7 @@ class DeformableMirror:
     mechanical_coupling: float
     valid_margin: float = 0.5
     threshold: float = 1e-4
+    aperture: Aperture | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.mechanical_coupling < 1.0:
@@ -53,6 +62,8 @@ class DeformableMirror:
             raise ValueError(f"n_subapertures must be >= 1, got {self.n_subapertures}")
         if not 0.0 < self.threshold < self.mechanical_coupling:
             raise ValueError("threshold must be in (0, mechanical_coupling)")
+        if self.aperture is None:
+            object.__setattr__(self, "aperture", circular(self.diameter))
 
     @property
     def pitch(self) -> float:
@@ -74,11 +85,21 @@ class DeformableMirror:
 
         Actuators are ordered row by row (y outer, x inner).
         """
+        return self._valid_indices
+
+    @functools.cached_property
+    def _valid_indices(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`lattice_indices`, computed once (a real aperture's distance map costs ~1 s
+        at 40 m)."""
         n = self.n_actuators_across
         j, i = np.divmod(np.arange(n * n), n)
         x = (i - self.n_subapertures / 2) * self.pitch
         y = (j - self.n_subapertures / 2) * self.pitch
-        valid = np.hypot(x, y) <= self.diameter / 2 + self.valid_margin * self.pitch + 1e-9
+        reach = self.valid_margin * self.pitch + 1e-9
+        if self.aperture.obstruction == 0 and self.aperture.segments is None:
+            valid = np.hypot(x, y) <= self.diameter / 2 + reach
+        else:
+            valid = self.aperture.distance(x, y, step=self.pitch / 16) <= reach
         return i[valid], j[valid]
 
     def actuator_positions(self) -> tuple[np.ndarray, np.ndarray]:

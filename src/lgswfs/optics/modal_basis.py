@@ -347,16 +347,16 @@ def from_config(
     n_modes, pixels_per_subaperture, atmosphere {r0_m, r0_wavelength_m, L0_m},
     wavelength_sensing_m): :func:`kl_basis` on its mirror and aperture
     (:func:`lgswfs.optics.aperture.from_config`), r0 scaled to the sensing wavelength."""
+    aperture = aperture_from_config(cfg)
     dm = DeformableMirror(
         cfg["diameter_m"],
         cfg["n_subapertures"],
         cfg["mechanical_coupling"],
         cfg["valid_actuator_margin"],
+        aperture=aperture,
     )
     grid = PupilGrid(
-        cfg["diameter_m"],
-        cfg["n_subapertures"] * cfg["pixels_per_subaperture"],
-        aperture_from_config(cfg),
+        cfg["diameter_m"], cfg["n_subapertures"] * cfg["pixels_per_subaperture"], aperture
     )
     atm = cfg["atmosphere"]
     r0 = r0_at_wavelength(atm["r0_m"], atm["r0_wavelength_m"], cfg["wavelength_sensing_m"])

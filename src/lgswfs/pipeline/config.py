@@ -158,6 +158,7 @@ def _check_telescope_modes(cfg: Mapping) -> None:
             tel["n_subapertures"],
             tel["mechanical_coupling"],
             tel["valid_actuator_margin"],
+            aperture=aperture_from_config(tel),
         )
         if tel["n_modes"] > dm.n_valid - 1:
             raise ConfigError(
@@ -487,8 +488,8 @@ def check_consistency(cfg: Mapping) -> None:
     ConfigError
         Naming the offending key.
     """
-    _check_telescope_modes(cfg)
     _check_pupils(cfg)
+    _check_telescope_modes(cfg)
     _check_sensor_telescopes(cfg)
     _check_pyramid_sampling(cfg)
     _check_study_designs(cfg)

@@ -37,6 +37,7 @@ def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
     aperture (its ``pupil`` attribute, else the disc with its ``central_obstruction``) and
     sampling, M2C, each mode's turbulence variance and kind."""
     a = modes_ds.attrs
+    aperture = aperture_of(modes_ds)
     return ModalBasis(
         m2c=modes_ds["m2c"].values,
         mirror=DeformableMirror(
@@ -45,8 +46,9 @@ def modal_basis(modes_ds: xr.Dataset) -> ModalBasis:
             float(a["mechanical_coupling"]),
             float(a["valid_actuator_margin"]),
             float(a["influence_threshold"]),
+            aperture,
         ),
-        aperture=aperture_of(modes_ds),
+        aperture=aperture,
         pixels_per_subaperture=int(a["pixels_per_subaperture"]),
         variance=modes_ds["turbulence_variance"].values,
         kind=[str(k) for k in modes_ds["mode_kind"].values],
