@@ -181,3 +181,22 @@ def test_threads_give_the_same_frame(elongated):
     one = ExtendedSourcePyramid(model, lgs, workers=1).frame(ph)
     two = ExtendedSourcePyramid(model, lgs, workers=2).frame(ph)
     np.testing.assert_allclose(two, one, rtol=0, atol=1e-6 * one.max())
+
+
+def test_frame_on_an_obstructed_spidered_pupil_matches_the_reference():
+    """The same on an annulus (ε = 0.3) with four 0.1 m spiders: the exact sum sees the
+    aperture the reference sees (frames are per photon on the aperture: its area is the
+    photometry's)."""
+    from lgswfs.optics.aperture import circular
+
+    lgs = scaled_lgs(D_TEL, WL, 6.0)
+    ps = required_pupil_samples(D_TEL, N, WL, lgs)
+    aperture = circular(D_TEL, 0.3, {"count": 4, "width_m": 0.1, "angle_deg": 45.0})
+    model = pyramid_model(Pyramid(D_TEL, N, WL, 0.0, pupil_samples=ps, aperture=aperture))
+    mask = model.sensor.pupil_mask()
+    assert not mask[mask.shape[0] // 2, mask.shape[1] // 2]
+    ex = ExtendedSourcePyramid(model, lgs)
+    ph = smooth_phase(model.sensor.n_pupil, 0.8, 2)
+    for wf in (None, ph):
+        ref = reference_frame(model, lgs, wf)
+        np.testing.assert_allclose(ex.frame(wf), ref, rtol=0, atol=1e-3 * ref.max())

@@ -147,3 +147,19 @@ def test_slopes_are_unit_tilt_response_and_their_noise_matches_monte_carlo():
     ratio = var_mc / model
     assert abs(ratio.mean() - 1) < 4 * np.sqrt(2 / draws) / np.sqrt(ratio.size)
     assert ratio.std() < 1.3 * np.sqrt(2 / draws)
+
+
+def test_local_model_on_an_obstructed_pupil_has_the_diffractive_models_pixels():
+    """On an annulus with spiders the local model's valid pixels are the diffractive pyramid's
+    (the same rule on the same aperture: at least half lit), the obstruction's are gone, and the
+    light is shared by the lit pixels only."""
+    from lgswfs.optics.aperture import circular
+    from lgswfs.pyramid.diffractive import Pyramid, pyramid_model
+
+    aperture = circular(8.0, 0.3, {"count": 3, "width_m": 0.2, "angle_deg": 90.0})
+    lp = local_pyramid(8.0, 16, WL, LaserGuideStar.gaussian_spot(1.0), aperture=aperture)
+    diffractive = pyramid_model(Pyramid(8.0, 16, WL, 3.0, pupil_samples=4, aperture=aperture))
+    np.testing.assert_array_equal(lp.geometry.valid().reshape(16, 16), diffractive.valid_pixels)
+    assert not lp.geometry.valid().reshape(16, 16)[8, 8]
+    assert lp.n_valid < local_pyramid(8.0, 16, WL, "ngs").n_valid
+    assert lp.reference().sum() == pytest.approx(1.0, abs=1e-12)

@@ -115,3 +115,48 @@ def test_detector_noise_statistics():
     n = frame.size
     assert abs(frame.mean() - 3.0) < 4 * np.sqrt(7.0 / n)
     assert frame.var() == pytest.approx(3.0 + 4.0, rel=4 * np.sqrt(2 / n) * 1.2)
+
+
+def test_a_vignetted_subaperture_measures_the_mean_gradient_of_its_lit_part():
+    """An annular pupil (ε = 0.45, 1 m subapertures): a subaperture the obstruction cuts gets
+    the light of its lit part only, and its centre of gravity under a focus phase is the mean
+    phase gradient over that part (the CoG of a diffraction image is λ/2π ⟨∇φ⟩ over the lit
+    pupil, exactly for an unbounded image), not over the square. To 2 %: the light the model
+    leaves out is the PSF's wings beyond its computed period (128 samples across: 15.5″),
+    most for the narrowest lit parts (their PSF is widest); the square's mean is 14-18 % off."""
+    from lgswfs.optics.aperture import circular
+
+    sh = ShackHartmann(
+        8.0,
+        8,
+        0.06,
+        16.0,
+        WL,
+        pupil_samples=128,
+        valid_threshold=0.2,
+        aperture=circular(8.0, 0.45),
+    )
+    model = spot_model(sh)
+    v = sh.valid()
+    ill = sh.illumination()[v]
+    flat = model.images()
+    full = np.flatnonzero(ill > 1 - 1e-9)
+    share = flat.sum(axis=(1, 2)) / flat[full].sum(axis=(1, 2)).mean()
+    np.testing.assert_allclose(share, ill, rtol=0.02)
+    x, y = sh.pupil_grid.meshgrid()
+    a = 0.4  # rad m⁻²: φ = a r²
+    img = model.images(sh.subaperture_phases(a * (x**2 + y**2)))
+    s = centroider(flat, np.ones_like(flat), sh.pixel_scale_arcsec).slopes(img)
+    n = model.n_valid
+    measured = np.stack([s[:n], s[n:]], axis=1)
+    lit = sh._split(sh.pupil_mask())[v]
+    xs, ys = sh._split(x)[v], sh._split(y)[v]
+    to_arcsec = 2 * a * WL / (2 * np.pi) * 206264.80624709636
+    mean_lit = to_arcsec * np.stack([(xs * lit).sum((1, 2)), (ys * lit).sum((1, 2))], 1)
+    mean_lit /= lit.sum((1, 2))[:, None]
+    mean_square = to_arcsec * np.stack([xs.mean((1, 2)), ys.mean((1, 2))], 1)
+    cut = ill < 0.5
+    assert cut.sum() >= 4
+    np.testing.assert_allclose(measured, mean_lit, rtol=0.02)
+    off = np.abs(mean_square[cut] / mean_lit[cut] - 1)
+    assert off.min() > 0.1

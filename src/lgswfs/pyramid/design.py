@@ -99,6 +99,7 @@ def local_model(cfg: Mapping[str, Any], lgs: LaserGuideStar | None = None) -> Lo
         lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs,
         pupil_samples=cfg["pupil_samples"],
         valid_threshold=cfg["valid_pixel_threshold"],
+        aperture=aperture_from_config(cfg["telescope_config"]),
     )
 
 
@@ -172,7 +173,7 @@ def exact_lgs_response(
         required_pupil_samples(D_m, N, wl, src), int(opts["min_pupil_samples"])
     )
     ps += (N * ps) % 2
-    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=ps)
+    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=ps, aperture=aperture_from_config(tel))
     tol = float(opts["coherence_tolerance"])
     method = choose_method(pyr, src, tol)
     if method == "mutual_intensity":
@@ -220,7 +221,7 @@ def exact_lgs_sensor(
     D_m, N, wl = tel["diameter_m"], cfg["n_subapertures"], cfg["wavelength_sensing_m"]
     src = lgs_from_config(cfg["lgs"], D_m) if lgs is None else lgs
     valid = local_valid_pixels(cfg, src)
-    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=pupil_samples)
+    pyr = Pyramid(D_m, N, wl, 0.0, pupil_samples=pupil_samples, aperture=aperture_from_config(tel))
     tol = float(cfg["diffractive"]["coherence_tolerance"])
     return ExtendedSourcePyramid(
         pyramid_model(pyr, valid_pixels=valid, workers=workers), src, tol, workers=workers

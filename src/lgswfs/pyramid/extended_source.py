@@ -56,6 +56,7 @@ import scipy.fft
 from tqdm.auto import tqdm
 
 from ..lgs.guide_star import LaserGuideStar
+from ..optics.aperture import Aperture
 from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 from .diffractive import Pyramid, PyramidModel, pupil_images, pyramid_model
 from .reference import beam_grid, source_extent
@@ -469,6 +470,7 @@ def extended_source_pyramid(
     tolerance: float = DEFAULT_TOLERANCE,
     workers: int = 1,
     store_fields: bool | None = None,
+    aperture: Aperture | None = None,
 ) -> ExtendedSourcePyramid:
     """Build the exact extended-source pyramid for an LGS.
 
@@ -493,9 +495,19 @@ def extended_source_pyramid(
     store_fields : bool, optional
         See :class:`ExtendedSourcePyramid`; None: when they take less than
         :data:`STORE_FIELDS_BYTES`.
+    aperture : Aperture, optional
+        The telescope's aperture (default the disc).
     """
     ps = pupil_samples or required_pupil_samples(diameter, n_subapertures, wavelength, lgs)
-    pyr = Pyramid(diameter, n_subapertures, wavelength, 0.0, pupil_samples=ps, padding=padding)
+    pyr = Pyramid(
+        diameter,
+        n_subapertures,
+        wavelength,
+        0.0,
+        pupil_samples=ps,
+        padding=padding,
+        aperture=aperture,
+    )
     model = pyramid_model(pyr, valid_pixels=valid_pixels, workers=workers)
     if store_fields is None:
         n_off = offsets(pyr.pupil_grid.pixel_size, lgs.beam_fwhm_arcsec, wavelength, tolerance).n

@@ -33,6 +33,7 @@ from scipy.special import ndtr
 
 from ..estimation.sensitivity import diagonal_blocks
 from ..lgs.guide_star import LaserGuideStar
+from ..optics.aperture import Aperture
 from ..shack_hartmann.calibration import gradient_operator
 from ..shack_hartmann.diffractive import ShackHartmann
 from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
@@ -288,6 +289,7 @@ def local_pyramid(
     n_modulation_points: int = 64,
     pupil_samples: int = 4,
     valid_threshold: float = 0.5,
+    aperture: Aperture | None = None,
 ) -> LocalPyramid:
     """Build the local pyramid model.
 
@@ -307,9 +309,12 @@ def local_pyramid(
         Phase samples across a pupil pixel (for the mean gradient).
     valid_threshold : float
         Illuminated fraction for a valid pupil pixel.
+    aperture : Aperture, optional
+        The telescope's aperture (default the disc): the pixels' illumination, hence which are
+        valid, their share of the light and their mean gradients.
     """
     geometry = ShackHartmann(
-        diameter, n_subapertures, 1.0, 1.0, wavelength, pupil_samples, valid_threshold
+        diameter, n_subapertures, 1.0, 1.0, wavelength, pupil_samples, valid_threshold, aperture
     )
     ill_all = geometry.illumination()
     ill = ill_all[geometry.valid()]

@@ -36,6 +36,7 @@ import xarray as xr
 
 from ..lgs.guide_star import LGS_NOISELESS_MODES, LaserGuideStar
 from ..lgs.guide_star import from_config as lgs_from_config
+from ..optics.aperture import from_config as aperture_from_config
 from ..optics.modal_basis import ModalBasis
 from ..pipeline.variables import variable
 from ..pyramid.convolutional import (
@@ -97,6 +98,7 @@ def convolutional_response(
         float(ngs.attrs["modulation_lambda_over_d"]),
         n_modulation_points=int(ngs.attrs["n_modulation_points"]),
         pupil_samples=pupil_samples,
+        aperture=aperture_from_config(tel),
     )
     point = pyramid_model(pyr, valid_pixels=valid, workers=workers)
     image = full_aperture_image(lgs, D_m, wl, pyr.n_fft, pyr.samples_per_lambda_over_d)
