@@ -345,3 +345,18 @@ def test_a_telescopes_pupil_is_checked_at_start_up(paper):
     cfg["telescopes"]["40m"]["pupil"] = {"kind": "hexagon"}
     with pytest.raises(ConfigError, match=r"telescopes\.40m\.pupil\.kind"):
         validate_config(cfg)
+
+
+def test_a_launcher_on_the_lit_pupil_is_refused(paper):
+    """On a configured pupil the launcher must not block light: at half the radius of an
+    annulus it would (refused, the key named); behind its obstruction (0) or at the edge (1) it
+    does not. The paper's circle without a pupil section is not checked."""
+    cfg = copy.deepcopy(paper)
+    cfg["telescopes"]["8m"]["pupil"] = {"kind": "circular"}
+    cfg["telescopes"]["8m"]["central_obstruction"] = 0.3
+    cfg["lgs"]["launch"] = {"radius_fraction": 0.5, "position_angle_deg": -90.0}
+    with pytest.raises(ConfigError, match=r"lgs\.launch\.radius_fraction.*telescopes\.8m"):
+        validate_config(cfg)
+    for fraction in (0.0, 1.0):
+        cfg["lgs"]["launch"]["radius_fraction"] = fraction
+        validate_config(cfg)

@@ -18,6 +18,7 @@ import yaml
 from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import best_match
 
+from ..lgs.guide_star import launch_angles
 from ..lgs.sodium_profile import check_profile, read_profile
 from ..optics.aperture import config_keys as aperture_keys
 from ..optics.aperture import from_config as aperture_from_config
@@ -191,6 +192,32 @@ def _check_pupils(cfg: Mapping) -> None:
                 f"{tel['diameter_m']} m does not hold the {kind} pupil, whose mirrors reach a "
                 f"diameter of {aperture.diameter:.4f} m",
             )
+
+
+def _check_launchers(cfg: Mapping) -> None:
+    """Check that on a telescope whose pupil is configured the LGS launchers (the configured
+    one and, for LTAO, the asterism's) do not sit on its lit mirrors, where a launch telescope
+    would block the light: outside the pupil, behind its obstruction or over a gap wider than
+    1 % of the diameter."""
+    launch = cfg.get("lgs", {}).get("launch", {})
+    fraction = launch.get("radius_fraction", 1.0)
+    first = launch.get("position_angle_deg", -90.0)
+    angles = launch_angles(first, cfg.get("ltao", {}).get("n_lgs", 1))
+    for name, tel in cfg["telescopes"].items():
+        if "pupil" not in tel:
+            continue
+        aperture = aperture_from_config(tel)
+        r = fraction * tel["diameter_m"] / 2
+        probe = 0.005 * tel["diameter_m"] * np.array([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+        for a in np.radians(angles):
+            x, y = r * np.cos(a) + probe[:, 0], r * np.sin(a) + probe[:, 1]
+            if aperture.transmits(x, y).all():
+                raise ConfigError(
+                    "lgs.launch.radius_fraction",
+                    f"a launcher at {r:.2f} m, position angle {np.degrees(a):.0f}°, sits on the "
+                    f"lit pupil of telescopes.{name} (a launch telescope there blocks its light): "
+                    "put it outside the pupil (≥ 1) or behind the obstruction",
+                )
 
 
 def _check_sensor_telescopes(cfg: Mapping) -> None:
@@ -489,6 +516,7 @@ def check_consistency(cfg: Mapping) -> None:
         Naming the offending key.
     """
     _check_pupils(cfg)
+    _check_launchers(cfg)
     _check_telescope_modes(cfg)
     _check_sensor_telescopes(cfg)
     _check_pyramid_sampling(cfg)
