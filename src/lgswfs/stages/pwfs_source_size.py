@@ -101,7 +101,9 @@ def convolutional_response(
         aperture=aperture_from_config(tel),
     )
     point = pyramid_model(pyr, valid_pixels=valid, workers=workers)
-    image = full_aperture_image(lgs, D_m, wl, pyr.n_fft, pyr.samples_per_lambda_over_d)
+    image = full_aperture_image(
+        lgs, D_m, wl, pyr.n_fft, pyr.samples_per_lambda_over_d, aperture=pyr.aperture
+    )
     src = source_from_image(pyr, image, workers)
     maps = mode_phases(modal_basis(modes_ds), pyr)
     gains = modal_optical_gains(point, maps, src, workers=workers)
