@@ -354,3 +354,27 @@ def test_threads_share_the_jacobian_modes_without_changing_it():
     one = pyramid_model(pyr, workers=1).jacobian(phases)
     two = pyramid_model(pyr, workers=2).jacobian(phases)
     np.testing.assert_array_equal(one, two)
+
+
+def test_an_annular_pupil_is_the_disc_with_the_obstruction_as_an_explicit_mask():
+    """The modulated pyramid built on an annulus with spiders and the disc's pyramid whose pupil
+    field is multiplied by that aperture's mask give the same frames (to float32 rounding), flat
+    and aberrated, once both are normalised by their flat flux; hence the same sensitivities."""
+    aperture = circular(D_TEL, 0.3, {"count": 4, "width_m": 0.3, "angle_deg": 45.0})
+    annulus = pyramid_model(sensor(aperture=aperture))
+    disc = pyramid_model(sensor())
+    mask = aperture.transmits(*disc.sensor.pupil_grid.meshgrid())
+    assert mask.sum() < disc.sensor.pupil_mask().sum()
+
+    def explicit(phase):
+        e = disc.pupil_field(phase) * mask
+        return disc.incoherent_frame(e, disc.source_points(disc.sensor.modulation_points()))
+
+    flat = np.zeros((annulus.sensor.n_pupil,) * 2)
+    rng = np.random.default_rng(4)
+    x, y = annulus.sensor.pupil_grid.meshgrid()
+    aberrated = 0.7 * np.sin(2 * np.pi * (x + 0.6 * y) / D_TEL + rng.uniform(0, 6))
+    norm = explicit(flat).sum(dtype=np.float64)
+    for ph in (flat, aberrated):
+        ref = explicit(ph) / norm
+        np.testing.assert_allclose(annulus.frame(ph), ref, rtol=0, atol=2e-6 * ref.max())
