@@ -284,6 +284,13 @@ estimators:                         # NOT in the paper (results/estimators, fig_
   linear_range_max_arcsec: 6.0
   noise_model: {systems: [40m]}     # NOT in the paper (issue 21): the 40 m estimators also with the residual noise model (+1 job: the matched filter's)
 
+variants:                           # NOT in the paper: named overrides, each through the same rules (results/variants/<name>/)
+  obstructed:                       # issue 22: the 40 m with the ELT's obstruction (0.28 [ESO-D, TIPTOP]) and six 0.4 m spiders [ESO ELT Construction Proposal]
+    telescopes:
+      40m:
+        central_obstruction: 0.28
+        pupil: {kind: circular, spiders: {count: 6, width_m: 0.4, angle_deg: 30.0}}
+
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
   sodium_profiles:                  # alternatives to the stand-in (lgs.sodium_profile)
     sor_mean: {kind: file, path: config/sodium_profiles/sor_mean_1998_2000.csv, n_altitudes: 41}   # a measured mean (Starfire Optical Range), see the file

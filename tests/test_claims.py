@@ -153,6 +153,15 @@ def test_study_range_only_beside_a_computed_claim():
     )
     assert (float(row["study_low"]), float(row["study_high"])) == (-0.2, 0.3)
     assert str(row["study_verdict"].values) == "agrees in 1 of 2 configurations"
+    # a variant of another kind (the obstructed pupil) is named with its value
+    study = study.assign_coords(
+        variant=("variant", ["baseline", "obstructed"]),
+        variant_kind=("variant", ["baseline", "override"]),
+    )
+    row = claims.table(CFG, {"conclusions": study, "ltao": ltao}).sel(
+        claim="abstract.ltao_sh_minus_pwfs"
+    )
+    assert str(row["study_verdict"].values) == ("agrees in 1 of 2 configurations; obstructed: 0.30")
 
 
 def test_lgs_loop_claims_say_which_loops_test_the_model_independently():

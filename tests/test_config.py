@@ -273,6 +273,7 @@ def test_peak_variants_of_the_conclusions_study(paper):
 
     cfg = copy.deepcopy(paper)
     cfg["conclusions_study"] = {"peak_fractions": [0.0, 0.3], "peak_fwhms_km": [3.0]}
+    cfg["variants"] = {}
     vc = variant_configs(validate_config(cfg))
     assert sorted(vc) == ["na_peak_fraction0", "na_peak_fwhm_km3"]
     p = vc["na_peak_fwhm_km3"]["lgs"]["sodium_profile"]

@@ -131,8 +131,10 @@ def _study_range(
     cl: Claim, v: str, datasets: Mapping[str, xr.Dataset], fraction: float
 ) -> tuple[float, float, str]:
     """For a claim the conclusions study computes in every variant: the lowest and highest value
-    over the variants at ``fraction`` and in how many of them the claim agrees (else NaN, NaN,
-    ""), with the residual noise model where the study has it (the verdicts' model)."""
+    over the variants at ``fraction`` and in how many of them the claim agrees, and its value in
+    each variant that is neither a sodium profile nor a weighting (e.g. the obstructed pupil)
+    (else NaN, NaN, ""), with the residual noise model where the study has it (the verdicts'
+    model)."""
     if cl.id not in STUDY_ROWS or "conclusions" not in datasets or v == "not computed":
         return np.nan, np.nan, ""
     study = datasets["conclusions"]
@@ -140,10 +142,16 @@ def _study_range(
     y = study.get(f"{name}_residual_noise", study[name])
     y = (y.sel(threshold=fraction) if "threshold" in y.dims else y).values
     n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
+    kinds = study["variant_kind"].values if "variant_kind" in study.coords else []
+    others = [
+        f"{name}: {x:.2f}"
+        for name, kind, x in zip(study["variant"].values, kinds, y, strict=False)
+        if kind == "override"
+    ]
     return (
         float(np.nanmin(y)),
         float(np.nanmax(y)),
-        f"agrees in {n_agree} of {y.size} configurations",
+        "; ".join([f"agrees in {n_agree} of {y.size} configurations", *others]),
     )
 
 
