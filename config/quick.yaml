@@ -22,6 +22,13 @@ telescopes:
     n_subapertures: 24
     n_modes: 200
     pixels_per_subaperture: 4
+  8m_elt:                           # a reduced ELT-like pupil (issue 22): CI runs the real-pupil path end to end
+    diameter_m: 8.0
+    n_subapertures: 16
+    n_modes: 100
+    pixels_per_subaperture: 4
+    central_obstruction: 0.28
+    pupil: {kind: circular, spiders: {count: 6, width_m: 0.15, angle_deg: 30.0}}
 
 lgs:
   magnitudes: [6, 8, 10, 12, 14]
@@ -33,6 +40,7 @@ shack_hartmann:
   4m: {telescope: 4m, n_subapertures: 8, pixel_scale_arcsec: 0.5, fov_arcsec: 4.0}
   8m: {telescope: 8m, n_subapertures: 16, pixel_scale_arcsec: 0.5, fov_arcsec: 5.0}
   12m: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0}
+  8m_elt: {telescope: 8m_elt, n_subapertures: 16, pixel_scale_arcsec: 0.5, fov_arcsec: 5.0}
   4m_mf: {telescope: 4m, n_subapertures: 8, pixel_scale_arcsec: 0.5, fov_arcsec: 4.0,
           centroiding: matched_filter, matched_filter: {design_magnitude: 11.0}}
   12m_mf: {telescope: 12m, n_subapertures: 24, pixel_scale_arcsec: 0.5, fov_arcsec: 8.0,
@@ -68,6 +76,7 @@ studies:
 predictions:
   systems:
     12m: {shack_hartmann: 12m, pyramid: 12m, fit_alias_from: 4m}
+    8m_elt: {shack_hartmann: 8m_elt, pyramid: 8m_elt, fit_alias_from: 4m}   # the obstructed, spidered 8 m
     12m_coarse: {shack_hartmann: 12m_coarse, pyramid: 12m, fit_alias_from: 4m}
     12m_coarse_reference: {shack_hartmann: 12m_coarse_reference, pyramid: 12m, fit_alias_from: 4m}
     12m_coarse_cropped: {shack_hartmann: 12m_coarse_cropped, pyramid: 12m, fit_alias_from: 4m}
@@ -101,6 +110,7 @@ closed_loop:
 pyramid:
   4m: {telescope: 4m, n_subapertures: 8, lgs_model: diffractive}
   8m: {telescope: 8m, n_subapertures: 16}
+  8m_elt: {telescope: 8m_elt, n_subapertures: 16}
   12m: {telescope: 12m, n_subapertures: 24}
   12m_weighted: {telescope: 12m, n_subapertures: 24, estimator: weighted,
                  weighted: {design_magnitude: 10.0}}
