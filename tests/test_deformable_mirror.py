@@ -93,9 +93,9 @@ def test_valid_actuators_of_an_annulus_and_of_the_elt():
     d = a.distance(xf, yf, step=dm.pitch / 16)
     c = (np.arange(1600) + 0.5 - 800) * (a.diameter / 1600)
     gx, gy = np.meshgrid(c, c)
-    on = a._mirrors(gx, gy)
+    on = a.mirrors(gx, gy)
     exact = cKDTree(np.column_stack([gx[on], gy[on]])).query(np.column_stack([xf, yf]))[0]
-    exact[a._mirrors(xf, yf)] = 0.0
+    exact[a.mirrors(xf, yf)] = 0.0
     assert np.abs(d - exact).max() <= dm.pitch / 16 + a.diameter / 1600
     assert dm.n_valid == int((d <= 0.3 * dm.pitch + 1e-9).sum()) < full.n_valid
     assert not (np.hypot(*dm.actuator_positions()) < 4.0).any()  # the hexagonal hole

@@ -41,7 +41,7 @@ def test_photons_are_proportional_to_the_collecting_area():
     a = elt()
     f = a.segments.flat_to_flat
     segments = 798 * np.sqrt(3) / 2 * f**2
-    vanes = sum(v.area_over(a._mirrors, a.diameter) for v in a.vanes)
+    vanes = sum(v.area_over(a.mirrors, a.diameter) for v in a.vanes)
     assert 0.02 < vanes / segments < 0.04  # six 0.4 m vanes over ~14 m of segments each
     assert photons(ph, [10.0], a)[0] / disc == pytest.approx(
         (segments - vanes) / (np.pi * 25.0), rel=1e-12

@@ -294,14 +294,15 @@ class Aperture:
 
     def transmits(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Boolean, the shape of ``x``: the points (m) in the beam."""
-        out = self._mirrors(x, y)
+        out = self.mirrors(x, y)
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         for v in (*self.vanes, *self.blocked):
             out &= ~v.blocks(x, y)
         return out
 
-    def _mirrors(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """The points (m) on the primary's mirrors, clear of the obstruction (no vanes)."""
+    def mirrors(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Boolean, the shape of ``x``: the points (m) on the primary's mirrors, clear of the
+        obstruction (the vanes and opaque polygons not counted)."""
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         r = np.hypot(x, y)
         out = r >= self.obstruction / 2
@@ -342,7 +343,7 @@ class Aperture:
         elif self.segments is not None:
             mirrors = sum(s.area() for s in self.segments)
         mirrors -= self._shadowed()
-        mirrors -= sum(v.area_over(self._mirrors, self.diameter) for v in self.vanes)
+        mirrors -= sum(v.area_over(self.mirrors, self.diameter) for v in self.vanes)
         return float(mirrors)
 
     def _shadowed(self, samples: int = 1001) -> float:
@@ -359,7 +360,7 @@ class Aperture:
         for p in self.blocked:
             behind |= p.blocks(x, y)
         bare = Aperture(self.diameter, segments=self.segments)
-        return float((bare._mirrors(x, y) & behind).mean() * (2 * r) ** 2)
+        return float((bare.mirrors(x, y) & behind).mean() * (2 * r) ** 2)
 
     def distance(self, x: np.ndarray, y: np.ndarray, step: float) -> np.ndarray:
         """Distance (m) from points to the nearest point of the mirrors, 0 on them: the disc
@@ -380,7 +381,7 @@ class Aperture:
         n = int(np.ceil(2 * half / step))
         c = (np.arange(n) + 0.5 - n / 2) * step
         gx, gy = np.meshgrid(c, c)
-        light = self._mirrors(gx, gy)
+        light = self.mirrors(gx, gy)
         d = ndimage.distance_transform_edt(~light) * step
         ix = np.clip(np.rint((x + n * step / 2) / step - 0.5).astype(int), 0, n - 1)
         iy = np.clip(np.rint((y + n * step / 2) / step - 0.5).astype(int), 0, n - 1)
