@@ -38,15 +38,20 @@
 #                                  800 Hz on 0.5 m subapertures, constrained matched filter.
 #   [PAPER]  Oyarzún et al. 2024 (reference/paper.tex), Table 1 (loop, photometry conventions).
 #
+# The pupil is TMT's (telescopes.tmt.pupil, lgswfs.optics.aperture.tmt): 492 hexagonal segments
+# of 1.44 m with 2.5 mm gaps, a 3.64 m central obstruction ([MAOS] aper_tmt.conf: aper.din
+# 3.6 m) and six 0.22 m spiders, on every model (modes, DM, SH, both pyramids, photometry). The
+# center launch sits behind the obstruction. The loop telescope tmt_8m (σ²_fit+alias, the
+# pyramid's LGS correction) keeps a circle of the same pitch.
+#
+# Two designs per sensor: the paper's estimators (WCoG; least squares) in system `tmt`, and the
+# best linear ones in `tmt_best` (NFIRAOS's matched filter [MAOS], the noise-weighted pyramid),
+# both designed at the nominal return.
+#
 # What this example cannot represent (see README "Predicting SH vs PWFS for your own telescope"):
-#   - the pupil is a circle: no hexagonal segmented outline, no spiders;
-#   - telescopes.tmt.central_obstruction is 0.0, not 3.6/30 = 0.12 [MAOS aper_tmt.conf]: the
-#     pyramid-with-LGS models and the photometry ignore the obstruction (see elt_39m.yaml), so a
-#     non-zero value would compare an annular SH with a full-pupil LGS pyramid;
-#   - the polar-coordinate CCD ([ADK]; 6 × 16 pixels along each spot's elongation [MAOS]) and the
-#     matched filter: a SH design has one square field of square pixels for every subaperture
-#     (pixel_scale_arcsec, fov_arcsec) and centroiding is cog or wcog; this example takes the
-#     newer 10 × 10 pixels of 1″ [MAOS nfiraos_lgs.conf] with WCoG;
+#   - the polar-coordinate CCD ([ADK]; 6 × 16 pixels along each spot's elongation [MAOS]): a SH
+#     design has one square field of square pixels for every subaperture (pixel_scale_arcsec,
+#     fov_arcsec); this example takes the newer 10 × 10 pixels of 1″ [MAOS nfiraos_lgs.conf];
 #   - MCAO: one DM, the LGS on axis; the LTAO section is the paper's §3.3 GLS model.
 
 seed: 20240601                      # ASSUMPTION: any fixed seed
@@ -68,12 +73,12 @@ atmosphere:
 
 telescopes:
   tmt:
-    diameter_m: 30.0                # [MAOS] aper_tmt.conf, [TMT-W]
-    central_obstruction: 0.0        # LIMITATION: TMT's is 3.6/30 = 0.12 [MAOS]; see the header
-    n_subapertures: 60              # [TMT-W], [ELL08]: order 60 × 60 (0.5 m pitch [MAOS] dm.dx), Fried geometry, 2885 valid actuators
+    diameter_m: 30.5                # the grid that holds TMT's 30 m pupil ([MAOS] aper_tmt.conf, [TMT-W]), whose segments reach 30.23 m corner to corner: 61 × 0.5 m
+    pupil: {kind: tmt}              # its segments, 3.64 m obstruction and spiders (lgswfs.optics.aperture.tmt); central_obstruction stays 0 (the pupil's own)
+    n_subapertures: 61              # 0.5 m pitch ([MAOS] dm.dx; [TMT-W], [ELL08]: order 60 × 60 across the 30 m), Fried geometry, 2727 valid actuators on the pupil
     mechanical_coupling: 0.35       # ASSUMPTION: as [PAPER]'s config
     valid_actuator_margin: 0.3      # ASSUMPTION: as [PAPER]'s config
-    n_modes: 2250                   # ASSUMPTION: the paper config's 40 m ratio (4000 / 5097) × 2885 valid actuators
+    n_modes: 2140                   # ASSUMPTION: the paper config's 40 m ratio (4000 / 5097) × 2727 valid actuators
     pixels_per_subaperture: 4       # ASSUMPTION: as the paper config's 40 m
   tmt_8m:                           # NOT TMT: 16 TMT subapertures (0.5 m, the paper's 8 m), for the noiseless NGS
     diameter_m: 8.0                 # loops that give σ²_fit+alias (same pitch and r0) and for the exact-vs-local
@@ -105,11 +110,18 @@ lgs:
 shack_hartmann:
   tmt:
     telescope: tmt
-    n_subapertures: 60              # [TMT-W], [ELL08] ([MAOS]'s newest nfiraos_lgs.conf has 0.4 m subapertures: not this example)
+    n_subapertures: 61              # 0.5 m subapertures [TMT-W], [ELL08] ([MAOS]'s newest nfiraos_lgs.conf has 0.4 m ones: not this example)
     pixel_scale_arcsec: 1.0         # [MAOS] nfiraos_lgs.conf powfs.pixtheta = 1″
     fov_arcsec: 10.0                # [MAOS] nfiraos_lgs.conf powfs.pixpsa = 10 pixels
-    centroiding: wcog               # LIMITATION: NFIRAOS uses a constrained matched filter [MAOS]; the schema has cog and wcog
+    centroiding: wcog               # the paper's estimator (NFIRAOS's matched filter: tmt_mf)
     weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # ASSUMPTION: [PAPER] §3.2's 40 m prediction weighting
+  tmt_mf:                           # the same sensor with NFIRAOS's estimator, the matched filter [MAOS]
+    telescope: tmt
+    n_subapertures: 61
+    pixel_scale_arcsec: 1.0
+    fov_arcsec: 10.0
+    centroiding: matched_filter
+    matched_filter: {design_magnitude: 8.73}   # ASSUMPTION: designed at the nominal return (lgs_return_magnitudes)
   tmt_8m:                           # the same sensor on the loop telescope
     telescope: tmt_8m
     n_subapertures: 16
@@ -120,9 +132,16 @@ shack_hartmann:
 pyramid:
   tmt:
     telescope: tmt
-    n_subapertures: 60              # ASSUMPTION: the SH's sampling (NFIRAOS's pyramid [ADK] is for NGS only)
+    n_subapertures: 61              # ASSUMPTION: the SH's sampling (NFIRAOS's pyramid [ADK] is for NGS only)
     modulation_lambda_over_d: 4.0   # [PAPER] Table 1 (NGS reference curve)
     lgs_model: local_corrected      # the local model × the correction measured on tmt_8m
+  tmt_weighted:                     # the same pyramid with the noise-weighted least squares, designed at the nominal return
+    telescope: tmt
+    n_subapertures: 61
+    modulation_lambda_over_d: 4.0
+    lgs_model: local_corrected
+    estimator: weighted
+    weighted: {design_magnitude: 8.73}   # ASSUMPTION: as tmt_mf
   tmt_8m:
     telescope: tmt_8m
     n_subapertures: 16
@@ -154,6 +173,7 @@ closed_loop:                        # only for σ²_fit+alias (rule fit_alias)
 predictions:
   systems:
     tmt: {shack_hartmann: tmt, pyramid: tmt, fit_alias_from: tmt_8m}
+    tmt_best: {shack_hartmann: tmt_mf, pyramid: tmt_weighted, fit_alias_from: tmt_8m}   # each sensor at its best linear estimator
   magnitude_range: [3.0, 17.0, 0.05]   # ASSUMPTION: the schema default stops at 15, short of the NGS pyramid's photon-only limit
   limiting_fractions: [0.5, 0.8]
   lgs_return_magnitudes: [8.73, 8.98]   # [MAOS]: 900 photons per 0.5 m subaperture at 800 Hz, 614 per 0.4 m subaperture at 600 Hz, with the zero point above
