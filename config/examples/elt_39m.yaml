@@ -26,15 +26,20 @@
 #   [PAPER]  Oyarzún et al. 2024 (reference/paper.tex): §2.3 HARMONI LGS SH, 68 × 68, 1.15″/pixel;
 #            Table 1 (loop, photometry conventions).
 #
+# The pupil is the ELT's (telescopes.elt.pupil, lgswfs.optics.aperture.elt): 798 hexagonal
+# segments of 1.45 m corner to corner with 4 mm gaps around a 9.41 m hexagonal hole (whose
+# circumscribed 10.9 m is the 0.28 obstruction of [ESO-D, TIPTOP]) and six 0.4 m spiders, on
+# every model (modes, DM, SH, both pyramids, photometry). Its segments reach 40.18 m corner to
+# corner, so the grid is 71 × 0.566 m = 40.2 m (the MORFEO SH's 68 × 68 across 38.5 m [TIPTOP]
+# at the same pitch). The loop telescopes elt_8m and elt_4m (σ²_fit+alias, the pyramid's LGS
+# correction) keep circles of the same pitch.
+#
+# Two designs per sensor: the paper's estimators (WCoG; least squares) in system `elt`, and the
+# best linear ones in `elt_best` (the matched filter, the noise-weighted pyramid), both designed
+# at the nominal return.
+#
 # What this example cannot represent (limitations of the config and pupil model, see README
 # "Predicting SH vs PWFS for your own telescope"):
-#   - the pupil is a circle (src/lgswfs/pupil.py): no hexagonal segmented outline, no spiders;
-#   - telescopes.elt.central_obstruction is 0.0, not the ELT's 0.28 [ESO-D, TIPTOP]: the modes,
-#     the SH and the NGS pyramid honour it, but the pyramid-with-LGS models do not (the local
-#     model's geometry in lgswfs.pyramid.local.local_pyramid and the exact model's Pyramid in
-#     lgswfs.stages.pyramid.exact_lgs_response are built without it) nor does the photometry
-#     (lgswfs.stages.closed_loop.photons uses the unobstructed area): a non-zero value would
-#     give the SH an annular pupil and the LGS pyramid a full one;
 #   - the DM is a square Fried lattice matched to the SH (telescopes.elt.n_subapertures), not
 #     M4's own actuator layout;
 #   - one LGS per WFS, on axis: the LTAO section combines 6 launchers around the pupil (the
@@ -59,12 +64,12 @@ atmosphere:
 
 telescopes:
   elt:
-    diameter_m: 38.5                # [TIPTOP] 38.5 m, the circular pupil of the ELT models ([ESO-D]: 39 m class primary)
-    central_obstruction: 0.0        # LIMITATION: the ELT's is 0.28 ([ESO-D] 11.1 m of 39 m; [TIPTOP] 0.28); see the header
-    n_subapertures: 68              # DM matched to the 68 × 68 SH ([TIPTOP]), Fried geometry, 69 × 69 actuators, 3705 valid; ASSUMPTION: M4's own actuator layout ("up to 8000 actuators" [ESO-D]) is not modelled
+    diameter_m: 40.198529           # the grid that holds the ELT's pupil (its segments reach 40.18 m): 71 × the 0.566 m pitch of [TIPTOP]'s 68 × 68 over 38.5 m
+    pupil: {kind: elt}              # 798 segments, the 9.41 m hexagonal hole, six 0.4 m spiders (lgswfs.optics.aperture.elt); central_obstruction stays 0 (the pupil's own)
+    n_subapertures: 71              # DM at the SH's 0.566 m pitch ([TIPTOP]), Fried geometry, 72 × 72 actuators, 3511 valid on the pupil; ASSUMPTION: M4's own actuator layout ("up to 8000 actuators" [ESO-D]) is not modelled
     mechanical_coupling: 0.35       # ASSUMPTION: as [PAPER]'s config (OOMAO/OOPAO default)
     valid_actuator_margin: 0.3      # ASSUMPTION: as [PAPER]'s config
-    n_modes: 2900                   # ASSUMPTION: the paper config's 40 m ratio (4000 modes / 5097 actuators) × 3705 valid actuators
+    n_modes: 2755                   # ASSUMPTION: the paper config's 40 m ratio (4000 modes / 5097 actuators) × 3511 valid actuators
     pixels_per_subaperture: 4       # ASSUMPTION: as the paper config's 40 m (the basis in minutes)
   elt_8m:                           # NOT the ELT: 14 ELT subapertures (0.566 m pitch, 7.93 m), for the
     diameter_m: 7.9265              # noiseless NGS loops that give σ²_fit+alias (same pitch and r0 as the
@@ -86,7 +91,7 @@ lgs:
   return_inverse_square: true       # as [PAPER]'s config
   launch:                           # side launch [PAT18]
     position_angle_deg: -90.0       # ASSUMPTION: first launcher on −y (elongation along y), as [PAPER]'s config; the LTAO section spreads 6 evenly from here
-    radius_fraction: 1.078          # ASSUMPTION (derived): [BAR21] reproduces the ELT with a 40 m launcher-to-subaperture baseline, i.e. a launcher 40 − 19.25 = 20.75 m off axis = 1.078 pupil radii
+    radius_fraction: 1.0324         # ASSUMPTION (derived): [BAR21] reproduces the ELT with a 40 m launcher-to-subaperture baseline, i.e. a launcher 40 − 19.25 = 20.75 m off axis = 1.0324 radii of the 40.2 m grid (outside the segments)
   sodium_profile:                   # ASSUMPTION: [PAPER]'s stand-in (no single public Armazones profile); change it here, it matters
     kind: top_hat_peak
     bottom_km: 80.0
@@ -99,12 +104,20 @@ lgs:
 shack_hartmann:
   elt:                              # the MORFEO LGS WFS [TIPTOP] (HARMONI's is 68 × 68 at 1.15″ [PAPER] §2.3)
     telescope: elt
-    n_subapertures: 68              # [TIPTOP] NumberLenslets = 68 ([PAPER] §2.3: HARMONI's too)
+    n_subapertures: 71              # [TIPTOP] NumberLenslets = 68 across 38.5 m ([PAPER] §2.3: HARMONI's too): the same 0.566 m subapertures over the 40.2 m grid
     pixel_scale_arcsec: 1.2         # [TIPTOP] PixelScale = 1200 mas
-    fov_arcsec: 16.8                # [TIPTOP] FieldOfView = 14 pixels × 1.2″; the far subapertures' spots reach 20″ [BAR21]: 286 of 3640 lose more than 5 % of their light (worst 12.6 %, the sh_spots log)
-    n_modes: 2900                   # all of the telescope's modes
+    fov_arcsec: 16.8                # [TIPTOP] FieldOfView = 14 pixels × 1.2″; the far subapertures' spots reach 20″ [BAR21]: 286 of 3640 lose more than 5 % of their light (worst 12.6 %, the sh_spots log of the circular version)
+    n_modes: 2755                   # all of the telescope's modes
     centroiding: wcog               # [TIPTOP] Algorithm = 'wcog'
     weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # ASSUMPTION: [PAPER] §3.2's weighting for the 40 m prediction (noiseless image ⊗ 0.5″)
+  elt_mf:                           # the same sensor with the matched filter
+    telescope: elt
+    n_subapertures: 71
+    pixel_scale_arcsec: 1.2
+    fov_arcsec: 16.8
+    n_modes: 2755
+    centroiding: matched_filter
+    matched_filter: {design_magnitude: 9.95}   # ASSUMPTION: designed at the nominal return (lgs_return_magnitudes)
   elt_8m:                           # the same sensor on the loop telescope (fit + aliasing; the SH loops run only under `snakemake` without target)
     telescope: elt_8m
     n_subapertures: 14
@@ -115,9 +128,16 @@ shack_hartmann:
 pyramid:
   elt:
     telescope: elt
-    n_subapertures: 68              # ASSUMPTION: the SH's sampling ([PAPER] §2.3 compares equal numbers of subapertures); no LGS pyramid is planned for the ELT
+    n_subapertures: 71              # ASSUMPTION: the SH's sampling ([PAPER] §2.3 compares equal numbers of subapertures); no LGS pyramid is planned for the ELT
     modulation_lambda_over_d: 4.0   # [PAPER] Table 1 (NGS reference curve)
     lgs_model: local_corrected      # the local model × the correction measured on elt_8m (studies.pwfs_source_size), as [PAPER]'s config at 40 m
+  elt_weighted:                     # the same pyramid with the noise-weighted least squares, designed at the nominal return
+    telescope: elt
+    n_subapertures: 71
+    modulation_lambda_over_d: 4.0
+    lgs_model: local_corrected
+    estimator: weighted
+    weighted: {design_magnitude: 9.95}   # ASSUMPTION: as elt_mf
   elt_8m:                           # loop telescope and the exact-vs-local study design
     telescope: elt_8m
     n_subapertures: 14
@@ -150,6 +170,7 @@ closed_loop:                        # only for σ²_fit+alias (rule fit_alias: 2
 predictions:                        # fig_CL_elt: the model curves (§3.2)
   systems:
     elt: {shack_hartmann: elt, pyramid: elt, fit_alias_from: elt_8m}
+    elt_best: {shack_hartmann: elt_mf, pyramid: elt_weighted, fit_alias_from: elt_8m}   # each sensor at its best linear estimator
   magnitude_range: [3.0, 17.0, 0.05]   # ASSUMPTION: the schema default stops at 15, short of the NGS pyramid's photon-only limit
   limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [9.95, 10.9]   # [TIPTOP]: 600 (nominal) and 250 (derated) detected photons per 0.566 m subaperture per frame at 500 Hz, with the zero point above
