@@ -258,7 +258,7 @@ predictions:                        # fig_CL_40m (§3.2): model curves
   limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [7.0, 9.0] # §3.2: expected LGS return
   noise_model:                      # NOT in the paper (issue 21): the residual noise model on the 40 m telescope's own sensors
-    systems: [40m]                  # ASSUMPTION: the HARMONI systems keep the linear model (cost: ~5 min per SH design)
+    systems: [40m, harmoni, harmoni_reference, harmoni_cropped]   # every 40 m system (the HARMONI ones add only their SH: ~5 min each)
     variants: baseline              # ASSUMPTION: the conclusions study's variants take the baseline sensors' ratio residual / linear (own: a noise model per changed sensor)
     magnitude_step: 1.0             # solved every magnitude where the linear noise is 0.02-3 rad² (its ratio to the linear model interpolated)
     screens: 1                      # ASSUMPTION: 1 screen × 2 draws; ~5000 subapertures average each slope's statistics

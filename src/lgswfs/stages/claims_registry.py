@@ -209,9 +209,12 @@ def _harmoni_like_80(inp: Inputs) -> tuple[float, float, str]:
     h, ref = _harmoni_limit(inp, "shack_hartmann"), _harmoni_limit(inp, "reference")
     note = f"HARMONI SH {h:.2f}, 80×80 SH {ref:.2f} (same modes, weighting, IM method)"
     try:
-        # the HARMONI systems have the linear model only: compare like with like
-        cl = inp.limit(_prediction(inp, 40.0), noise_model="linear", case="sh_lgs")
-        note += f"; against fig_CL_40m's SH ({cl:.2f}, linear model) {h - cl:+.2f}"
+        # like with like: the 40 m SH in the noise model the HARMONI prediction has
+        harmoni = inp.get(f"prediction/{inp.cfg['harmoni']['shack_hartmann']}")
+        model = None if "limiting_magnitude_residual_noise" in harmoni else "linear"
+        cl = inp.limit(_prediction(inp, 40.0), noise_model=model, case="sh_lgs")
+        which = "linear model" if model else f"{inp.noise_model} model"
+        note += f"; against fig_CL_40m's SH ({cl:.2f}, {which}) {h - cl:+.2f}"
     except NotComputedError:
         pass
     return h - ref, 0.0, note
