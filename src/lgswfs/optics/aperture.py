@@ -178,6 +178,9 @@ class HexagonalSegments:
             table[q + n, r + n] = True
         return table, n
 
+    def __len__(self) -> int:
+        return len(self.kept)
+
     def area(self) -> float:
         """Area of the kept segments, m² (a hexagon of flat-to-flat f has area √3 f² / 2)."""
         return len(self.kept) * SQRT3 / 2 * self.flat_to_flat**2
@@ -240,6 +243,32 @@ class EllipticalSegment:
 
 
 @dataclass(frozen=True)
+class EllipticalSegments:
+    """A primary of separate elliptical (or circular) mirrors, ``mirrors``; the same interface
+    as :class:`HexagonalSegments`."""
+
+    mirrors: tuple[EllipticalSegment, ...]
+
+    def __len__(self) -> int:
+        return len(self.mirrors)
+
+    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Boolean, the shape of ``x``: the points (m) on a mirror."""
+        out = np.zeros(np.broadcast(x, y).shape, dtype=bool)
+        for m in self.mirrors:
+            out |= m.contains(x, y)
+        return out
+
+    def area(self) -> float:
+        """Area of the mirrors, m²."""
+        return sum(m.area() for m in self.mirrors)
+
+    def circumscribed(self) -> float:
+        """Diameter of the smallest circle about the origin that contains every mirror, m."""
+        return max(m.circumscribed() for m in self.mirrors)
+
+
+@dataclass(frozen=True)
 class Aperture:
     """A telescope aperture.
 
@@ -255,7 +284,7 @@ class Aperture:
         The legs that hold the secondary (its spiders).
     blocked : tuple of RegularPolygon
         Other opaque parts on the axis (the GMT's truss attachment).
-    segments : HexagonalSegments or tuple of EllipticalSegment, optional
+    segments : HexagonalSegments or EllipticalSegments, optional
         The primary's segments.
     name : str
         What it models.
@@ -265,7 +294,7 @@ class Aperture:
     obstruction: float = 0.0
     vanes: tuple[Vane, ...] = ()
     blocked: tuple[RegularPolygon, ...] = ()
-    segments: HexagonalSegments | tuple[EllipticalSegment, ...] | None = None
+    segments: HexagonalSegments | EllipticalSegments | None = None
     name: str = "circular"
 
     def __post_init__(self) -> None:
@@ -286,11 +315,7 @@ class Aperture:
 
     def circumscribed(self) -> float:
         """Diameter of the smallest circle about the centre that contains the mirrors, m."""
-        if isinstance(self.segments, HexagonalSegments):
-            return self.segments.circumscribed()
-        if self.segments is not None:
-            return max(s.circumscribed() for s in self.segments)
-        return self.diameter
+        return self.diameter if self.segments is None else self.segments.circumscribed()
 
     def transmits(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Boolean, the shape of ``x``: the points (m) in the beam."""
@@ -304,18 +329,13 @@ class Aperture:
         """Boolean, the shape of ``x``: the points (m) on the primary's mirrors, clear of the
         obstruction (the vanes and opaque polygons not counted)."""
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-        r = np.hypot(x, y)
-        out = r >= self.obstruction / 2
+        return (np.hypot(x, y) >= self.obstruction / 2) & self._primary(x, y)
+
+    def _primary(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The points (m) on the primary: its segments, or the disc of the diameter."""
         if self.segments is None:
-            out &= r <= self.diameter / 2
-        elif isinstance(self.segments, HexagonalSegments):
-            out &= self.segments.contains(x, y)
-        elif self.segments is not None:
-            on = np.zeros(out.shape, dtype=bool)
-            for s in self.segments:
-                on |= s.contains(x, y)
-            out &= on
-        return out
+            return np.hypot(x, y) <= self.diameter / 2
+        return self.segments.contains(x, y)
 
     def transmission(self, coordinates: np.ndarray, supersample: int = 1) -> np.ndarray:
         """Sampled transmission of the square grid of pixel centres ``coordinates`` (m, the
@@ -336,12 +356,11 @@ class Aperture:
         obstruction shadows of them) less the vanes' over them
         (:meth:`Vane.area_over`; exact but for the vanes' ends, O(width²), and where vanes cross
         one another or the polygons)."""
-        eps = self.obstruction / self.diameter
-        mirrors = np.pi * self.diameter**2 / 4.0 * (1.0 - eps**2)
-        if isinstance(self.segments, HexagonalSegments):
+        if self.segments is None:
+            eps = self.obstruction / self.diameter
+            mirrors = np.pi * self.diameter**2 / 4.0 * (1.0 - eps**2)
+        else:
             mirrors = self.segments.area()
-        elif self.segments is not None:
-            mirrors = sum(s.area() for s in self.segments)
         mirrors -= self._shadowed()
         mirrors -= sum(v.area_over(self.mirrors, self.diameter) for v in self.vanes)
         return float(mirrors)
@@ -359,8 +378,7 @@ class Aperture:
         behind = np.hypot(x, y) < hole / 2
         for p in self.blocked:
             behind |= p.blocks(x, y)
-        bare = Aperture(self.diameter, segments=self.segments)
-        return float((bare.mirrors(x, y) & behind).mean() * (2 * r) ** 2)
+        return float((self._primary(x, y) & behind).mean() * (2 * r) ** 2)
 
     def distance(self, x: np.ndarray, y: np.ndarray, step: float) -> np.ndarray:
         """Distance (m) from points to the nearest point of the mirrors, 0 on them: the disc
@@ -390,8 +408,6 @@ class Aperture:
     @property
     def n_segments(self) -> int:
         """Number of segments (1 for a monolithic primary)."""
-        if isinstance(self.segments, HexagonalSegments):
-            return len(self.segments.kept)
         return 1 if self.segments is None else len(self.segments)
 
 
@@ -405,34 +421,11 @@ def _hexagonal_lattice(rings: int) -> list[tuple[int, int]]:
     ]
 
 
-def _select(
-    pitch: float,
-    angle_deg: float,
-    rings: int,
-    keep: Any,
-) -> frozenset[tuple[int, int]]:
-    """The lattice points whose centre (x, y, m) ``keep(x, y)`` accepts."""
-    a = np.radians(angle_deg)
-    b = a + np.pi / 3
-    out = []
-    for q, r in _hexagonal_lattice(rings):
-        x = pitch * (q * np.cos(a) + r * np.cos(b))
-        y = pitch * (q * np.sin(a) + r * np.sin(b))
-        if keep(x, y):
-            out.append((q, r))
-    return frozenset(out)
-
-
-def _hexagon_distance(x: float, y: float, normal_deg: float) -> float:
-    """The largest of a point's distances (m) along the three normals at ``normal_deg`` +
-    0°, 60°, 120°: half the flat-to-flat width of the smallest such hexagon through it."""
-    return max(
-        abs(
-            x * np.cos(np.radians(normal_deg + 60 * k))
-            + y * np.sin(np.radians(normal_deg + 60 * k))
-        )
-        for k in range(3)
-    )
+def _hexagon_distance(x: np.ndarray, y: np.ndarray, normal_deg: float) -> np.ndarray:
+    """The largest of the points' distances (m) along the three normals at ``normal_deg`` +
+    0°, 60°, 120°: half the flat-to-flat width of the smallest such hexagon through each."""
+    n = np.radians(normal_deg + 60.0 * np.arange(3))
+    return np.abs(np.multiply.outer(x, np.cos(n)) + np.multiply.outer(y, np.sin(n))).max(axis=-1)
 
 
 def _hexagonal_primary(
@@ -446,10 +439,14 @@ def _hexagonal_primary(
 ) -> Aperture:
     """A primary of hexagonal segments ``segment_size`` (m) corner to corner with ``gap`` (m)
     between them, on the lattice whose first neighbour is at 90° (flats facing it), those of
-    its first ``rings`` rings whose centre ``keep(x, y)`` accepts; six spiders at 30° + 60° k;
+    its first ``rings`` rings whose centre ``keep(x, y)`` accepts (x, y: arrays, m; a boolean
+    array); six spiders at 30° + 60° k;
     its diameter the segments' circumscribed one."""
     pitch = segment_size * SQRT3 / 2 + gap
-    segments = HexagonalSegments(pitch, gap, 90.0, _select(pitch, 90.0, rings, keep))
+    lattice = HexagonalSegments(pitch, gap, 90.0, frozenset(_hexagonal_lattice(rings)))
+    x, y = lattice.centres().T
+    kept = np.array(sorted(lattice.kept))[keep(x, y)]
+    segments = HexagonalSegments(pitch, gap, 90.0, frozenset(map(tuple, kept.tolist())))
     return Aperture(
         diameter=segments.circumscribed(),
         obstruction=obstruction,
@@ -482,7 +479,8 @@ def elt(
         gap,
         17,
         lambda x, y: (
-            _hexagon_distance(x, y, 0.0) > inner_hole / 2 and _hexagon_distance(x, y, 30.0) < limit
+            (_hexagon_distance(x, y, 0.0) > inner_hole / 2)
+            & (_hexagon_distance(x, y, 30.0) < limit)
         ),
         spider_width,
     )
@@ -507,7 +505,9 @@ def tmt(
         segment_size,
         gap,
         13,
-        lambda x, y: _hexagon_distance(x, y, 0.0) > inner / 2 and np.hypot(x, y) <= 0.49 * outline,
+        lambda x, y: (
+            (_hexagon_distance(x, y, 0.0) > inner / 2) & (np.hypot(x, y) <= 0.49 * outline)
+        ),
         spider_width,
         obstruction,
     )
@@ -556,7 +556,7 @@ def gmt(
         for k in range(6)
     ]
     centre = EllipticalSegment((0.0, 0.0), central_diameter, central_diameter, hole=central_hole)
-    segments = (centre, *outer)
+    segments = EllipticalSegments((centre, *outer))
     legs = []
     for corner in (270.0, 30.0, 150.0):  # the truss's corners, °
         c = np.radians(corner)
@@ -573,7 +573,7 @@ def gmt(
                 )
             )
     return Aperture(
-        diameter=max(s.circumscribed() for s in segments),
+        diameter=segments.circumscribed(),
         vanes=tuple(legs),
         blocked=(RegularPolygon(3, truss_size, 270.0),),
         segments=segments,
