@@ -96,10 +96,7 @@ class DeformableMirror:
         x = (i - self.n_subapertures / 2) * self.pitch
         y = (j - self.n_subapertures / 2) * self.pitch
         reach = self.valid_margin * self.pitch + 1e-9
-        if self.aperture.obstruction == 0 and self.aperture.segments is None:
-            valid = np.hypot(x, y) <= self.diameter / 2 + reach
-        else:
-            valid = self.aperture.distance(x, y, step=self.pitch / 16) <= reach
+        valid = self.aperture.distance(x, y, step=self.pitch / 16) <= reach
         return i[valid], j[valid]
 
     def actuator_positions(self) -> tuple[np.ndarray, np.ndarray]:
