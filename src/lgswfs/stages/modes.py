@@ -64,8 +64,7 @@ def compute(
     log.info("%d valid actuators", basis.mirror.n_valid)
 
     attrs = {"r0_sensing_m": r0, "L0_m": atm["L0_m"], "wavelength_sensing_m": wl}
-    # the aperture, as stages.common.modal_basis rebuilds it (central_obstruction: always)
-    attrs.update({k: v for k, v in aperture_keys(cfg, as_attributes=True).items() if k == "pupil"})
+    attrs.update(aperture_keys(cfg, as_attributes=True))  # as stages.common.modal_basis reads it
     return basis_dataset(basis, attrs)
 
 
