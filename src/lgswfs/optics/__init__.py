@@ -19,7 +19,6 @@
 - :class:`ResidualCoherence` — J, its coherent floor and the angular spread it gives a source.
 - :func:`photons` — photons per frame of a guide star, ``photometry`` config (:mod:`.photometry`).
 - :func:`photons_per_frame` — photons per frame from magnitude, area and frame time.
-- :func:`collecting_area` — collecting area of the pupil, m².
 """
 
 from .aperture import Aperture, elt, gmt, tmt
@@ -27,7 +26,7 @@ from .aperture import from_config as aperture_from_config
 from .coherence import ResidualCoherence, residual_coherence
 from .deformable_mirror import DeformableMirror
 from .modal_basis import ModalBasis, evaluate_modes, fitting_residuals, kl_basis
-from .photometry import collecting_area, photons, photons_per_frame
+from .photometry import photons, photons_per_frame
 from .pupil import PupilGrid
 from .zernike import zernike
 
@@ -38,7 +37,6 @@ __all__ = [
     "PupilGrid",
     "ResidualCoherence",
     "aperture_from_config",
-    "collecting_area",
     "elt",
     "evaluate_modes",
     "fitting_residuals",

@@ -19,12 +19,6 @@ from .aperture import Aperture
 ZERO_POINT_PHOTONS_PER_S_PER_M2 = 8.96e9
 
 
-def collecting_area(aperture: Aperture) -> float:
-    """Collecting area of a telescope's aperture, m² (:meth:`Aperture.area`: the disc less its
-    obstruction, or its segments, less the spiders)."""
-    return aperture.area()
-
-
 def photons_per_frame(
     magnitude: ArrayLike,
     area_m2: float,
@@ -76,7 +70,7 @@ def photons(
     photometry: Mapping[str, Any], magnitudes: Sequence[float] | np.ndarray, aperture: Aperture
 ) -> np.ndarray:
     """Photons per frame on a telescope's ``aperture`` (its collecting area:
-    :func:`collecting_area`) for the ``photometry`` config section (``frame_rate_hz``,
+    :meth:`lgswfs.optics.aperture.Aperture.area`) for the ``photometry`` config section (``frame_rate_hz``,
     ``zero_point_photons_per_s_per_m2``, ``throughput``).
 
     Returns
@@ -86,7 +80,7 @@ def photons(
     """
     return photons_per_frame(
         np.asarray(magnitudes, dtype=float),
-        collecting_area(aperture),
+        aperture.area(),
         photometry["frame_rate_hz"],
         photometry["zero_point_photons_per_s_per_m2"],
         photometry["throughput"],

@@ -27,7 +27,7 @@ from tqdm.auto import tqdm
 
 from ..estimation.sensitivity import block_diagonal, mean_ratio, noise_variance, sensitivities
 from ..lgs.guide_star import LGS_NOISELESS_MODES
-from ..optics.photometry import collecting_area, photons_per_frame
+from ..optics.photometry import photons_per_frame
 from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
 from ..shack_hartmann.centroiding import covariance_blocks
@@ -144,7 +144,7 @@ def open_loop(
     s_ron, s_g = sensitivities(
         R, block_diagonal(covariance_blocks(cent)), block_diagonal(covariance_blocks(cent, ref)), n
     )
-    area = collecting_area(aperture_of(spots_ds))
+    area = aperture_of(spots_ds).area()
     n_ph = photons_per_frame(
         np.asarray(magnitudes, dtype=float),
         area,
