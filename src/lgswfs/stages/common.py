@@ -144,11 +144,14 @@ def pyramid_reconstructor(sensitivity: xr.Dataset, D: np.ndarray, source: str) -
     return np.linalg.pinv(Dc)
 
 
-def noise_ratio(noise_model_ds: xr.Dataset, case: str, mags: np.ndarray) -> np.ndarray:
+def noise_ratio(
+    noise_model_ds: xr.Dataset, case: str, mags: np.ndarray, hold_lost: bool = False
+) -> np.ndarray:
     """The residual noise model's noise over the linear model's for a case on the curves'
     magnitudes ``mags``: interpolated linearly in magnitude from those where its loop converged
-    and held outside them (:mod:`lgswfs.stages.predictions`); infinite from the first solved magnitude where the loop is
-    lost (the last converged ratio held up to it)."""
+    and held outside them (:mod:`lgswfs.stages.predictions`); infinite from the first solved
+    magnitude where the loop is lost (the last converged ratio held up to it), unless
+    ``hold_lost`` (an LTAO system of the sensor, less noisy, is not lost there)."""
     nm = noise_model_ds.sel(case=case)
     state = nm["model_converged"].values
     converged = state == 1
@@ -158,6 +161,6 @@ def noise_ratio(noise_model_ds: xr.Dataset, case: str, mags: np.ndarray) -> np.n
     ratio = nm["model_noise_residual"].values / nm["model_noise_linear"].values
     out = np.interp(mags, m[converged], ratio[converged])
     lost = m[state == 0]
-    if lost.size:
+    if lost.size and not hold_lost:
         out[mags >= lost.min()] = np.inf
     return out

@@ -723,11 +723,9 @@ def residual_ratios(
         if role not in noise_models:
             continue
         ds = noise_models[role]
-        r = noise_ratio(ds, str(ds["case"].values[0]), mags)
-        if name.startswith("ltao_"):
-            finite = np.isfinite(r)
-            r = np.interp(mags, mags[finite], r[finite])
-        out[i] = r
+        out[i] = noise_ratio(
+            ds, str(ds["case"].values[0]), mags, hold_lost=name.startswith("ltao_")
+        )
     return out
 
 
