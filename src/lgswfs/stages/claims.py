@@ -144,8 +144,8 @@ def _study_range(
     n_agree = sum(verdict(float(x), 0.0, cl.low, cl.high) == "agrees" for x in y)
     kinds = study["variant_kind"].values if "variant_kind" in study.coords else []
     others = [
-        f"{name}: {x:.2f}"
-        for name, kind, x in zip(study["variant"].values, kinds, y, strict=False)
+        f"{variant}: {x:.2f}"
+        for variant, kind, x in zip(study["variant"].values, kinds, y, strict=False)
         if kind == "override"
     ]
     return (
