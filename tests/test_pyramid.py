@@ -359,7 +359,10 @@ def test_threads_share_the_jacobian_modes_without_changing_it():
 def test_an_annular_pupil_is_the_disc_with_the_obstruction_as_an_explicit_mask():
     """The modulated pyramid built on an annulus with spiders and the disc's pyramid whose pupil
     field is multiplied by that aperture's mask give the same frames (to float32 rounding), flat
-    and aberrated, once both are normalised by their flat flux; hence the same sensitivities."""
+    and aberrated, once both are normalised by their flat flux; hence the same sensitivities. A
+    consistency check of the aperture's path into the model (both routes share the
+    propagation); the physics of an obstructed pupil is tested against the brute-force
+    reference (test_pyramid_extended) and the lit-part gradient (test_shack_hartmann)."""
     aperture = circular(D_TEL, 0.3, {"count": 4, "width_m": 0.3, "angle_deg": 45.0})
     annulus = pyramid_model(sensor(aperture=aperture))
     disc = pyramid_model(sensor())
