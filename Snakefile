@@ -15,6 +15,12 @@ min_version("9.0")
 # MPLBACKEND wins). The scripts inherit the environment.
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+# Snakemake's scheduler wakes itself once per second per finished job (see the module): at most
+# one wake-up pending instead.
+from lgswfs.pipeline.scheduler import patch_scheduler
+
+patch_scheduler()
+
 
 # A --configfile on the command line replaces the default configuration rather than being
 # merged into it (pass config/config.yaml first to extend it instead).

@@ -124,16 +124,16 @@ def _chain(cfg: dict, modes: xr.Dataset, fa: xr.Dataset) -> tuple[xr.Dataset, xr
     pw_sens = pyramid_stage.sensitivity(pw_cfg, modes, "lgs", progress=False)
     sh_ast = asterism.dataset("shack_hartmann", {**sh_cfg}, 6, sens)
     pw_ast = asterism.dataset("pyramid", pw_cfg, 6, pw_sens)
-    pred = predictions.curves(
-        prediction_slice(cfg, "4m"),
-        {
-            "sh_lgs": {"calibration": calib, "sensitivity": sens},
-            "pwfs_lgs": {"sensitivity": pw_sens},
-        },
-        fa,
-    )
+    sums = {
+        "sh_lgs": predictions.sensor_noise_sums(
+            "sh_lgs", {"calibration": calib, "sensitivity": sens}
+        ),
+        "pwfs_lgs": predictions.sensor_noise_sums("pwfs_lgs", {"sensitivity": pw_sens}),
+    }
+    pred = predictions.curves(prediction_slice(cfg, "4m"), sums, fa)
     lt = ltao_slice(cfg)
-    sums = ltao.systems(lt, pred, calib, pw_sens, sh_ast, pw_ast)
+    pyramid = ltao.pyramid_systems(sums["pwfs_lgs"], pw_sens, pw_ast)
+    sums = ltao.systems(pred, calib, sh_ast, pyramid)
     return ltao.curves(lt, sums, float(fa["fit_alias"])), asterism.signal_variances_table(
         [sh_ast, pw_ast]
     )
@@ -189,7 +189,8 @@ def _dry_run_outputs(tmp_path: Path, config: dict, target: str) -> list[str]:
 def test_rules_rerun_only_what_a_variant_changes(tmp_path):
     """In a dry run of the small profile's conclusions study, a weighting variant's folder holds
     the SH chain and what reads it (never the pyramid, the modes or the loops); a sodium variant's
-    also the pyramid's LGS sensitivity and asterism, never its NGS one; the residual noise
+    also the LGS pyramid's chain (sensitivity, asterism, noise sums, LTAO systems), never the NGS
+    pyramid's: those are computed once, in the baseline's folder; the residual noise
     models are the baseline's unless ``predictions.noise_model.variants`` is ``own``, and then
     only those of the sensors the variant changes."""
     cfg = yaml.safe_load((ROOT / "config" / "quick.yaml").read_text())
@@ -209,17 +210,26 @@ def test_rules_rerun_only_what_a_variant_changes(tmp_path):
         f"calibration/sh_{design_sh}_lgs.nc",
         f"sensitivity/sh_{design_sh}_lgs.nc",
         f"asterism/sh_{design_sh}.nc",
+        f"predictions/noise_sums/sh_lgs_{design_sh}.nc",
         f"predictions/{cfg['ltao']['prediction']}.nc",
         "predictions/ltao.nc",
         "tables/tab_SignalVariances.nc",
     }
-    assert in_variant("w2") == sh_chain
-    assert in_variant("na_thin") == sh_chain | {
+    pw_lgs_chain = {
         f"sensitivity/pwfs_{design_pw}_lgs.nc",
         f"asterism/pwfs_{design_pw}.nc",
+        f"predictions/noise_sums/pwfs_lgs_{design_pw}.nc",
+        "predictions/ltao_pyramid.nc",
     }
+    assert in_variant("w2") == sh_chain
+    assert in_variant("na_thin") == sh_chain | pw_lgs_chain
     # the baseline's datasets the variants read are planned once, at their usual place
-    assert outputs.count(f"results/sensitivity/pwfs_{design_pw}_ngs.nc") == 1
+    for path in (
+        f"sensitivity/pwfs_{design_pw}_ngs.nc",
+        f"predictions/noise_sums/pwfs_ngs_{design_pw}.nc",
+        "predictions/ltao_pyramid.nc",
+    ):
+        assert outputs.count(f"results/{path}") == 1
     # the variants' predictions take the baseline sensors' residual noise models ...
     system = cfg["predictions"]["systems"][cfg["ltao"]["prediction"]]
     models = {
@@ -235,9 +245,7 @@ def test_rules_rerun_only_what_a_variant_changes(tmp_path):
     cfg["predictions"]["noise_model"]["variants"] = "own"
     outputs = _dry_run_outputs(tmp_path, cfg, "results/studies/conclusions.nc")
     assert in_variant("w2") == sh_chain | {models["sh_lgs"]}
-    assert in_variant("na_thin") == sh_chain | {
-        f"sensitivity/pwfs_{design_pw}_lgs.nc",
-        f"asterism/pwfs_{design_pw}.nc",
+    assert in_variant("na_thin") == sh_chain | pw_lgs_chain | {
         models["sh_lgs"],
         models["pwfs_lgs"],
     }

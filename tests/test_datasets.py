@@ -146,3 +146,43 @@ def test_one_name_per_quantity():
     long_names = [v.long_name for v in CATALOGUE.values()]
     assert all(long_names) and len(set(long_names)) == len(long_names)
     assert all(v.units is None or v.units for v in CATALOGUE.values())
+
+
+def test_the_log_ends_with_the_jobs_cpu_time(tmp_path):
+    """The closing line gives the stage's wall and CPU time: a sleep is wall without CPU, a busy
+    loop CPU (measured by the process, whatever the machine's load)."""
+    import time
+
+    from lgswfs.pipeline.runtime import DONE, logged
+
+    log = tmp_path / "x.log"
+    with logged(log, "t"):
+        time.sleep(0.3)
+        c0 = time.process_time()
+        while time.process_time() - c0 < 0.2:
+            pass
+    wall, cpu, process = (float(x) for x in DONE.search(log.read_text()).groups())
+    assert wall >= 0.5
+    assert 0.2 <= cpu < wall
+    assert process >= cpu
+
+
+def test_the_scheduler_keeps_one_wake_up_pending():
+    """However many passes ask for a re-evaluation, one timer is pending and it wakes the
+    scheduler once (the patched method of :mod:`lgswfs.pipeline.scheduler`)."""
+    import threading
+
+    from lgswfs.pipeline.scheduler import one_pending_reevaluation, patch_scheduler
+
+    class Scheduler:
+        _open_jobs = threading.Semaphore(0)
+
+    s = Scheduler()
+    before = threading.active_count()
+    for _ in range(50):
+        one_pending_reevaluation(s, 0.2)
+    assert threading.active_count() == before + 1
+    assert s._open_jobs.acquire(timeout=5)
+    assert not s._open_jobs.acquire(timeout=0.5)
+    # the installed Snakemake has the method the fix replaces
+    assert patch_scheduler()

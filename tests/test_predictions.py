@@ -115,7 +115,7 @@ def test_residual_noise_interpolates_the_ratio_and_holds_it_outside_the_solved_m
     assert np.all(np.isinf(out[6:]))
 
 
-def test_a_constant_noise_ratio_moves_a_ron_limited_limit_by_its_log(monkeypatch):
+def test_a_constant_noise_ratio_moves_a_ron_limited_limit_by_its_log():
     """RON-limited noise ∝ 10^{0.8 m}: a residual model with κ times the linear noise reaches
     the same noise 2.5 log10(κ) / 2 mag brighter, so the limiting magnitude moves by that."""
     import xarray as xr
@@ -136,14 +136,12 @@ def test_a_constant_noise_ratio_moves_a_ron_limited_limit_by_its_log(monkeypatch
         "diameter_m": 40.0,
     }
 
-    import lgswfs.stages.predictions as pred
-
     coarse = np.arange(3.0, 16.0, 1.0)
     ones = np.ones(coarse.size)
     nm = _noise_model_ds(coarse, kappa * ones, ones, ones)
     # V_RON only (no photon noise)
-    monkeypatch.setattr(pred, "noise_sums", lambda case, ds: (1e12, 0.0, 1.0))
-    ds = curves(cfg, {"sh_lgs": {}}, xr.Dataset({"fit_alias": 1.9}), nm)
+    sums = xr.Dataset({"v_ron": 1e12, "v_photon": 0.0, "photon_fraction": 1.0})
+    ds = curves(cfg, {"sh_lgs": sums}, xr.Dataset({"fit_alias": 1.9}), nm)
     lin = float(ds["limiting_magnitude"].sel(case="sh_lgs", threshold=0.5))
     res = float(ds["limiting_magnitude_residual_noise"].sel(case="sh_lgs", threshold=0.5))
     assert lin - res == pytest.approx(2.5 * np.log10(kappa) / 2, abs=2e-3)

@@ -34,26 +34,23 @@ def limits(cfg: dict, res: Path, pw_lgs) -> dict[str, float]:
     sh, pw = system["shack_hartmann"], system["pyramid"]
     pcfg = prediction_slice(cfg, name)
     fa = open_dataset(res / f"closed_loop/{system['fit_alias_from']}/fit_alias.nc")
-    sensors = {
-        "sh_lgs": {
-            "calibration": open_dataset(res / f"calibration/sh_{sh}_lgs.nc"),
-            "sensitivity": open_dataset(res / f"sensitivity/sh_{sh}_lgs.nc"),
-        },
-        "pwfs_lgs": {"sensitivity": pw_lgs},
-        "pwfs_ngs": {"sensitivity": open_dataset(res / f"sensitivity/pwfs_{pw}_ngs.nc")},
+    sums = {
+        "sh_lgs": open_dataset(res / f"predictions/noise_sums/sh_lgs_{sh}.nc"),
+        "pwfs_lgs": predictions.sensor_noise_sums("pwfs_lgs", {"sensitivity": pw_lgs}),
+        "pwfs_ngs": open_dataset(res / f"predictions/noise_sums/pwfs_ngs_{pw}.nc"),
     }
-    pred = predictions.curves(pcfg, sensors, fa)
+    pred = predictions.curves(pcfg, sums, fa)
     out = {
         f"single {c}": float(pred["limiting_magnitude"].sel(case=c)[0]) for c in pred["case"].values
     }
     lcfg = ltao_slice(cfg)
     sums = ltao.systems(
-        lcfg,
         pred,
         open_dataset(res / f"calibration/sh_{lt['shack_hartmann']}_lgs.nc"),
-        pw_lgs,
         open_dataset(res / f"asterism/sh_{lt['shack_hartmann']}.nc"),
-        open_dataset(res / f"asterism/pwfs_{lt['pyramid']}.nc"),
+        ltao.pyramid_systems(
+            sums["pwfs_lgs"], pw_lgs, open_dataset(res / f"asterism/pwfs_{lt['pyramid']}.nc")
+        ),
     )
     lt_ds = ltao.curves(lcfg, sums, float(fa["fit_alias"]))
     for c in lt_ds["sensor_system"].values:

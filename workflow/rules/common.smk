@@ -432,22 +432,44 @@ def noise_model_path(vdir, case, design):
     )
 
 
+def noise_sums_slice(cfg, case, design):
+    """The slice of a sensor design's noise sums: the design's (an NGS pyramid's without the
+    LGS section)."""
+    if case == "sh_lgs":
+        return shack_hartmann_slice(cfg, design)
+    return _without_lgs(pyramid_slice(cfg, design), case.rsplit("_", 1)[1])
+
+
+def noise_sums_inputs_of(vdir, case, design):
+    """The datasets of a sensor's estimator: the SH's calibration and sensitivity, the
+    pyramid's sensitivity with the case's guide star."""
+    if case == "sh_lgs":
+        return {
+            "calibration": sh_calibration_path(vdir, design),
+            "sensitivity": sh_sensitivity_path(vdir, design),
+        }
+    return {"sensitivity": pwfs_sensitivity_path(vdir, design, case.rsplit("_", 1)[1])}
+
+
+def noise_sums_path(vdir, case, design):
+    """A sensor's V_RON, V_γ: the variant's only if its sensor datasets are (an NGS pyramid's
+    never is for a sodium or weighting variant), so every variant's prediction and LTAO read one
+    dataset per sensor."""
+    up = noise_sums_inputs_of(vdir, case, design).values()
+    return _placed(vdir, f"predictions/noise_sums/{case}_{design}.nc", lambda c: None, up)
+
+
 def prediction_inputs_of(vdir, prediction):
-    """Datasets of the model curves of a prediction system: per case, as the loops read them,
-    and the residual noise model of each case's sensor if the system has it."""
+    """Datasets of the model curves of a prediction system: per case, its sensor's noise sums
+    and, if the system has it, its residual noise model."""
     system = config["predictions"]["systems"][prediction]
-    sh, pw = system["shack_hartmann"], system["pyramid"]
-    out = {
-        "sh_calibration": sh_calibration_path(vdir, sh),
-        "sh_sensitivity": sh_sensitivity_path(vdir, sh),
-        "pwfs_lgs": pwfs_sensitivity_path(vdir, pw, "lgs"),
-        "pwfs_ngs": pwfs_sensitivity_path(vdir, pw, "ngs"),
-        "fit_alias": fit_alias_path(system["fit_alias_from"]),
-    }
-    if prediction in NOISE_MODEL_PREDICTIONS:
-        for case in CL_CASES:
-            design = sh if case == "sh_lgs" else pw
+    out = {}
+    for case in CL_CASES:
+        design = system["shack_hartmann"] if case == "sh_lgs" else system["pyramid"]
+        out[f"sums_{case}"] = noise_sums_path(vdir, case, design)
+        if prediction in NOISE_MODEL_PREDICTIONS:
             out[f"noise_model_{case}"] = noise_model_path(vdir, case, design)
+    out["fit_alias"] = fit_alias_path(system["fit_alias_from"])
     return out
 
 
@@ -486,18 +508,34 @@ def prediction_path(vdir, prediction):
 
 
 # LTAO: the designs whose asterism of LGS is combined by GLS
+def ltao_pyramid_inputs_of(vdir):
+    """Datasets of the LTAO pyramid's systems: its noise sums, sensitivity and asterism."""
+    pw = config["ltao"]["pyramid"]
+    return {
+        "sums": noise_sums_path(vdir, "pwfs_lgs", pw),
+        "sensitivity": pwfs_sensitivity_path(vdir, pw),
+        "asterism": asterism_path(vdir, "pwfs", pw),
+    }
+
+
+def ltao_pyramid_path(vdir):
+    """The pyramid's LTAO systems: the baseline's for a variant that keeps its pyramid."""
+    up = ltao_pyramid_inputs_of(vdir).values()
+    return _placed(vdir, "predictions/ltao_pyramid.nc", lambda c: None, up)
+
+
 def ltao_inputs_of(vdir):
-    """Datasets of the LTAO curves: the prediction (single-sensor noise), the interaction
-    matrices, both asterisms and fit + alias."""
+    """Datasets of the LTAO curves: the prediction (single-sensor noise), the SH's interaction
+    matrix and asterism, the pyramid's systems and fit + alias."""
     lt = config["ltao"]
-    sh, pw = lt["shack_hartmann"], lt["pyramid"]
+    sh = lt["shack_hartmann"]
+    fit_alias_from = config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]
     return {
         "prediction": prediction_path(vdir, lt["prediction"]),
         "sh_calibration": sh_calibration_path(vdir, sh),
-        "pw_sensitivity": pwfs_sensitivity_path(vdir, pw),
         "sh_asterism": asterism_path(vdir, "sh", sh),
-        "pw_asterism": asterism_path(vdir, "pwfs", pw),
-        "fit_alias": fit_alias_path(config["predictions"]["systems"][lt["prediction"]]["fit_alias_from"]),
+        "pyramid": ltao_pyramid_path(vdir),
+        "fit_alias": fit_alias_path(fit_alias_from),
     }
 
 
@@ -565,9 +603,9 @@ def claims_inputs(wildcards):
 
 
 def estimators_inputs(wildcards):
-    """The system's WCoG and matched-filter SH datasets, the pyramid's LGS sensitivity,
-    fit + alias and, for the systems of ``estimators.noise_model``, each design's residual
-    noise model."""
+    """The system's WCoG and matched-filter SH datasets (and their noise sums), the pyramid's
+    LGS sensitivity, fit + alias and, for the systems of ``estimators.noise_model``, each
+    design's residual noise model."""
     system = config["estimators"]["systems"][wildcards.system]
     out = {}
     for role in ("shack_hartmann", "matched_filter"):
@@ -575,6 +613,7 @@ def estimators_inputs(wildcards):
         out[f"{role}_spots"] = sh_spots_path("", d)
         out[f"{role}_calibration"] = sh_calibration_path("", d)
         out[f"{role}_sensitivity"] = sh_sensitivity_path("", d)
+        out[f"{role}_noise_sums"] = noise_sums_path("", "sh_lgs", d)
     out["pwfs"] = pwfs_sensitivity_path("", system["pyramid"])
     out["fit_alias"] = fit_alias_path(system["fit_alias_from"])
     if wildcards.system in config["estimators"]["noise_model"]["systems"]:

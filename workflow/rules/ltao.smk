@@ -85,6 +85,30 @@ rule fig_GLS:
         "../scripts/fig_GLS.py"
 
 
+rule noise_sums:
+    input:
+        unpack(lambda wildcards: noise_sums_inputs_of(wildcards.vdir, wildcards.case, wildcards.design)),
+    output:
+        "results/{vdir}predictions/noise_sums/{case}_{design}.nc",
+    wildcard_constraints:
+        case=_alternatives(CL_CASES),
+        design=_alternatives(sorted(set(SH_DESIGNS) | set(PWFS_DESIGNS))),
+    params:
+        cfg=lambda wildcards: noise_sums_slice(cfg_of(wildcards), wildcards.case, wildcards.design),
+    log:
+        "logs/{vdir}predictions/noise_sums/{case}_{design}.log",
+    benchmark:
+        "benchmarks/{vdir}predictions/noise_sums/{case}_{design}.tsv"
+    threads: 1
+    resources:
+        mem_mb=5000,
+        runtime=20,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/noise_sums.py"
+
+
 rule prediction:
     input:
         unpack(prediction_inputs),
@@ -100,7 +124,7 @@ rule prediction:
         "benchmarks/{vdir}predictions/{prediction}.tsv"
     threads: 1
     resources:
-        mem_mb=8000,
+        mem_mb=2000,
         runtime=20,
     conda:
         "../envs/lgswfs.yaml"
@@ -137,7 +161,9 @@ rule prediction_noise_model:
 rule fig_CL_prediction:
     input:
         prediction="results/predictions/{prediction}.nc",
-        pwfs_lgs=lambda wildcards: prediction_inputs_of("", wildcards.prediction)["pwfs_lgs"],
+        pwfs_lgs=lambda wildcards: pwfs_sensitivity_path(
+            "", config["predictions"]["systems"][wildcards.prediction]["pyramid"]
+        ),
     output:
         report(
             "results/figures/fig_CL_{prediction}.png",
@@ -161,6 +187,27 @@ rule fig_CL_prediction:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/fig_CL_prediction.py"
+
+
+rule ltao_pyramid:
+    input:
+        unpack(lambda wildcards: ltao_pyramid_inputs_of(wildcards.vdir)),
+    output:
+        "results/{vdir}predictions/ltao_pyramid.nc",
+    params:
+        cfg=lambda wildcards: asterism_slice_of(cfg_of(wildcards), "pwfs", config["ltao"]["pyramid"]),
+    log:
+        "logs/{vdir}predictions/ltao_pyramid.log",
+    benchmark:
+        "benchmarks/{vdir}predictions/ltao_pyramid.tsv"
+    threads: 1
+    resources:
+        mem_mb=8000,
+        runtime=30,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/ltao_pyramid.py"
 
 
 rule ltao:

@@ -10,7 +10,7 @@ with logged(snakemake.log[0], "estimators", threads=snakemake.threads):
     sh = {
         role: {
             kind: open_dataset(i[f"{role}_{kind}"])
-            for kind in ("spots", "calibration", "sensitivity")
+            for kind in ("spots", "calibration", "sensitivity", "noise_sums")
         }
         for role in ("shack_hartmann", "matched_filter")
     }

@@ -10,12 +10,10 @@ with logged(snakemake.log[0], "ltao", threads=snakemake.threads):
     i = snakemake.input
     prediction = open_dataset(i.prediction)
     sums = ltao.systems(
-        cfg,
         prediction,
         open_dataset(i.sh_calibration),
-        open_dataset(i.pw_sensitivity),
         open_dataset(i.sh_asterism),
-        open_dataset(i.pw_asterism),
+        open_dataset(i.pyramid),
     )
     ds = ltao.curves(cfg, sums, float(open_dataset(i.fit_alias)["fit_alias"]), prediction)
     write_dataset(

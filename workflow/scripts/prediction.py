@@ -9,21 +9,14 @@ from lgswfs.stages import predictions
 with logged(snakemake.log[0], "prediction", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     i = snakemake.input
-    sensors = {
-        "sh_lgs": {
-            "calibration": open_dataset(i.sh_calibration),
-            "sensitivity": open_dataset(i.sh_sensitivity),
-        },
-        "pwfs_lgs": {"sensitivity": open_dataset(i.pwfs_lgs)},
-        "pwfs_ngs": {"sensitivity": open_dataset(i.pwfs_ngs)},
-    }
+    sums = {k.removeprefix("sums_"): open_dataset(i[k]) for k in i.keys() if k.startswith("sums_")}
     cases = [k for k in i.keys() if k.startswith("noise_model_")]
     noise_model = (
         xr.concat([open_dataset(i[k]) for k in cases], dim="case", combine_attrs="drop")
         if cases
         else None
     )
-    ds = predictions.curves(cfg, sensors, open_dataset(i.fit_alias), noise_model)
+    ds = predictions.curves(cfg, sums, open_dataset(i.fit_alias), noise_model)
     write_dataset(
         ds,
         snakemake.output[0],

@@ -5,4 +5,5 @@
 - :mod:`.variables` — the catalogue of dataset variables: name, units, long_name.
 - :mod:`.runtime` — what a script needs around a stage: logging, threads, SIGTERM.
 - :mod:`.paper` — numbers the paper reports, set beside the pipeline's results.
+- :mod:`.scheduler` — a fix for Snakemake's scheduler waking itself ever more often in a run.
 """

@@ -134,6 +134,17 @@ def noise_sums(
     return (*modal_noise_sums(D[:, ctrl], covs), fraction)
 
 
+NOISE_SUMS = ("v_ron", "v_photon", "photon_fraction")
+"""The variables of a noise-sums dataset (:func:`lgswfs.stages.predictions.sensor_noise_sums`)."""
+
+
+def read_noise_sums(ds: xr.Dataset) -> tuple[float, float, float]:
+    """(V_RON, V_γ, photon fraction) of a noise-sums dataset, the tuple :func:`noise_sums`
+    returns."""
+    v_ron, v_ph, fraction = (float(ds[v]) for v in NOISE_SUMS)
+    return v_ron, v_ph, fraction
+
+
 def pyramid_reconstructor(sensitivity: xr.Dataset, D: np.ndarray, source: str) -> np.ndarray:
     """The reconstructor of a pyramid's controlled modes from its reduced intensities: D⁺, or
     the noise-weighted least squares of its sensitivity dataset's ``noise_weight``

@@ -80,7 +80,7 @@ from ..shack_hartmann.design import design_centroider, model_of
 from ..shack_hartmann.design import sensor as sh_sensor
 from ..shack_hartmann.diffractive import ShackHartmann, SpotModel, spot_model
 from ..shack_hartmann.matched_filter import derivative_images, tilt_information
-from .common import centroider_from_calibration, noise_ratio, noise_sums
+from .common import centroider_from_calibration, noise_ratio, read_noise_sums
 
 log = logging.getLogger(__name__)
 
@@ -109,12 +109,13 @@ ESTIMATORS = (
 """The estimators of a system, SH first."""
 
 LINEARITY_TOLERANCE = 0.1
-"""The response departs from linear when |s(α) − α| > 0.1 |α| (its small-signal slope is 1)."""
+r"""The response departs from linear when :math:`|s(\alpha) - \alpha| > 0.1 |\alpha|` (its
+small-signal slope is 1)."""
 
 
 def linear_range(tilts: np.ndarray, response: np.ndarray) -> np.ndarray:
-    """The first tilt at which |s(α) − α| exceeds :data:`LINEARITY_TOLERANCE` × α, by linear
-    interpolation between samples; NaN if it never does over ``tilts``.
+    r"""The first tilt at which :math:`|s(\alpha) - \alpha|` exceeds :data:`LINEARITY_TOLERANCE`
+    × α, by linear interpolation between samples; NaN if it never does over ``tilts``.
 
     Parameters
     ----------
@@ -531,8 +532,8 @@ def _linear_estimator_sums(
         ``sh_matched_filter_weighted`` → sums.
     """
     sums: dict[str, tuple[float, float, float]] = {
-        "sh_wcog": noise_sums("sh_lgs", sh_wcog),
-        "sh_matched_filter": noise_sums("sh_lgs", sh_mf),
+        "sh_wcog": read_noise_sums(sh_wcog["noise_sums"]),
+        "sh_matched_filter": read_noise_sums(sh_mf["noise_sums"]),
     }
     sums.update(_pyramid_sums(pwfs, grids, ron))
     sums["sh_matched_filter_weighted"] = _sh_weighted_sums(sh_mf, grids, ron)
@@ -952,8 +953,9 @@ def curves(
         ``loop``, ``diameter_m``, the two SH designs' slices (``shack_hartmann_config``,
         ``matched_filter_config``) and ``linear_range_tilts``.
     sh_wcog, sh_mf : mapping
-        ``spots``, ``calibration`` and ``sensitivity`` datasets of the WCoG and of the matched
-        filter design.
+        ``spots``, ``calibration``, ``sensitivity`` and ``noise_sums``
+        (:func:`lgswfs.stages.predictions.sensor_noise_sums`) datasets of the WCoG and of the
+        matched filter design.
     pwfs : xarray.Dataset
         The pyramid's LGS sensitivity dataset.
     fit_alias_ds : xarray.Dataset

@@ -28,7 +28,9 @@ The systems (``sensor_system`` of ``results/predictions/ltao.nc``):
 The pyramid's routes need the local model's relation D = J T (T: the modes' local tilts), which
 holds for the ``local`` and ``local_corrected`` models (the corrected columns are T c); T is
 recovered from the stored D with the per-pixel least-squares tilt estimator
-(:func:`lgswfs.pyramid.local.tilt_estimator`).
+(:func:`lgswfs.pyramid.local.tilt_estimator`). The pyramid's systems depend on nothing of the
+SH: they are their own dataset (:func:`pyramid_systems`, ``results/{vdir}predictions/
+ltao_pyramid.nc``), computed once for every variant that keeps the baseline's pyramid.
 
 Per-frame noise for N_ph photons and a RON σ: σ²(N_ph, σ) = V_RON σ² / N_ph² + V_γ / N_ph,
 V = Σ over the controlled modes of the estimator's modal covariance for RON (σ = 1, N_ph = 1) and
@@ -56,19 +58,26 @@ from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from ..pyramid import local as pyramid_local
 from ..pyramid.local import slopes_matrix
+from .common import NOISE_SUMS, read_noise_sums
 
 CONSISTENCY_RTOL = 1e-6
 """Largest relative difference allowed between a single sensor's sums as the prediction stage
 computed them and as the LTAO route computes them for one LGS."""
 
 
-def _same(route: tuple[float, ...], stored: tuple[float, ...], what: str) -> None:
+def _same(
+    route: tuple[float, ...],
+    stored: tuple[float, ...],
+    what: str,
+    why: str = "the single sensor and the asterism's first LGS are not the same sensor",
+) -> None:
+    """Raise ValueError if (V_RON, V_γ) of the LTAO route (``route``) and of the single sensor
+    (``stored``) differ by more than :data:`CONSISTENCY_RTOL`."""
     r, s = np.asarray(route[:2]), np.asarray(stored[:2])
     if not np.allclose(r, s, rtol=CONSISTENCY_RTOL, atol=0):
         raise ValueError(
             f"{what}: the LTAO route with one LGS gives V_RON, V_γ = {r[0]:.6g}, {r[1]:.6g}, the "
-            f"prediction stage {s[0]:.6g}, {s[1]:.6g}: the single sensor and the asterism's "
-            "first LGS are not the same sensor"
+            f"prediction stage {s[0]:.6g}, {s[1]:.6g}: {why}"
         )
 
 
@@ -96,45 +105,48 @@ def local_tilts(pw_sensitivity: xr.Dataset) -> np.ndarray:
         ) from None
 
 
-def systems(
-    cfg: Mapping[str, Any],
-    prediction: xr.Dataset,
-    sh_calibration: xr.Dataset,
-    pw_sensitivity: xr.Dataset,
-    sh_asterism: xr.Dataset,
-    pw_asterism: xr.Dataset,
-) -> dict[str, tuple[float, float, float]]:
-    """(V_RON, V_γ, photon fraction) of every system of the module's list."""
-    single = {
-        c: tuple(float(prediction[v].sel(case=c)) for v in ("v_ron", "v_photon", "photon_fraction"))
-        for c in ("sh_lgs", "pwfs_lgs")
-    }
+PYRAMID_SYSTEMS = (
+    "pwfs_single",
+    "pwfs_ltao",
+    "ingot_ltao",
+    "pwfs_single_slopes",
+    "pwfs_ltao_slopes",
+    "ingot_ltao_slopes",
+)
+"""The pyramid's systems: they depend on the pyramid and its asterism only, so they are a
+dataset of their own (:func:`pyramid_systems`, rule ``ltao_pyramid``) that a variant which does
+not change the pyramid reads from the baseline."""
+
+
+def pyramid_systems(
+    pw_sums: xr.Dataset, pw_sensitivity: xr.Dataset, pw_asterism: xr.Dataset
+) -> xr.Dataset:
+    """V_RON, V_γ and the photon fraction of the pyramid's systems (:data:`PYRAMID_SYSTEMS`).
+
+    Parameters
+    ----------
+    pw_sums : xarray.Dataset
+        The single LGS pyramid's noise sums (:func:`lgswfs.stages.predictions.sensor_noise_sums`):
+        the score route with the asterism's first LGS must give them (checked).
+    pw_sensitivity : xarray.Dataset
+        Its LGS sensitivity (local model: D = J T).
+    pw_asterism : xarray.Dataset
+        Its asterism (:mod:`lgswfs.stages.asterism`).
+    """
+    single = read_noise_sums(pw_sums)
     n = pw_asterism.sizes["lgs"]
-    fraction = single["pwfs_lgs"][2]  # every route uses the same pixels
+    fraction = single[2]  # every route uses the same pixels
 
-    # SH: one factorisation for the single sensor (check) and the three combinations
-    a_ron, a_ph = sh_asterism["single_cov_ron"].values, sh_asterism["single_cov_photon"].values
-    sh = block_noise_sums(
-        sh_calibration["interaction_matrix"].values,
-        a_ron[0],
-        a_ph[0],
-        sh_asterism["gls_cov_ron"].values,
-        gls_covariance(a_ph, weighting=a_ron),
-        sh_asterism["gls_cov_photon"].values,
-    )
-    _same(sh[0:2], single["sh_lgs"], "SH")
-
-    # pyramid, the single sensor's estimator (the scores of the pixels)
+    # the single sensor's estimator (the scores of the pixels)
     T = local_tilts(pw_sensitivity)
     w_ron = pw_asterism["single_score_cov_ron"].values
     w_ph = pw_asterism["single_score_cov_photon"].values
-    one = score_noise_sums(T, w_ron[0], w_ron[0], w_ph[0])
-    _same(one, single["pwfs_lgs"], "PWFS")
+    _same(score_noise_sums(T, w_ron[0], w_ron[0], w_ph[0]), single, "PWFS")
     ltao = score_noise_sums(T, w_ron.sum(0), w_ron.sum(0), w_ph.sum(0))
     r_ron = pw_asterism["round_score_cov_ron"].values
     ingot = score_noise_sums(T, r_ron, r_ron, pw_asterism["round_score_cov_photon"].values)
 
-    # pyramid, the paper's slopes route: its three systems share S·D_I (one factorisation)
+    # the paper's slopes route: its three systems share S·D_I (one factorisation)
     S = slopes_matrix(pw_sensitivity["slopes_coefficient"].values)
     slopes = block_noise_sums(
         np.asarray(S @ pw_sensitivity["interaction_matrix"].values),
@@ -145,16 +157,67 @@ def systems(
         pw_asterism["round_cov_ron"].values / n,
         pw_asterism["round_cov_photon"].values / n,
     )
-    return {
-        "sh_single": single["sh_lgs"],
-        "sh_ltao": (*sh[2:4], 1.0),
-        "pwfs_single": single["pwfs_lgs"],
+    sums = {
+        "pwfs_single": single,
         "pwfs_ltao": (*ltao, fraction),
         "ingot_ltao": (ingot[0] / n, ingot[1] / n, fraction),
-        "sh_ltao_per_noise": (sh[2], sh[4], 1.0),
         "pwfs_single_slopes": (*slopes[0:2], fraction),
         "pwfs_ltao_slopes": (*slopes[2:4], fraction),
         "ingot_ltao_slopes": (*slopes[4:6], fraction),
+    }
+    return sums_dataset(sums)
+
+
+def sums_dataset(sums: Mapping[str, tuple[float, float, float]]) -> xr.Dataset:
+    """System → (V_RON, V_γ, photon fraction) as a dataset along ``sensor_system``."""
+    names = list(sums)
+    data = {
+        v: variable(v, ("sensor_system",), [sums[c][k] for c in names])
+        for k, v in enumerate(NOISE_SUMS)
+    }
+    coords = {
+        "sensor_system": variable("sensor_system", "sensor_system", np.array(names, dtype=object))
+    }
+    return xr.Dataset(data, coords=coords)
+
+
+def systems(
+    prediction: xr.Dataset,
+    sh_calibration: xr.Dataset,
+    sh_asterism: xr.Dataset,
+    pyramid: xr.Dataset,
+) -> dict[str, tuple[float, float, float]]:
+    """(V_RON, V_γ, photon fraction) of every system of the module's list, in its order: the
+    SH's from its calibration and asterism, the pyramid's read from its :func:`pyramid_systems`
+    dataset (``pyramid``). The single sensors must be the prediction's (checked)."""
+    single = {
+        c: tuple(float(prediction[v].sel(case=c)) for v in NOISE_SUMS)
+        for c in ("sh_lgs", "pwfs_lgs")
+    }
+    # one factorisation for the single sensor (check) and the three combinations
+    a_ron, a_ph = sh_asterism["single_cov_ron"].values, sh_asterism["single_cov_photon"].values
+    sh = block_noise_sums(
+        sh_calibration["interaction_matrix"].values,
+        a_ron[0],
+        a_ph[0],
+        sh_asterism["gls_cov_ron"].values,
+        gls_covariance(a_ph, weighting=a_ron),
+        sh_asterism["gls_cov_photon"].values,
+    )
+    _same(sh[0:2], single["sh_lgs"], "SH")
+    pw = {
+        c: tuple(float(pyramid[v].sel(sensor_system=c)) for v in NOISE_SUMS)
+        for c in PYRAMID_SYSTEMS
+    }
+    _same(
+        pw["pwfs_single"], single["pwfs_lgs"], "PWFS", "the LTAO's pyramid is not the prediction's"
+    )
+    return {
+        "sh_single": single["sh_lgs"],
+        "sh_ltao": (*sh[2:4], 1.0),
+        **{c: pw[c] for c in PYRAMID_SYSTEMS[:3]},
+        "sh_ltao_per_noise": (sh[2], sh[4], 1.0),
+        **{c: pw[c] for c in PYRAMID_SYSTEMS[3:]},
     }
 
 

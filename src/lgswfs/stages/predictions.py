@@ -4,7 +4,9 @@ magnitudes.
 
 SR(m) = exp(−σ²_fit+alias − δ (σ²_RON(m) + σ²_γ(m))), with the noise model of
 :func:`lgswfs.stages.closed_loop.noise_model` (the same D⁺ on the controlled modes as the loops
-that validated it) and δ from the controller. σ²_fit+alias comes from the E2E noiseless NGS loops
+that validated it) and δ from the controller. Its sums V_RON, V_γ of each sensor are a dataset
+of their own (:func:`sensor_noise_sums`, rule ``noise_sums``), computed once per sensor and read
+by every prediction, variant and estimator stage that uses the sensor. σ²_fit+alias comes from the E2E noiseless NGS loops
 of a closed-loop system (``fit_alias_from``): the 40 m system has the same pitch and r0 as the 8 and
 16 m ones, and the paper notes that the performance is then nearly independent of the diameter
 (an ASSUMPTION: the 40 m loops are not run).
@@ -33,7 +35,30 @@ from ..loop.controller import noise_propagation_factor
 from ..optics.aperture import from_config as aperture_from_config
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .common import CASES, noise_ratio, noise_sums
+from .common import CASES, noise_ratio, noise_sums, read_noise_sums
+
+
+def sensor_noise_sums(case: str, sensor_ds: Mapping[str, xr.Dataset]) -> xr.Dataset:
+    """V_RON, V_γ (rad², RON = 1 e⁻ and N_ph = 1) and the photon fraction of a sensor's
+    estimator in a case (:func:`lgswfs.stages.common.noise_sums`), as a dataset.
+
+    Parameters
+    ----------
+    case : {"sh_lgs", "pwfs_lgs", "pwfs_ngs"}
+        The sensor and its guide star.
+    sensor_ds : mapping
+        ``sh_lgs``: ``calibration`` and ``sensitivity`` of the SH design; the pyramid's cases:
+        ``sensitivity``.
+    """
+    v_ron, v_ph, fraction = noise_sums(case, sensor_ds)
+    return xr.Dataset(
+        {
+            "v_ron": variable("v_ron", (), v_ron),
+            "v_photon": variable("v_photon", (), v_ph),
+            "photon_fraction": variable("photon_fraction", (), fraction),
+        },
+        attrs={"case": case},
+    )
 
 
 def _residual_curves(
@@ -64,7 +89,7 @@ def _residual_curves(
 
 def curves(
     cfg: Mapping[str, Any],
-    sensor_ds: Mapping[str, Mapping[str, xr.Dataset]],
+    sums_ds: Mapping[str, xr.Dataset],
     fit_alias_ds: xr.Dataset,
     noise_model_ds: xr.Dataset | None = None,
 ) -> xr.Dataset:
@@ -75,8 +100,8 @@ def curves(
     cfg : mapping
         ``magnitudes`` (grid), ``limiting_fractions``, ``ron_electrons``, ``photometry``, ``loop``,
         ``diameter_m``.
-    sensor_ds : mapping
-        Per case, the datasets :func:`lgswfs.stages.closed_loop.noise_model` reads.
+    sums_ds : mapping
+        Per case, its sensor's :func:`sensor_noise_sums` dataset.
     fit_alias_ds : xarray.Dataset
         A ``fit_alias`` dataset.
     noise_model_ds : xarray.Dataset, optional
@@ -89,7 +114,7 @@ def curves(
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     fa = float(fit_alias_ds["fit_alias"])
-    cases = [c for c in CASES if c in sensor_ds]
+    cases = [c for c in CASES if c in sums_ds]
     sr = np.empty((len(cases), mags.size))
     sr_ph = np.empty_like(sr)
     noise = np.empty_like(sr)
@@ -97,7 +122,7 @@ def curves(
     thresholds = fractions * np.exp(-fa)
     sums = np.empty((len(cases), 3))
     for i, case in enumerate(cases):
-        sums[i] = noise_sums(case, sensor_ds[case])
+        sums[i] = read_noise_sums(sums_ds[case])
         ron, ph = noise_variances(tuple(sums[i]), n_ph, cfg["ron_electrons"])
         noise[i] = delta * (ron + ph)
         sr[i] = np.exp(-fa - noise[i])
