@@ -159,3 +159,18 @@ def test_no_function_is_longer_than_80_lines():
                 if n > 80:
                     long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({n})")
     assert long == []
+
+
+def test_every_module_is_in_the_api_reference():
+    """Each subpackage's page of the API reference (docs/api/<package>.rst) lists every module
+    of the package, so that a new module cannot go undocumented."""
+    import re
+
+    for pkg in pkgutil.iter_modules(lgswfs.__path__):
+        if not pkg.ispkg:
+            continue
+        page = (ROOT / "docs" / "api" / f"{pkg.name}.rst").read_text()
+        listed = set(re.findall(r"^   (\w+)$", page, re.M))
+        path = Path(lgswfs.__path__[0]) / pkg.name
+        modules = {m.name for m in pkgutil.iter_modules([str(path)]) if not m.name.startswith("_")}
+        assert modules <= listed, f"docs/api/{pkg.name}.rst lacks {sorted(modules - listed)}"

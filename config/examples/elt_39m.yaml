@@ -38,8 +38,8 @@
 # best linear ones in `elt_best` (the matched filter, the noise-weighted pyramid), both designed
 # at the nominal return.
 #
-# What this example cannot represent (limitations of the config and pupil model, see README
-# "Predicting SH vs PWFS for your own telescope"):
+# What this example cannot represent (limitations of the config and pupil model, see
+# docs/own-telescope.md, "What the configuration cannot represent"):
 #   - the DM is a square Fried lattice matched to the SH (telescopes.elt.n_subapertures), not
 #     M4's own actuator layout;
 #   - one LGS per WFS, on axis: the LTAO section combines 6 launchers around the pupil (the

@@ -48,7 +48,8 @@
 # best linear ones in `tmt_best` (NFIRAOS's matched filter [MAOS], the noise-weighted pyramid),
 # both designed at the nominal return.
 #
-# What this example cannot represent (see README "Predicting SH vs PWFS for your own telescope"):
+# What this example cannot represent (see docs/own-telescope.md, "What the
+# configuration cannot represent"):
 #   - the polar-coordinate CCD ([ADK]; 6 × 16 pixels along each spot's elongation [MAOS]): a SH
 #     design has one square field of square pixels for every subaperture (pixel_scale_arcsec,
 #     fov_arcsec); this example takes the newer 10 × 10 pixels of 1″ [MAOS nfiraos_lgs.conf];

@@ -23,7 +23,7 @@ def plot_modes(ds: xr.Dataset, maps: np.ndarray, path: str, telescope: str = "")
         A :func:`lgswfs.stages.modes.compute` dataset.
     maps : numpy.ndarray
         Phase maps of the modes :func:`mode_picks` names, rad, shape (n_picks, n, n), indexed
-        [pick, y, x] on the dataset's pupil grid (:func:`lgswfs.stages.modes.mode_maps`).
+        [pick, y, x] on the dataset's pupil grid (:meth:`lgswfs.optics.modal_basis.ModalBasis.maps`).
     path : str
         Output image file (PNG).
     telescope : str

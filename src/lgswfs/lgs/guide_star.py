@@ -1,4 +1,4 @@
-"""The sodium laser guide star seen from the pupil: slices, perspective elongation, kernels.
+r"""The sodium laser guide star seen from the pupil: slices, perspective elongation, kernels.
 
 Geometry (DESIGN §3.2). The laser is launched from ``r_L`` in the pupil plane, parallel to the
 telescope axis; the sensor is focused at ``h_ref``. A sodium slice at altitude h seen from pupil
@@ -6,19 +6,19 @@ point r appears at the angle
 
     θ(r, h) = (r_L − r) (1/h − 1/h_ref)                                          [rad]
 
-relative to the h_ref point: along the subaperture→launcher direction u = (r_L − r)/|r_L − r|,
-at the signed offset ρ g(h) with ρ = |r_L − r| and g(h) = 1/h − 1/h_ref. The full elongation is
+relative to the h_ref point: along the subaperture→launcher direction u = (r_L − r)/\|r_L − r\|,
+at the signed offset ρ g(h) with ρ = \|r_L − r\| and g(h) = 1/h − 1/h_ref. The full elongation is
 ρ (1/h_bottom − 1/h_top) = ρ Δh / (h_bottom h_top) ≈ ρ Δh / h_ref². Each slice is spread by the
 transverse beam profile, a Gaussian of FWHM ``beam_fwhm_arcsec``. Slice weights follow the sodium
 density (times 1/h² when ``return_inverse_square``). ``h_ref`` is chosen so that the spot's
 centroid is the reference direction: 1/h_ref = Σ w(h)/h (the return-weighted mean of 1/h). At a
 zenith angle z altitudes become ranges h / cos z. The defocus of out-of-focus slices across one
-subaperture (d |g(h)|, ≈0.1″ for 0.5 m) is neglected in the SH kernels.
+subaperture (d \|g(h)\|, ≈0.1″ for 0.5 m) is neglected in the SH kernels.
 
 Because every subaperture sees the same profile scaled by its own ρ, the Fourier transform of the
 kernel of subaperture k factorises,
 
-    K̂_k(f) = exp(−2π² σ_b² |f|²) · P̂(ρ_k f·u_k),    P̂(t) = Σ_h w_h exp(−2iπ t ℓ(h)),
+    K̂_k(f) = exp(−2π² σ_b² \|f\|²) · P̂(ρ_k f·u_k),    P̂(t) = Σ_h w_h exp(−2iπ t ℓ(h)),
 
 with ℓ(h) = g(h) in arcsec per metre of baseline: P̂ is tabulated once, finely, and interpolated.
 Angles are arcsec, spatial frequencies cycles/arcsec. The density profiles are

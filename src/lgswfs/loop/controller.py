@@ -1,4 +1,4 @@
-"""Integrator controller of the AO loop and its noise propagation factor δ (DESIGN §3.5).
+r"""Integrator controller of the AO loop and its noise propagation factor δ (DESIGN §3.5).
 
 Discrete-time loop, one step per WFS frame k. The residual of frame k is e_k = φ − m_k; the WFS
 measures y_k = e_k + w_k (w: noise); the integrator accumulates u_k = u_{k−1} + g y_k, and the
@@ -8,7 +8,7 @@ mirror applies it ``delay_frames`` = d frames later, m_k = u_{k−d}. In z-trans
 
 so white measurement noise of variance σ²_w reaches the residual with variance δ σ²_w,
 
-    δ = (1/2π) ∫ |L / (1 + L)|² dω = Σ_k h_k²,
+    δ = (1/2π) ∫ \|L / (1 + L)\|² dω = Σ_k h_k²,
 
 h the impulse response of the noise transfer function. For g = 0.3, d = 2, δ = 0.2422 (the paper
 uses 0.33). The loop is stable when the roots of z^d − z^{d−1} + g = 0 are inside the unit circle

@@ -1,4 +1,4 @@
-"""Convolutional model of the pyramid WFS with an extended source: the paper's route (§2.3, §3.1).
+r"""Convolutional model of the pyramid WFS with an extended source: the paper's route (§2.3, §3.1).
 
 The paper computes the LGS interaction matrix of the pyramid from the point-source (NGS) matrix,
 corrected mode by mode by optical gains from a convolutional model (Fauvarque et al. 2019, JOSAA
@@ -10,7 +10,7 @@ Equations
 ---------
 1. Frame of an incoherent source (Fauvarque et al. 2019, §2). A source of intensity ω(u) on the
    focal mask m (u: focal position) is a set of mutually incoherent tilts; through a
-   Fourier-filtering sensor the frame is I = Σ_u ω(u) |F⁻¹[m · F[ψ t_u]]|², ψ = P e^{iφ} the
+   Fourier-filtering sensor the frame is I = Σ_u ω(u) \|F⁻¹[m · F[ψ t_u]]\|², ψ = P e^{iφ} the
    pupil field, t_u the tilt that puts the PSF at u.
 2. Convolutional (linear) model (ibid. §3; Chambouleyron et al. 2020, Eq. 5–8). With an infinite
    pupil (P = 1) and a small phase, I ≈ I_c + IR_ω ⋆ φ, with the impulse response and the
@@ -25,7 +25,7 @@ Equations
    grid (checked to 10⁻⁷ of the largest response by ``tests/test_pyramid_convolutional.py``).
    IR_ω and TF_ω are linear in
    ω: a source is the ω-weighted sum of the responses of its points.
-3. The pyramid mask of :mod:`lgswfs.pyramid.diffractive`, m(u) = exp(−2iπ s (|u_x| + |u_y|)/n_fft) (u in
+3. The pyramid mask of :mod:`lgswfs.pyramid.diffractive`, m(u) = exp(−2iπ s (\|u_x\| + \|u_y\|)/n_fft) (u in
    focal samples, s = n_fft/4): each face moves its light by (±s, ±s) pupil samples, so IR_ω has
    four lobes and IR_ω ⋆ φ, cut like a frame (:func:`lgswfs.pyramid.diffractive.pupil_images`) and binned to
    detector pixels, is the response of the four pupil images. The response is taken per photon
@@ -93,10 +93,12 @@ Approximations and where they hold
   refused above ``max_lost_fraction``, which sets ``pupil_samples`` (1″ at 8 m: 13; 14 keeps
   the pupil images touching, as ``padding`` = 2 does at lower sampling).
 
-Measured accuracy (``tests/test_pyramid_convolutional.py``, and off-line runs of the same
-reference for 0.2″ and 0.5″; sensitivities per photon entering the pupil, route / independent
-diffractive result, mean over modes 4…n)
-----------------------------------------------------------------------------------------------
+Measured accuracy
+-----------------
+(``tests/test_pyramid_convolutional.py``, and off-line runs of the same reference for 0.2″ and
+0.5″; sensitivities per photon entering the pupil, route / independent diffractive result, mean
+over modes 4…n)
+
 - Brute-force LGS reference (:func:`lgswfs.pyramid.reference.reference_frame`), round Gaussians,
   calibration on the unmodulated point source, norm gains: 2 m, 8 × 8, 8 modes: 0.90, 0.93,
   0.96 at 2, 4, 8 λ/D FWHM; 8 m, 16 × 16, 200 modes: 0.82 at 0.1″ (6.6 λ/D) and 0.2″ (13 λ/D);

@@ -1,4 +1,4 @@
-"""Diffractive pyramid wavefront sensor for a point source (NGS), with circular modulation.
+r"""Diffractive pyramid wavefront sensor for a point source (NGS), with circular modulation.
 
 Model (DESIGN §3.4, paper §2.1). The pupil is sampled with n_pup = N · ``pupil_samples`` pixels
 across (:class:`~lgswfs.optics.pupil.PupilGrid` conventions: x along the second array axis, y along the
@@ -12,7 +12,7 @@ first, increasing index = increasing coordinate). For each of the K modulation p
    and the four faces see exactly mirror-symmetric parts of an unmodulated PSF;
 2. the focal field is multiplied by the pyramid, a pure phase mask whose four faces are tilts,
 
-       P(u) = exp(−2iπ s (|u_x| + |u_y|) / n_fft),   s = n_fft / 4 pupil pixels
+       P(u) = exp(−2iπ s (\|u_x\| + \|u_y\|) / n_fft),   s = n_fft / 4 pupil pixels
 
    (u in focal samples): the light on the face (sgn u_x, sgn u_y) leaves shifted by
    (sgn u_x · s, sgn u_y · s) pupil pixels, so that each pupil image is centred in its own
@@ -304,7 +304,7 @@ class SourcePoints:
 
 @dataclass
 class PyramidModel:
-    """A pyramid sensor with a point source: noiseless frames, reduced intensity, calibration.
+    r"""A pyramid sensor with a point source: noiseless frames, reduced intensity, calibration.
 
     Build it with :func:`pyramid_model`. Everything that does not depend on the phase is
     precomputed: the pupil amplitude with its half-sample phasor, the modulation tilt phasors
@@ -318,7 +318,7 @@ class PyramidModel:
     along y, mask, inverse FFT along y) depends only on the tilt's t_y and is done once per
     distinct t_y (K/2 + 1 of them on a ring of K points), on the n_pup pupil columns only; the
     x part (FFT, mask, inverse FFT along the contiguous axis) is done for every point, batched.
-    All transforms are complex64 and threaded (``workers``); |E|² is accumulated in float32.
+    All transforms are complex64 and threaded (``workers``); \|E\|² is accumulated in float32.
     The cost of a frame is that of ≈ K + (K/2 + 1)/2 two-dimensional n_fft² FFTs (25.5 for the
     benchmark's K = 20). Work buffers are reused from frame to frame: a model is not
     thread-safe.
@@ -571,7 +571,7 @@ class PyramidModel:
         return intensity.reshape(2 * nn, p, 2 * nn, p).sum(axis=(1, 3))
 
     def incoherent_frame(self, e: np.ndarray, points: SourcePoints) -> np.ndarray:
-        """Intensity of incoherent point sources seen through one pupil field, on the detector.
+        r"""Intensity of incoherent point sources seen through one pupil field, on the detector.
 
         Parameters
         ----------
@@ -583,7 +583,7 @@ class PyramidModel:
         Returns
         -------
         numpy.ndarray
-            Σ_k w_k |E_k|² binned to the detector, float32 (2N, 2N), in units of the flux of one
+            Σ_k w_k \|E_k\|² binned to the detector, float32 (2N, 2N), in units of the flux of one
             pupil pixel of amplitude 1 (multiply by the model's normalisation to get
             I / N_det, as :meth:`frame` does).
         """

@@ -1,4 +1,4 @@
-"""Exact diffractive pyramid with an extended incoherent source: the mutual-intensity sum.
+r"""Exact diffractive pyramid with an extended incoherent source: the mutual-intensity sum.
 
 The frame of an incoherent source is linear in its mutual intensity in the pupil. Write the
 pyramid of :class:`lgswfs.pyramid.diffractive.PyramidModel` as a circular convolution in the pupil plane,
@@ -6,22 +6,22 @@ E_out = h ⊛ e (e the padded pupil field with its phasors, h = ifft(face) ⊗ i
 transform of the separable mask, :attr:`PyramidModel.face`). A source made of incoherent points
 p with weights w_p, each adding its own pupil phase ψ_p, gives
 
-    I(x) = Σ_p w_p |(h ⊛ e e^{iψ_p})(x)|² = Σ_Δ (g_Δ ⊛ f_Δ)(x),
+    I(x) = Σ_p w_p \|(h ⊛ e e^{iψ_p})(x)\|² = Σ_Δ (g_Δ ⊛ f_Δ)(x),
     g_Δ(u) = h(u) h*(u + Δ),   f_Δ(x′) = e(x′) e*(x′ − Δ) J(x′, x′ − Δ),
     J(x′, x″) = Σ_p w_p e^{i(ψ_p(x′) − ψ_p(x″))},
 
 Δ running over the offsets of the pupil grid (an exact rewriting of the sum over points: no
 approximation but the truncation of Δ below). For the 3D LGS (DESIGN §3.2, the phases of
 :func:`lgswfs.pyramid.reference.slice_phase`), a point is a slice h (weight w_h) and a beam offset β
-(a Gaussian of σ rad per axis), ψ = −(k/2) g_h |r − r_L|² + k β·(r − r_L), g_h = 1/h − 1/h_ref,
+(a Gaussian of σ rad per axis), ψ = −(k/2) g_h \|r − r_L\|² + k β·(r − r_L), g_h = 1/h − 1/h_ref,
 k = 2π/λ, so that
 
-    J(x′, x′ − Δ) = C(Δ) Σ_h w_h exp(−i k g_h [(x′ − r_L)·Δ − |Δ|²/2]),
-    C(Δ) = exp(−k² σ² |Δ|² / 2)   (the beam's coherence factor).
+    J(x′, x′ − Δ) = C(Δ) Σ_h w_h exp(−i k g_h [(x′ − r_L)·Δ − \|Δ\|²/2]),
+    C(Δ) = exp(−k² σ² \|Δ\|² / 2)   (the beam's coherence factor).
 
 C falls off within the beam's coherence length (λ/θ ≈ 12 cm for a 1″ beam at 589 nm): the sum
-keeps the offsets with C(Δ) ≥ ``tolerance`` (|Δ| ≤ √(2 ln(1/tol)) / (kσ); every neglected term has
-|J| < tol), a few tens to a few hundred. The slice factor is separable in x′ and y′ (an outer
+keeps the offsets with C(Δ) ≥ ``tolerance`` (\|Δ\| ≤ √(2 ln(1/tol)) / (kσ); every neglected term has
+\|J\| < tol), a few tens to a few hundred. The slice factor is separable in x′ and y′ (an outer
 product per slice), so J on the pupil is one complex matrix product (n_pup × n_h)(n_h × n_pup)
 per offset.
 
@@ -39,7 +39,7 @@ sum with f_Δ replaced by i(ψ_i(x′) − ψ_i(x′ − Δ)) f_Δ(x′): one x-
 Validity. It is the model of :func:`lgswfs.pyramid.reference.reference_frame` (same pyramid, same
 pupil grid, same slices), with the beam a continuous Gaussian instead of the reference's grid of
 samples truncated at 4σ. What limits it is the pupil grid, which must resolve the slices' defocus
-(their light spreads over ±D|1/h − 1/h_ref| in the focal plane, and the focal field holds
+(their light spreads over ±D\|1/h − 1/h_ref\| in the focal plane, and the focal field holds
 ±n_pup/2 λ/D): :func:`required_pupil_samples` finds the smallest grid. The brute-force sum over
 point sources is cheaper when the source is small (coherence length ≳ the pupil):
 :func:`choose_method` compares the two costs.
@@ -68,11 +68,11 @@ STORE_FIELDS_BYTES = 4e9
 16 m)."""
 
 DEFAULT_TOLERANCE = 1e-4
-"""Smallest beam coherence factor C(Δ) kept in the sum (|Δ| ≤ 0.195 m for a 1″ beam at 589 nm)."""
+r"""Smallest beam coherence factor C(Δ) kept in the sum (\|Δ\| ≤ 0.195 m for a 1″ beam at 589 nm)."""
 
 
 def coherence_radius(beam_fwhm_arcsec: float, wavelength: float, tolerance: float) -> float:
-    """Offset |Δ| at which the beam's coherence factor C(Δ) = exp(−k²σ²|Δ|²/2) falls to ``tolerance``.
+    r"""Offset \|Δ\| at which the beam's coherence factor C(Δ) = exp(−k²σ²\|Δ\|²/2) falls to ``tolerance``.
 
     Parameters
     ----------
@@ -118,7 +118,7 @@ class Offsets:
 
     @property
     def radius(self) -> int:
-        """Largest |Δx|, |Δy|, pupil samples."""
+        r"""Largest \|Δx\|, \|Δy\|, pupil samples."""
         return int(max(np.abs(self.dx).max(), self.dy.max()))
 
 

@@ -1,4 +1,4 @@
-"""Reference (diffractive) model of the pyramid WFS with the 3D sodium LGS (DESIGN §3.4).
+r"""Reference (diffractive) model of the pyramid WFS with the 3D sodium LGS (DESIGN §3.4).
 
 The LGS is an incoherent 3D source (§3.2): sodium slices at ranges h (weights w_h), each spread
 by the transverse beam profile (a Gaussian of angular FWHM ``beam_fwhm_arcsec``). The reference
@@ -8,19 +8,19 @@ unmodulated pyramid of :class:`lgswfs.pyramid.diffractive.PyramidModel`.
 
 Phase of one source point. A point at lateral position p = r_L + b at range h (r_L: the launcher,
 b = h β: the beam offset at that range) sends a spherical wave whose path to pupil point r is
-L(r) = √(h² + |r − p|²) ≈ h + |r − p|²/(2h). The sensor is focused (and pointed) on the
+L(r) = √(h² + \|r − p\|²) ≈ h + \|r − p\|²/(2h). The sensor is focused (and pointed) on the
 reference point of the beam, (r_L, h_ref), whose wave is flat after the optics:
-L_ref(r) ≈ h_ref + |r − r_L|²/(2h_ref). With the sign that identifies the image position with
+L_ref(r) ≈ h_ref + \|r − r_L\|²/(2h_ref). With the sign that identifies the image position with
 the sky direction (the convention of :mod:`lgswfs.shack_hartmann.diffractive` and :mod:`lgswfs.pyramid.diffractive`: a
 phase 2π α·r/λ moves the image by +α), the pupil phase of the point is
 
     φ(r) = −(2π/λ) [L(r) − L_ref(r)]
-         = −(π/λ) g(h) |r − r_L|² + (2π/λ) β·(r − r_L) + const,     g(h) = 1/h − 1/h_ref,
+         = −(π/λ) g(h) \|r − r_L\|² + (2π/λ) β·(r − r_L) + const,     g(h) = 1/h − 1/h_ref,
 
 a defocus centred on the launcher plus the beam's tilt β (the same for every slice). (With the
 physical e^{ikL} the phase is +k(L − L_ref); the imaging optics invert the sky, and the minus
 sign is that of the package's convention, image position = sky direction. The next order of the
-expansion, −|r − p|⁴/(8h³), is < 10⁻⁹ m at 40 m and is dropped.) Its local
+expansion, −\|r − p\|⁴/(8h³), is < 10⁻⁹ m at 40 m and is dropped.) Its local
 tilt, (λ/2π)∇φ = (r_L − r) g(h) + β, is exactly θ(r, h) + b/h of :mod:`lgswfs.lgs` (checked by
 ``tests/test_pyramid_lgs.py``). Pointing at the on-axis point (0, h_ref) instead would add the
 constant tilt r_L/h_ref, which the sensor's pointing removes.
@@ -145,7 +145,7 @@ def beam_grid(
 
 
 def source_extent(pyr: Pyramid, lgs: LaserGuideStar, beam: BeamGrid) -> tuple[float, float]:
-    """Largest |θ_x| + |β_x| and |θ_y| + |β_y| over the pupil points of sensor ``pyr``, slices
+    r"""Largest \|θ_x\| + \|β_x\| and \|θ_y\| + \|β_y\| over the pupil points of sensor ``pyr``, slices
     and beam samples, λ/D."""
     x, y = pyr.pupil_grid.meshgrid()
     m = pyr.pupil_mask()

@@ -144,10 +144,10 @@ class ShackHartmann:
 
 @dataclass
 class SpotModel:
-    """A Shack-Hartmann sensor with its guide star: computes noiseless detector images.
+    r"""A Shack-Hartmann sensor with its guide star: computes noiseless detector images.
 
     Build it with :func:`spot_model`. The convolution with the kernel is done in Fourier space
-    on the band of the subaperture OTF only (|f| ≤ d/λ; the image spectrum is zero beyond), with
+    on the band of the subaperture OTF only (\|f\| ≤ d/λ; the image spectrum is zero beyond), with
     matrix Fourier transforms that go straight from the PSF samples to the spectrum and from the
     spectrum to the binned detector pixels of the field of view. Mathematically this is the
     circular convolution on a periodic focal grid of ``n_focal`` samples, sized so that nothing

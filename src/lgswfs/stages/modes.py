@@ -2,8 +2,8 @@
 
 The dataset stores what is needed to evaluate any mode on any pupil grid — actuator positions,
 the influence-function model and the modal-to-command matrix — instead of a dense cube of mode
-maps (4000 modes × 320² pixels would be 3 GB at 40 m). :func:`mirror`, :func:`pupil_grid` and
-:func:`lgswfs.stages.common.modal_basis` reads the basis back.
+maps (4000 modes × 320² pixels would be 3 GB at 40 m). :func:`lgswfs.stages.common.modal_basis`
+reads the basis back (its mirror, pupil grid and mode maps).
 """
 
 from __future__ import annotations

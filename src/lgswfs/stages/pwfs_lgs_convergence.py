@@ -325,11 +325,11 @@ def _comparison_dataset(
 def extrapolate_convergence(
     ds: xr.Dataset, target_lambda_over_pixel: float, fit_from: float = 4.0
 ) -> xr.Dataset:
-    """Extrapolate the local − reference differences of :func:`convergence_study` to a real LGS.
+    r"""Extrapolate the local − reference differences of :func:`convergence_study` to a real LGS.
 
     The local model's premise is a source coherence length λ/θ below the pupil pixel, i.e. a
     source of many λ/d_pix; the study's source of s λ/D on N pupil pixels is s / N λ/d_pix. Each
-    |difference| (s_RON, s_γ, IM columns per mode) is fitted by a power law a s^b over
+    \|difference\| (s_RON, s_γ, IM columns per mode) is fitted by a power law a s^b over
     s ≥ ``fit_from`` (or the two largest sizes, if fewer are there) and evaluated at
     s* = ``target_lambda_over_pixel`` × N.
 

@@ -114,14 +114,14 @@ def convolutional_response(
 
 
 def error_summary(s_model: np.ndarray, s_exact: np.ndarray, first: int) -> dict[str, float]:
-    """Errors of a model's sensitivities against the exact ones over modes ≥ ``first``.
+    r"""Errors of a model's sensitivities against the exact ones over modes ≥ ``first``.
 
     Returns
     -------
     dict
         ``mean_ratio``: mean over modes of s_model/s_exact − 1; ``noise``: √(Σ 1/s_exact² /
         Σ 1/s_model²) − 1, the error of the sensitivity a summed noise budget sees;
-        ``max_abs``: max over modes of |s_model/s_exact − 1|.
+        ``max_abs``: max over modes of \|s_model/s_exact − 1\|.
     """
     a, b = np.asarray(s_model)[first:], np.asarray(s_exact)[first:]
     r = a / b
