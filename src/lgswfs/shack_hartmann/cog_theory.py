@@ -51,8 +51,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import erf
-from scipy.stats import poisson
+from scipy.special import erf, gammaln, xlogy
 
 from ..units import FWHM_TO_SIGMA, RAD_TO_ARCSEC
 from .centroiding import centroider, covariance_blocks
@@ -104,7 +103,7 @@ def nonlinear_cog_factor(n_photons: float) -> float:
     """n E[1/K | K ≥ 1] for K ~ Poisson(n): variance of the true CoG (per-frame flux) over that
     of the linear CoG (frozen flux) under photon noise. ≈ 1 + 1/n + 2/n²; 1.0102 for n = 100."""
     k = np.arange(1, int(n_photons + 40 * np.sqrt(n_photons) + 50))
-    p = poisson.pmf(k, n_photons)
+    p = np.exp(xlogy(k, n_photons) - gammaln(k + 1) - n_photons)  # Poisson pmf (scipy.stats')
     return float(n_photons * np.sum(p / k) / np.sum(p))
 
 
