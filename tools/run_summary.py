@@ -6,8 +6,14 @@ Usage::
 
 Prints, per rule (the first folder under ``benchmarks/``, variants grouped as ``variants/*``),
 the number of jobs, the summed wall time, CPU time and cores kept busy (CPU / wall), and the
-largest resident memory; then the longest jobs, and the totals. The run's wall time is the
-Snakemake log's (first to last timestamp) when ``--log`` is given.
+largest resident memory; then the longest jobs, and the totals. A job's CPU time is its log's
+(``logs/<same path>.log``, the closing line of :func:`lgswfs.pipeline.runtime.logged`: the
+process's own count) where it has one, the benchmark's otherwise: the benchmark samples CPU every
+30 s after a job's first 15 s and loses what came after the last sample. With ``--log`` (the
+run's Snakemake log), also the run's wall time, how long the machine ran 0, 1 or 2+ jobs at once,
+and the critical path: the longest chain of dependent jobs of the run (a job depends on another
+when it reads its output), with each job's wall time from the log — the run cannot be shorter
+than it on any number of cores.
 """
 
 from __future__ import annotations
@@ -160,7 +166,9 @@ def main() -> None:
     cpu = sum(b.get("cpu_time", 0.0) for b in jobs.values())
     print(f"\n{len(jobs)} jobs: {total / 60:.1f} min of job time, {cpu / 60:.1f} min of CPU")
     print(f"CPU time from the jobs' logs for {from_logs}, from the benchmarks for the others")
-    print(f"largest resident memory {max(b.get('max_rss', 0) for b in jobs.values()):.0f} MB")
+    print(
+        f"largest resident memory {max((b.get('max_rss', 0) for b in jobs.values()), default=0):.0f} MB"
+    )
     if args.log is not None:
         print_log_summary(args.log)
 
