@@ -81,9 +81,11 @@ def log_jobs(log: Path) -> dict[int, dict]:
 
 def concurrency(jobs: dict[int, dict]) -> dict[int, float]:
     """Seconds of the run with 0, 1, 2, … jobs running (from the first start to the last end)."""
-    events = sorted(
-        [(v["start"], 1) for v in jobs.values()] + [(v["end"], -1) for v in jobs.values()]
-    )
+    change: dict[datetime, int] = defaultdict(int)  # starts and ends of the same second merged
+    for v in jobs.values():
+        change[v["start"]] += 1
+        change[v["end"]] -= 1
+    events = sorted(change.items())
     out: dict[int, float] = defaultdict(float)
     running = 0
     for (t0, d), (t1, _) in zip(events, events[1:], strict=False):
