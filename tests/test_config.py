@@ -115,6 +115,17 @@ def test_the_residual_noise_model_of_an_unknown_prediction_system_is_named(paper
     assert exc.value.key == "predictions.noise_model.systems[1]"
 
 
+@pytest.mark.parametrize(("family", "design"), [("shack_hartmann", "16m"), ("pyramid", "16m")])
+def test_the_ltao_designs_must_be_its_predictions(paper, family, design):
+    """The LTAO systems combine the prediction's single sensors: an LTAO design that is not the
+    ``ltao.prediction`` system's is refused at start-up, its key named."""
+    cfg = copy.deepcopy(paper)
+    cfg["ltao"][family] = design
+    with pytest.raises(ConfigError, match="is not the .* design of ltao.prediction") as exc:
+        validate_config(cfg)
+    assert exc.value.key == f"ltao.{family}"
+
+
 def test_a_sensor_noise_model_slice_overrides_the_closed_loop_settings(paper):
     """The prediction's own screens, draws and switches replace the closed-loop model's; its
     seed, tolerance and gain settings are the closed-loop model's; magnitudes every step; the

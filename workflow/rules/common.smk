@@ -441,14 +441,10 @@ def noise_sums_slice(cfg, case, design):
 
 
 def noise_sums_inputs_of(vdir, case, design):
-    """The datasets of a sensor's estimator: the SH's calibration and sensitivity, the
-    pyramid's sensitivity with the case's guide star."""
-    if case == "sh_lgs":
-        return {
-            "calibration": sh_calibration_path(vdir, design),
-            "sensitivity": sh_sensitivity_path(vdir, design),
-        }
-    return {"sensitivity": pwfs_sensitivity_path(vdir, design, case.rsplit("_", 1)[1])}
+    """The datasets of a sensor's estimator, of those its loops read: the SH's calibration and
+    sensitivity, the pyramid's sensitivity with the case's guide star."""
+    inputs = noise_model_inputs_of(vdir, case, design)
+    return {k: v for k, v in inputs.items() if k in ("calibration", "sensitivity")}
 
 
 def noise_sums_path(vdir, case, design):

@@ -442,10 +442,22 @@ def _check_ltao_pyramid_estimator(cfg: Mapping) -> None:
 
 
 def _check_ltao_prediction(cfg: Mapping) -> None:
-    """Check that the LTAO stage's ``prediction``, if set, is a configured predictions system."""
+    """Check that the LTAO stage's ``prediction``, if set, is a configured predictions system
+    with the LTAO's designs: its single sensors are the LTAO systems' one-LGS case."""
     lt = cfg.get("ltao", {})
-    if "prediction" in lt and lt["prediction"] not in cfg.get("predictions", {}).get("systems", {}):
+    if "prediction" not in lt:
+        return
+    system = cfg.get("predictions", {}).get("systems", {}).get(lt["prediction"])
+    if system is None:
         raise ConfigError("ltao.prediction", f"'{lt['prediction']}' is not a predictions system")
+    for family in ("shack_hartmann", "pyramid"):
+        if family in lt and system.get(family) != lt[family]:
+            raise ConfigError(
+                f"ltao.{family}",
+                f"'{lt[family]}' is not the {family} design of ltao.prediction "
+                f"'{lt['prediction']}' ('{system.get(family)}'): the LTAO systems combine the "
+                "prediction's single sensors",
+            )
 
 
 def _check_closed_loop_systems(cfg: Mapping) -> None:

@@ -65,19 +65,15 @@ CONSISTENCY_RTOL = 1e-6
 computed them and as the LTAO route computes them for one LGS."""
 
 
-def _same(
-    route: tuple[float, ...],
-    stored: tuple[float, ...],
-    what: str,
-    why: str = "the single sensor and the asterism's first LGS are not the same sensor",
-) -> None:
+def _same(route: tuple[float, ...], stored: tuple[float, ...], what: str) -> None:
     """Raise ValueError if (V_RON, V_γ) of the LTAO route (``route``) and of the single sensor
     (``stored``) differ by more than :data:`CONSISTENCY_RTOL`."""
     r, s = np.asarray(route[:2]), np.asarray(stored[:2])
     if not np.allclose(r, s, rtol=CONSISTENCY_RTOL, atol=0):
         raise ValueError(
             f"{what}: the LTAO route with one LGS gives V_RON, V_γ = {r[0]:.6g}, {r[1]:.6g}, the "
-            f"prediction stage {s[0]:.6g}, {s[1]:.6g}: {why}"
+            f"prediction stage {s[0]:.6g}, {s[1]:.6g}: the single sensor and the asterism's "
+            "first LGS are not the same sensor"
         )
 
 
@@ -189,11 +185,9 @@ def systems(
 ) -> dict[str, tuple[float, float, float]]:
     """(V_RON, V_γ, photon fraction) of every system of the module's list, in its order: the
     SH's from its calibration and asterism, the pyramid's read from its :func:`pyramid_systems`
-    dataset (``pyramid``). The single sensors must be the prediction's (checked)."""
-    single = {
-        c: tuple(float(prediction[v].sel(case=c)) for v in NOISE_SUMS)
-        for c in ("sh_lgs", "pwfs_lgs")
-    }
+    dataset (``pyramid``). The prediction's SH must be the asterism's first launcher (checked;
+    that both are the LTAO's designs is checked at start-up, :mod:`lgswfs.pipeline.config`)."""
+    sh_single = tuple(float(prediction[v].sel(case="sh_lgs")) for v in NOISE_SUMS)
     # one factorisation for the single sensor (check) and the three combinations
     a_ron, a_ph = sh_asterism["single_cov_ron"].values, sh_asterism["single_cov_photon"].values
     sh = block_noise_sums(
@@ -204,16 +198,13 @@ def systems(
         gls_covariance(a_ph, weighting=a_ron),
         sh_asterism["gls_cov_photon"].values,
     )
-    _same(sh[0:2], single["sh_lgs"], "SH")
+    _same(sh[0:2], sh_single, "SH")
     pw = {
         c: tuple(float(pyramid[v].sel(sensor_system=c)) for v in NOISE_SUMS)
         for c in PYRAMID_SYSTEMS
     }
-    _same(
-        pw["pwfs_single"], single["pwfs_lgs"], "PWFS", "the LTAO's pyramid is not the prediction's"
-    )
     return {
-        "sh_single": single["sh_lgs"],
+        "sh_single": sh_single,
         "sh_ltao": (*sh[2:4], 1.0),
         **{c: pw[c] for c in PYRAMID_SYSTEMS[:3]},
         "sh_ltao_per_noise": (sh[2], sh[4], 1.0),

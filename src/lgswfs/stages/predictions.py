@@ -35,7 +35,7 @@ from ..loop.controller import noise_propagation_factor
 from ..optics.aperture import from_config as aperture_from_config
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .common import CASES, noise_ratio, noise_sums, read_noise_sums
+from .common import CASES, NOISE_SUMS, noise_ratio, noise_sums, read_noise_sums
 
 
 def sensor_noise_sums(case: str, sensor_ds: Mapping[str, xr.Dataset]) -> xr.Dataset:
@@ -50,14 +50,9 @@ def sensor_noise_sums(case: str, sensor_ds: Mapping[str, xr.Dataset]) -> xr.Data
         ``sh_lgs``: ``calibration`` and ``sensitivity`` of the SH design; the pyramid's cases:
         ``sensitivity``.
     """
-    v_ron, v_ph, fraction = noise_sums(case, sensor_ds)
+    sums = noise_sums(case, sensor_ds)
     return xr.Dataset(
-        {
-            "v_ron": variable("v_ron", (), v_ron),
-            "v_photon": variable("v_photon", (), v_ph),
-            "photon_fraction": variable("photon_fraction", (), fraction),
-        },
-        attrs={"case": case},
+        {v: variable(v, (), x) for v, x in zip(NOISE_SUMS, sums, strict=True)}, attrs={"case": case}
     )
 
 
