@@ -409,3 +409,43 @@ def test_the_cross_talk_predicts_a_diffractive_loop_the_diagonal_does_not(pyrami
     se = b.std(ddof=1) / np.sqrt(b.size)
     assert abs(b.mean() - want) < 4 * se
     assert abs(b.mean() - diagonal) > 4 * se
+
+
+def test_a_shack_hartmann_of_another_subaperture_count_senses_on_its_own_grid(tmp_path):
+    """HARMONI's 68 × 68 SH on the 40 m telescope's 80 × 80 (found in the full run: its residual
+    model failed): here a 6 × 6 SH on the 4 m telescope of 8 × 8, whose science grid its grid
+    does not divide. The model's residuals live on the SH's own pupil grid, and without a
+    residual the model is the linear one (δ σ² of the slope covariance, tilt gains 1)."""
+    from conftest import _through_file, small_config
+
+    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
+    from lgswfs.stages import noise_model
+    from lgswfs.stages import shack_hartmann as sh_stage
+
+    design = {"telescope": "4m", "n_subapertures": 6, "pixel_scale_arcsec": 0.5, "fov_arcsec": 5.0}
+    cfg = small_config(
+        shack_hartmann={"4m": design},
+        closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
+    )
+    c = closed_loop_slice(cfg, "4m")
+    s = c["shack_hartmann"]
+    mds = modes.compute(telescope_slice(cfg, "4m"), progress=False)
+    spots = _through_file(sh_stage.spots(s), tmp_path / "spots.nc", "spots", s, sh_stage.MODEL)
+    calib = sh_stage.calibration(s, spots, mds, progress=False)
+    calib = _through_file(calib, tmp_path / "calib.nc", "calibration", s, "push_pull")
+    sens = sh_stage.sensitivity(spots, calib)
+    datasets = {"spots": spots, "calibration": calib, "sensitivity": sens}
+    c = {**c, "noise_model": {"screens": 1, "draws": 2, "seed": 1}}
+    assert (8 * c["science_samples"]) % (6 * s["pupil_samples"])  # the grids do not nest
+    rm = noise_model.residual_model("sh_lgs", c, mds, datasets)
+    assert rm.pupil.shape == (6 * s["pupil_samples"],) * 2
+    assert rm.fitting_variance() > 0
+    flat = ResidualNoiseModel(
+        rm.sensor, rm.mode_operator, rm.pupil, np.zeros_like(rm.fitting), rm.n_controlled, 0.3, 2
+    )
+    st = flat.solve(1e9, 0.5, np.random.default_rng(0))
+    np.testing.assert_allclose(st.optical_gains, 1.0, atol=2e-3)
+    R = rm.sensor.reconstructor
+    c_ron, c_ph = rm.sensor.covariance
+    sigma2 = np.einsum("ij,ij->i", (((0.5 / 1e9) ** 2 * c_ron + c_ph / 1e9) @ R.T).T, R)
+    np.testing.assert_allclose(st.noise, Integrator(0.3, 2).noise_propagation() * sigma2, rtol=2e-2)

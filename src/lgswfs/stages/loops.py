@@ -39,6 +39,7 @@ from ..pyramid.convolutional import ResidualOpticalGains
 from ..pyramid.design import diffractive_model, exact_lgs_sensor, local_model
 from ..pyramid.diffractive import mode_phases
 from ..shack_hartmann.design import model_of
+from ..shack_hartmann.design import sensor as sh_sensor
 from .common import (
     centroider_from,
     centroider_from_calibration,
@@ -58,6 +59,20 @@ def seed_stream(*parts: Any) -> list[int]:
 def science_grid(modes_ds: xr.Dataset, samples: int) -> PupilGrid:
     """The science grid of a telescope: ``samples`` phase samples per subaperture."""
     return modal_basis(modes_ds).pupil_grid(samples)
+
+
+def residual_grid(case: str, cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> PupilGrid:
+    """The grid the residual noise model's phases live on: the science grid
+    (:func:`science_grid`), which the sensor's grid divides (its block means are what the
+    sensor sees), unless the case's Shack-Hartmann has a grid that does not divide it (a design
+    of another subaperture count than the telescope's, e.g. HARMONI's 68 × 68 on the 40 m
+    telescope's 80 × 80): then the SH's own pupil grid."""
+    grid = science_grid(modes_ds, cfg["science_samples"])
+    if case == "sh_lgs":
+        own = sh_sensor(cfg["shack_hartmann"]).pupil_grid
+        if grid.n_pixels % own.n_pixels:
+            return own
+    return grid
 
 
 def von_karman_screens(

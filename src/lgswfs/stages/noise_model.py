@@ -41,7 +41,7 @@ from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
 from .common import aperture_of, modal_basis, noise_sums, source_of
-from .loops import residual_sensor, science_grid, seed_stream, von_karman_screens
+from .loops import residual_grid, residual_sensor, seed_stream, von_karman_screens
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +90,7 @@ def residual_model(
     """The residual noise model of a case's loop: its sensor
     (:func:`lgswfs.stages.loops.residual_sensor`), the mirror's controlled modes on the science
     grid and the fitting residuals of :func:`model_screens`."""
-    grid = science_grid(modes_ds, cfg["science_samples"])
+    grid = residual_grid(case, cfg, modes_ds)
     mask = grid.mask()
     n_modes = modes_ds.sizes["mode"]
     F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
