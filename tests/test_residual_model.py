@@ -412,17 +412,19 @@ def test_the_cross_talk_predicts_a_diffractive_loop_the_diagonal_does_not(pyrami
 
 
 def test_a_shack_hartmann_of_another_subaperture_count_senses_on_its_own_grid(tmp_path):
-    """HARMONI's 68 × 68 SH on the 40 m telescope's 80 × 80 (found in the full run: its residual
-    model failed): here a 6 × 6 SH on the 4 m telescope of 8 × 8, whose science grid its grid
-    does not divide. The model's residuals live on the SH's own pupil grid, and without a
-    residual the model is the linear one (δ σ² of the slope covariance, tilt gains 1)."""
+    """HARMONI's 68 × 68 SH on the 40 m telescope's 80 × 80, controlling 2900 of its 4000 modes
+    (found in the full run: its residual model failed): here a 6 × 6 SH controlling 20 modes on
+    the 4 m telescope of 8 × 8 and 40 modes, whose science grid its grid does not divide. The
+    model's residuals live on the SH's own pupil grid, it controls the SH's modes, and without
+    a residual it is the linear model (δ σ² of the slope covariance, tilt gains 1)."""
     from conftest import _through_file, small_config
 
     from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
     from lgswfs.stages import noise_model
     from lgswfs.stages import shack_hartmann as sh_stage
 
-    design = {"telescope": "4m", "n_subapertures": 6, "pixel_scale_arcsec": 0.5, "fov_arcsec": 5.0}
+    design = {"telescope": "4m", "n_subapertures": 6, "n_modes": 20}
+    design |= {"pixel_scale_arcsec": 0.5, "fov_arcsec": 5.0}
     cfg = small_config(
         shack_hartmann={"4m": design},
         closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
@@ -439,6 +441,7 @@ def test_a_shack_hartmann_of_another_subaperture_count_senses_on_its_own_grid(tm
     assert (8 * c["science_samples"]) % (6 * s["pupil_samples"])  # the grids do not nest
     rm = noise_model.residual_model("sh_lgs", c, mds, datasets)
     assert rm.pupil.shape == (6 * s["pupil_samples"],) * 2
+    assert rm.n_controlled == 20 - 3  # the LGS's tip, tilt and focus not controlled
     assert rm.fitting_variance() > 0
     flat = ResidualNoiseModel(
         rm.sensor, rm.mode_operator, rm.pupil, np.zeros_like(rm.fitting), rm.n_controlled, 0.3, 2

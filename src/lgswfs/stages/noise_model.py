@@ -92,7 +92,9 @@ def residual_model(
     grid and the fitting residuals of :func:`model_screens`."""
     grid = residual_grid(case, cfg, modes_ds)
     mask = grid.mask()
-    n_modes = modes_ds.sizes["mode"]
+    # the sensor's modes (a design may control fewer than its telescope has: HARMONI's SH 2900
+    # of the 40 m's 4000), as its loop would
+    n_modes = sensor_ds["sensitivity"].sizes["mode"]
     F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
     m2c = modes_ds["m2c"].values[:, :n_modes]
     ctrl = controlled_modes(source_of(case), n_modes)
