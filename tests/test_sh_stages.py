@@ -207,3 +207,51 @@ def test_calibration_uses_the_lgs_of_the_spots(case):
     _, spots, calib = case
     assert spots.attrs["guide_star"] == "lgs"
     assert calib["push_pull"]["optical_gain"].values.min() > 1.2
+
+
+def test_the_shift_shortcut_is_not_used_on_an_obstructed_pupil(case):
+    """A translated actuator response needs a translation-invariant pupil: on an obstructed or
+    spidered pupil ``auto`` takes the mean gradient over each subaperture's lit part (found at
+    the obstructed 40 m: the shortcut's centre actuator lies under the obstruction), and an
+    explicit ``shift`` is refused by name."""
+    cfg, _, _ = case
+    sh_cfg = copy.deepcopy(shack_hartmann_slice(cfg, "40m"))
+    assert sh_stage._interaction_method(sh_cfg) == "shift"
+    sh_cfg["telescope_config"]["central_obstruction"] = 0.28
+    assert sh_stage._interaction_method(sh_cfg) == "geometric"
+    sh_cfg["telescope_config"]["central_obstruction"] = 0.0
+    sh_cfg["telescope_config"]["pupil"] = {
+        "kind": "circular",
+        "spiders": {"count": 6, "width_m": 0.4},
+    }
+    assert sh_stage._interaction_method(sh_cfg) == "geometric"
+
+
+def test_geometric_interaction_matrix_on_an_obstructed_pupil(repo):
+    """The mean gradient over each subaperture's lit part against the diffractive push-pull on
+    an 8 m pupil with a 0.28 obstruction and six spiders (the obstructed 40 m's method): the
+    sensitivities within the tolerances of the disc's comparison above."""
+    with open(repo / "config" / "config.yaml") as fh:
+        cfg = yaml.safe_load(fh)
+    tel = cfg["telescopes"]["8m"]
+    tel.update(n_modes=60, pixels_per_subaperture=4, central_obstruction=0.28)
+    tel["pupil"] = {"kind": "circular", "spiders": {"count": 6, "width_m": 0.15}}
+    cfg = validate_config(cfg)
+    modes = modes_stage.compute(telescope_slice(cfg, "8m"), progress=False)
+    sh_cfg = shack_hartmann_slice(cfg, "8m")
+    spots = sh_stage.spots(sh_cfg)
+    sens = {}
+    for method in ("push_pull", "geometric"):
+        c = {**sh_cfg, "interaction_matrix": method}
+        sens[method] = sh_stage.sensitivity(
+            spots, sh_stage.calibration(c, spots, modes, progress=False)
+        )
+        if method == "push_pull":
+            with pytest.raises(ValueError, match="shift shortcut needs the disc"):
+                sh_stage.calibration(
+                    {**sh_cfg, "interaction_matrix": "shift"}, spots, modes, progress=False
+                )
+    for name in ("s_ron", "s_gamma"):
+        ratio = (sens["geometric"][name] / sens["push_pull"][name]).values
+        assert abs(np.median(ratio) - 1) < 0.03
+        assert np.percentile(np.abs(ratio - 1), 90) < 0.06

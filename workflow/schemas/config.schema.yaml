@@ -633,7 +633,8 @@ $defs:
         description: >
           diffractive push-pull of every mode; the paper's shift shortcut (one actuator, shifted);
           geometric (mean gradient per subaperture, for a SH lattice that differs from the DM's);
-          auto = push_pull up to 40 × 40, then shift, or geometric when the lattices differ
+          auto = push_pull up to 40 × 40, then shift, or geometric when the lattices differ or
+          the pupil is not the disc (shift needs a translation-invariant pupil)
       push_amplitude_rad: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05}
       n_modes:
         type: integer

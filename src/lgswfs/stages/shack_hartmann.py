@@ -117,13 +117,19 @@ def spots(cfg: Mapping[str, Any], source: str = "lgs") -> xr.Dataset:
 
 
 def _interaction_method(cfg: Mapping[str, Any]) -> str:
+    """The interaction-matrix method of a design: ``auto`` is the diffractive push-pull up to
+    40 × 40, then the paper's shift shortcut where it holds (SH and DM lattices alike, on the
+    disc: a translated response needs a translation-invariant pupil, which an obstruction,
+    spiders or segments break), the mean gradient over each subaperture's lit part otherwise
+    (HARMONI's 68 × 68 on the 81 × 81 DM; the obstructed 40 m)."""
     method = cfg["interaction_matrix"]
     if method == "auto":
+        tel = cfg["telescope_config"]
         if cfg["n_subapertures"] <= 40:
             method = "push_pull"
-        elif cfg["n_subapertures"] == cfg["telescope_config"]["n_subapertures"]:
+        elif cfg["n_subapertures"] == tel["n_subapertures"] and not aperture_keys(tel):
             method = "shift"
-        else:  # the SH and DM lattices differ (HARMONI's 68 × 68 on the 81 × 81 DM)
+        else:
             method = "geometric"
     return method
 
@@ -158,6 +164,11 @@ def interaction_matrix(
         centre = (dm.n_subapertures // 2, dm.n_subapertures // 2)
         if sh.n_subapertures != dm.n_subapertures:
             raise ValueError("the shift shortcut needs the SH and DM lattices to coincide")
+        if aperture_keys(cfg["telescope_config"]):
+            raise ValueError(
+                "the shift shortcut needs the disc pupil (interaction_matrix: shift on an "
+                "obstructed, spidered or segmented pupil): use geometric or push_pull"
+            )
         k = int(np.flatnonzero((ia == centre[0]) & (ja == centre[1]))[0])
         phase = F[:, k].toarray().reshape(grid.n_pixels, grid.n_pixels)
         log.info("shift shortcut: push-pull of actuator %d at lattice %s", k, centre)
