@@ -72,7 +72,7 @@ def weighted_variances(
     """diag(R V Rᵀ) per mode for R = (DᵀWD)⁻¹DᵀW (:func:`weighted_reconstructor`) and each
     diagonal covariance V = diag(v). With D_w = W^½ D, R = D_w⁺ W^½, so R V Rᵀ is the least
     squares of D_w propagating the covariance diag(w v)
-    (:func:`lgswfs.estimation.sensitivity.least_squares_variances`, without forming R).
+    (:func:`lgswfs.estimation.sensitivity.least_squares_variances`).
 
     Returns
     -------

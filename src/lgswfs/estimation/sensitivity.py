@@ -47,26 +47,21 @@ def propagated_variance(reconstructor: np.ndarray, covariance: sp.spmatrix) -> n
 
 def least_squares_variances(D: np.ndarray, covariances: list[sp.spmatrix]) -> list[np.ndarray]:
     """diag(D⁺ C D⁺ᵀ) for the least-squares reconstructor D⁺ = (DᵀD)⁻¹Dᵀ (paper §2.1), for
-    several sparse covariances C, without forming D⁺: with A = DᵀD (Cholesky),
-    D⁺ C D⁺ᵀ = A⁻¹ (Dᵀ C D) A⁻¹. Cost: two n_meas × n_modes² products per C instead of an SVD.
+    several sparse covariances C: D⁺ from the Cholesky factor of A = DᵀD (two triangular solves
+    with Dᵀ), then :func:`propagated_variance` for each C. Cost: two n_meas × n_modes² products
+    (A, D⁺) for all the covariances, against an SVD's several times that.
 
     Falls back to the pseudo-inverse when DᵀD is not positive definite.
     """
     import scipy.linalg
 
-    A = D.T @ D
     try:
-        factor = scipy.linalg.cho_factor(A)
+        factor = scipy.linalg.cho_factor(D.T @ D)
     except np.linalg.LinAlgError:
         R = np.linalg.pinv(D)
-        return [propagated_variance(R, C) for C in covariances]
-    out = []
-    for C in covariances:
-        X = D.T @ (C @ D)
-        Y = scipy.linalg.cho_solve(factor, X)  # A⁻¹ X
-        Z = scipy.linalg.cho_solve(factor, Y.T)  # A⁻¹ (A⁻¹ X)ᵀ = A⁻¹ Xᵀ A⁻¹ (X symmetric)
-        out.append(np.diag(Z).copy())
-    return out
+    else:
+        R = scipy.linalg.cho_solve(factor, D.T)
+    return [propagated_variance(R, C) for C in covariances]
 
 
 def sensitivities(
