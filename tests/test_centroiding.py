@@ -151,6 +151,20 @@ def test_least_squares_variances_equal_pseudo_inverse():
     np.testing.assert_allclose(fast, propagated_variance(np.linalg.pinv(D), C), rtol=1e-9)
 
 
+def test_least_squares_reconstructor_is_the_pseudo_inverse():
+    """The Cholesky route against the SVD's: equal on a full-rank D (to rounding, 1e-9), and on
+    a rank-deficient or ill-conditioned D it falls back to the pseudo-inverse itself (a
+    repeated column: DᵀD singular; a column 10⁻⁷ of the others: its factor's diagonal spans
+    more than 10⁵)."""
+    from lgswfs.estimation.sensitivity import least_squares_reconstructor
+
+    rng = np.random.default_rng(5)
+    D = rng.normal(size=(80, 20))
+    np.testing.assert_allclose(least_squares_reconstructor(D), np.linalg.pinv(D), atol=1e-12)
+    for bad in (np.hstack([D, D[:, :1]]), np.hstack([D, 1e-7 * D[:, :1] + 1e-9 * D[:, 1:2]])):
+        np.testing.assert_array_equal(least_squares_reconstructor(bad), np.linalg.pinv(bad))
+
+
 def test_per_frame_wcog_of_a_shifted_gaussian_is_the_shift():
     """Gaussian spot (σ_s) shifted by d, Gaussian weight (σ_w) at the reference: the weighted
     centroid of the frame is d σ_w²/(σ_s² + σ_w²) exactly (product of Gaussians), so with the

@@ -45,22 +45,32 @@ def propagated_variance(reconstructor: np.ndarray, covariance: sp.spmatrix) -> n
     return np.einsum("ij,ij->i", RC, reconstructor)
 
 
-def least_squares_variances(D: np.ndarray, covariances: list[sp.spmatrix]) -> list[np.ndarray]:
-    """diag(D⁺ C D⁺ᵀ) for the least-squares reconstructor D⁺ = (DᵀD)⁻¹Dᵀ (paper §2.1), for
-    several sparse covariances C: D⁺ from the Cholesky factor of A = DᵀD (two triangular solves
-    with Dᵀ), then :func:`propagated_variance` for each C. Cost: two n_meas × n_modes² products
-    (A, D⁺) for all the covariances, against an SVD's several times that.
+def least_squares_reconstructor(D: np.ndarray) -> np.ndarray:
+    """The least-squares reconstructor D⁺ = (DᵀD)⁻¹Dᵀ of a full-column-rank D, from the
+    Cholesky factor of DᵀD (two n_meas × n_modes² products, a third of an SVD's work), shape
+    (n_modes, n_meas).
 
-    Falls back to the pseudo-inverse when DᵀD is not positive definite.
+    Falls back to the SVD pseudo-inverse when DᵀD is not positive definite or its factor's
+    diagonal spans more than 10⁵ (a condition number of DᵀD above 10¹⁰, where the normal
+    equations lose digits that the SVD keeps).
     """
     import scipy.linalg
 
     try:
         factor = scipy.linalg.cho_factor(D.T @ D)
     except np.linalg.LinAlgError:
-        R = np.linalg.pinv(D)
-    else:
-        R = scipy.linalg.cho_solve(factor, D.T)
+        return np.linalg.pinv(D)
+    diagonal = np.abs(np.diag(factor[0]))
+    if diagonal.max() > 1e5 * diagonal.min():
+        return np.linalg.pinv(D)
+    return scipy.linalg.cho_solve(factor, D.T)
+
+
+def least_squares_variances(D: np.ndarray, covariances: list[sp.spmatrix]) -> list[np.ndarray]:
+    """diag(D⁺ C D⁺ᵀ) for the least-squares reconstructor D⁺ = (DᵀD)⁻¹Dᵀ (paper §2.1,
+    :func:`least_squares_reconstructor`), for several sparse covariances C
+    (:func:`propagated_variance`)."""
+    R = least_squares_reconstructor(D)
     return [propagated_variance(R, C) for C in covariances]
 
 

@@ -849,7 +849,9 @@ class PyramidModel:
             Shape (n_modes,), dimensionless.
         """
         ron_cov, photon_cov = self.noise_covariances()
-        return _sensitivity.sensitivities(np.linalg.pinv(D), ron_cov, photon_cov, self.n_sap)
+        return _sensitivity.sensitivities(
+            _sensitivity.least_squares_reconstructor(D), ron_cov, photon_cov, self.n_sap
+        )
 
 
 def pyramid_model(

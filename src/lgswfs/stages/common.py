@@ -14,6 +14,7 @@ import xarray as xr
 
 from ..estimation.best_estimators import weighted_noise_sums, weighted_reconstructor
 from ..estimation.performance import block_noise_sums, controlled_modes, modal_noise_sums
+from ..estimation.sensitivity import least_squares_reconstructor
 from ..optics.aperture import Aperture
 from ..optics.aperture import from_config as aperture_from_config
 from ..optics.deformable_mirror import DeformableMirror
@@ -152,7 +153,7 @@ def pyramid_reconstructor(sensitivity: xr.Dataset, D: np.ndarray, source: str) -
     Dc = D[:, controlled_modes(source, D.shape[1])]
     if "noise_weight" in sensitivity:
         return weighted_reconstructor(Dc, sensitivity["noise_weight"].values.ravel())
-    return np.linalg.pinv(Dc)
+    return least_squares_reconstructor(Dc)
 
 
 def noise_ratio(

@@ -20,7 +20,7 @@ import xarray as xr
 from ..atmosphere.phase_screens import phase_screens
 from ..atmosphere.turbulence import r0_at_wavelength
 from ..estimation.performance import controlled_modes
-from ..estimation.sensitivity import block_diagonal
+from ..estimation.sensitivity import block_diagonal, least_squares_reconstructor
 from ..lgs.guide_star import LGS_NOISELESS_MODES
 from ..loop.controller import Integrator
 from ..loop.end_to_end import (
@@ -190,7 +190,7 @@ def build_loop(
     n_modes = D.shape[1]
     ctrl = controlled_modes(source_of(case), n_modes)
     if case == "sh_lgs":
-        R = np.linalg.pinv(D[:, ctrl])
+        R = least_squares_reconstructor(D[:, ctrl])
     else:
         R = pyramid_reconstructor(sensor_ds["sensitivity"], D, source_of(case))
     F = modal_basis(modes_ds).mirror.influence_matrix(grid.coordinates, mask).tocsr()
@@ -344,7 +344,8 @@ def _shack_hartmann_noise(
     ctrl = controlled_modes("lgs", D.shape[1])
     s = sensor_ds["sensitivity"]
     cov = tuple(block_diagonal(s[k].values) for k in ("centroid_cov_ron", "centroid_cov_photon"))
-    return ShackHartmannNoise(sensor, np.linalg.pinv(D[:, ctrl]), D[:, ctrl], cov, science_pupil)
+    Dc = D[:, ctrl]
+    return ShackHartmannNoise(sensor, least_squares_reconstructor(Dc), Dc, cov, science_pupil)
 
 
 RESIDUAL_MODEL_CASES = frozenset({"pwfs_ngs", "sh_lgs", "pwfs_lgs"})

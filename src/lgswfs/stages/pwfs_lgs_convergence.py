@@ -268,7 +268,9 @@ def _intensity_sensitivities(
         (n_modes,) each.
     """
     eye = sp.identity(4 * n_sap, format="csr")
-    return sens.sensitivities(np.linalg.pinv(D), eye, sp.diags(i0.ravel(), format="csr"), n_sap)
+    return sens.sensitivities(
+        sens.least_squares_reconstructor(D), eye, sp.diags(i0.ravel(), format="csr"), n_sap
+    )
 
 
 def _comparison_dataset(

@@ -25,7 +25,13 @@ import numpy as np
 import xarray as xr
 from tqdm.auto import tqdm
 
-from ..estimation.sensitivity import block_diagonal, mean_ratio, noise_variance, sensitivities
+from ..estimation.sensitivity import (
+    block_diagonal,
+    least_squares_reconstructor,
+    mean_ratio,
+    noise_variance,
+    sensitivities,
+)
 from ..lgs.guide_star import LGS_NOISELESS_MODES
 from ..optics.photometry import photons_per_frame
 from ..pipeline.datasets import inherited_attrs
@@ -140,7 +146,7 @@ def open_loop(
     w = spots_ds["weight"].values.astype(float)
     n = cent.n_subapertures
     D = calib["interaction_matrix"].values[:, first_mode - 1 :]
-    R = np.linalg.pinv(D)
+    R = least_squares_reconstructor(D)
     s_ron, s_g = sensitivities(
         R, block_diagonal(covariance_blocks(cent)), block_diagonal(covariance_blocks(cent, ref)), n
     )
