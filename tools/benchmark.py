@@ -8,6 +8,8 @@ Usage (from the repository root, with the lgswfs environment)::
     python tools/benchmark.py pwfs [--repeats 20] [--reference-ms 318] [--json out.json]
     python tools/benchmark.py pwfs-lgs [--case 4m|8m|16m|all] [--repeats 3] [--modes 4]
                                        [--json out.json]
+    python tools/benchmark.py lsq [--measurements 7280] [--modes 3997] [--threads 1]
+                                  [--json out.json]
     python tools/benchmark.py e2e [--system 8m|16m|all] [--case sh_lgs|pwfs_lgs|pwfs_ngs|all]
                                   [--frames 20] [--repeats 5] [--magnitude 10]
                                   [--oopao-python PYTHON] [--json out.json]
@@ -55,6 +57,16 @@ the source, offsets, the stored flat-wavefront f_Δ, I0), one frame with an aber
 (median of ``--repeats``), the flat frame, and ``--modes`` columns of the exact Jacobian, with the
 projected time of a 200-mode interaction matrix and the number of point-source propagations the
 brute-force sum (:func:`lgswfs.pyramid.reference.reference_frame`) would need per frame.
+
+``lsq`` times the least-squares noise of one interaction matrix, the step of every SH
+sensitivity, noise sums and residual noise model (``sh_sensitivity``, ``noise_sums``,
+``prediction_noise_model``): :func:`lgswfs.estimation.sensitivity.least_squares_reconstructor`
+(Cholesky) + :func:`~lgswfs.estimation.sensitivity.propagated_variance` for the RON and photon
+covariances, against the SVD route (``numpy.linalg.pinv``) and the previous one
+(A⁻¹ (DᵀCD) A⁻¹ per covariance, two n_modes³ solves each), with the largest relative difference
+of their variances. The default size is the 40 m SH's (80 × 80, 3640 valid subapertures, the
+LGS's 3997 controlled modes), a random D (the cost does not depend on its values), 2 × 2
+covariance blocks; ``--threads`` BLAS threads (the rules run these at 1).
 
 ``e2e`` times one iteration of the end-to-end closed loop of the pipeline (``fig_CL``), each
 (system, case) in a fresh subprocess, with the real pipeline objects: the loop is built by
@@ -500,6 +512,67 @@ def e2e_worker(system: str, case: str, frames: int, repeats: int, magnitude: flo
     return result
 
 
+def lsq_worker(n_meas: int, n_modes: int) -> dict:
+    """Time the least-squares routes on a random (n_meas, n_modes) D (see the module docstring)."""
+    import numpy as np
+    import scipy.linalg
+
+    from lgswfs.estimation.sensitivity import (
+        block_diagonal,
+        least_squares_reconstructor,
+        propagated_variance,
+    )
+
+    rng = np.random.default_rng(0)
+    D = rng.normal(size=(n_meas, n_modes))
+    blocks = rng.normal(size=(n_meas // 2, 2, 2))
+    covs = [block_diagonal(np.einsum("kij,klj->kil", b, b)) for b in (blocks, blocks**2)]
+
+    def timed(route):
+        t0 = time.perf_counter()
+        out = route()
+        return out, time.perf_counter() - t0
+
+    def previous():
+        factor = scipy.linalg.cho_factor(D.T @ D)
+        out = []
+        for C in covs:
+            Y = scipy.linalg.cho_solve(factor, D.T @ (C @ D))
+            out.append(np.diag(scipy.linalg.cho_solve(factor, Y.T)).copy())
+        return out
+
+    new, t_new = timed(
+        lambda: [propagated_variance(least_squares_reconstructor(D), C) for C in covs]
+    )
+    old, t_old = timed(previous)
+    svd, t_svd = timed(lambda: [propagated_variance(np.linalg.pinv(D), C) for C in covs])
+    diff = max(float(np.max(np.abs(a / b - 1))) for a, b in zip(new, svd, strict=True))
+    return {
+        "n_measurements": n_meas,
+        "n_modes": n_modes,
+        "cholesky_s": t_new,
+        "previous_s": t_old,
+        "svd_s": t_svd,
+        "max_relative_difference": diff,
+        "peak_rss_gb": peak_rss_gb(),
+    }
+
+
+def lsq(n_meas: int, n_modes: int, threads: int) -> list[dict]:
+    """Run the least-squares benchmark in a fresh subprocess with ``threads`` BLAS threads."""
+    env = {**os.environ, **{k: str(threads) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}}
+    res = run_json([sys.executable, __file__, "_lsq-worker", str(n_meas), str(n_modes)], env)
+    res["threads"] = threads
+    print(
+        f"D {n_meas} × {n_modes}, {threads} thread(s): Cholesky {res['cholesky_s']:.1f} s, "
+        f"previous {res['previous_s']:.1f} s, SVD {res['svd_s']:.1f} s; largest relative "
+        f"difference Cholesky / SVD {res['max_relative_difference']:.1e}; "
+        f"peak RSS {res['peak_rss_gb']:.2f} GB",
+        flush=True,
+    )
+    return [res]
+
+
 def write_sodium_profile(path: Path) -> None:
     """Write the sodium slices of the configured LGS as JSON for ``tools/oopao_sh_frame.py``.
 
@@ -801,6 +874,9 @@ def main(argv: list[str] | None = None) -> None:
         D, N, modes, repeats = float(argv[1]), int(argv[2]), int(argv[3]), int(argv[4])
         print(json.dumps(pwfs_lgs_worker(D, N, modes, repeats)), flush=True)
         return
+    if argv[:1] == ["_lsq-worker"]:  # internal: the least-squares routes in this process
+        print(json.dumps(lsq_worker(int(argv[1]), int(argv[2]))), flush=True)
+        return
     if argv[:1] == ["_e2e-worker"]:  # internal: one loop case in this (fresh) process
         system, case, frames, repeats, mag = argv[1:6]
         res = e2e_worker(system, case, int(frames), int(repeats), float(mag))
@@ -833,6 +909,11 @@ def main(argv: list[str] | None = None) -> None:
     p_lgs.add_argument("--repeats", type=int, default=3, help="timed frames")
     p_lgs.add_argument("--modes", type=int, default=4, help="timed Jacobian columns")
     p_lgs.add_argument("--json", type=Path, help="also save the results to this JSON file")
+    p_lsq = sub.add_parser("lsq", help="least-squares noise of an interaction matrix (40 m SH)")
+    p_lsq.add_argument("--measurements", type=int, default=7280, help="rows of D")
+    p_lsq.add_argument("--modes", type=int, default=3997, help="columns of D")
+    p_lsq.add_argument("--threads", type=int, default=1, help="BLAS threads")
+    p_lsq.add_argument("--json", type=Path, help="also save the results to this JSON file")
     p_e2e = sub.add_parser("e2e", help="one closed-loop frame of the pipeline (optionally OOPAO)")
     p_e2e.add_argument("--system", choices=[*E2E_SYSTEMS, "all"], default="all")
     p_e2e.add_argument("--case", choices=[*E2E_CASES, "all"], default="all")
@@ -849,6 +930,8 @@ def main(argv: list[str] | None = None) -> None:
     elif args.command == "pwfs-lgs":
         cases = list(PWFS_LGS_CASES) if args.case == "all" else [args.case]
         results = pwfs_lgs(cases, args.repeats, args.modes)
+    elif args.command == "lsq":
+        results = lsq(args.measurements, args.modes, args.threads)
     elif args.command == "e2e":
         systems = list(E2E_SYSTEMS) if args.system == "all" else [args.system]
         cases = list(E2E_CASES) if args.case == "all" else [args.case]
