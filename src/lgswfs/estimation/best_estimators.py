@@ -53,8 +53,11 @@ def pixel_variances(reference: np.ndarray, n_photons: float, ron_electrons: floa
 
 
 def _gram(D: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Dᵀ diag(w) D."""
-    return D.T @ (w[:, None] * D)
+    """Dᵀ diag(w) D for weights w ≥ 0, as XᵀX with X = diag(√w) D: the product of an array
+    with its own transpose, which numpy hands to BLAS's symmetric rank-k update (half the work
+    of a general product, and measured here several times faster than Dᵀ (w D))."""
+    X = np.sqrt(w)[:, None] * D
+    return X.T @ X
 
 
 def weighted_reconstructor(D: np.ndarray, weights: np.ndarray) -> np.ndarray:

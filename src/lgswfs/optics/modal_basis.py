@@ -271,7 +271,7 @@ def fitting_residuals(screens: np.ndarray, influence: sp.spmatrix, m2c: np.ndarr
     F = influence.tocsr()
     n_px = F.shape[0]
     mean_map = m2c.T @ np.asarray(F.sum(axis=0)).ravel() / n_px
-    gram = m2c.T @ (F.T @ F).toarray() @ m2c - n_px * np.outer(mean_map, mean_map)
+    gram = m2c.T @ ((F.T @ F) @ m2c) - n_px * np.outer(mean_map, mean_map)  # FᵀF stays sparse
     phi = np.atleast_2d(np.asarray(screens, dtype=float))
     phi = phi - phi.mean(axis=1, keepdims=True)
     c = np.linalg.solve(gram, m2c.T @ (F.T @ phi.T))
