@@ -12,6 +12,7 @@ rule closed_loop_run:
         "logs/closed_loop/{system}/{case}/{magnitude}.log",
     benchmark:
         "benchmarks/closed_loop/{system}/{case}/{magnitude}.tsv"
+    priority: loop_priority
     threads: cl_threads
     resources:
         mem_mb=cl_mem_mb,
@@ -75,6 +76,7 @@ rule closed_loop_noise_model:
         "logs/closed_loop/{system}/{case}_noise_model.log",
     benchmark:
         "benchmarks/closed_loop/{system}/{case}_noise_model.tsv"
+    priority: loop_priority
     threads: noise_model_threads
     resources:
         mem_mb=cl_mem_mb,

@@ -672,3 +672,58 @@ def all_outputs():
         out.append("results/figures/fig_loop_noise.png")
     out.append("results/claims.csv")
     return out
+
+
+# Scheduling. Among the jobs that are ready, Snakemake starts those of the highest priority
+# first. The full run's critical path is the large telescopes' chain and the exact pyramid's:
+# without priorities the 40 m NGS pyramid's Jacobian (10 min on 2 cores) started 60 min into
+# the quiet full run of issue 25, the pyramid source-size study (which the corrected 40 m LGS
+# pyramid, hence the 40 m estimators, wait for) later still, and the run ended on one core.
+# The jobs heading those chains start first; the many short jobs fill the other core.
+PRIORITY_HEAVY = 100
+"""The exact 3D-LGS and modulated NGS pyramid Jacobians, the source-size study, the modes."""
+PRIORITY_EXACT_LOOPS = 60
+"""The loops and noise model of the exact pyramid-LGS frames (2 threads each, ~15 min)."""
+PRIORITY_LARGE = 50
+"""Any other job of a design on a telescope of 1000 modes or more (the 40 m chains)."""
+
+
+def large_priority(cfg, section, design):
+    """PRIORITY_LARGE for a design (``cfg[section][design]``) on a telescope of ≥ 1000 modes."""
+    telescope = cfg["telescopes"][cfg[section][design]["telescope"]]
+    return PRIORITY_LARGE if telescope["n_modes"] >= 1000 else 0
+
+
+def case_section(case):
+    """The config section of a case's sensor design: ``shack_hartmann`` or ``pyramid``."""
+    return "shack_hartmann" if case == "sh_lgs" else "pyramid"
+
+
+def pwfs_priority(wildcards):
+    if pwfs_threads(wildcards) == 2:
+        return PRIORITY_HEAVY
+    return large_priority(cfg_of(wildcards), "pyramid", wildcards.pwfs)
+
+
+def loop_priority(wildcards):
+    return PRIORITY_EXACT_LOOPS if cl_exact_pyramid(wildcards.system, wildcards.case) else 0
+
+
+def sh_priority(wildcards):
+    return large_priority(cfg_of(wildcards), "shack_hartmann", wildcards.sh)
+
+
+def design_priority(wildcards):
+    """Of a job of a case's sensor design (noise sums, residual noise model)."""
+    return large_priority(cfg_of(wildcards), case_section(wildcards.case), wildcards.design)
+
+
+def prediction_priority(wildcards):
+    cfg = cfg_of(wildcards)
+    sh = cfg["predictions"]["systems"][wildcards.prediction]["shack_hartmann"]
+    return large_priority(cfg, "shack_hartmann", sh)
+
+
+def estimators_priority(wildcards):
+    sh = config["estimators"]["systems"][wildcards.system]["shack_hartmann"]
+    return large_priority(config, "shack_hartmann", sh)

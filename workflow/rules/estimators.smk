@@ -16,6 +16,7 @@ rule estimators:
         "logs/estimators/{system}.log",
     benchmark:
         "benchmarks/estimators/{system}.tsv"
+    priority: estimators_priority
     threads: 2
     resources:
         mem_mb=6000,

@@ -99,6 +99,7 @@ rule noise_sums:
         "logs/{vdir}predictions/noise_sums/{case}_{design}.log",
     benchmark:
         "benchmarks/{vdir}predictions/noise_sums/{case}_{design}.tsv"
+    priority: design_priority
     threads: 1
     resources:
         mem_mb=5000,
@@ -122,6 +123,7 @@ rule prediction:
         "logs/{vdir}predictions/{prediction}.log",
     benchmark:
         "benchmarks/{vdir}predictions/{prediction}.tsv"
+    priority: prediction_priority
     threads: 1
     resources:
         mem_mb=2000,
@@ -148,6 +150,7 @@ rule prediction_noise_model:
         "logs/{vdir}predictions/noise_model/{case}_{design}.log",
     benchmark:
         "benchmarks/{vdir}predictions/noise_model/{case}_{design}.tsv"
+    priority: design_priority
     threads: 1
     resources:
         mem_mb=prediction_noise_model_mem_mb,

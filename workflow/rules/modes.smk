@@ -10,6 +10,7 @@ rule modes:
         "logs/{vdir}modes/{telescope}.log",
     benchmark:
         "benchmarks/{vdir}modes/{telescope}.tsv"
+    priority: PRIORITY_HEAVY
     threads: 1
     resources:
         mem_mb=modes_mem_mb,

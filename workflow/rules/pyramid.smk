@@ -12,6 +12,7 @@ rule pwfs_sensitivity:
         "logs/{vdir}pwfs_sensitivity/{pwfs}_{source}.log",
     benchmark:
         "benchmarks/{vdir}pwfs_sensitivity/{pwfs}_{source}.tsv"
+    priority: pwfs_priority
     threads: pwfs_threads
     resources:
         mem_mb=8000,
@@ -157,6 +158,7 @@ rule pwfs_source_size:
         "logs/studies/pwfs_source_size.log",
     benchmark:
         "benchmarks/studies/pwfs_source_size.tsv"
+    priority: PRIORITY_HEAVY
     threads: 2
     resources:
         mem_mb=8000,

@@ -10,6 +10,7 @@ rule sh_spots:
         "logs/{vdir}sh_spots/{sh}_{source}.log",
     benchmark:
         "benchmarks/{vdir}sh_spots/{sh}_{source}.tsv"
+    priority: sh_priority
     threads: 1
     resources:
         mem_mb=sh_mem_mb,
@@ -32,6 +33,7 @@ rule sh_calibration:
         "logs/{vdir}sh_calibration/{sh}_{source}.log",
     benchmark:
         "benchmarks/{vdir}sh_calibration/{sh}_{source}.tsv"
+    priority: sh_priority
     threads: 1
     resources:
         mem_mb=sh_mem_mb,
@@ -54,6 +56,7 @@ rule sh_sensitivity:
         "logs/{vdir}sh_sensitivity/{sh}_{source}.log",
     benchmark:
         "benchmarks/{vdir}sh_sensitivity/{sh}_{source}.tsv"
+    priority: sh_priority
     threads: 1
     resources:
         mem_mb=sh_mem_mb,
