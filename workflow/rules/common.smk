@@ -241,8 +241,13 @@ def cl_exact_pyramid(system, case):
 
 
 def cl_threads(wildcards):
-    """Two threads for the exact 3D-LGS pyramid (it keeps both busy), one otherwise."""
-    return 2 if cl_exact_pyramid(wildcards.system, wildcards.case) else 1
+    """Two threads for the exact 3D-LGS pyramid from 16 × 16 pixels (1.85 cores measured at
+    8 m), one otherwise: on a smaller pyramid (the small profile's 4 m, 1.6 cores) a second job
+    beside it keeps the cores busier."""
+    if not cl_exact_pyramid(wildcards.system, wildcards.case):
+        return 1
+    pw = config["closed_loop"]["systems"][wildcards.system]["pyramid"]
+    return 2 if config["pyramid"][pw]["n_subapertures"] >= 16 else 1
 
 
 def noise_model_threads(wildcards):
