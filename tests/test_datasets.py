@@ -186,3 +186,30 @@ def test_the_scheduler_keeps_one_wake_up_pending():
     assert not s._open_jobs.acquire(timeout=0.5)
     # the installed Snakemake has the method the fix replaces
     assert patch_scheduler()
+
+
+def test_the_scheduler_holds_free_cores_for_the_highest_priority():
+    """A 2-thread job of the highest priority waits while one core is free: the core is held
+    for it (nothing is started) instead of going to a 1-thread job of lower priority; a job of
+    that priority that fits, or no priority at all, starts as before. The patched selector is
+    installed once, however often the Snakefile is read."""
+    from types import SimpleNamespace
+
+    from snakemake.scheduling.job_scheduler import JobScheduler
+
+    from lgswfs.pipeline.scheduler import hold_for_priority, patch_scheduler
+
+    def job(priority, cores):
+        return SimpleNamespace(priority=priority, scheduler_resources={"_cores": cores})
+
+    heavy, short = job(100, 2), job(0, 1)
+    assert hold_for_priority([heavy, short], free_cores=1)
+    assert not hold_for_priority([heavy, short], free_cores=2)
+    assert not hold_for_priority([heavy, job(100, 1), short], free_cores=1)
+    assert not hold_for_priority([job(0, 2), short], free_cores=1)
+    assert not hold_for_priority([], free_cores=1)
+    assert patch_scheduler() and patch_scheduler()
+    selector = JobScheduler.job_selector
+    assert selector._lgswfs_holds
+    held = SimpleNamespace(resources={"_cores": 1})
+    assert selector(held, [heavy, short]) == []
