@@ -51,8 +51,9 @@ def least_squares_reconstructor(D: np.ndarray) -> np.ndarray:
     (n_modes, n_meas).
 
     Falls back to the SVD pseudo-inverse when DᵀD is not positive definite or its factor's
-    diagonal spans more than 10⁵ (a condition number of DᵀD above 10¹⁰, where the normal
-    equations lose digits that the SVD keeps).
+    diagonal spans more than 10⁵ (DᵀD's condition number is then above 10¹⁰, where the normal
+    equations lose digits that the SVD keeps; the diagonal bounds the condition number from
+    below only, so a matrix ill-conditioned in another way is not caught).
     """
     import scipy.linalg
 
