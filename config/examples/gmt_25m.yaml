@@ -71,7 +71,7 @@ telescopes:
     n_subapertures: 60              # ASSUMPTION: 0.425 m pitch, between TMT's 0.5 m and the ELT's 0.566 m; Fried geometry
     mechanical_coupling: 0.35       # ASSUMPTION: as [PAPER]'s config
     valid_actuator_margin: 0.3      # ASSUMPTION: as [PAPER]'s config
-    n_modes: 2000                   # ASSUMPTION: about the paper config's 40 m ratio (4000 / 5097) × the valid actuators (see the modes log)
+    n_modes: 2000                   # ASSUMPTION: 2000 of the 2148 valid actuators (0.93; the paper config's 40 m keeps 0.78)
     pixels_per_subaperture: 4       # ASSUMPTION: as the paper config's 40 m
   gmt_8m:                           # NOT the GMT: 20 GMT subapertures (0.425 m, 8.5 m), for the noiseless NGS
     diameter_m: 8.5                 # loops that give σ²_fit+alias (same pitch and r0) and for the exact-vs-local
