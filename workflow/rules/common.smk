@@ -685,9 +685,11 @@ def all_outputs():
 # the quiet full run of issue 25, the pyramid source-size study (which the corrected 40 m LGS
 # pyramid, hence the 40 m estimators, wait for) later still, and the run ended on one core.
 # The jobs heading those chains start first; the many short jobs fill the other core.
-PRIORITY_HEAVY = 100
+# Snakemake's default (ILP) selection maximises the summed priority of the jobs it starts, so a
+# 2-thread job must outrank two 1-thread jobs: each level is more than twice the next.
+PRIORITY_HEAVY = 1000
 """The exact 3D-LGS and modulated NGS pyramid Jacobians, the source-size study, the modes."""
-PRIORITY_EXACT_LOOPS = 60
+PRIORITY_EXACT_LOOPS = 300
 """The loops and noise model of the exact pyramid-LGS frames (2 threads each, ~15 min)."""
 PRIORITY_LARGE = 50
 """Any other job of a design on a telescope of 1000 modes or more (the 40 m chains)."""
