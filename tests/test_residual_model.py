@@ -233,6 +233,21 @@ def test_the_summary_compares_the_loops_with_both_noise_models(ngs_system):
     assert np.isnan(without["model_noise_residual"].sel(noise_model="residual")).all()
 
 
+def assert_linear_without_a_residual(rm):
+    """A SH residual model with its fitting residual removed, bright star (10⁹ photons, RON
+    0.5 e⁻), integrator gain 0.3 and 2 frames of delay: tilt gains 1 (2e-3) and the noise δ σ²
+    of the model's slope covariance through R (2 %)."""
+    flat = ResidualNoiseModel(
+        rm.sensor, rm.mode_operator, rm.pupil, np.zeros_like(rm.fitting), rm.n_controlled, 0.3, 2
+    )
+    st = flat.solve(1e9, 0.5, np.random.default_rng(0))
+    np.testing.assert_allclose(st.optical_gains, 1.0, atol=2e-3)
+    R = rm.sensor.reconstructor
+    c_ron, c_ph = rm.sensor.covariance
+    sigma2 = np.einsum("ij,ij->i", (((0.5 / 1e9) ** 2 * c_ron + c_ph / 1e9) @ R.T).T, R)
+    np.testing.assert_allclose(st.noise, Integrator(0.3, 2).noise_propagation() * sigma2, rtol=2e-2)
+
+
 def test_shack_hartmann_model_without_a_residual_is_the_linear_one(sh_system):
     """The SH's residual model with no fitting residual and a bright star: its tilt gains are 1
     (the flat response over itself, through R = D⁺) and the noise δ σ² of the model's slope
@@ -242,17 +257,7 @@ def test_shack_hartmann_model_without_a_residual_is_the_linear_one(sh_system):
     c, mds, datasets = sh_system
     c = {**c, "noise_model": {"screens": 1, "draws": 2, "seed": 1}}
     rm = noise_model.residual_model("sh_lgs", c, mds, datasets)
-    flat = ResidualNoiseModel(
-        rm.sensor, rm.mode_operator, rm.pupil, np.zeros_like(rm.fitting), rm.n_controlled, 0.3, 2
-    )
-    st = flat.solve(1e9, 0.5, np.random.default_rng(0))
-    np.testing.assert_allclose(st.optical_gains, 1.0, atol=2e-3)
-    R = rm.sensor.reconstructor
-    c_ron, c_ph = rm.sensor.covariance
-    model = (0.5 / 1e9) ** 2 * c_ron + c_ph / 1e9
-    sigma2 = np.einsum("ij,ij->i", (model @ R.T).T, R)
-    delta = Integrator(0.3, 2).noise_propagation()
-    np.testing.assert_allclose(st.noise, delta * sigma2, rtol=2e-2)
+    assert_linear_without_a_residual(rm)
     # about a fitting residual the spots broaden: the WCoG's gains fall below 1
     g = rm.sensor.gains(
         rm.residuals(
@@ -443,12 +448,4 @@ def test_a_shack_hartmann_of_another_subaperture_count_senses_on_its_own_grid(tm
     assert rm.pupil.shape == (6 * s["pupil_samples"],) * 2
     assert rm.n_controlled == 20 - 3  # the LGS's tip, tilt and focus not controlled
     assert rm.fitting_variance() > 0
-    flat = ResidualNoiseModel(
-        rm.sensor, rm.mode_operator, rm.pupil, np.zeros_like(rm.fitting), rm.n_controlled, 0.3, 2
-    )
-    st = flat.solve(1e9, 0.5, np.random.default_rng(0))
-    np.testing.assert_allclose(st.optical_gains, 1.0, atol=2e-3)
-    R = rm.sensor.reconstructor
-    c_ron, c_ph = rm.sensor.covariance
-    sigma2 = np.einsum("ij,ij->i", (((0.5 / 1e9) ** 2 * c_ron + c_ph / 1e9) @ R.T).T, R)
-    np.testing.assert_allclose(st.noise, Integrator(0.3, 2).noise_propagation() * sigma2, rtol=2e-2)
+    assert_linear_without_a_residual(rm)
