@@ -279,6 +279,39 @@ def test_weighted_pyramid_design_through_the_sensitivity_stage():
     assert np.sum(1 / w["s_gamma"].values ** 2) == pytest.approx(v[1], rel=1e-9)
 
 
+def test_weighted_ngs_pyramid_reweights_its_twins_matrix():
+    """A weighted design's least-squares twin is the design with the same optics (and none if
+    any optical key differs); the NGS dataset reweighted from the twin's is the one computed
+    from scratch, exactly; a twin of the wrong kind is refused."""
+    from conftest import small_config
+
+    from lgswfs.pipeline.config import least_squares_twin, pyramid_slice, telescope_slice
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import pyramid as pw_stage
+
+    cfg = small_config()
+    cfg["pyramid"]["4m_w"] = {
+        **cfg["pyramid"]["4m"],
+        "estimator": "weighted",
+        "weighted": {"design_magnitude": 11.0},
+    }
+    cfg["pyramid"]["4m_r2"] = {**cfg["pyramid"]["4m"], "modulation_lambda_over_d": 2.0}
+    assert least_squares_twin(cfg, "4m_w") == "4m"
+    assert least_squares_twin(cfg, "4m") is None
+    cfg_other = {**cfg, "pyramid": {k: v for k, v in cfg["pyramid"].items() if k != "4m"}}
+    assert least_squares_twin(cfg_other, "4m_w") is None  # 4m_r2 has other optics
+
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    twin = pw_stage.sensitivity(pyramid_slice(cfg, "4m"), modes, "ngs", progress=False)
+    scratch = pw_stage.sensitivity(pyramid_slice(cfg, "4m_w"), modes, "ngs", progress=False)
+    reweighted = pw_stage.sensitivity(
+        pyramid_slice(cfg, "4m_w"), modes, "ngs", progress=False, twin_ds=twin
+    )
+    xr.testing.assert_identical(reweighted, scratch)
+    with pytest.raises(ValueError, match="least-squares NGS"):
+        pw_stage.sensitivity(pyramid_slice(cfg, "4m_w"), modes, "ngs", twin_ds=scratch)
+
+
 def _noise_model(case: str, ratio: list[float], converged: list[int]) -> xr.Dataset:
     """A residual noise-model dataset of one case on magnitudes 5, 6, 7, 8 (linear noise 1)."""
     dims = ("case", "magnitude")

@@ -13,6 +13,7 @@ from lgswfs.pipeline.config import (
     loop_noise_slice,
     ltao_slice,
     ESTIMATOR_NOISE_MODELS,
+    least_squares_twin,
     noise_model_slice,
     noise_model_designs,
     prediction_slice,
@@ -140,10 +141,15 @@ def correction_path(vdir):
 
 def pwfs_sensitivity_inputs_of(vdir, pwfs, source):
     """Modes of the design's telescope; with the LGS and the corrected local model, the study
-    that measured the correction."""
+    that measured the correction; with the NGS, a weighted design's least-squares twin (the
+    same optics: its interaction matrix is reweighted, not computed again)."""
+    cfg = _config_of(vdir)
     out = {"modes": modes_of_pwfs(vdir, pwfs)}
-    if source == "lgs" and _config_of(vdir)["pyramid"][pwfs]["lgs_model"] == "local_corrected":
+    if source == "lgs" and cfg["pyramid"][pwfs]["lgs_model"] == "local_corrected":
         out["correction"] = correction_path(vdir)
+    twin = least_squares_twin(cfg, pwfs) if source == "ngs" else None
+    if twin is not None:
+        out["twin"] = pwfs_sensitivity_path(vdir, twin, "ngs")
     return out
 
 
@@ -159,9 +165,12 @@ def pwfs_sensitivity_path(vdir, pwfs, source="lgs"):
 
 def pwfs_threads(wildcards):
     """Two threads for the pyramid models that keep two cores busy (the modulated NGS Jacobian,
-    the exact 3D-LGS Jacobian: 1.6–1.7 cores measured at 40 m and 8 m), one for the local model."""
-    cfg = cfg_of(wildcards)["pyramid"][wildcards.pwfs]
-    return 2 if wildcards.source == "ngs" or cfg["lgs_model"] == "diffractive" else 1
+    the exact 3D-LGS Jacobian: 1.6–1.7 cores measured at 40 m and 8 m), one for the local model
+    and for an NGS matrix reweighted from a least-squares twin."""
+    cfg = cfg_of(wildcards)
+    if wildcards.source == "ngs":
+        return 1 if least_squares_twin(cfg, wildcards.pwfs) else 2
+    return 2 if cfg["pyramid"][wildcards.pwfs]["lgs_model"] == "diffractive" else 1
 
 
 def pwfs_sensitivity_inputs(wildcards):

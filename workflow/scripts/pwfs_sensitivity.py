@@ -8,12 +8,14 @@ with logged(snakemake.log[0], "pwfs_sensitivity", threads=snakemake.threads):
     cfg = snakemake.params.cfg
     source = snakemake.wildcards.source
     correction = snakemake.input.get("correction")
+    twin = snakemake.input.get("twin")
     ds = pyramid.sensitivity(
         cfg,
         open_dataset(snakemake.input.modes),
         source,
         correction_ds=open_dataset(correction) if correction else None,
         workers=snakemake.threads,
+        twin_ds=open_dataset(twin) if twin else None,
     )
     write_dataset(
         ds,

@@ -703,6 +703,24 @@ def pyramid_slice(cfg: Mapping, name: str) -> dict:
     return out
 
 
+def least_squares_twin(cfg: Mapping, name: str) -> str | None:
+    """The least-squares pyramid design whose optics are those of the weighted design ``name``
+    (every key of its section but ``estimator`` and ``weighted`` equal), or None (also when
+    ``name`` is not weighted). Its NGS interaction matrix is the weighted design's: the NGS
+    stage of ``name`` reweights it instead of computing it again."""
+    pw = cfg["pyramid"][name]
+    if pw.get("estimator", "least_squares") != "weighted":
+        return None
+    optics = {k: v for k, v in pw.items() if k not in ("estimator", "weighted")}
+    for other in sorted(cfg["pyramid"]):
+        o = cfg["pyramid"][other]
+        if o.get("estimator", "least_squares") == "least_squares" and {
+            k: v for k, v in o.items() if k not in ("estimator", "weighted")
+        } == optics:
+            return other
+    return None
+
+
 def study_slice(cfg: Mapping, study: str) -> dict:
     """The config slice of a validation study: its section, the detector, photometry, LGS
     magnitudes and the seed."""

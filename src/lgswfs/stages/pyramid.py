@@ -50,8 +50,13 @@ def sensitivity(
     correction_ds: xr.Dataset | None = None,
     workers: int = 1,
     progress: bool = True,
+    twin_ds: xr.Dataset | None = None,
 ) -> xr.Dataset:
     """s_RON and s_γ per mode of a pyramid design with the LGS or the modulated NGS.
+
+    With the NGS, ``twin_ds`` is the NGS dataset of a least-squares design with the same optics
+    (:func:`lgswfs.pipeline.config.least_squares_twin`): a weighted design takes its interaction
+    matrix and I0 and only reweights them (the same dataset as computing D again).
 
     The measurement is the reduced intensity of the 4 × N_sap valid pixels; read-out noise has
     covariance 𝟙 (Σ_RON = 1, N_ph = 1) and photon noise diag(I0); N_sap = valid pixel positions.
@@ -67,6 +72,8 @@ def sensitivity(
     of its slopes and of its scores J_kᵀ ΔI_k, which the asterism and LTAO stages combine, and the measured error of its model (attributes ``lgs_model_error_*``).
     """
     if source == "ngs":
+        if twin_ds is not None:
+            return _reweighted(cfg, modes_ds, twin_ds)
         return _ngs_sensitivity(cfg, modes_ds, workers)
     if source != "lgs":
         raise ValueError(f"source must be 'lgs' or 'ngs', got {source!r}")
@@ -215,6 +222,35 @@ def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int)
     ds = _dataset(cfg, modes_ds, D, model.i0.reshape(4, -1), X[v], Y[v], "ngs", fraction)
     ds.attrs["n_modulation_points"] = pyr.n_points
     ds.attrs["outside_valid_fraction"] = model.outside_valid_fraction
+    return ds
+
+
+def _reweighted(cfg: Mapping[str, Any], modes_ds: xr.Dataset, twin_ds: xr.Dataset) -> xr.Dataset:
+    """The NGS dataset of a weighted design from its least-squares twin's: the same D, I0,
+    pixels and photon fraction, this design's estimator."""
+    if twin_ds.attrs.get("guide_star") != "ngs" or twin_ds.attrs.get("estimator") != "least_squares":
+        raise ValueError(
+            f"the twin of {cfg['design']!r} must be a least-squares NGS dataset, got "
+            f"{twin_ds.attrs.get('guide_star')!r} / {twin_ds.attrs.get('estimator')!r}"
+        )
+    if twin_ds.sizes["mode"] != modes_ds.sizes["mode"]:
+        raise ValueError(
+            f"the twin {twin_ds.attrs.get('design')!r} has {twin_ds.sizes['mode']} modes, "
+            f"{cfg['design']!r} {modes_ds.sizes['mode']}"
+        )
+    log.info("NGS interaction matrix of %s, reweighted", twin_ds.attrs.get("design"))
+    ds = _dataset(
+        cfg,
+        modes_ds,
+        twin_ds["interaction_matrix"].values,
+        twin_ds["reference_intensity"].values,
+        twin_ds["pupil_x"].values,
+        twin_ds["pupil_y"].values,
+        "ngs",
+        float(twin_ds.attrs["photon_fraction"]),
+    )
+    for key in ("n_modulation_points", "outside_valid_fraction"):
+        ds.attrs[key] = twin_ds.attrs[key]
     return ds
 
 
