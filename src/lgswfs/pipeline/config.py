@@ -714,9 +714,10 @@ def least_squares_twin(cfg: Mapping, name: str) -> str | None:
     optics = {k: v for k, v in pw.items() if k not in ("estimator", "weighted")}
     for other in sorted(cfg["pyramid"]):
         o = cfg["pyramid"][other]
-        if o.get("estimator", "least_squares") == "least_squares" and {
-            k: v for k, v in o.items() if k not in ("estimator", "weighted")
-        } == optics:
+        if (
+            o.get("estimator", "least_squares") == "least_squares"
+            and {k: v for k, v in o.items() if k not in ("estimator", "weighted")} == optics
+        ):
             return other
     return None
 

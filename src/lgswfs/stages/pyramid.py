@@ -228,7 +228,10 @@ def _ngs_sensitivity(cfg: Mapping[str, Any], modes_ds: xr.Dataset, workers: int)
 def _reweighted(cfg: Mapping[str, Any], modes_ds: xr.Dataset, twin_ds: xr.Dataset) -> xr.Dataset:
     """The NGS dataset of a weighted design from its least-squares twin's: the same D, I0,
     pixels and photon fraction, this design's estimator."""
-    if twin_ds.attrs.get("guide_star") != "ngs" or twin_ds.attrs.get("estimator") != "least_squares":
+    if (
+        twin_ds.attrs.get("guide_star") != "ngs"
+        or twin_ds.attrs.get("estimator") != "least_squares"
+    ):
         raise ValueError(
             f"the twin of {cfg['design']!r} must be a least-squares NGS dataset, got "
             f"{twin_ds.attrs.get('guide_star')!r} / {twin_ds.attrs.get('estimator')!r}"
