@@ -26,6 +26,8 @@ done) &
 sampler=$!
 trap 'kill $sampler 2>/dev/null || true' EXIT
 cd "$out/tree"
+# the jobs import the clone's package, not the editable install's source (which may change)
+export PYTHONPATH="$out/tree/src"
 /usr/bin/time -v -o "$out/time.txt" "$repo/.venv/bin/snakemake" --cores 2 "$@" > "$out/snakemake.log" 2>&1
 "$repo/.venv/bin/python" tools/run_summary.py --benchmarks benchmarks --logs logs \
     --log "$out/snakemake.log" --top 20 > "$out/summary.txt"
