@@ -7,6 +7,7 @@ import scipy.linalg
 
 from lgswfs.loop.controller import (
     Integrator,
+    UnstableLoopError,
     matrix_noise_covariance,
     modal_noise_factor,
     noise_propagation_factor,
@@ -64,6 +65,20 @@ def test_optical_gain_scales_the_loop_gain_and_the_noise(optical_gain):
     acf = np.correlate(h, h, mode="full")[h.size - 1 :] / np.sum(h**2)
     se = expected * np.sqrt(2 * (2 * np.sum(acf**2) - 1) / n)
     assert abs(e.var() - expected) < 4 * se
+
+
+def test_noise_propagations_are_the_scalar_ones_exactly():
+    """The vectorised δ of many optical gains (lengths from 64 to ~4·10⁴ terms, out of order,
+    repeated) is each gain's own :meth:`Integrator.noise_propagation`, bit for bit; an unstable
+    gain among them is refused."""
+    loop = Integrator(0.3, 2)
+    og = np.concatenate([np.geomspace(0.1, 3.0, 40), [1.0, 0.5, 1.0, 2.9]])
+    og = np.random.default_rng(3).permutation(og)
+    np.testing.assert_array_equal(
+        loop.noise_propagations(og, chunk=7), [loop.noise_propagation(v) for v in og]
+    )
+    with pytest.raises(UnstableLoopError):
+        loop.noise_propagations(np.array([1.0, 4.0]))
 
 
 def test_modal_noise_factor_shape_and_refusals():

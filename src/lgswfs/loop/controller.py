@@ -117,6 +117,45 @@ class Integrator:
         h = self.noise_impulse_response(optical_gain=optical_gain)
         return float(np.sum(h**2))
 
+    def noise_propagations(self, optical_gains: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """:meth:`noise_propagation` of each of ``optical_gains`` (1-D), the same numbers: the
+        impulse responses' recursion runs for many gains at once (in chunks of ``chunk`` gains
+        of similar length n, each summed over its own n terms).
+
+        Raises
+        ------
+        UnstableLoopError
+            If any gain makes the loop unstable.
+        """
+        og = np.asarray(optical_gains, dtype=float).ravel()
+        for v in og:
+            if not self.is_stable(v):
+                raise UnstableLoopError(
+                    f"unstable loop: gain {self.gain} × optical gain {v} with "
+                    f"{self.delay_frames} frames of delay"
+                )
+        n = np.array([max(64, 40 * self.settling_frames(1e-12, v)) for v in og])
+        order = np.argsort(n, kind="stable")
+        out = np.empty(og.size)
+        g, d = self.gain, self.delay_frames
+        start = 0
+        while start < og.size:
+            # a chunk of gains whose lengths differ by at most 25 % (no long tail for short ones)
+            stop = start + 1
+            while stop < min(start + chunk, og.size) and n[order[stop]] <= 1.25 * n[order[start]]:
+                stop += 1
+            idx = order[start:stop]
+            v, lengths = og[idx], n[idx]
+            e = np.zeros((idx.size, int(lengths.max())))
+            u = np.zeros(idx.size)
+            for k in range(e.shape[1]):
+                if k >= d:  # as noise_impulse_response, element by element
+                    u += g * (v * e[:, k - d] + (1.0 if k == d else 0.0))
+                e[:, k] = -u
+            out[idx] = [np.sum(e[i, : lengths[i]] ** 2) for i in range(idx.size)]
+            start = stop
+        return out
+
 
 def noise_propagation_factor(gain: float, delay_frames: int, setting: str | float) -> float:
     """δ of the config: ``"transfer_function"`` (from gain and delay) or a fixed number."""
@@ -156,7 +195,7 @@ def modal_noise_factor(
     loop = Integrator(gain, delay_frames)
     # δ depends on g·g_i only: tabulate on the distinct values (modes share few, rounded to 1e-6)
     values, inverse = np.unique(np.round(og, 6), return_inverse=True)
-    table = np.array([loop.noise_propagation(v) for v in values])
+    table = loop.noise_propagations(values)
     return table[inverse].reshape(og.shape)
 
 
