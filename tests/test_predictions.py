@@ -195,6 +195,34 @@ def test_the_noise_model_is_solved_only_where_the_linear_noise_is_in_its_range(m
     assert np.all(np.isnan(ratio[~inside]))
 
 
+def test_the_noise_model_reads_the_noise_sums_rule_s_dataset(sh_system, tmp_path):
+    """The residual noise model's linear noise from the ``noise_sums`` rule's dataset (through
+    its file) is the one it computes from the sensor itself, to the last digit; the sums of a
+    corrected local pyramid model, which are not its loop's, are refused."""
+    import xarray as xr
+    from conftest import _through_file
+
+    from lgswfs.stages import noise_model
+    from lgswfs.stages.common import aperture_of
+    from lgswfs.stages.predictions import sensor_noise_sums
+
+    cfg, modes, sensor = sh_system
+    mags = np.array([6.0, 9.0, 12.0])
+    sums = _through_file(
+        sensor_noise_sums("sh_lgs", sensor), tmp_path / "sums.nc", "noise_sums", {}, "sums"
+    )
+    own = noise_model.linear_noise("sh_lgs", cfg, sensor, mags, aperture_of(modes))
+    read = noise_model.linear_noise(
+        "sh_lgs", cfg, {**sensor, "sums": sums}, mags, aperture_of(modes)
+    )
+    np.testing.assert_array_equal(read, own)
+    corrected = xr.Dataset({"correction_factor": ("mode", np.ones(3))})
+    with pytest.raises(ValueError, match="corrected local pyramid"):
+        noise_model.linear_noise(
+            "pwfs_lgs", cfg, {"sensitivity": corrected, "sums": sums}, mags, aperture_of(modes)
+        )
+
+
 def test_ltao_systems_take_their_single_sensor_s_noise_ratio():
     """With a prediction's residual-model ratio κ(m) per sensor, every LTAO system's residual
     curve is exp(−σ²_fit+alias − κ δσ²) of its own linear noise, the SH systems with the SH's κ

@@ -409,7 +409,7 @@ def fit_alias_path(system):
     return f"results/closed_loop/{system}/fit_alias.nc"
 
 
-def noise_model_inputs_of(vdir, case, design):
+def sensor_inputs_of(vdir, case, design):
     """The datasets of a sensor design in a case as its loops would read them."""
     if case == "sh_lgs":
         return {
@@ -422,6 +422,17 @@ def noise_model_inputs_of(vdir, case, design):
         "modes": modes_of_pwfs(vdir, design),
         "sensitivity": pwfs_sensitivity_path(vdir, design, case.rsplit("_", 1)[1]),
     }
+
+
+def noise_model_inputs_of(vdir, case, design):
+    """The sensor's datasets (:func:`sensor_inputs_of`) and its noise sums where they are its
+    loop's (all but a corrected local pyramid model's, whose loop senses with the local model
+    itself)."""
+    out = sensor_inputs_of(vdir, case, design)
+    pyramid = _config_of(vdir)["pyramid"].get(design, {})
+    if case != "pwfs_lgs" or pyramid.get("lgs_model") != "local_corrected":
+        out["sums"] = noise_sums_path(vdir, case, design)
+    return out
 
 
 def _ngs_without_lgs(cfg_slice, case):
@@ -457,7 +468,7 @@ def noise_sums_slice(cfg, case, design):
 def noise_sums_inputs_of(vdir, case, design):
     """The datasets of a sensor's estimator, of those its loops read: the SH's calibration and
     sensitivity, the pyramid's sensitivity with the case's guide star."""
-    inputs = noise_model_inputs_of(vdir, case, design)
+    inputs = sensor_inputs_of(vdir, case, design)
     return {k: v for k, v in inputs.items() if k in ("calibration", "sensitivity")}
 
 

@@ -40,7 +40,7 @@ from ..optics.modal_basis import fitting_residuals
 from ..optics.photometry import photons
 from ..optics.pupil import PupilGrid
 from ..pipeline.variables import variable
-from .common import aperture_of, modal_basis, noise_sums, source_of
+from .common import aperture_of, modal_basis, noise_sums, read_noise_sums, source_of
 from .loops import residual_grid, residual_sensor, seed_stream, von_karman_screens
 
 log = logging.getLogger(__name__)
@@ -221,11 +221,21 @@ def linear_noise(
     :func:`lgswfs.stages.predictions.curves` computes it, but with the interaction matrix of the
     sensor the residual model runs (the loop's, :func:`lgswfs.stages.common.noise_sums` with
     ``loop``: a corrected local pyramid model's loop senses with the local model itself), so
-    that the ratio of the two models is the residual's effect alone."""
+    that the ratio of the two models is the residual's effect alone. A noise-sums dataset in
+    ``sensor_ds["sums"]`` (the ``noise_sums`` rule's, for a sensor whose loop senses with the
+    stored matrix) is read instead of computing the sums again."""
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     n_ph = photons(cfg["photometry"], mags, aperture)
-    sums = noise_sums(case, sensor_ds, loop=True)
+    if "sums" in sensor_ds:
+        if "correction_factor" in sensor_ds["sensitivity"]:
+            raise ValueError(
+                "the noise sums of a corrected local pyramid model are not its loop's: "
+                "they cannot stand for the loop's sums"
+            )
+        sums = read_noise_sums(sensor_ds["sums"])
+    else:
+        sums = noise_sums(case, sensor_ds, loop=True)
     ron, ph = noise_variances(sums, n_ph, cfg["ron_electrons"])
     return delta * (ron + ph)
 
