@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.fft
@@ -128,8 +129,15 @@ class ShackHartmann:
         return self._split(self.pupil_mask().astype(float)).mean(axis=(-1, -2))
 
     def valid(self) -> np.ndarray:
-        """Boolean, shape (N²,): subapertures with illumination ≥ ``valid_threshold``."""
-        return self.illumination() >= self.valid_threshold - 1e-12
+        """Boolean, shape (N²,): subapertures with illumination ≥ ``valid_threshold`` (read-only:
+        computed once, since every frame's :meth:`subaperture_phases` asks for it)."""
+        return self._valid
+
+    @cached_property
+    def _valid(self) -> np.ndarray:
+        v = self.illumination() >= self.valid_threshold - 1e-12
+        v.setflags(write=False)
+        return v
 
     def subaperture_centres(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres (x, y), m, of all N² subapertures (row-major, y outer)."""
