@@ -66,10 +66,10 @@ telescopes:
   elt:
     diameter_m: 40.198529           # the grid that holds the ELT's pupil (its segments reach 40.18 m): 71 × the 0.566 m pitch of [TIPTOP]'s 68 × 68 over 38.5 m
     pupil: {kind: elt}              # 798 segments, the 9.41 m hexagonal hole, six 0.4 m spiders (lgswfs.optics.aperture.elt); central_obstruction stays 0 (the pupil's own)
-    n_subapertures: 71              # DM at the SH's 0.566 m pitch ([TIPTOP]), Fried geometry, 72 × 72 actuators, 3511 valid on the pupil; ASSUMPTION: M4's own actuator layout ("up to 8000 actuators" [ESO-D]) is not modelled
+    n_subapertures: 71              # DM at the SH's 0.566 m pitch ([TIPTOP]), Fried geometry, 72 × 72 actuators, 3508 valid on the ELT pupil (the modes log); ASSUMPTION: M4's own actuator layout ("up to 8000 actuators" [ESO-D]) is not modelled
     mechanical_coupling: 0.35       # ASSUMPTION: as [PAPER]'s config (OOMAO/OOPAO default)
     valid_actuator_margin: 0.3      # ASSUMPTION: as [PAPER]'s config
-    n_modes: 2755                   # ASSUMPTION: the paper config's 40 m ratio (4000 modes / 5097 actuators) × 3511 valid actuators
+    n_modes: 2755                   # ASSUMPTION: the paper config's 40 m ratio (4000 modes / 5097 actuators) × 3508 valid actuators (2753; 2755 was set on the circular version's 3511)
     pixels_per_subaperture: 4       # ASSUMPTION: as the paper config's 40 m (the basis in minutes)
   elt_8m:                           # NOT the ELT: 14 ELT subapertures (0.566 m pitch, 7.93 m), for the
     diameter_m: 7.9265              # noiseless NGS loops that give σ²_fit+alias (same pitch and r0 as the
@@ -106,7 +106,7 @@ shack_hartmann:
     telescope: elt
     n_subapertures: 71              # [TIPTOP] NumberLenslets = 68 across 38.5 m ([PAPER] §2.3: HARMONI's too): the same 0.566 m subapertures over the 40.2 m grid
     pixel_scale_arcsec: 1.2         # [TIPTOP] PixelScale = 1200 mas
-    fov_arcsec: 16.8                # [TIPTOP] FieldOfView = 14 pixels × 1.2″; the far subapertures' spots reach 20″ [BAR21]: 286 of 3640 lose more than 5 % of their light (worst 12.6 %, the sh_spots log of the circular version)
+    fov_arcsec: 16.8                # [TIPTOP] FieldOfView = 14 pixels × 1.2″; the far subapertures' spots reach 20″ [BAR21]: 266 of the 3298 valid subapertures lose more than 5 % of their light (worst 13.0 %, the sh_spots log)
     n_modes: 2755                   # all of the telescope's modes
     centroiding: wcog               # [TIPTOP] Algorithm = 'wcog'
     weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # ASSUMPTION: [PAPER] §3.2's weighting for the 40 m prediction (noiseless image ⊗ 0.5″)
@@ -174,6 +174,10 @@ predictions:                        # fig_CL_elt: the model curves (§3.2)
   magnitude_range: [3.0, 17.0, 0.05]   # ASSUMPTION: the schema default stops at 15, short of the NGS pyramid's photon-only limit
   limiting_fractions: [0.5, 0.8]    # ASSUMPTION (the paper does not define it): SR at 0.5 (the verdicts) and 0.8 of its noise-free value
   lgs_return_magnitudes: [9.95, 10.9]   # [TIPTOP]: 600 (nominal) and 250 (derated) detected photons per 0.566 m subaperture per frame at 500 Hz, with the zero point above
+
+estimators:                         # the best linear estimators with 6 LGS too (the LTAO row at the best estimators),
+  systems:                          # and the Cramér-Rao bounds of the pixels (results/estimators/elt.nc, fig_estimators_elt)
+    elt: {shack_hartmann: elt, matched_filter: elt_mf, pyramid: elt, fit_alias_from: elt_8m, n_lgs: 6}   # the matched filter's design magnitude is also the weighted pyramid's
 
 ltao:                               # §3.3, App. C: 6 launchers around the pupil combined by GLS (fig_CL_LTAO, tab_SignalVariances)
   n_lgs: 6                          # [PAT18], [AGA23]: six LGS

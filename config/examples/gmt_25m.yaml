@@ -171,6 +171,10 @@ predictions:
   limiting_fractions: [0.5, 0.8]
   lgs_return_magnitudes: [9.95, 10.9]   # ASSUMPTION: the ELT example's nominal and derated returns (the same photons per m²): 340 and 140 detected photons per 0.425 m subaperture per frame at 500 Hz with the zero point above
 
+estimators:                         # the best linear estimators with 6 LGS too (the LTAO row at the best estimators),
+  systems:                          # and the Cramér-Rao bounds of the pixels (results/estimators/gmt.nc, fig_estimators_gmt)
+    gmt: {shack_hartmann: gmt, matched_filter: gmt_mf, pyramid: gmt, fit_alias_from: gmt_8m, n_lgs: 6}   # the matched filter's design magnitude is also the weighted pyramid's
+
 ltao:
   n_lgs: 6                          # [CoDR], [BOU14]: six laser beacons
   shack_hartmann: gmt

@@ -179,6 +179,10 @@ predictions:
   limiting_fractions: [0.5, 0.8]
   lgs_return_magnitudes: [8.73, 8.98]   # [MAOS]: 900 photons per 0.5 m subaperture at 800 Hz, 614 per 0.4 m subaperture at 600 Hz, with the zero point above
 
+estimators:                         # the best linear estimators with 6 LGS too (the LTAO row at the best estimators),
+  systems:                          # and the Cramér-Rao bounds of the pixels (results/estimators/tmt.nc, fig_estimators_tmt)
+    tmt: {shack_hartmann: tmt, matched_filter: tmt_mf, pyramid: tmt, fit_alias_from: tmt_8m, n_lgs: 6}   # the matched filter's design magnitude is also the weighted pyramid's
+
 ltao:
   n_lgs: 6                          # [TMT-W], [ELL08]: six LGS
   shack_hartmann: tmt
