@@ -255,3 +255,24 @@ def test_geometric_interaction_matrix_on_an_obstructed_pupil(repo):
         ratio = (sens["geometric"][name] / sens["push_pull"][name]).values
         assert abs(np.median(ratio) - 1) < 0.03
         assert np.percentile(np.abs(ratio - 1), 90) < 0.06
+
+
+def test_reference_images_match_to_float32_round_off_and_not_another_sensor(case):
+    """The check that stored spots are a sensor's own passes the round-off a 2-thread job adds
+    to near-zero pixels (a few 1e-7 of the peak: seen as a false refusal with the 1e-7 atol it
+    replaces), and refuses the spots of a sensor whose beam is 10 % wider."""
+    from lgswfs.stages.common import same_reference_images
+    from lgswfs.stages.shack_hartmann import model_of
+
+    cfg, spots, _ = case
+    ref = spots["reference_image"].values.astype(float)
+    sh_cfg = shack_hartmann_slice(cfg, "8m")
+    own = model_of(sh_cfg, "lgs").images().astype(float)
+    assert same_reference_images(own, ref)
+    noise = np.random.default_rng(1).uniform(-3e-7, 3e-7, ref.shape) * ref.max()
+    assert same_reference_images(own + noise, ref)
+    assert not np.allclose(own + noise, ref, rtol=1e-4, atol=1e-7 * ref.max())  # the old check
+    wider = copy.deepcopy(sh_cfg)
+    wider["lgs"]["beam_fwhm_arcsec"] *= 1.1
+    assert not same_reference_images(model_of(wider, "lgs").images().astype(float), ref)
+    assert not same_reference_images(own[:-1], ref)

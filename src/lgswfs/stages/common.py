@@ -73,6 +73,16 @@ def source_of(case: str) -> str:
     return case.rsplit("_", 1)[1]
 
 
+def same_reference_images(images: np.ndarray, reference: np.ndarray) -> bool:
+    """Whether a spot model's noiseless images (n_sub, n_pix, n_pix) are a stored reference, i.e.
+    come from the same sensor: equal to within 1e-4 relative, or 1e-6 of the peak where the
+    pixels are near zero (float32 GEMMs whose round-off depends on the BLAS threads: a 2-thread
+    job differs from the 1-thread spots job there by ~2e-7 of the peak)."""
+    return images.shape == reference.shape and bool(
+        np.allclose(images, reference, rtol=1e-4, atol=1e-6 * float(np.max(reference)))
+    )
+
+
 def centroider_from(spots_ds: xr.Dataset, gains: np.ndarray | None = None) -> Centroider:
     """The (W)CoG of a spots dataset (unit gains unless ``gains``)."""
     return centroider(

@@ -80,7 +80,12 @@ from ..shack_hartmann.design import design_centroider, model_of
 from ..shack_hartmann.design import sensor as sh_sensor
 from ..shack_hartmann.diffractive import ShackHartmann, SpotModel, spot_model
 from ..shack_hartmann.matched_filter import derivative_images, tilt_information
-from .common import centroider_from_calibration, noise_ratio, read_noise_sums
+from .common import (
+    centroider_from_calibration,
+    noise_ratio,
+    read_noise_sums,
+    same_reference_images,
+)
 
 log = logging.getLogger(__name__)
 
@@ -547,7 +552,7 @@ def _reference_spot_model(
     (n_sub, n_pix, n_pix), checked to be the model's."""
     model = model_of(cfg["matched_filter_config"], "lgs")
     ref = sh_mf["spots"]["reference_image"].values.astype(float)
-    if not np.allclose(model.images(), ref, rtol=1e-4, atol=1e-7 * ref.max()):
+    if not same_reference_images(model.images(), ref):
         raise ValueError(f"the spots of {cfg['matched_filter']} were made for another sensor")
     return model, ref
 

@@ -46,6 +46,7 @@ from .common import (
     loop_matrix,
     modal_basis,
     pyramid_reconstructor,
+    same_reference_images,
     source_of,
 )
 
@@ -137,10 +138,7 @@ def sensor_and_matrix(
                 raise ValueError(
                     "the SH calibration was not made from these spots (reference centroids differ)"
                 )
-        flat = model.images().astype(np.float64)
-        if flat.shape != reference.shape or not np.allclose(
-            flat, reference, rtol=1e-4, atol=1e-7 * reference.max()
-        ):
+        if not same_reference_images(model.images().astype(np.float64), reference):
             raise ValueError("the SH spots dataset was made for another sensor (I0 differs)")
         sensor = ShackHartmannSensor(model, cent, weights, reference)
         return sensor, calib["interaction_matrix"].values
