@@ -708,18 +708,20 @@ def least_squares_twin(cfg: Mapping, name: str) -> str | None:
     (every key of its section but ``estimator`` and ``weighted`` equal), or None (also when
     ``name`` is not weighted). Its NGS interaction matrix is the weighted design's: the NGS
     stage of ``name`` reweights it instead of computing it again."""
-    pw = cfg["pyramid"][name]
-    if pw.get("estimator", "least_squares") != "weighted":
+    designs = cfg["pyramid"]
+
+    def estimator(d: str) -> str:
+        return designs[d].get("estimator", "least_squares")
+
+    def optics(d: str) -> dict:
+        return {k: v for k, v in designs[d].items() if k not in ("estimator", "weighted")}
+
+    if estimator(name) != "weighted":
         return None
-    optics = {k: v for k, v in pw.items() if k not in ("estimator", "weighted")}
-    for other in sorted(cfg["pyramid"]):
-        o = cfg["pyramid"][other]
-        if (
-            o.get("estimator", "least_squares") == "least_squares"
-            and {k: v for k, v in o.items() if k not in ("estimator", "weighted")} == optics
-        ):
-            return other
-    return None
+    twins = [
+        d for d in sorted(designs) if estimator(d) == "least_squares" and optics(d) == optics(name)
+    ]
+    return twins[0] if twins else None
 
 
 def study_slice(cfg: Mapping, study: str) -> dict:
