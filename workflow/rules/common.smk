@@ -508,7 +508,7 @@ def prediction_noise_model_mem_mb(wildcards):
     the cross-talk, else those of its selected gains)."""
     cfg = cfg_of(wildcards)
     nm = cfg["predictions"]["noise_model"]
-    family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
+    family = case_section(wildcards.case)
     sensor = cfg[family][wildcards.design]
     tel = cfg["telescopes"][sensor["telescope"]]
     n = tel["n_subapertures"] * cfg["closed_loop"]["science_samples"]

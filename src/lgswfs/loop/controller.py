@@ -128,12 +128,8 @@ class Integrator:
             If any gain makes the loop unstable.
         """
         og = np.asarray(optical_gains, dtype=float).ravel()
-        for v in og:
-            if not self.is_stable(v):
-                raise UnstableLoopError(
-                    f"unstable loop: gain {self.gain} × optical gain {v} with "
-                    f"{self.delay_frames} frames of delay"
-                )
+        # each gain's length as noise_impulse_response takes it (settling_frames refuses an
+        # unstable gain)
         n = np.array([max(64, 40 * self.settling_frames(1e-12, v)) for v in og])
         order = np.argsort(n, kind="stable")
         out = np.empty(og.size)
