@@ -236,3 +236,96 @@ rule fig_loop_noise:
         "../envs/lgswfs.yaml"
     script:
         "../scripts/fig_loop_noise.py"
+
+
+# E2E loops on a prediction's own telescope (the 40 m): opt-in, `snakemake prediction_loops`
+rule prediction_loop_screen:
+    input:
+        unpack(prediction_loop_inputs),
+    output:
+        "results/predictions/loops/{prediction}/{case}/screen{screen}.nc",
+    wildcard_constraints:
+        prediction=_alternatives(LOOP_PREDICTIONS) if LOOP_PREDICTIONS else "(?!)",
+        case=_alternatives(LOOP_PREDICTION_CASES),
+        screen=r"[1-9]\d*",
+    params:
+        cfg=lambda wildcards: prediction_loops_slice(
+            config, wildcards.prediction, wildcards.case
+        ),
+    log:
+        "logs/predictions/loops/{prediction}/{case}/screen{screen}.log",
+    benchmark:
+        "benchmarks/predictions/loops/{prediction}/{case}/screen{screen}.tsv"
+    threads: 1
+    resources:
+        mem_mb=prediction_loop_mem_mb,
+        runtime=120,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/prediction_loop_screen.py"
+
+
+rule prediction_loops_summary:
+    input:
+        runs=prediction_loop_runs,
+        prediction="results/predictions/{prediction}.nc",
+    output:
+        "results/predictions/loops/{prediction}_{case}.nc",
+    wildcard_constraints:
+        prediction=_alternatives(LOOP_PREDICTIONS) if LOOP_PREDICTIONS else "(?!)",
+        case=_alternatives(LOOP_PREDICTION_CASES),
+    params:
+        cfg=lambda wildcards: prediction_loops_slice(
+            config, wildcards.prediction, wildcards.case
+        ),
+        threshold=config["predictions"]["limiting_fractions"][0],
+    log:
+        "logs/predictions/loops/{prediction}_{case}.log",
+    benchmark:
+        "benchmarks/predictions/loops/{prediction}_{case}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/prediction_loops_summary.py"
+
+
+rule fig_CL_prediction_loops:
+    input:
+        summaries=lambda wildcards: expand(
+            "results/predictions/loops/{prediction}_{case}.nc",
+            prediction=wildcards.prediction,
+            case=LOOP_PREDICTION_CASES,
+        ),
+        prediction="results/predictions/{prediction}.nc",
+    output:
+        report(
+            "results/figures/fig_CL_{prediction}_loops.png",
+            caption="../report/fig_CL_prediction_loops.rst",
+            category="Predictions",
+            labels={"figure": "fig_CL_{prediction}_loops"},
+        ),
+    wildcard_constraints:
+        prediction=_alternatives(LOOP_PREDICTIONS) if LOOP_PREDICTIONS else "(?!)",
+    log:
+        "logs/figures/fig_CL_{prediction}_loops.log",
+    benchmark:
+        "benchmarks/figures/fig_CL_{prediction}_loops.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    conda:
+        "../envs/lgswfs.yaml"
+    script:
+        "../scripts/fig_CL_prediction_loops.py"
+
+
+rule prediction_loops:
+    input:
+        prediction_loops_outputs(),
+    default_target: False

@@ -17,6 +17,7 @@ from lgswfs.pipeline.config import (
     noise_model_slice,
     noise_model_designs,
     prediction_slice,
+    prediction_loops_slice,
     sensor_noise_model_slice,
     ConfigError,
     pyramid_slice,
@@ -401,6 +402,43 @@ PREDICTIONS = list(config["predictions"]["systems"])
 # one noise-model job each; a variant's the baseline's unless predictions.noise_model.variants is
 # "own" and the variant changes the sensor
 NOISE_MODEL_PREDICTIONS = list(config["predictions"]["noise_model"]["systems"])
+# E2E loops on a prediction's telescope (opt-in target prediction_loops)
+LOOP_PREDICTIONS = list(config["predictions"]["loops"]["systems"])
+LOOP_PREDICTION_CASES = list(config["predictions"]["loops"]["cases"])
+
+
+def prediction_loop_inputs(wildcards):
+    """The sensor datasets of a case's loop on a prediction's telescope (its SH or pyramid)."""
+    system = config["predictions"]["systems"][wildcards.prediction]
+    family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
+    return sensor_inputs_of("", wildcards.case, system[family])
+
+
+def prediction_loop_runs(wildcards):
+    return expand(
+        "results/predictions/loops/{prediction}/{case}/screen{screen}.nc",
+        prediction=wildcards.prediction,
+        case=wildcards.case,
+        screen=range(1, config["predictions"]["loops"]["screens"] + 1),
+    )
+
+
+def prediction_loop_mem_mb(wildcards):
+    """The interaction matrix and reconstructor (about 5 copies of D in all; 4.2 GB measured
+    for the 40 m NGS pyramid) besides the grid and mirror."""
+    system = config["predictions"]["systems"][wildcards.prediction]
+    family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
+    tel = config["telescopes"][config[family][system[family]]["telescope"]]
+    d_mb = 4 * tel["n_subapertures"] ** 2 * tel["n_modes"] * 8 / 1e6
+    return int(1500 + 5 * d_mb)
+
+
+def prediction_loops_outputs():
+    """Every summary and figure of the loops on the predictions' telescopes."""
+    out = expand(
+        "results/predictions/loops/{p}_{case}.nc", p=LOOP_PREDICTIONS, case=LOOP_PREDICTION_CASES
+    )
+    return out + expand("results/figures/fig_CL_{p}_loops.png", p=LOOP_PREDICTIONS)
 NOISE_MODEL_DESIGNS = noise_model_designs(config)
 
 

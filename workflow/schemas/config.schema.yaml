@@ -283,6 +283,25 @@ properties:
           cross_talk: {type: boolean, default: false, description: "the NGS pyramid's cross-talk between modes (an eigen-decomposition of the controlled modes' response per iteration: minutes at 5000 modes)"}
           ngs_gain_modes: {type: integer, minimum: 2, default: 64, description: "the NGS pyramid's convolutional optical gains computed for this many geometrically spaced controlled modes, interpolated in mode index (all 4000 at 40 m: ~70 s per iteration)"}
           variants: {enum: [baseline, own], default: baseline, description: "the variants' predictions (conclusions study): the baseline sensors' ratio residual / linear (baseline) or a noise model of each sensor a variant changes (own: ~5 min per SH and ~4 min per LGS pyramid at 40 m)"}
+      loops:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "E2E loops on a prediction system's own telescope (opt-in target prediction_loops, not in all; issue 21): the prediction's noise models checked where they operate"
+        properties:
+          systems: {type: array, uniqueItems: true, items: {$ref: "#/$defs/name"}, default: [], description: "prediction systems whose telescope the loops run on"}
+          cases:
+            type: object
+            additionalProperties: false
+            minProperties: 1
+            default: {pwfs_ngs: [13.0, 13.5, 14.0, 14.5]}
+            description: "each sensor of the loops and its magnitudes (on the curves' grid), besides the noiseless loop; the LGS pyramid is not offered (its frames at 40 m would be its local model's own)"
+            properties:
+              sh_lgs: {type: array, minItems: 2, items: {type: number}}
+              pwfs_ngs: {type: array, minItems: 2, items: {type: number}}
+          screens: {type: integer, minimum: 2, default: 5, description: "independent screens (1 … n of the system), one job each: the noise is a mean over them with its standard error"}
+          settle_frames: {type: integer, minimum: 0, default: 150, description: "frames dropped after the start-up (the 40 m NGS loop's noiseless residual still rises by 2 % between frames 180 and 680: modes of near-zero optical gain)"}
+          frames: {type: integer, minimum: 40, default: 300, description: "frames kept, the same for the noiseless loop and every magnitude (no stopping rule: a drift common to them cancels in their difference)"}
   ltao:
     type: object
     additionalProperties: false

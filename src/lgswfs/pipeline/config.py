@@ -368,6 +368,21 @@ def _check_prediction_systems(cfg: Mapping) -> None:
             raise ConfigError(
                 f"predictions.noise_model.systems[{i}]", f"'{name}' is not a predictions system"
             )
+    loops = cfg.get("predictions", {}).get("loops", {})
+    for i, name in enumerate(loops.get("systems", [])):
+        if name not in cfg["predictions"].get("systems", {}):
+            raise ConfigError(
+                f"predictions.loops.systems[{i}]", f"'{name}' is not a predictions system"
+            )
+    if loops.get("systems"):
+        grid = _grid(*cfg["predictions"]["magnitude_range"])
+        for case, mags in loops["cases"].items():
+            for i, m in enumerate(mags):
+                if not np.any(np.isclose(grid, m, rtol=0, atol=1e-9)):
+                    raise ConfigError(
+                        f"predictions.loops.cases.{case}[{i}]",
+                        f"{m} is not on the curves' grid (predictions.magnitude_range)",
+                    )
 
 
 def _check_estimator_systems(cfg: Mapping) -> None:
@@ -750,6 +765,28 @@ def closed_loop_slice(cfg: Mapping, system: str) -> dict:
         "pyramid": pyramid_slice(cfg, names["pyramid"]),
         **_loop_environment(cfg),
         "seed": cfg["seed"],
+    }
+
+
+def prediction_loops_slice(cfg: Mapping, system: str, case: str) -> dict:
+    """The config slice of a case's E2E loops on a prediction system's telescope
+    (``predictions.loops``): what :func:`closed_loop_slice` gives a closed-loop system, with
+    the prediction's sensor designs, the case's magnitudes and the number of screens."""
+    names = cfg["predictions"]["systems"][system]
+    loops = cfg["predictions"]["loops"]
+    cl = cfg["closed_loop"]
+    return {
+        "system": system,
+        "science_samples": cl["science_samples"],
+        "convergence": cl["convergence"],
+        "shack_hartmann": shack_hartmann_slice(cfg, names["shack_hartmann"]),
+        "pyramid": pyramid_slice(cfg, names["pyramid"]),
+        **_loop_environment(cfg),
+        "seed": cfg["seed"],
+        "magnitudes": [float(m) for m in loops["cases"][case]],
+        "screens": loops["screens"],
+        "settle_frames": loops["settle_frames"],
+        "frames": loops["frames"],
     }
 
 

@@ -349,6 +349,33 @@ CATALOGUE: dict[str, Variable] = {
         "1", "E2E loop noise variance (residual minus noiseless residual) over the model's"
     ),
     "e2e_over_model_sem": Variable("1", "standard error of e2e_over_model"),
+    # the E2E loops on a prediction's telescope (stages.prediction_loops)
+    "e2e_noise": Variable(
+        "rad2", "E2E loop noise: residual minus the same screen's noiseless residual"
+    ),
+    "e2e_noise_mean": Variable("rad2", "e2e_noise: mean over the screens whose loop converged"),
+    "e2e_noise_sem": Variable(
+        "rad2",
+        "standard error of e2e_noise_mean (screen-to-screen scatter, or the loops' own errors "
+        "where larger)",
+    ),
+    "e2e_over_model_pooled": Variable(
+        "1",
+        "e2e_over_model pooled (inverse-variance) over the magnitudes where every screen's loop "
+        "converged",
+    ),
+    "e2e_over_model_pooled_sem": Variable("1", "standard error of e2e_over_model_pooled"),
+    "e2e_limiting_magnitude": Variable(
+        "mag",
+        "magnitude where the loops' mean noise reaches ln(1/threshold) rad^2 (their SR at the "
+        "threshold fraction of its noise-free value), log-linear between the loops' magnitudes",
+    ),
+    "e2e_limiting_magnitude_err": Variable(
+        "mag", "first-order error of e2e_limiting_magnitude from the bracketing points"
+    ),
+    "model_limiting_magnitude": Variable(
+        "mag", "the prediction's limiting magnitude at the same threshold, per noise model"
+    ),
     # --- predictions, LTAO, tab_SignalVariances
     "limiting_magnitude": Variable(
         "mag",

@@ -39,6 +39,7 @@ from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
 from .common import (
     CASES,
+    NOISE_MODELS,
     aperture_of,
     modal_basis,
     noise_sums,
@@ -56,8 +57,6 @@ from .loops import (
 log = logging.getLogger(__name__)
 
 MODEL = "end_to_end_static_screen_integrator"
-NOISE_MODELS = ("linear", "residual")
-"""The noise models the loops are compared with (issue 21)."""
 NAMING_ATTRS = ("sensor_model", "estimator", "sensitivity_model", "validation")
 """Attributes of a case's summary that say what its loop tested (described in
 :data:`lgswfs.pipeline.variables.CATALOGUE`)."""

@@ -23,6 +23,9 @@ from ..shack_hartmann.centroiding import Centroider, centroider, weighting
 
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 """Sensor + guide star cases of the end-to-end loops and the predictions."""
+NOISE_MODELS = ("linear", "residual")
+"""The noise models the E2E loops are compared with (issue 21): the linear model and the
+noise model at the residual (the ``noise_model`` dimension of the loops' datasets)."""
 
 
 def aperture_of(ds: xr.Dataset) -> Aperture:
