@@ -266,11 +266,11 @@ predictions:                        # fig_CL_40m (§3.2): model curves
     cross_talk: false               # ASSUMPTION: the NGS pyramid's diagonal gains (its cross-talk: an eigen-decomposition of 4000 modes per iteration)
   loops:                            # NOT in the paper (issue 21): E2E loops on the 40 m itself, opt-in (`snakemake prediction_loops`, ~45 CPU-min)
     systems: [40m]
-    cases:                          # the NGS pyramid's frame is ~0.3 s at 40 m
-      pwfs_ngs: [13.0, 13.5, 14.0, 14.5]   # around the models' limits (14.07 residual, 14.35 linear)
-    screens: 5
-    settle_frames: 150              # the noiseless residual: 1.51 rad² at the start-up's end, 2.12 at frame 180, 2.150 at 680
-    frames: 300
+    cases:                          # magnitudes around the models' limits at SR half
+      pwfs_ngs: {magnitudes: [13.0, 13.5, 14.0, 14.5], screens: 5,   # limits 14.07 (residual), 14.35 (linear); a frame ~0.3 s
+                 settle_frames: 150, frames: 300}   # its noiseless residual: 1.51 rad² at the start-up's end, 2.12 at frame 180, 2.150 at 680
+      sh_lgs: {magnitudes: [7.5, 8.0, 8.5], screens: 5,   # limits 8.12 (residual), 8.26 (linear); a frame ~0.8 s (~5000 LGS spots)
+               settle_frames: 60, frames: 120}    # optical gains ≈ 0.93: settled in ~20 frames; ~5000 subapertures average each frame's noise
 
 ltao:                               # §3.3, App. C: 6 LGS around the pupil, combined by GLS
   n_lgs: 6                          # §3.3

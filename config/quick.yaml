@@ -83,7 +83,11 @@ predictions:
     # each sensor with its best linear estimator as a design choice (results/estimators compares them)
     12m_best: {shack_hartmann: 12m_mf, pyramid: 12m_weighted, fit_alias_from: 4m}
   noise_model: {systems: [12m]}     # the residual noise model on the 12 m telescope's own sensors
-  loops: {systems: [12m], cases: {pwfs_ngs: [13.0, 14.0], sh_lgs: [9.0, 10.0]}, screens: 2}   # opt-in (snakemake prediction_loops): E2E loops on the 12 m itself
+  loops:                            # opt-in (snakemake prediction_loops): E2E loops on the 12 m itself
+    systems: [12m]
+    cases:
+      pwfs_ngs: {magnitudes: [13.0, 14.0], screens: 2, settle_frames: 40, frames: 100}
+      sh_lgs: {magnitudes: [9.0, 10.0], screens: 2, settle_frames: 40, frames: 100}
 
 estimators:
   systems:

@@ -26,10 +26,14 @@ def loops_config(**loops):
             "systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m", "fit_alias_from": "4m"}},
             "loops": {
                 "systems": ["4m"],
-                "cases": {"pwfs_ngs": [11.0, 13.0]},
-                "screens": 2,
-                "settle_frames": 20,
-                "frames": 100,
+                "cases": {
+                    "pwfs_ngs": {
+                        "magnitudes": [11.0, 13.0],
+                        "screens": 2,
+                        "settle_frames": 20,
+                        "frames": 100,
+                    }
+                },
                 **loops,
             },
         },
@@ -164,9 +168,9 @@ def test_limiting_magnitudes_error_against_monte_carlo():
 
 
 def test_config_refuses_loops_off_the_grid_or_of_no_prediction():
-    with pytest.raises(ConfigError, match=r"predictions\.loops\.cases\.pwfs_ngs\[1\]"):
-        loops_config(cases={"pwfs_ngs": [12.0, 12.33]})
+    with pytest.raises(ConfigError, match=r"predictions\.loops\.cases\.pwfs_ngs\.magnitudes\[1\]"):
+        loops_config(cases={"pwfs_ngs": {"magnitudes": [12.0, 12.33]}})
     with pytest.raises(ConfigError, match=r"predictions\.loops\.systems\[0\]"):
         loops_config(systems=["40m"])
     with pytest.raises(ConfigError, match=r"predictions\.loops\.cases"):
-        loops_config(cases={"pwfs_lgs": [12.0, 13.0]})
+        loops_config(cases={"pwfs_lgs": {"magnitudes": [12.0, 13.0]}})

@@ -419,7 +419,7 @@ def prediction_loop_runs(wildcards):
         "results/predictions/loops/{prediction}/{case}/screen{screen}.nc",
         prediction=wildcards.prediction,
         case=wildcards.case,
-        screen=range(1, config["predictions"]["loops"]["screens"] + 1),
+        screen=range(1, config["predictions"]["loops"]["cases"][wildcards.case]["screens"] + 1),
     )
 
 

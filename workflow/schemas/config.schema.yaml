@@ -294,14 +294,11 @@ properties:
             type: object
             additionalProperties: false
             minProperties: 1
-            default: {pwfs_ngs: [13.0, 13.5, 14.0, 14.5]}
-            description: "each sensor of the loops and its magnitudes (on the curves' grid), besides the noiseless loop; the LGS pyramid is not offered (its frames at 40 m would be its local model's own)"
+            default: {pwfs_ngs: {magnitudes: [13.0, 13.5, 14.0, 14.5]}}
+            description: "each sensor of the loops and how they run; the LGS pyramid is not offered (its frames at 40 m would be its local model's own)"
             properties:
-              sh_lgs: {type: array, minItems: 2, items: {type: number}}
-              pwfs_ngs: {type: array, minItems: 2, items: {type: number}}
-          screens: {type: integer, minimum: 2, default: 5, description: "independent screens (1 … n of the system), one job each: the noise is a mean over them with its standard error"}
-          settle_frames: {type: integer, minimum: 0, default: 150, description: "frames dropped after the start-up (the 40 m NGS loop's noiseless residual still rises by 2 % between frames 180 and 680: modes of near-zero optical gain)"}
-          frames: {type: integer, minimum: 40, default: 300, description: "frames kept, the same for the noiseless loop and every magnitude (no stopping rule: a drift common to them cancels in their difference)"}
+              sh_lgs: {$ref: "#/$defs/prediction_loops_case"}
+              pwfs_ngs: {$ref: "#/$defs/prediction_loops_case"}
   ltao:
     type: object
     additionalProperties: false
@@ -438,6 +435,15 @@ properties:
           - {type: number, exclusiveMinimum: 0}
 
 $defs:
+  prediction_loops_case:
+    type: object
+    additionalProperties: false
+    required: [magnitudes]
+    properties:
+      magnitudes: {type: array, minItems: 2, items: {type: number}, description: "magnitudes of each screen's loops (on the curves' grid), besides the noiseless loop"}
+      screens: {type: integer, minimum: 2, default: 5, description: "independent screens (1 … n of the system), one job each: the noise is a mean over them with its standard error"}
+      settle_frames: {type: integer, minimum: 0, default: 150, description: "frames dropped after the start-up"}
+      frames: {type: integer, minimum: 40, default: 300, description: "frames kept, the same for the noiseless loop and every magnitude (no stopping rule: a drift common to them cancels in their difference)"}
   name:
     type: string
     pattern: "^[A-Za-z0-9][A-Za-z0-9_]*$"

@@ -376,11 +376,11 @@ def _check_prediction_systems(cfg: Mapping) -> None:
             )
     if loops.get("systems"):
         grid = _grid(*cfg["predictions"]["magnitude_range"])
-        for case, mags in loops["cases"].items():
-            for i, m in enumerate(mags):
+        for case, runs in loops["cases"].items():
+            for i, m in enumerate(runs["magnitudes"]):
                 if not np.any(np.isclose(grid, m, rtol=0, atol=1e-9)):
                     raise ConfigError(
-                        f"predictions.loops.cases.{case}[{i}]",
+                        f"predictions.loops.cases.{case}.magnitudes[{i}]",
                         f"{m} is not on the curves' grid (predictions.magnitude_range)",
                     )
 
@@ -773,7 +773,7 @@ def prediction_loops_slice(cfg: Mapping, system: str, case: str) -> dict:
     (``predictions.loops``): what :func:`closed_loop_slice` gives a closed-loop system, with
     the prediction's sensor designs, the case's magnitudes and the number of screens."""
     names = cfg["predictions"]["systems"][system]
-    loops = cfg["predictions"]["loops"]
+    runs = cfg["predictions"]["loops"]["cases"][case]
     cl = cfg["closed_loop"]
     return {
         "system": system,
@@ -783,10 +783,10 @@ def prediction_loops_slice(cfg: Mapping, system: str, case: str) -> dict:
         "pyramid": pyramid_slice(cfg, names["pyramid"]),
         **_loop_environment(cfg),
         "seed": cfg["seed"],
-        "magnitudes": [float(m) for m in loops["cases"][case]],
-        "screens": loops["screens"],
-        "settle_frames": loops["settle_frames"],
-        "frames": loops["frames"],
+        "magnitudes": [float(m) for m in runs["magnitudes"]],
+        "screens": runs["screens"],
+        "settle_frames": runs["settle_frames"],
+        "frames": runs["frames"],
     }
 
 
