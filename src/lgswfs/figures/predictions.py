@@ -93,6 +93,7 @@ def plot_prediction_loops(summaries: list[xr.Dataset], prediction: xr.Dataset, p
         for k in range(s.sizes["screen"]):
             ax.plot(m, s["e2e_noise"][k], ".", color=colour, ms=3, alpha=0.5)
         lim, err = float(s["e2e_limiting_magnitude"]), float(s["e2e_limiting_magnitude_err"])
+        at = f"{lim:.2f} ± {err:.2f}" if np.isfinite(lim) else "not bracketed"
         model_lims = s["model_limiting_magnitude"].values
         ax.errorbar(
             m,
@@ -102,7 +103,7 @@ def plot_prediction_loops(summaries: list[xr.Dataset], prediction: xr.Dataset, p
             color=colour,
             capsize=3,
             label=(
-                f"{label}: loops, {s.sizes['screen']} screens (limit {lim:.2f} ± {err:.2f}; "
+                f"{label}: loops, {s.sizes['screen']} screens (limit {at}; "
                 f"models {model_lims[1]:.2f}, linear {model_lims[0]:.2f})"
             ),
         )
