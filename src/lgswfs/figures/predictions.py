@@ -103,8 +103,10 @@ def plot_prediction_loops(summaries: list[xr.Dataset], prediction: xr.Dataset, p
             color=colour,
             capsize=3,
             label=(
-                f"{label}: loops, {s.sizes['screen']} screens (limit {at}; "
-                f"models {model_lims[1]:.2f}, linear {model_lims[0]:.2f})"
+                f"{label}: loops, {s.sizes['screen']} screens (limit {at};\n"
+                f"models {model_lims[1]:.2f}, linear {model_lims[0]:.2f}; noiseless "
+                f"{s.attrs['noiseless_residual_mean']:.2f} ± "
+                f"{s.attrs['noiseless_residual_sem_screens']:.2f} rad²)"
             ),
         )
         for k, (name, marker) in enumerate(zip(s["noise_model"].values, ("s", "o"), strict=True)):
