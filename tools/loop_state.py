@@ -72,13 +72,13 @@ def main() -> None:
     top = np.argsort(coef**2)[::-1][:8]
     print(
         f"controlled modes: {float((coef**2).sum()):.3f} rad²; largest:",
-        [(ctrl[i], round(float(coef[i] ** 2), 3)) for i in top],
+        [(int(ctrl[i]), round(float(coef[i] ** 2), 3)) for i in top],
     )
     rng = np.random.default_rng(0)
     flat = loop.sensor.measure(np.zeros_like(loop.screen), None, 0.0, rng)
     print(f"flat wavefront: max |s| = {np.abs(flat).max():.2g}")
     for i in top[:3]:
-        k = ctrl[i]
+        k = int(ctrl[i])
         for amp in (0.05, 1.0, 3.0):
             u = np.zeros(loop.n_modes)
             u[k] = amp
