@@ -1,15 +1,17 @@
 """End-to-end loops on a prediction's own telescope (the 40 m): its noise models checked where
 they operate (opt-in target ``prediction_loops``; not in the paper, issue 21).
 
-The paper predicts 40 m from the 8 m and 16 m loops, without simulating 40 m. The NGS pyramid's
-loop is cheap enough to run there (one diffractive frame of the 80 × 80 pyramid, 52 modulation
-points, is ≈ 0.3 s), so this stage runs it, independent of the model: diffractive frames,
-photon and read noise drawn per pixel, the least-squares reconstructor of the prediction's own
-interaction matrix, the integrator. Each job runs one screen (screens 1 … n of the system,
-independent of the noise model's own), noiseless and at each magnitude, on the same screen and
-mirror, each for the same frames (:func:`fixed_frames`); the summary compares the loops' noise (residual at a magnitude minus the same screen's
-noiseless residual), averaged over screens with its screen-to-screen standard error, with the
-prediction's two noise models (``model_noise_residual`` and the linear ``model_strehl``'s).
+The paper predicts 40 m from the 8 m and 16 m loops, without simulating 40 m. Two of its loops
+are cheap enough to run there: the NGS pyramid (a diffractive frame of the 80 × 80 pyramid with
+52 modulation points is ≈ 0.3 s) and the SH with the LGS (5000 diffractive LGS spots, ≈ 0.8 s).
+They are independent of the models: diffractive frames, photon and read noise drawn per pixel,
+the per-frame estimator, the least-squares reconstructor of the prediction's own interaction
+matrix, the integrator. Each job runs one screen (screens 1 … n of the system, independent of
+the noise model's own), noiseless and at each magnitude, on the same screen and mirror and for
+the same frames (:func:`fixed_frames`). The summary compares the loops' noise (the residual at a
+magnitude minus the same screen's noiseless residual), averaged over the screens with its
+standard error, with the prediction's two noise models (``model_noise_residual`` and the linear
+``model_strehl``'s).
 """
 
 from __future__ import annotations
