@@ -39,6 +39,7 @@ from ..pipeline.datasets import inherited_attrs
 from ..pipeline.variables import variable
 from .common import (
     CASES,
+    E2E_MODEL,
     NOISE_MODELS,
     aperture_of,
     modal_basis,
@@ -56,7 +57,7 @@ from .loops import (
 
 log = logging.getLogger(__name__)
 
-MODEL = "end_to_end_static_screen_integrator"
+MODEL = E2E_MODEL
 NAMING_ATTRS = ("sensor_model", "estimator", "sensitivity_model", "validation")
 """Attributes of a case's summary that say what its loop tested (described in
 :data:`lgswfs.pipeline.variables.CATALOGUE`)."""

@@ -23,6 +23,9 @@ from ..shack_hartmann.centroiding import Centroider, centroider, weighting
 
 CASES = ("sh_lgs", "pwfs_lgs", "pwfs_ngs")
 """Sensor + guide star cases of the end-to-end loops and the predictions."""
+E2E_MODEL = "end_to_end_static_screen_integrator"
+"""The model name of the end-to-end loops' datasets (closed loops and the loops on a
+prediction's telescope)."""
 NOISE_MODELS = ("linear", "residual")
 """The noise models the E2E loops are compared with (issue 21): the linear model and the
 noise model at the residual (the ``noise_model`` dimension of the loops' datasets)."""

@@ -26,12 +26,12 @@ import xarray as xr
 from ..loop.end_to_end import Convergence
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .common import NOISE_MODELS, aperture_of
+from .common import E2E_MODEL, NOISE_MODELS, aperture_of
 from .loops import build_loop, convergence, seed_stream, sensor_attrs
 
 log = logging.getLogger(__name__)
 
-MODEL = "end_to_end_static_screen_integrator"
+MODEL = E2E_MODEL
 CASES = ("sh_lgs", "pwfs_ngs")
 """The cases the loops may run at a prediction's telescope: those whose frames are independent
 of the model (the LGS pyramid's 40 m frames would be its local model's own: a consistency
