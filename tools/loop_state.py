@@ -10,7 +10,8 @@ pipeline: at 40 m the SH's loop takes about 5 min.
 
 With ``--aliasing`` it also gives what the sensor reports about the screen's fitting residual
 alone (the screen minus its ideal projection on the modes, twice): R s(+e) and R s(−e) (their odd
-part is a linear response, an aliasing), for a SH also with the frozen linear M, and with
+part is a linear response, an aliasing) and, for a SH, the same without the slopes of its
+partly lit subapertures; for a SH also with the frozen linear M, and with
 ``--point-source`` for the SH with point-source spots (the design's ``sh_<design>_ngs`` spots
 and calibration: ``snakemake results/calibration/sh_<design>_ngs.nc``).
 
@@ -73,6 +74,16 @@ def aliasing(loop, sensors: dict) -> None:
             f"{[(int(ctrl[j]), round(float(odd[j]), 3)) for j in top]}), even part "
             f"{np.sum(even**2):.3g} rad²"
         )
+        if isinstance(sensor, ShackHartmannSensor):
+            # the same without the slopes of the partly lit subapertures
+            sh = sensor.model.sensor
+            lit = np.tile(sh.illumination()[sh.valid()] >= 0.999, 2)
+            s = np.where(lit, sensor.measure(e, None, 0.0, rng) - flat, 0.0)
+            y = rec @ s
+            print(
+                f"  without the {int((~lit).sum() // 2)} partly lit subapertures' slopes: "
+                f"{np.sum(y**2):.3f} rad² (mode {int(ctrl[top[0]])}: {y[top[0]]:.3f} rad)"
+            )
 
 
 def _sensors(loop, a, c, design) -> dict:
