@@ -44,6 +44,7 @@ from .common import (
     aperture_of,
     modal_basis,
     noise_sums,
+    pooled_mean,
     source_of,
 )
 from .loops import (
@@ -406,12 +407,6 @@ def _run_columns(runs: Sequence[xr.Dataset]) -> tuple[np.ndarray, ...]:
     )
 
 
-def _pooled(x: np.ndarray, sem: np.ndarray) -> tuple[float, float]:
-    """Inverse-variance weighted mean of x and its standard error."""
-    w = 1.0 / sem**2
-    return float(np.sum(w * x) / w.sum()), float(1.0 / np.sqrt(w.sum()))
-
-
 def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
     """σ²_fit: the residual of the least-squares fit of the modal basis to the screens of
     :func:`fit_alias` (1 … ``fit_alias_runs``), without a sensor (paper §3.1: "fitting error
@@ -476,13 +471,13 @@ def noise_propagation_table(
         ok = (noise >= min_noise) & (noise <= max_noise) & np.isfinite(d) & (e > 0)
         nm[i, j] = int(ok.sum())
         if ok.any():
-            dm[i, j], ds_[i, j] = _pooled(d[ok], e[ok])
+            dm[i, j], ds_[i, j] = pooled_mean(d[ok], e[ok])
         for k, name in enumerate(NOISE_MODELS if "e2e_over_model" in ds else ()):
             r = ds["e2e_over_model"].sel(noise_model=name).values
             re = ds["e2e_over_model_sem"].sel(noise_model=name).values
             use = ok & np.isfinite(r) & (re > 0)
             if use.any():
-                ratio[i, j, k], ratio_sem[i, j, k] = _pooled(r[use], re[use])
+                ratio[i, j, k], ratio_sem[i, j, k] = pooled_mean(r[use], re[use])
     dims = ("system", "case")
     return xr.Dataset(
         {

@@ -79,6 +79,13 @@ def source_of(case: str) -> str:
     return case.rsplit("_", 1)[1]
 
 
+def pooled_mean(x: np.ndarray, sem: np.ndarray) -> tuple[float, float]:
+    """Inverse-variance weighted mean of ``x`` (standard errors ``sem``) and its standard
+    error."""
+    w = 1.0 / np.asarray(sem) ** 2
+    return float(np.sum(w * np.asarray(x)) / w.sum()), float(1.0 / np.sqrt(w.sum()))
+
+
 def same_reference_images(images: np.ndarray, reference: np.ndarray) -> bool:
     """Whether a spot model's noiseless images (n_sub, n_pix, n_pix) are a stored reference, i.e.
     come from the same sensor: equal to within 1e-4 relative, or 1e-6 of the peak where the

@@ -26,7 +26,7 @@ import xarray as xr
 from ..loop.end_to_end import Convergence
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .common import E2E_MODEL, NOISE_MODELS, aperture_of
+from .common import E2E_MODEL, NOISE_MODELS, aperture_of, pooled_mean
 from .loops import build_loop, convergence, seed_stream, sensor_attrs
 
 log = logging.getLogger(__name__)
@@ -331,9 +331,7 @@ def _pooled(
     for k in range(ratio.shape[0]):
         sel = use & np.isfinite(ratio[k]) & (ratio_sem[k] > 0)
         if sel.any():
-            w = 1.0 / ratio_sem[k, sel] ** 2
-            pooled[k] = float(np.sum(w * ratio[k, sel]) / w.sum())
-            pooled_sem[k] = float(1.0 / np.sqrt(w.sum()))
+            pooled[k], pooled_sem[k] = pooled_mean(ratio[k, sel], ratio_sem[k, sel])
     return pooled, pooled_sem
 
 
