@@ -29,7 +29,7 @@ import yaml
 
 from lgswfs.estimation.sensitivity import least_squares_reconstructor
 from lgswfs.loop.end_to_end import ShackHartmannSensor
-from lgswfs.pipeline.config import prediction_loops_slice, validate_config
+from lgswfs.pipeline.config import prediction_loops_slice, validate_config, with_override
 from lgswfs.pipeline.datasets import open_dataset
 from lgswfs.shack_hartmann.design import model_of
 from lgswfs.stages import prediction_loops
@@ -118,10 +118,9 @@ def main() -> None:
     ap.add_argument("--point-source", action="store_true", help="also point-source spots (SH)")
     a = ap.parse_args()
     raw: dict = {}
-    for path in a.config:  # merged left to right, one level deep, as Snakemake's configfiles
+    for path in a.config:  # merged left to right, key by key, as Snakemake's configfiles
         with open(path) as fh:
-            for k, v in (yaml.safe_load(fh) or {}).items():
-                raw[k] = {**raw[k], **v} if isinstance(v, dict) and k in raw else v
+            raw = with_override(raw, yaml.safe_load(fh) or {})
     cfg = validate_config(raw)
     family = "shack_hartmann" if a.case == "sh_lgs" else "pyramid"
     if a.design:

@@ -410,8 +410,7 @@ LOOP_PREDICTION_CASES = list(config["predictions"]["loops"]["cases"])
 def prediction_loop_inputs(wildcards):
     """The sensor datasets of a case's loop on a prediction's telescope (its SH or pyramid)."""
     system = config["predictions"]["systems"][wildcards.prediction]
-    family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
-    return sensor_inputs_of("", wildcards.case, system[family])
+    return sensor_inputs_of("", wildcards.case, system[case_section(wildcards.case)])
 
 
 def prediction_loop_runs(wildcards):
@@ -426,9 +425,9 @@ def prediction_loop_runs(wildcards):
 def prediction_loop_mem_mb(wildcards):
     """The interaction matrix and reconstructor (about 5 copies of D in all; 4.2 GB measured
     for the 40 m NGS pyramid) besides the grid and mirror."""
-    system = config["predictions"]["systems"][wildcards.prediction]
-    family = "shack_hartmann" if wildcards.case == "sh_lgs" else "pyramid"
-    tel = config["telescopes"][config[family][system[family]]["telescope"]]
+    family = case_section(wildcards.case)
+    design = config["predictions"]["systems"][wildcards.prediction][family]
+    tel = config["telescopes"][config[family][design]["telescope"]]
     d_mb = 4 * tel["n_subapertures"] ** 2 * tel["n_modes"] * 8 / 1e6
     return int(1500 + 5 * d_mb)
 
