@@ -42,9 +42,10 @@ def loops_config(**loops):
 
 def test_screen_runs_are_the_systems_loops_on_its_fit_alias_screens():
     """Screen 1 is the closed-loop system's fit + alias screen 1; the noiseless loop is the
-    loop of that screen to the last digit; every loop runs the same frames; a fainter star adds
-    more noise."""
+    loop of that screen to the last digit, above the screen's fitting error; every loop runs the
+    same frames; a fainter star adds more noise."""
     from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
+    from lgswfs.stages import closed_loop as cl
     from lgswfs.stages import modes as modes_stage
     from lgswfs.stages import pyramid as pyramid_stage
 
@@ -65,6 +66,10 @@ def test_screen_runs_are_the_systems_loops_on_its_fit_alias_screens():
     noise = ds["e2e_residual"].values - float(ds["noiseless_residual"])
     assert list(ds["e2e_status"].values) == ["max_frames", "max_frames"]
     assert 0 < noise[0] < noise[1]
+    # no loop does better than the least-squares fit of the modes to its screen (without a
+    # sensor), and it corrects most of the screen
+    fit = cl.fitting_error(closed_loop_slice(cfg, "4m"), modes)["fitting_residual"].values[0]
+    assert fit < float(ds["noiseless_residual"]) < 0.2 * loop.open_loop_variance()
     assert ds.attrs["sensor_model"] == "pyramid_diffractive_modulated" and ds.attrs["screen"] == 1
     assert missing_attributes(ds) == []
     with pytest.raises(ValueError, match="pwfs_lgs"):
