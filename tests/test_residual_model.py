@@ -314,7 +314,7 @@ def test_cross_talk_with_a_diagonal_response_is_the_diagonal_model(pyramid_4m):
     g0 = diagonal.solve(1e12, 0.0, np.random.default_rng(0), tolerance=1e-8).optical_gains
     with_g = residual_model(pyramid_4m, fit)
     with_g.sensor = dataclasses.replace(with_g.sensor, response_of=lambda r: np.diag(g0))
-    with_g._cross_talk = CrossTalk(np.stack([np.diag(g0)] * fit.shape[0]), g0)
+    with_g._cross_talk = CrossTalk(np.stack([np.diag(g0)] * fit.shape[0]), g0, with_g._aliasing)
     a = diagonal.solve(3e3, 0.5, np.random.default_rng(1), tolerance=1e-8)
     b = with_g.solve(3e3, 0.5, np.random.default_rng(1), tolerance=1e-8)
     assert a.converged and b.converged
@@ -337,15 +337,15 @@ def test_a_response_that_destabilises_the_loop_is_a_lost_loop_not_an_error(pyram
     G = np.diag(g0)
     G[3, 3] = -0.5
     rm.sensor = dataclasses.replace(rm.sensor, response_of=lambda r: G)
-    rm._cross_talk = CrossTalk(np.stack([G] * fit.shape[0]), g0)
+    rm._cross_talk = CrossTalk(np.stack([G] * fit.shape[0]), g0, rm._aliasing)
     st = rm.solve(3e3, 0.5, np.random.default_rng(1))
     assert not st.converged and np.isnan(st.noise.sum())
 
 
 def test_the_cross_talk_is_computed_once_about_the_noiseless_residual(pyramid_4m):
-    """With the diffractive Jacobian as the response: one G per screen, about the diagonal
-    model's noiseless residual (its diagonal near the convolutional gains g₀, 8 %), kept for
-    the next magnitude; the noise it propagates differs from the diagonal model's."""
+    """With the diffractive Jacobian as the response: one G per screen, about the loop's
+    noiseless operating point (its diagonal near the convolutional gains g₀ there, 8 %), kept
+    for the next magnitude; the noise it propagates differs from the diagonal model's."""
     import dataclasses
 
     model, phases, R, mds = pyramid_4m
@@ -402,6 +402,10 @@ def test_the_cross_talk_predicts_a_diffractive_loop_the_diagonal_does_not(pyrami
         return out
 
     c_inf = run(400, np.zeros(phases.shape[0]), False)[-1]
+    # the model's operating point is where this loop settles (with its delay, from e = 0)
+    rm = residual_model(pyramid_4m, fitting(model, mds, 2, seed=6)[0][1:])
+    e_star = rm.operating_point(tolerance=1e-6)[0]
+    np.testing.assert_allclose(e_star, -c_inf, atol=1e-3 * np.abs(c_inf).max())
     r_inf = r_fit.copy()
     r_inf[p] -= c_inf @ Zp
     G = R @ model.jacobian(phases, about=r_inf)
@@ -449,3 +453,26 @@ def test_a_shack_hartmann_of_another_subaperture_count_senses_on_its_own_grid(tm
     assert rm.n_controlled == 20 - 3  # the LGS's tip, tilt and focus not controlled
     assert rm.fitting_variance() > 0
     assert_linear_without_a_residual(rm)
+
+
+def test_the_operating_point_zeroes_the_loops_signal_where_the_first_order_one_does_not(
+    pyramid_4m,
+):
+    """The noiseless operating point e* is a static equilibrium of the loop: the sensor reads
+    nothing about φ_fit + Z e* (R y below 1e-3 of what it reads of φ_fit alone), while about the
+    first-order static error −a/g_i of the diagonal model it still reads a signal (a fitting
+    residual of 4 rad² is beyond the pyramid's linear range: the two differ)."""
+    model, phases, R, mds = pyramid_4m
+    fit = fitting(model, mds, 2, seed=6)[0]
+    rm = residual_model(pyramid_4m, fit)
+    e_star = rm.operating_point(tolerance=1e-6)
+    g0 = rm.solve(np.inf, 0.0, np.random.default_rng(0), tolerance=1e-8).optical_gains
+    first_order = -rm._aliasing / g0
+    for f, e, e1 in zip(fit, e_star, first_order, strict=True):
+        read = np.linalg.norm(R @ rm.sensor.signal(rm._phase(f)))
+        assert (
+            np.linalg.norm(R @ rm.sensor.signal(rm._phase(f + rm.mode_operator(e)))) < 1e-3 * read
+        )
+        assert (
+            np.linalg.norm(R @ rm.sensor.signal(rm._phase(f + rm.mode_operator(e1)))) > 1e-2 * read
+        )

@@ -26,8 +26,13 @@ The residual depends on the noise, so the model is solved per magnitude as a fix
 
 For a sensor that gives its full response about a residual (``response_of``: the NGS pyramid's
 diffractive Jacobian), the loop's noise is that of the integrator with the response matrix of
-each screen, cross-talk included, and its static error −G⁻¹a (:class:`CrossTalk`): the
-diagonal gains alone under-predict the 8 and 16 m NGS pyramid loops' noise by 12–20 %.
+each screen, cross-talk included (:class:`CrossTalk`): the diagonal gains alone under-predict
+the 8 and 16 m NGS pyramid loops' noise by 12–20 %. That response is taken about the loop's own
+noiseless operating point (:meth:`ResidualNoiseModel.operating_point`: where the integrator
+stops, R y = 0, iterated with the sensor itself), not about the first-order static error −a/g_i:
+at 40 m the two residuals differ by 0.55 rad², and the response about the first-order one has
+eigenvalues with a negative real part (a loop the model would call unstable), the one about the
+operating point none.
 
 Nothing is taken from a loop: the screens are the model's own (their seeds are not the loops'),
 the only inputs are the sensor's model, its interaction matrix and reconstructor, the controller
@@ -274,12 +279,14 @@ class CrossTalk:
     About a static residual the sensor's response to mode j is not only in mode i = j: the
     residual's own structure mixes the modes (measured for the 16 m NGS pyramid: the diagonal
     gains alone predict δ = 0.37 where the injected loops give 0.41–0.48, the full response
-    0.43–0.47). The response of screen s, G_s = R J(r_s) Z, is computed once about the
-    residual without noise (the diagonal model's fixed point at zero noise); at a magnitude
-    its columns are scaled by the change of the diagonal gains with the noise,
-    G_s diag(g/g₀) (``reference_gains`` g₀), and the loop's noise is the covariance of the loop
-    with that response (:func:`~lgswfs.loop.controller.matrix_noise_covariance`), its static
-    error −G⁻¹ a (what zeroes R y at convergence).
+    0.43–0.47). The response of screen s, G_s = R J(r_s) Z, is computed once about its residual
+    without noise r_s (:meth:`ResidualNoiseModel.operating_point`); at a magnitude its columns are
+    scaled by the change of the diagonal gains with the noise, G_s diag(g/g₀)
+    (``reference_gains`` g₀, the diagonal gains about r_s), and the loop's noise is the
+    covariance of the loop with that response
+    (:func:`~lgswfs.loop.controller.matrix_noise_covariance`), its static error −G⁻¹ a_s, with
+    a_s = −G_s e_s the signal that stands for the fitting residual about r_s (so that the static
+    error at zero noise is the operating point's own, e_s).
 
     Attributes
     ----------
@@ -287,10 +294,13 @@ class CrossTalk:
         G_s of each screen, (n_screens, n_controlled, n_controlled).
     reference_gains : numpy.ndarray
         g₀, the diagonal gains the responses were computed with, (n_controlled,).
+    aliasing : numpy.ndarray
+        a_s of each screen, rad, (n_screens, n_controlled).
     """
 
     responses: np.ndarray
     reference_gains: np.ndarray
+    aliasing: np.ndarray
 
     def at(self, gains: np.ndarray) -> np.ndarray:
         """G_s diag(g/g₀) of every screen for the diagonal gains g, (n_screens, n, n)."""
@@ -300,7 +310,6 @@ class CrossTalk:
         self,
         gains: np.ndarray,
         covariance: np.ndarray,
-        aliasing: np.ndarray,
         gain: float,
         delay_frames: int,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -317,7 +326,7 @@ class CrossTalk:
         noise = np.array(
             [np.diag(matrix_noise_covariance(gain, delay_frames, g, covariance)) for g in G]
         )
-        static = -np.array([np.linalg.solve(g, a) for g, a in zip(G, aliasing, strict=True)])
+        static = -np.array([np.linalg.solve(g, a) for g, a in zip(G, self.aliasing, strict=True)])
         return noise, static, np.diagonal(G, axis1=1, axis2=2).mean(axis=0)
 
 
@@ -391,18 +400,47 @@ class ResidualNoiseModel:
                 out.append(self._phase(fit + self.mode_operator(e + zk * np.sqrt(v))))
         return np.asarray(out)
 
-    def cross_talk(self, tolerance: float = 0.01, max_iterations: int = 20) -> CrossTalk | None:
-        """The sensor's full response about each screen's residual without noise (computed
-        once, then kept), or None for a sensor without ``response_of`` (:class:`CrossTalk`)."""
+    def operating_point(
+        self, tolerance: float = 0.01, block: int = 50, max_iterations: int = 2000
+    ) -> np.ndarray:
+        """Each screen's noiseless static error where the loop's integrator stops,
+        R y(φ_fit + Z e) = 0, rad, (n_screens, n_controlled).
+
+        Iterated as the noiseless loop runs, e ← e − g R y(φ_fit + Z e) (the loop gain g; the
+        delay does not move a static equilibrium), from e = 0 (the start-up's ideal
+        correction), until the residual's pupil variance changes by less than ``tolerance``
+        (relative) over ``block`` iterations. The diagonal model's −a/g_i is its first-order
+        solution about the flat wavefront."""
+        out = []
+        for fit in self.fitting:
+            e = np.zeros(self.n_controlled)
+            last = None
+            for k in range(1, max_iterations + 1):
+                phase = self._phase(fit + self.mode_operator(e))
+                e = e - self.gain * (self.sensor.reconstructor @ self.sensor.signal(phase))
+                if k % block == 0:
+                    v = float(np.var(phase[self.pupil]))
+                    if last is not None and abs(v - last) < tolerance * last:
+                        break
+                    last = v
+            out.append(e)
+        return np.asarray(out)
+
+    def cross_talk(self) -> CrossTalk | None:
+        """The sensor's full response about each screen's noiseless operating point
+        (:meth:`operating_point`; computed once, then kept), or None for a sensor without
+        ``response_of`` (:class:`CrossTalk`)."""
         if getattr(self.sensor, "response_of", None) is None:
             return None
         if self._cross_talk is None:
-            # the diagonal model's fixed point without noise (infinite flux, no cross-talk)
+            static = self.operating_point()
             normal = np.zeros((self.fitting.shape[0], 1, self.n_controlled))
-            st = self._fixed_point(np.inf, 0.0, normal, tolerance, max_iterations, None)
-            res = self.residuals(st.optical_gains, np.zeros(self.n_controlled), normal)
+            res = self._residuals(static, np.zeros_like(static), normal)
+            G = np.array([self.sensor.response(r) for r in res])
             self._cross_talk = CrossTalk(
-                np.array([self.sensor.response(r) for r in res]), st.optical_gains
+                G,
+                np.clip(self.sensor.gains(res), 1e-3, None),
+                -np.einsum("sij,sj->si", G, static),
             )
         return self._cross_talk
 
@@ -415,9 +453,7 @@ class ResidualNoiseModel:
             v = modal_noise_factor(self.gain, self.delay_frames, gains) * sigma2
             return np.broadcast_to(v, (n_s, v.size)), -self._aliasing / gains, sigma2, gains
         cov = self.sensor.measurement_covariance(residuals, n_photons, ron)
-        noise, static, g = cross_talk.propagate(
-            gains, cov, self._aliasing, self.gain, self.delay_frames
-        )
+        noise, static, g = cross_talk.propagate(gains, cov, self.gain, self.delay_frames)
         return noise, static, np.diag(cov).copy(), g
 
     def solve(
@@ -450,7 +486,7 @@ class ResidualNoiseModel:
             Σ v_i, rad², beyond which the loop is declared lost.
         """
         normal = rng.standard_normal((self.fitting.shape[0], self.draws, self.n_controlled))
-        xt = self.cross_talk(tolerance, max_iterations)
+        xt = self.cross_talk()
         return self._fixed_point(n_photons, ron, normal, tolerance, max_iterations, xt, max_noise)
 
     def _fixed_point(
