@@ -106,6 +106,7 @@ shack_hartmann:
     n_subapertures: 80              # §3.2
     pixel_scale_arcsec: 0.5         # §3.2
     fov_arcsec: 25.0                # §3.2
+    valid_subaperture_threshold: 0.999   # NOT in the paper (issue 21): fully lit subapertures only (4880 of 5024; below)
     centroiding: wcog
     weighting: {kind: image_gaussian, fwhm_arcsec: 1.0}   # §2.3
   40m_cl:                           # fig_CL_40m (§3.2): the same sensor, weighting ⊗ 0.5″
@@ -113,6 +114,7 @@ shack_hartmann:
     n_subapertures: 80
     pixel_scale_arcsec: 0.5
     fov_arcsec: 25.0
+    valid_subaperture_threshold: 0.999   # the 144 partly lit edge subapertures alias the fitting residual into the 40 m loop's low modes (KL 4: 14 rad² on screen 1; docs/models.md)
     centroiding: wcog
     weighting: {kind: image_gaussian, fwhm_arcsec: 0.5}   # §3.2 ("for robustness and linearity")
   16m_image:                        # §2.2, fig_SH_OL_16m: the noiseless image itself as weighting
@@ -142,6 +144,7 @@ shack_hartmann:
     n_subapertures: 80
     pixel_scale_arcsec: 0.5
     fov_arcsec: 25.0
+    valid_subaperture_threshold: 0.999   # the sensor of 40m_cl
     centroiding: matched_filter
     matched_filter: {design_magnitude: 8.5}    # ASSUMPTION: near the knee (WCoG 8.3, pyramid 9.3 at SR/SR0 = 0.5)
   # studies.harmoni (fig_SH_HARMONI, §2.3, §3.2): HARMONI's SH against an 80 × 80 SH that
@@ -269,7 +272,7 @@ predictions:                        # fig_CL_40m (§3.2): model curves
     cases:                          # magnitudes around the models' limits at SR half
       pwfs_ngs: {magnitudes: [13.0, 13.5, 14.0, 14.5], screens: 5,   # limits 14.07 (residual), 14.35 (linear); a frame ~0.3 s
                  settle_frames: 150, frames: 300}   # its noiseless residual: 1.51 rad² at the start-up's end, 2.12 at frame 180, 2.150 at 680
-      sh_lgs: {magnitudes: [7.5, 8.0, 8.5], screens: 5,   # limits 8.12 (residual), 8.26 (linear); a frame ~0.8 s (~5000 LGS spots)
+      sh_lgs: {magnitudes: [7.5, 8.0, 8.5], screens: 5,   # limits 8.10 (residual), 8.24 (linear); a frame ~0.8 s (4880 LGS spots)
                settle_frames: 60, frames: 120}    # optical gains ≈ 0.93: settled in ~20 frames; ~5000 subapertures average each frame's noise
 
 ltao:                               # §3.3, App. C: 6 LGS around the pupil, combined by GLS

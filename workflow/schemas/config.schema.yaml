@@ -651,7 +651,15 @@ $defs:
           pupil samples across a subaperture of the diffractive model; the PSF is computed over
           one period, pupil_samples λ/d, and its wings beyond are folded in (WCoG variances of a
           1″ spot in a 10″ field: 3 % low at 8, 0.6 % at 16)
-      valid_subaperture_threshold: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+      valid_subaperture_threshold:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 0.5
+        description: >
+          lit fraction of its area from which a subaperture is used; 0.999 keeps the fully lit
+          ones only (the 40 m designs: the partly lit edge subapertures alias the fitting residual
+          into the closed loop's low-order modes, docs/models.md)
       interaction_matrix:
         enum: [auto, push_pull, shift, geometric]
         default: auto
