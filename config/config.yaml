@@ -300,6 +300,10 @@ variants:                           # NOT in the paper: named overrides, each th
       40m:
         central_obstruction: 0.28
         pupil: {kind: circular, spiders: {count: 6, width_m: 0.4, angle_deg: 30.0}}
+    shack_hartmann:                 # its SH keeps the partly lit subapertures: fully lit ones only (4104) leave strips along the spiders unsensed and its limit falls from 8.11 to 6.48 (docs/own-telescope.md)
+      40m: {valid_subaperture_threshold: 0.5}
+      40m_cl: {valid_subaperture_threshold: 0.5}
+      40m_mf: {valid_subaperture_threshold: 0.5}
 
 conclusions_study:                  # claims.csv, fig_conclusions_study: one input of the ltao systems changed at a time
   sodium_profiles:                  # alternatives to the stand-in (lgs.sodium_profile)

@@ -383,9 +383,8 @@ _TABLE2_SH_RON, _TABLE2_SH_PHOTON = TABLE_2["shack_hartmann"]
 _TABLE2_PWFS_RON, _TABLE2_PWFS_PHOTON = TABLE_2["pyramid"]
 _TABLE2_NOTE = "normalised by the same sensor with a non-elongated 1″ spot; " + PROFILE_NOTE
 _GLS_NOTE = (
-    "the reference is the round spot's variance averaged over subapertures, so partially lit "
-    "edge subapertures exceed it; a mean above 1 near the axis is the same difference as "
-    "appC.table2"
+    "the reference is the round spot's variance averaged over subapertures; a mean above 1 "
+    "near the axis is the same difference as appC.table2"
 )
 
 CLAIMS: tuple[Claim, ...] = (
