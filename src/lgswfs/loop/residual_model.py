@@ -42,6 +42,7 @@ fast as the noise grows), the model says the loop does not converge (``converged
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -53,6 +54,8 @@ from ..units import RAD_TO_ARCSEC
 from .controller import UnstableLoopError, matrix_noise_covariance, modal_noise_factor
 from .end_to_end import ShackHartmannSensor, block_mean
 from .residual_noise import sh_slope_variances
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -412,7 +415,7 @@ class ResidualNoiseModel:
         (relative) over ``block`` iterations. The diagonal model's −a/g_i is its first-order
         solution about the flat wavefront."""
         out = []
-        for fit in self.fitting:
+        for s, fit in enumerate(self.fitting):
             e = np.zeros(self.n_controlled)
             last = None
             for k in range(1, max_iterations + 1):
@@ -423,6 +426,8 @@ class ResidualNoiseModel:
                     if last is not None and abs(v - last) < tolerance * last:
                         break
                     last = v
+            v = float(np.var(self._phase(fit + self.mode_operator(e))[self.pupil]))
+            log.info("screen %d: noiseless operating point %.4g rad² after %d iterations", s, v, k)
             out.append(e)
         return np.asarray(out)
 
