@@ -266,7 +266,7 @@ predictions:                        # fig_CL_40m (§3.2): model curves
     magnitude_step: 1.0             # solved every magnitude where the linear noise is 0.02-3 rad² (its ratio to the linear model interpolated)
     screens: 1                      # ASSUMPTION: 1 screen × 2 draws; ~5000 subapertures average each slope's statistics
     draws: 2
-    cross_talk: false               # ASSUMPTION: the NGS pyramid's diagonal gains (its cross-talk: an eigen-decomposition of 4000 modes per iteration)
+    cross_talk: false               # ASSUMPTION: the NGS pyramid's diagonal gains; its cross-talk (~1 CPU-h at 40 m: a 4000-mode Jacobian, an eigen-decomposition per iteration) closes most of the 40 m loops' excess (tools/cross_talk_40m.py)
   loops:                            # NOT in the paper (issue 21): E2E loops on the 40 m itself, opt-in (`snakemake prediction_loops`, ~45 CPU-min)
     systems: [40m]
     cases:                          # magnitudes around the models' limits at SR half
