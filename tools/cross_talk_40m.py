@@ -15,7 +15,8 @@ classes and config slice as rule ``prediction_noise_model`` (read from its datas
 Compare with ``results/predictions/loops/<system>_pwfs_ngs.nc`` (``snakemake prediction_loops``).
 
 Usage: ``python tools/cross_talk_40m.py [--system 40m] [--results results] [--threads 2]
---magnitudes 13 14``. About 1 h on one core at 40 m for two magnitudes.
+--magnitudes 13 14``. At 40 m: 22 min for the Jacobian, then 25–40 min per magnitude on a
+loaded machine (one core).
 """
 
 from __future__ import annotations
