@@ -314,7 +314,9 @@ def test_cross_talk_with_a_diagonal_response_is_the_diagonal_model(pyramid_4m):
     g0 = diagonal.solve(1e12, 0.0, np.random.default_rng(0), tolerance=1e-8).optical_gains
     with_g = residual_model(pyramid_4m, fit)
     with_g.sensor = dataclasses.replace(with_g.sensor, response_of=lambda r: np.diag(g0))
-    with_g._cross_talk = CrossTalk(np.stack([np.diag(g0)] * fit.shape[0]), g0, with_g._aliasing)
+    with_g._cross_talk = CrossTalk(
+        np.stack([np.diag(g0)] * fit.shape[0]), g0, -with_g._aliasing / g0
+    )
     a = diagonal.solve(3e3, 0.5, np.random.default_rng(1), tolerance=1e-8)
     b = with_g.solve(3e3, 0.5, np.random.default_rng(1), tolerance=1e-8)
     assert a.converged and b.converged
@@ -337,7 +339,7 @@ def test_a_response_that_destabilises_the_loop_is_a_lost_loop_not_an_error(pyram
     G = np.diag(g0)
     G[3, 3] = -0.5
     rm.sensor = dataclasses.replace(rm.sensor, response_of=lambda r: G)
-    rm._cross_talk = CrossTalk(np.stack([G] * fit.shape[0]), g0, rm._aliasing)
+    rm._cross_talk = CrossTalk(np.stack([G] * fit.shape[0]), g0, -rm._aliasing / g0)
     st = rm.solve(3e3, 0.5, np.random.default_rng(1))
     assert not st.converged and np.isnan(st.noise.sum())
 

@@ -56,8 +56,7 @@ def main() -> None:
     print(f"built in {time.time() - t0:.0f} s; fitting residual {rm.fitting_variance():.3f} rad²")
     print(f"first-order noiseless residual: {np.mean([np.var(r[rm.pupil]) for r in r1]):.3f} rad²")
     xt = rm.cross_talk()  # about the operating point
-    # the operating point's static error is the cross-talk's at zero noise: e = −G⁻¹ a
-    e = -np.array([np.linalg.solve(G, a) for G, a in zip(xt.responses, xt.aliasing, strict=True)])
+    e = xt.operating_point
     op = rm._residuals(e, np.zeros_like(e), zero)
     lam = np.concatenate([np.linalg.eigvals(G) for G in xt.responses])
     print(

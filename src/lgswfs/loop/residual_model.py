@@ -288,8 +288,8 @@ class CrossTalk:
     (``reference_gains`` g₀, the diagonal gains about r_s), and the loop's noise is the
     covariance of the loop with that response
     (:func:`~lgswfs.loop.controller.matrix_noise_covariance`), its static error −G⁻¹ a_s, with
-    a_s = −G_s e_s the signal that stands for the fitting residual about r_s (so that the static
-    error at zero noise is the operating point's own, e_s).
+    a_s = −G_s e_s the signal that stands for the fitting residual about r_s = φ_fit + Z e_s (so
+    that the static error at zero noise is the operating point's own, e_s).
 
     Attributes
     ----------
@@ -297,13 +297,14 @@ class CrossTalk:
         G_s of each screen, (n_screens, n_controlled, n_controlled).
     reference_gains : numpy.ndarray
         g₀, the diagonal gains the responses were computed with, (n_controlled,).
-    aliasing : numpy.ndarray
-        a_s of each screen, rad, (n_screens, n_controlled).
+    operating_point : numpy.ndarray
+        e_s, each screen's noiseless static error the responses were computed about
+        (:meth:`ResidualNoiseModel.operating_point`), rad, (n_screens, n_controlled).
     """
 
     responses: np.ndarray
     reference_gains: np.ndarray
-    aliasing: np.ndarray
+    operating_point: np.ndarray
 
     def at(self, gains: np.ndarray) -> np.ndarray:
         """G_s diag(g/g₀) of every screen for the diagonal gains g, (n_screens, n, n)."""
@@ -329,7 +330,8 @@ class CrossTalk:
         noise = np.array(
             [np.diag(matrix_noise_covariance(gain, delay_frames, g, covariance)) for g in G]
         )
-        static = -np.array([np.linalg.solve(g, a) for g, a in zip(G, self.aliasing, strict=True)])
+        a = -np.einsum("sij,sj->si", self.responses, self.operating_point)
+        static = -np.array([np.linalg.solve(g, x) for g, x in zip(G, a, strict=True)])
         return noise, static, np.diagonal(G, axis1=1, axis2=2).mean(axis=0)
 
 
@@ -442,11 +444,7 @@ class ResidualNoiseModel:
             normal = np.zeros((self.fitting.shape[0], 1, self.n_controlled))
             res = self._residuals(static, np.zeros_like(static), normal)
             G = np.array([self.sensor.response(r) for r in res])
-            self._cross_talk = CrossTalk(
-                G,
-                np.clip(self.sensor.gains(res), 1e-3, None),
-                -np.einsum("sij,sj->si", G, static),
-            )
+            self._cross_talk = CrossTalk(G, np.clip(self.sensor.gains(res), 1e-3, None), static)
         return self._cross_talk
 
     def _noise(self, gains, residuals, n_photons, ron, cross_talk):
