@@ -243,8 +243,10 @@ studies:
 closed_loop:                        # fig_CL: end-to-end loops on a static screen (§3.1, Table 1)
   systems:
     8m: {shack_hartmann: 8m, pyramid: 8m,      # 16 × 16, 17 × 17 DM, 200 KL
-         pwfs_lgs_magnitudes: [10, 11, 12]}    # exact 3D-LGS frames (~1 s each): around the knee of the model (δσ² = 0.2, 0.55, 1.7 rad²)
+         pwfs_lgs_magnitudes: [10, 11, 12],    # exact 3D-LGS frames (~1 s each): around the knee of the model (δσ² = 0.2, 0.55, 1.7 rad²)
+         pwfs_lgs_screens: 1}                  # ASSUMPTION: ~150 s a loop on 2 cores; 5 screens would add ~40 min to the full run
     16m: {shack_hartmann: 16m, pyramid: 16m}   # 32 × 32, 33 × 33 DM, 700 KL
+  screens: 5                        # NOT in the paper (issue 21): every loop on screens 0-4, the noise a mean with its error (the paper: one screen)
   science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
   fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs
   noise_model:                      # NOT in the paper (issue 21): the noise model at the residual, solved without loops
@@ -266,7 +268,7 @@ predictions:                        # fig_CL_40m (§3.2): model curves
     magnitude_step: 1.0             # solved every magnitude where the linear noise is 0.02-3 rad² (its ratio to the linear model interpolated)
     screens: 1                      # ASSUMPTION: 1 screen × 2 draws; ~5000 subapertures average each slope's statistics
     draws: 2
-    cross_talk: false               # ASSUMPTION: the NGS pyramid's diagonal gains; its cross-talk (~1 CPU-h at 40 m: a 4000-mode Jacobian, an eigen-decomposition per iteration) closes most of the 40 m loops' excess (tools/cross_talk_40m.py)
+    cross_talk: false               # ASSUMPTION: the NGS pyramid's diagonal gains; its cross-talk (~1 CPU-h at 40 m: a 4000-mode Jacobian, an eigen-decomposition per iteration) closes most of the 40 m loops' excess: opt-in, config/ngs_cross_talk.yaml
   loops:                            # NOT in the paper (issue 21): E2E loops on the 40 m itself, opt-in (`snakemake prediction_loops`, ~45 CPU-min)
     systems: [40m]
     cases:                          # magnitudes around the models' limits at SR half

@@ -112,17 +112,20 @@ def pyramid_sensor(corrected: bool = False):
 
 def run_dataset(magnitude, n_photons, mean, sem, status="converged"):
     """What :func:`closed_loop.summary` reads of a run (:func:`closed_loop.run`'s dataset)."""
+    s = ("screen",)
     return xr.Dataset(
         {
-            "e2e_residual": ((), mean, UNIT),
-            "e2e_residual_sem": ((), sem, UNIT),
-            "e2e_strehl_spread": ((), 0.01, UNIT),
+            "e2e_residual": (s, [mean], UNIT),
+            "e2e_residual_sem": (s, [sem], UNIT),
+            "e2e_strehl_spread": (s, [0.01], UNIT),
+            "e2e_status": (s, np.array([status], dtype=object), UNIT),
+            "n_frames": (s, [500], UNIT),
         },
+        coords={"screen": ("screen", [0], UNIT)},
         attrs={
             "magnitude": magnitude,
             "n_photons": n_photons,
             "status": status,
-            "n_frames": 500,
             "sensor_model": "toy_frames",
             "estimator": "toy_estimator",
             "diameter_m": 4.0,

@@ -126,8 +126,8 @@ def test_pyramid_lgs_system_through_the_stages():
     clean = cl.run("pwfs_lgs", None, c, modes, {"sensitivity": sens}, progress=False)
     faint = cl.run("pwfs_lgs", 12.0, c, modes, {"sensitivity": sens}, progress=False)
     assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
-    assert float(clean["e2e_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
-    assert float(faint["e2e_residual"]) > float(clean["e2e_residual"])
+    assert clean["e2e_residual"].item() < 0.05 * clean["open_loop_variance"].item()
+    assert faint["e2e_residual"].item() > clean["e2e_residual"].item()
     # the local model senses and the local model gave the sensitivity: a consistency check
     for ds in (clean, faint):
         assert ds.attrs["sensor_model"] == "pyramid_local_geometric"
@@ -255,8 +255,8 @@ def test_sh_lgs_system_through_the_stages(sh_system):
     clean = cl.run("sh_lgs", None, c, modes, datasets, progress=False)
     faint = cl.run("sh_lgs", 11.0, c, modes, datasets, progress=False)
     assert missing_attributes(clean) == [] and clean.attrs["status"] == "converged"
-    assert float(clean["e2e_residual"]) < 0.05 * clean.attrs["open_loop_variance"]
-    assert float(faint["e2e_residual"]) > float(clean["e2e_residual"])
+    assert clean["e2e_residual"].item() < 0.05 * clean["open_loop_variance"].item()
+    assert faint["e2e_residual"].item() > clean["e2e_residual"].item()
     for ds in (clean, faint):
         assert ds.attrs["sensor_model"] == "shack_hartmann_diffractive_lgs_kernels"
         assert ds.attrs["estimator"] == "wcog_per_frame_denominator"
@@ -269,7 +269,7 @@ def test_sh_lgs_system_through_the_stages(sh_system):
         "wcog_per_frame_denominator",
     )
     delta = Integrator(c["loop"]["gain"], c["loop"]["delay_frames"]).noise_propagation()
-    base = float(clean["e2e_residual"])
+    base = clean["e2e_residual"].item()
     np.testing.assert_allclose(
         s["model_strehl_own_noiseless_photon"], np.exp(-base - delta * s["model_sigma2_photon"])
     )
@@ -445,3 +445,93 @@ def test_loop_noise_injects_the_noise_models_covariance(sh_system):
     np.testing.assert_allclose(
         sensors["frozen"].measure(phase, None, 0.0, None), direct[0] * ratio, rtol=1e-8, atol=1e-12
     )
+
+
+@pytest.fixture(scope="module")
+def pwfs_lgs_4m():
+    """The 4 m, 8 × 8 pyramid-LGS system of the stages (its local model: cheap loops)."""
+    from lgswfs.pipeline.config import closed_loop_slice, telescope_slice
+    from lgswfs.stages import modes as modes_stage
+    from lgswfs.stages import pyramid as pyramid_stage
+
+    cfg = small_config(
+        closed_loop={"systems": {"4m": {"shack_hartmann": "4m", "pyramid": "4m"}}},
+    )
+    c = closed_loop_slice(cfg, "4m")
+    modes = modes_stage.compute(telescope_slice(cfg, "4m"), progress=False)
+    sens = pyramid_stage.sensitivity(c["pyramid"], modes, "lgs")
+    sens.attrs["lgswfs_model"] = pyramid_stage.model_name(c["pyramid"], "lgs")
+    return c, modes, {"sensitivity": sens}
+
+
+def test_loops_on_several_screens_pair_each_screen_with_its_noiseless_loop(pwfs_lgs_4m):
+    """Screens 0 … n − 1: screen 0 is the single-screen loop (its seeds kept), the others are
+    other turbulence; the summary's noise is the mean over the screens of each screen's residual
+    minus the same screen's noiseless residual, δ its ratio to the model's Σσ²."""
+    from lgswfs.stages import closed_loop as cl
+
+    c, modes, sens = pwfs_lgs_4m
+    one = cl.run("pwfs_lgs", 12.0, c, modes, sens, progress=False)
+    c3 = {**c, "screens": 3}
+    clean = cl.run("pwfs_lgs", None, c3, modes, sens, progress=False)
+    faint = cl.run("pwfs_lgs", 12.0, c3, modes, sens, progress=False)
+    assert missing_attributes(faint) == []
+    assert faint["e2e_residual"].sel(screen=0).item() == one["e2e_residual"].item()
+    base = clean["e2e_residual"].values
+    assert base.size == 3 and np.unique(base).size == 3  # three screens, three fits
+    s = cl.summary("pwfs_lgs", c3, [faint], clean, synthetic_fit_alias(), sens)
+    assert missing_attributes(s) == [] and s.attrs["n_screens"] == 3
+    noise = faint["e2e_residual"].values - base
+    np.testing.assert_allclose(s["e2e_noise"].sel(magnitude=12.0), noise)
+    np.testing.assert_allclose(s["e2e_noise_mean"], noise.mean())
+    assert s["e2e_noise_sem"].item() >= noise.std(ddof=1) / np.sqrt(3) * (1 - 1e-12)
+    sigma2 = float((s["model_sigma2_ron"] + s["model_sigma2_photon"]).squeeze())
+    np.testing.assert_allclose(s["delta_measured"], noise.mean() / sigma2)
+    assert s.attrs["noiseless_residual"] == pytest.approx(base.mean())
+    # runs of other screens than the noiseless run's are refused
+    with pytest.raises(ValueError, match="noiseless run's screens"):
+        cl.summary("pwfs_lgs", c, [faint], one, synthetic_fit_alias(), sens)
+
+
+def test_screen_noise_error_is_the_scatter_or_the_loops_own():
+    """Five screens whose noise differs by ±0.1 and loops with errors 0.01: the scatter over √5;
+    loops with errors 1: their own errors propagated, 1/√5 × √2 (noiseless and noisy loop); one
+    screen: its own error; a diverged loop is left out of the mean."""
+    from lgswfs.stages.common import screen_noise
+
+    base = np.zeros(5)
+    e2e = np.array([[1.0, 1.1, 0.9, 1.1, 0.9]]).T
+    ok = np.ones((5, 1), dtype=bool)
+    small = screen_noise(base, np.full(5, 0.01), e2e, np.full((5, 1), 0.01), ok)
+    assert small["mean"][0] == pytest.approx(1.0)
+    assert small["sem"][0] == pytest.approx(e2e.std(ddof=1) / np.sqrt(5))
+    large = screen_noise(base, np.ones(5), e2e, np.ones((5, 1)), ok)
+    assert large["sem"][0] == pytest.approx(np.sqrt(2) / np.sqrt(5))
+    single = screen_noise(base[:1], np.array([0.3]), e2e[:1], np.array([[0.4]]), ok[:1])
+    assert single["sem"][0] == pytest.approx(0.5)
+    ok[1] = False
+    part = screen_noise(base, np.full(5, 0.01), e2e, np.full((5, 1), 0.01), ok)
+    assert part["n_ok"][0] == 4 and part["mean"][0] == pytest.approx(np.mean([1.0, 0.9, 1.1, 0.9]))
+
+
+def test_ratio_pooled_over_magnitudes_that_share_the_screens():
+    """Screens whose ratio is the same at every magnitude (errors fully correlated): pooling 4
+    magnitudes must not shrink the screen-to-screen error by √4; independent errors (a different
+    draw per magnitude) come out near the inverse-variance value."""
+    from lgswfs.stages.closed_loop import pooled_over_screens
+
+    a = np.array([0.9, 1.0, 1.1, 1.2, 0.8])
+    ratios = np.repeat(a[:, None], 4, axis=1)
+    sem = np.full(4, a.std(ddof=1) / np.sqrt(5))
+    mean, err = pooled_over_screens(ratios, sem)
+    assert mean == pytest.approx(1.0)
+    assert err == pytest.approx(a.std(ddof=1) / np.sqrt(5))  # not / √20
+    rng = np.random.default_rng(3)
+    trials = [
+        pooled_over_screens(1.0 + 0.1 * rng.standard_normal((5, 4)), np.full(4, 0.1 / np.sqrt(5)))
+        for _ in range(400)
+    ]
+    means, errs = np.array(trials).T
+    # the inverse-variance error 0.1 / √20 describes the spread of the pooled means (±10 %)
+    assert np.std(means) == pytest.approx(0.1 / np.sqrt(20), rel=0.1)
+    assert (errs >= 0.1 / np.sqrt(20) - 1e-12).all()

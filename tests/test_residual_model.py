@@ -225,7 +225,7 @@ def test_the_summary_compares_the_loops_with_both_noise_models(ngs_system):
         s.attrs["delta_model"]
         * float((s["model_sigma2_ron"] + s["model_sigma2_photon"]).sel(magnitude=13.0))
     )
-    excess = float(faint["e2e_residual"] - clean["e2e_residual"])
+    excess = (faint["e2e_residual"] - clean["e2e_residual"]).item()
     np.testing.assert_allclose(
         s["e2e_over_model"].sel(magnitude=13.0), excess / np.array([lin, res])
     )

@@ -1,4 +1,4 @@
-# End-to-end closed loops (8 m, 16 m): one job per system, case and magnitude; fig_CL.
+# End-to-end closed loops (8 m, 16 m): one job per system, case and magnitude (on every screen); fig_CL.
 
 
 rule closed_loop_run:
@@ -7,7 +7,7 @@ rule closed_loop_run:
     output:
         "results/closed_loop/{system}/{case}/{magnitude}.nc",
     params:
-        cfg=lambda wildcards: closed_loop_slice(config, wildcards.system),
+        cfg=lambda wildcards: closed_loop_run_slice(config, wildcards.system, wildcards.case),
     log:
         "logs/closed_loop/{system}/{case}/{magnitude}.log",
     benchmark:

@@ -7,6 +7,7 @@ from snakemake.exceptions import WorkflowError
 from lgswfs.pipeline.config import (
     case_magnitudes,
     claims_slice,
+    closed_loop_run_slice,
     closed_loop_slice,
     estimators_loop_slice,
     estimators_slice,
@@ -288,15 +289,17 @@ def cl_sensor_inputs(wildcards):
 
 
 def cl_mem_mb(wildcards):
-    """Science grid, influence matrix and the sensor model of a system (for the estimators'
-    matched-filter loops: of their closed-loop system)."""
+    """Science grid (16 float64 arrays of it), the modes' influence on the pyramid's pupil
+    samples and the sensor model of a system (for the estimators' matched-filter loops: of their
+    closed-loop system). Measured max RSS: 0.2 GB (8 m), 0.5 GB (16 m), 0.84 GB (8 m exact
+    3D-LGS pyramid), 0.65 GB (16 m loop-noise study)."""
     name = wildcards.system
     if name not in config["closed_loop"]["systems"]:
         name = config["estimators"]["systems"][name]["loop"]["closed_loop"]
     system = config["closed_loop"]["systems"][name]
     tel = config["telescopes"][config["pyramid"][system["pyramid"]]["telescope"]]
     n = tel["n_subapertures"] * config["closed_loop"]["science_samples"]
-    mem = 1500 + 2e-3 * n**2 * 8 * 4 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6
+    mem = 1000 + n**2 * 8 * 16 / 1e6 + tel["n_modes"] * tel["n_subapertures"] ** 2 * 8 * 12 / 1e6
     if cl_exact_pyramid(name, wildcards.get("case", "")):
         mem += 2500  # the exact pyramid's stored f_Δ (0.6 GB at 8 m) and FFT buffers
     return int(mem)
@@ -537,6 +540,13 @@ def prediction_inputs(wildcards):
 
 def prediction_noise_model_inputs(wildcards):
     return noise_model_inputs_of(wildcards.vdir, wildcards.case, wildcards.design)
+
+
+def prediction_noise_model_threads(wildcards):
+    """Two threads for the NGS pyramid with its cross-talk (the diffractive Jacobian of every
+    mode, modes shared between threads: ~1 CPU-h at 40 m), one otherwise."""
+    nm = cfg_of(wildcards)["predictions"]["noise_model"]
+    return 2 if wildcards.case == "pwfs_ngs" and nm["cross_talk"] else 1
 
 
 def prediction_noise_model_mem_mb(wildcards):

@@ -151,7 +151,7 @@ rule prediction_noise_model:
     benchmark:
         "benchmarks/{vdir}predictions/noise_model/{case}_{design}.tsv"
     priority: design_priority
-    threads: 1
+    threads: prediction_noise_model_threads
     resources:
         mem_mb=prediction_noise_model_mem_mb,
         runtime=60,

@@ -204,6 +204,15 @@ properties:
               minItems: 1
               items: {type: number}
               description: "magnitudes of the pyramid-LGS loops (default lgs.magnitudes): with the exact diffractive model (lgs_model diffractive) a frame costs ~1 s at 8 m, so a few that bracket the knee of the model curve"
+            pwfs_lgs_screens:
+              type: integer
+              minimum: 1
+              description: "screens of the pyramid-LGS loops (default closed_loop.screens): the exact 3D-LGS frames cost ~150 s a loop at 8 m"
+      screens:
+        type: integer
+        minimum: 1
+        default: 5
+        description: "screens 0 … n − 1 every loop of fig_CL runs on (the same for a case's noiseless and noisy loops): its noise, the residual minus the same screen's noiseless residual, is their mean with its screen-to-screen error (issue 21: one screen is one realisation)"
       science_samples:
         type: integer
         minimum: 2

@@ -45,6 +45,11 @@ def model_strehl_curve(
     return np.exp(-base - ds.attrs["delta_model"] * noise)
 
 
+def _screens(ds: xr.Dataset) -> str:
+    n = int(ds.attrs.get("n_screens", 1))
+    return f"{n} screen{'s' if n > 1 else ''}"
+
+
 RESIDUAL_LABEL = "residual model (optical gains at the residual), photon + RON"
 
 
@@ -120,7 +125,8 @@ def plot_closed_loop(
                     color=colour,
                     ms=5,
                     capsize=2,
-                    label=f"{label} E2E ({ds.attrs['validation'].replace('_', ' ')})",
+                    label=f"{label} E2E ({ds.attrs['validation'].replace('_', ' ')}, "
+                    f"{_screens(ds)})",
                 )
                 bad = ds["e2e_status"].values == "diverged"
                 if bad.any():
@@ -179,8 +185,7 @@ def plot_noise_validation(
             ds = summaries.get((system, case))
             if ds is None:
                 continue
-            excess = ds["e2e_residual"].values - ds.attrs["noiseless_residual"]
-            err = ds["e2e_residual_sem"].values
+            excess, err = ds["e2e_noise_mean"].values, ds["e2e_noise_sem"].values
             for name, face in (("linear", "none"), ("residual", colour)):
                 x = ds["model_noise_residual"].sel(noise_model=name).values
                 ok = np.isfinite(excess) & (excess > 0) & np.isfinite(x) & (x > 0)
@@ -195,7 +200,7 @@ def plot_noise_validation(
                     color=colour,
                     ms=5,
                     capsize=2,
-                    label=f"{label}, {name} model",
+                    label=f"{label}, {name} model ({_screens(ds)})",
                 )
                 lo, hi = min(lo, x[ok].min(), excess[ok].min()), max(hi, x[ok].max())
             ratio_paper = ds.attrs["delta_paper"] / ds.attrs["delta_model"]

@@ -810,6 +810,21 @@ def case_magnitudes(cfg: Mapping, system: str, case: str) -> list[float]:
     return [float(m) for m in mags]
 
 
+def case_screens(cfg: Mapping, system: str, case: str) -> int:
+    """The number of screens a closed-loop case's loops run on: ``closed_loop.screens`` (the
+    pyramid-LGS case: the system's ``pwfs_lgs_screens``, when set)."""
+    n = cfg["closed_loop"]["screens"]
+    if case == "pwfs_lgs":
+        n = cfg["closed_loop"]["systems"][system].get("pwfs_lgs_screens", n)
+    return int(n)
+
+
+def closed_loop_run_slice(cfg: Mapping, system: str, case: str) -> dict:
+    """The config slice of a closed-loop case's runs: the system's slice and the case's number
+    of screens (:func:`case_screens`)."""
+    return {**closed_loop_slice(cfg, system), "screens": case_screens(cfg, system, case)}
+
+
 def noise_model_slice(cfg: Mapping, system: str, case: str) -> dict:
     """The config slice of the residual noise model of one case of a closed-loop system: the
     system's slice, the model's settings (``closed_loop.noise_model``) and the case's
@@ -866,10 +881,14 @@ def sensor_noise_model_slice(cfg: Mapping, case: str, design: str) -> dict:
     predictions use it: what its loops would be (its telescope, the atmosphere, the loop), the
     model's settings (``closed_loop.noise_model`` updated by ``predictions.noise_model``) and
     the coarse magnitude grid it is solved on. Its screens are the telescope's (``system``:
-    the telescope's name), the same for every sensor on it."""
+    the telescope's name), the same for every sensor on it. ``cross_talk`` concerns the NGS
+    pyramid only: the other cases' slices leave it out, so that turning it on reruns only it."""
     p = cfg["predictions"]
     first, last, _ = p["magnitude_range"]
     settings = {k: v for k, v in p["noise_model"].items() if k not in ("systems", "variants")}
+    model = {**cfg["closed_loop"]["noise_model"], **settings}
+    if case != "pwfs_ngs":
+        model.pop("cross_talk", None)
     if case == "sh_lgs":
         sensor = {"shack_hartmann": shack_hartmann_slice(cfg, design)}
     else:
@@ -881,7 +900,7 @@ def sensor_noise_model_slice(cfg: Mapping, case: str, design: str) -> dict:
         "science_samples": cfg["closed_loop"]["science_samples"],
         **sensor,
         **_loop_environment(cfg),
-        "noise_model": {**cfg["closed_loop"]["noise_model"], **settings},
+        "noise_model": model,
         "magnitudes": _grid(first, last, settings["magnitude_step"]),
     }
 
@@ -956,7 +975,7 @@ def estimators_loop_slice(cfg: Mapping, name: str) -> dict:
     loops' own) with the matched-filter design as the SH."""
     system = cfg["estimators"]["systems"][name]
     return {
-        **closed_loop_slice(cfg, system["loop"]["closed_loop"]),
+        **closed_loop_run_slice(cfg, system["loop"]["closed_loop"], "sh_lgs"),
         "estimators_system": name,
         "shack_hartmann": shack_hartmann_slice(cfg, system["matched_filter"]),
     }

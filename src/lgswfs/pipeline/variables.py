@@ -217,6 +217,7 @@ CATALOGUE: dict[str, Variable] = {
     "e2e_strehl": Variable("1", "E2E Strehl exp(-residual); NaN if the loop diverged"),
     "e2e_strehl_spread": Variable("1", "frame-to-frame standard deviation of the Strehl"),
     "e2e_status": Variable("1", "converged, max_frames or diverged"),
+    "open_loop_variance": Variable("rad2", "residual phase variance of the uncorrected screen"),
     "noiseless_residual": Variable("rad2", "converged noiseless residual variance"),
     "noiseless_residual_sem": Variable("rad2", "its standard error over frames"),
     "fitting_residual": Variable("rad2", "fitting residual variance on the pupil (piston removed)"),
@@ -269,7 +270,10 @@ CATALOGUE: dict[str, Variable] = {
     "loop_variant": Variable(
         "1", "loop variant: injected (model-covariance noise), frozen (linear M), full"
     ),
-    "screen": Variable("1", "phase screen index (the fit + alias screens 1 ... n)"),
+    "screen": Variable(
+        "1",
+        "phase screen index of the system (0: the E2E screen; 1 ... n: the fit + alias screens)",
+    ),
     "loop_residual": Variable("rad2", "converged residual variance of the variant's loop"),
     "loop_residual_sem": Variable("rad2", "standard error of loop_residual (batch means)"),
     "loop_diverged": Variable("1", "1 if the variant's loop diverged"),

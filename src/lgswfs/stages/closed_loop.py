@@ -45,6 +45,7 @@ from .common import (
     modal_basis,
     noise_sums,
     pooled_mean,
+    screen_noise,
     source_of,
 )
 from .loops import (
@@ -97,25 +98,62 @@ def validation_kind(sensor_model: str, sensitivity_model: str) -> str:
     return "consistency_check" if same else "independent_test"
 
 
-def _result_dataset(res: LoopResult, attrs: dict[str, Any]) -> xr.Dataset:
-    n = res.residual.size
-    status = "diverged" if res.diverged else ("converged" if res.converged else "max_frames")
-    sr = np.nan if res.diverged else float(np.exp(-res.mean))
+def _status(res: LoopResult) -> str:
+    return "diverged" if res.diverged else ("converged" if res.converged else "max_frames")
+
+
+def _result_dataset(
+    results: Sequence[LoopResult], open_loop: Sequence[float], attrs: dict[str, Any]
+) -> xr.Dataset:
+    """A case's loops at one magnitude, one per screen: per-frame residuals (NaN after a
+    screen's last frame), converged means and Strehl per screen; ``status`` is ``diverged`` if
+    a screen's loop diverged, ``converged`` if every screen's did."""
+    n = max(r.residual.size for r in results)
+    frames = np.full((len(results), n), np.nan)
+    for row, r in zip(frames, results, strict=True):
+        row[: r.residual.size] = r.residual
+    status = np.array([_status(r) for r in results], dtype=object)
+    spread = [
+        float(np.std(r.strehl_frames, ddof=1)) if r.strehl_frames.size > 1 else np.nan
+        for r in results
+    ]
+    mean = np.array([r.mean for r in results])
+    s = ("screen",)
+    overall = (
+        "diverged"
+        if "diverged" in status
+        else ("converged" if (status == "converged").all() else "max_frames")
+    )
     return xr.Dataset(
         {
-            "residual_variance": variable("residual_variance", "frame", res.residual),
-            "e2e_residual": variable("e2e_residual", (), res.mean),
-            "e2e_residual_sem": variable("e2e_residual_sem", (), res.sem),
-            "e2e_strehl": variable("e2e_strehl", (), sr),
-            "e2e_strehl_spread": variable(
-                "e2e_strehl_spread",
-                (),
-                float(np.std(res.strehl_frames, ddof=1)) if res.strehl_frames.size > 1 else np.nan,
+            "residual_variance": variable("residual_variance", ("screen", "frame"), frames),
+            "e2e_residual": variable("e2e_residual", s, mean),
+            "e2e_residual_sem": variable("e2e_residual_sem", s, [r.sem for r in results]),
+            "e2e_strehl": variable(
+                "e2e_strehl", s, np.where(status == "diverged", np.nan, np.exp(-mean))
             ),
+            "e2e_strehl_spread": variable("e2e_strehl_spread", s, spread),
+            "e2e_status": variable("e2e_status", s, status),
+            "n_frames": variable(
+                "n_frames", s, np.array([r.residual.size for r in results], dtype=np.int32)
+            ),
+            "open_loop_variance": variable("open_loop_variance", s, np.asarray(open_loop)),
         },
-        coords={"frame": variable("frame", "frame", np.arange(n, dtype=np.int32))},
-        attrs={**attrs, "status": status, "settle_frames": res.settle, "n_frames": n},
+        coords={
+            "screen": variable("screen", s, np.arange(len(results), dtype=np.int32)),
+            "frame": variable("frame", "frame", np.arange(n, dtype=np.int32)),
+        },
+        attrs={**attrs, "status": overall, "settle_frames": results[0].settle},
     )
+
+
+def _noise_seed(
+    cfg: Mapping[str, Any], case: str, magnitude: float | None, index: int
+) -> list[int]:
+    """The noise draws of a loop: seeded by (seed, system, case, magnitude), and the screen
+    from screen 1 on (screen 0 keeps the seeds of the single-screen loops)."""
+    parts: list[Any] = [cfg["seed"], "noise", cfg["system"], case, magnitude]
+    return seed_stream(*parts, *(("screen", index) if index else ()))
 
 
 def run(
@@ -127,36 +165,52 @@ def run(
     progress: bool = True,
     threads: int = 1,
 ) -> xr.Dataset:
-    """One E2E loop of a case at one magnitude (None: noiseless)."""
+    """The E2E loops of a case at one magnitude (None: noiseless) on the system's screens.
+
+    Screens 0 … n − 1 (n = ``cfg["screens"]``, default 1) with the same sensor, reconstructor
+    and mirror: only the screen and the noise draws change, so that the summary's noise (the
+    residual minus the same screen's noiseless residual) is a mean over screens with its error.
+    """
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, threads=threads)
+    grid = science_grid(modes_ds, cfg["science_samples"])
     aperture = aperture_of(modes_ds)
     n_ph = (
         None if magnitude is None else float(photons(cfg["photometry"], [magnitude], aperture)[0])
     )
     ron = cfg["ron_electrons"]
-    rng = np.random.default_rng(seed_stream(cfg["seed"], "noise", cfg["system"], case, magnitude))
     cv = convergence(cfg)
+    n_screens = int(cfg.get("screens", 1))
     label = "noiseless" if magnitude is None else f"m = {magnitude:g}"
-    log.info("%s %s: %s photons per frame, settle %d frames", cfg["system"], case, n_ph, cv.settle)
-    res = loop.run(n_ph, ron, rng, cv, progress=progress, desc=f"{case} {label}")
-    if res.diverged:
-        log.warning(
-            "%s %s %s: the loop DIVERGED after %d frames",
+    log.info(
+        "%s %s: %s photons per frame, settle %d frames, %d screens",
+        cfg["system"],
+        case,
+        n_ph,
+        cv.settle,
+        n_screens,
+    )
+    results, open_loop = [], []
+    for index in range(n_screens):
+        if index:  # the sensor, reconstructor and mirror are the same: only the screen changes
+            loop.screen = screen(cfg, grid, index)
+        rng = np.random.default_rng(_noise_seed(cfg, case, magnitude, index))
+        desc = f"{case} {label} screen {index}"
+        res = loop.run(n_ph, ron, rng, cv, progress=progress, desc=desc)
+        log_level = logging.WARNING if res.diverged else logging.INFO
+        log.log(
+            log_level,
+            "%s %s %s screen %d: %d frames, mean residual %.4g ± %.2g rad², status %s",
             cfg["system"],
             case,
             label,
+            index,
             res.residual.size,
+            res.mean,
+            res.sem,
+            _status(res),
         )
-    log.info(
-        "%s %s %s: %d frames, mean residual %.4g ± %.2g rad², status %s",
-        cfg["system"],
-        case,
-        label,
-        res.residual.size,
-        res.mean,
-        res.sem,
-        "diverged" if res.diverged else ("converged" if res.converged else "max_frames"),
-    )
+        results.append(res)
+        open_loop.append(loop.open_loop_variance())
     attrs = {
         "system": cfg["system"],
         "case": case,
@@ -165,13 +219,12 @@ def run(
         "noiseless": int(magnitude is None),
         "n_photons": np.nan if n_ph is None else n_ph,
         "ron_electrons": ron,
-        "open_loop_variance": loop.open_loop_variance(),
         "n_modes": loop.n_modes,
         "n_controlled": int(loop.controlled.size),
         "diameter_m": aperture.diameter,
         **sensor_attrs(loop.sensor, sensor_ds),
     }
-    return _result_dataset(res, attrs)
+    return _result_dataset(results, open_loop, attrs)
 
 
 def _over_screens(values: np.ndarray, name: str) -> dict[str, tuple]:
@@ -259,11 +312,12 @@ def summary(
 ) -> xr.Dataset:
     """E2E results of a case against the noise model, and δ measured.
 
-    δ measured at a magnitude = (E2E residual − the same loop's noiseless residual) / (σ²_RON +
-    σ²_γ of the model); its standard error from the runs' standard errors. The model SR curves
-    use the configured δ (``loop.noise_propagation``) on two baselines: σ²_fit+alias of the NGS
-    pyramid runs (the paper's), and this loop's own noiseless residual (the same screen and
-    sensor as the E2E points, so that only the noise propagation separates them).
+    Every run holds the same screens (:func:`_e2e_variables`: the loops' noise is a mean over
+    them); the attribute ``noiseless_residual`` is the mean noiseless residual. δ measured =
+    ``e2e_noise_mean`` / (σ²_RON + σ²_γ of the model). The model SR curves use the configured
+    δ (``loop.noise_propagation``) on two baselines: σ²_fit+alias of the NGS pyramid runs (the
+    paper's), and this loop's own mean noiseless residual (the same screens and sensor as the
+    E2E points, so that only the noise propagation separates them).
 
     ``model_noise_residual(noise_model, magnitude)``: ``linear`` δσ²_noise, ``residual`` that
     of ``noise_model_ds`` (NaN without it); ``e2e_over_model``: the loops' excess over each;
@@ -276,48 +330,46 @@ def summary(
     """
     runs = sorted(runs, key=lambda d: d.attrs["magnitude"])
     _check_same_sensor(case, [noiseless, *runs])
+    _check_same_screens(case, noiseless, runs)
     sensitivity_model = str(sensor_ds["sensitivity"].attrs["lgswfs_model"])
-    mag, n_ph, e2e, e2e_sem, spread, status, frames = _run_columns(runs)
+    col = _run_columns(runs)
+    mag, n_ph, status = col["magnitude"], col["n_photons"], col["status"]
     ron = cfg["ron_electrons"]
     lp = cfg["loop"]
     delta = noise_propagation_factor(lp["gain"], lp["delay_frames"], lp["noise_propagation"])
     delta_tf = Integrator(lp["gain"], lp["delay_frames"]).noise_propagation()
     s_ron, s_ph = noise_model(case, sensor_ds, n_ph, ron)
     fa = float(fit_alias_ds["fit_alias"])
-    base = float(noiseless["e2e_residual"])
-    excess = e2e - base
+    base = float(noiseless["e2e_residual"].mean())
+    e2e_vars = _e2e_variables(col, noiseless)
+    excess, excess_sem = e2e_vars["e2e_noise_mean"][1], e2e_vars["e2e_noise_sem"][1]
+    sr = e2e_vars["e2e_strehl"][1]
     noise = s_ron + s_ph
-    d_meas = excess / noise
-    d_sem = np.sqrt(e2e_sem**2 + float(noiseless["e2e_residual_sem"]) ** 2) / noise
-    sr = np.where(status == "diverged", np.nan, np.exp(-e2e))
     models = np.stack([delta * noise, _residual_noise(noise_model_ds, mag)])
     m = ("magnitude",)
     return xr.Dataset(
         {
             "n_photons": variable("n_photons", m, n_ph),
-            "e2e_residual": variable("e2e_residual", m, e2e),
-            "e2e_residual_sem": variable("e2e_residual_sem", m, e2e_sem),
-            "e2e_strehl": variable("e2e_strehl", m, sr),
-            "e2e_strehl_spread": variable("e2e_strehl_spread", m, spread),
-            "e2e_status": variable("e2e_status", m, status),
-            "n_frames": variable("n_frames", m, frames),
+            **e2e_vars,
             "model_sigma2_ron": variable("model_sigma2_ron", m, s_ron),
             "model_sigma2_photon": variable("model_sigma2_photon", m, s_ph),
             **_model_curves(fa, base, delta * noise, delta * s_ph),
             "deviation_strehl": variable("deviation_strehl", m, sr - np.exp(-fa - delta * noise)),
             "deviation_residual": variable("deviation_residual", m, excess - delta * noise),
-            "delta_measured": variable("delta_measured", m, d_meas),
-            "delta_measured_sem": variable("delta_measured_sem", m, d_sem),
-            **_against_noise_models(models, excess, d_sem * noise, base),
+            "delta_measured": variable("delta_measured", m, excess / noise),
+            "delta_measured_sem": variable("delta_measured_sem", m, excess_sem / noise),
+            **_against_noise_models(models, excess, excess_sem, base),
         },
         coords={
             "magnitude": variable("magnitude", "magnitude", mag),
+            "screen": variable("screen", "screen", noiseless["screen"].values),
             "noise_model": variable("noise_model", "noise_model", np.array(NOISE_MODELS)),
         },
         attrs={
             **inherited_attrs(noiseless),
             "magnitude": np.nan,
             "noiseless_residual": base,
+            "n_screens": int(noiseless.sizes["screen"]),
             "fit_alias": fa,
             "fit_alias_runs": int(fit_alias_ds.sizes["run"]),
             "delta_model": delta,
@@ -393,18 +445,59 @@ def _check_same_sensor(case: str, runs: Sequence[xr.Dataset]) -> None:
         raise ValueError(f"the {case} runs come from different sensors {sorted(named)}: rerun them")
 
 
-def _run_columns(runs: Sequence[xr.Dataset]) -> tuple[np.ndarray, ...]:
-    """Per run (in the order given): magnitude, photons per frame, E2E residual and its
-    standard error (rad²), Strehl spread, status and number of frames."""
-    return (
-        np.array([d.attrs["magnitude"] for d in runs]),
-        np.array([d.attrs["n_photons"] for d in runs]),
-        np.array([float(d["e2e_residual"]) for d in runs]),
-        np.array([float(d["e2e_residual_sem"]) for d in runs]),
-        np.array([float(d["e2e_strehl_spread"]) for d in runs]),
-        np.array([d.attrs["status"] for d in runs], dtype=object),
-        np.array([d.attrs["n_frames"] for d in runs], dtype=np.int32),
+def _e2e_variables(col: Mapping[str, np.ndarray], noiseless: xr.Dataset) -> dict[str, tuple]:
+    """The loops' variables of :func:`summary` per magnitude from :func:`_run_columns`: the
+    noise on each screen and its mean over the screens (:func:`screen_noise`), the mean residual
+    (the mean noiseless residual + that noise) and its SR, NaN where a screen's loop diverged."""
+    st = screen_noise(
+        noiseless["e2e_residual"].values,
+        noiseless["e2e_residual_sem"].values,
+        col["e2e"].T,
+        col["e2e_sem"].T,
+        col["e2e_status"].T != "diverged",
     )
+    status = col["status"]
+    base = float(noiseless["e2e_residual"].mean())
+    e2e = np.where(status == "diverged", np.nan, base + st["mean"])
+    m = ("magnitude",)
+    return {
+        "e2e_residual": variable("e2e_residual", m, e2e),
+        "e2e_noise": variable("e2e_noise", ("screen", "magnitude"), st["noise"]),
+        "e2e_noise_mean": variable("e2e_noise_mean", m, st["mean"]),
+        "e2e_noise_sem": variable("e2e_noise_sem", m, st["sem"]),
+        "n_converged": variable("n_converged", m, st["n_ok"].astype(np.int32)),
+        "e2e_strehl": variable("e2e_strehl", m, np.exp(-e2e)),
+        "e2e_strehl_spread": variable("e2e_strehl_spread", m, col["spread"]),
+        "e2e_status": variable("e2e_status", m, status),
+        "n_frames": variable("n_frames", m, col["frames"]),
+    }
+
+
+def _check_same_screens(case: str, noiseless: xr.Dataset, runs: Sequence[xr.Dataset]) -> None:
+    """Refuse runs on other screens than the noiseless run's (ValueError saying what to rerun)."""
+    screens = noiseless["screen"].values
+    if any(not np.array_equal(d["screen"].values, screens) for d in runs):
+        raise ValueError(
+            f"the {case} runs are not all on the noiseless run's screens {screens.tolist()}: "
+            "rerun them (snakemake --forcerun closed_loop_run)"
+        )
+
+
+def _run_columns(runs: Sequence[xr.Dataset]) -> dict[str, np.ndarray]:
+    """Per run (in the order given): ``magnitude``, ``n_photons``, its status over the screens
+    (``status``: diverged if a screen's loop diverged), frames summed over the screens, the mean
+    frame-to-frame Strehl spread; per run and screen (run, screen): ``e2e`` and ``e2e_sem``
+    (rad²), ``e2e_status``."""
+    return {
+        "magnitude": np.array([d.attrs["magnitude"] for d in runs]),
+        "n_photons": np.array([d.attrs["n_photons"] for d in runs]),
+        "status": np.array([d.attrs["status"] for d in runs], dtype=object),
+        "frames": np.array([int(d["n_frames"].sum()) for d in runs], dtype=np.int32),
+        "spread": np.array([float(np.nanmean(d["e2e_strehl_spread"].values)) for d in runs]),
+        "e2e": np.stack([d["e2e_residual"].values for d in runs]),
+        "e2e_sem": np.stack([d["e2e_residual_sem"].values for d in runs]),
+        "e2e_status": np.stack([d["e2e_status"].values for d in runs]).astype(str),
+    }
 
 
 def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
@@ -435,6 +528,36 @@ def fitting_error(cfg: Mapping[str, Any], modes_ds: xr.Dataset) -> xr.Dataset:
     )
 
 
+def pooled_over_screens(ratios: np.ndarray, sem: np.ndarray) -> tuple[float, float]:
+    """A ratio pooled over magnitudes whose loops ran on the same screens.
+
+    The inverse-variance weighted mean over the magnitudes of the screens' mean ratio, as
+    :func:`lgswfs.stages.common.pooled_mean`. Its error is not that function's: the magnitudes
+    share the screens, so their screen-to-screen errors are correlated (a screen that leaves a
+    larger residual propagates more noise at every magnitude). So each screen's ratios are
+    pooled with the same weights, and the error is the larger of their scatter over √n and the
+    independent-errors value.
+
+    Parameters
+    ----------
+    ratios : numpy.ndarray
+        Per screen and magnitude, (n_screens, n_magnitudes): loop noise over model noise.
+    sem : numpy.ndarray
+        The standard errors of the screens' mean ratio per magnitude, (n_magnitudes,).
+
+    Returns
+    -------
+    tuple of float
+        The pooled ratio and its standard error.
+    """
+    mean, independent = pooled_mean(np.nanmean(ratios, axis=0), sem)
+    w = 1.0 / np.asarray(sem) ** 2
+    per_screen = np.nansum(w * ratios, axis=1) / w.sum()
+    if per_screen.size < 2 or not np.isfinite(ratios).all():
+        return mean, independent
+    return mean, float(max(independent, per_screen.std(ddof=1) / np.sqrt(per_screen.size)))
+
+
 def noise_propagation_table(
     summaries: Mapping[tuple[str, str], xr.Dataset],
     min_noise: float = 0.05,
@@ -443,10 +566,11 @@ def noise_propagation_table(
     """δ measured in the loops, per system and case, beside the transfer-function value and 0.33.
 
     Per case, the inverse-variance weighted mean of :func:`summary`'s ``delta_measured`` over the
-    magnitudes where the model noise δσ²_noise lies between ``min_noise`` and ``max_noise`` rad²:
+    magnitudes where every screen's loop converged and the model noise δσ²_noise lies between ``min_noise`` and ``max_noise`` rad²:
     large enough to stand out of the frame-to-frame scatter, small enough for the loop to stay
     linear (at SR ≳ 0.05); on the same magnitudes, ``e2e_over_model(system, case,
-    noise_model)``: the loops' noise over each noise model's, pooled the same way. Each case
+    noise_model)``: the loops' noise over each noise model's, pooled the same way (errors:
+    :func:`pooled_over_screens`). Each case
     also carries its loop's frame model, estimator, the model of its sensitivity and the kind of
     comparison (:data:`NAMING_ATTRS`; "" where not run).
     """
@@ -468,16 +592,24 @@ def noise_propagation_table(
         delta_model, delta_tf = ds.attrs["delta_model"], ds.attrs["delta_transfer_function"]
         noise = delta_model * (ds["model_sigma2_ron"] + ds["model_sigma2_photon"]).values
         d, e = ds["delta_measured"].values, ds["delta_measured_sem"].values
-        ok = (noise >= min_noise) & (noise <= max_noise) & np.isfinite(d) & (e > 0)
+        converged = ds["e2e_status"].values != "diverged" if "e2e_status" in ds else True
+        ok = (noise >= min_noise) & (noise <= max_noise) & np.isfinite(d) & (e > 0) & converged
         nm[i, j] = int(ok.sum())
+        screens = ds["e2e_noise"].values if "e2e_noise" in ds else None
         if ok.any():
-            dm[i, j], ds_[i, j] = pooled_mean(d[ok], e[ok])
+            # δ per screen: its noise over Σσ² (noise is δ_model Σσ²)
+            per_screen = d[None] if screens is None else screens * delta_model / noise
+            dm[i, j], ds_[i, j] = pooled_over_screens(per_screen[:, ok], e[ok])
         for k, name in enumerate(NOISE_MODELS if "e2e_over_model" in ds else ()):
             r = ds["e2e_over_model"].sel(noise_model=name).values
             re = ds["e2e_over_model_sem"].sel(noise_model=name).values
             use = ok & np.isfinite(r) & (re > 0)
             if use.any():
-                ratio[i, j, k], ratio_sem[i, j, k] = pooled_mean(r[use], re[use])
+                model = ds["model_noise_residual"].sel(noise_model=name).values
+                per_screen = r[None] if screens is None else screens / model
+                ratio[i, j, k], ratio_sem[i, j, k] = pooled_over_screens(
+                    per_screen[:, use], re[use]
+                )
     dims = ("system", "case")
     return xr.Dataset(
         {

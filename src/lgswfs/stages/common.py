@@ -86,6 +86,50 @@ def pooled_mean(x: np.ndarray, sem: np.ndarray) -> tuple[float, float]:
     return float(np.sum(w * np.asarray(x)) / w.sum()), float(1.0 / np.sqrt(w.sum()))
 
 
+def screen_noise(
+    noiseless: np.ndarray,
+    noiseless_sem: np.ndarray,
+    e2e: np.ndarray,
+    e2e_sem: np.ndarray,
+    ok: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """The loops' noise on each screen and its mean over the screens, with its standard error.
+
+    A loop's noise is its residual minus the same screen's noiseless residual: fitting and
+    aliasing, which differ from screen to screen, cancel in the difference.
+
+    Parameters
+    ----------
+    noiseless, noiseless_sem : numpy.ndarray
+        Each screen's noiseless residual and its standard error, rad², (n_screens,).
+    e2e, e2e_sem : numpy.ndarray
+        The loops' residuals and their standard errors (over blocks of frames), rad²,
+        (n_screens, n_magnitudes).
+    ok : numpy.ndarray of bool
+        Where the loop did not diverge, (n_screens, n_magnitudes).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``noise`` (n_screens, n_magnitudes), rad² (NaN where the loop diverged); per magnitude
+        ``mean``, rad² (NaN without a converged screen), ``sem``, rad², and ``n_ok`` (screens
+        that converged). ``sem`` is the larger of the screen-to-screen scatter over √n and the
+        loops' own errors propagated (a few screens can scatter less than their frames do, by
+        chance); on one screen it is the loop's own error alone, which leaves out the
+        screen-to-screen variation.
+    """
+    noise = np.where(ok, e2e - noiseless[:, None], np.nan)
+    n_ok = ok.sum(axis=0)
+    own = np.where(ok, np.hypot(e2e_sem, noiseless_sem[:, None]), 0.0)
+    mean, sem = np.full((2, n_ok.size), np.nan)
+    some, many = n_ok >= 1, n_ok >= 2
+    mean[some] = np.nanmean(noise[:, some], axis=0)
+    sem[some] = np.sqrt(np.sum(own[:, some] ** 2, axis=0)) / n_ok[some]
+    scatter = np.nanstd(noise[:, many], axis=0, ddof=1) / np.sqrt(n_ok[many])
+    sem[many] = np.fmax(scatter, sem[many])
+    return {"noise": noise, "mean": mean, "sem": sem, "n_ok": n_ok}
+
+
 def same_reference_images(images: np.ndarray, reference: np.ndarray) -> bool:
     """Whether a spot model's noiseless images (n_sub, n_pix, n_pix) are a stored reference, i.e.
     come from the same sensor: equal to within 1e-4 relative, or 1e-6 of the peak where the

@@ -26,7 +26,7 @@ import xarray as xr
 from ..loop.end_to_end import Convergence
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
-from .common import E2E_MODEL, NOISE_MODELS, aperture_of, pooled_mean
+from .common import E2E_MODEL, NOISE_MODELS, aperture_of, pooled_mean, screen_noise
 from .loops import build_loop, convergence, seed_stream, sensor_attrs
 
 log = logging.getLogger(__name__)
@@ -286,38 +286,21 @@ def _screen_variables(st: Mapping[str, np.ndarray]) -> dict[str, tuple]:
 
 
 def _screen_noise(runs: Sequence[xr.Dataset]) -> dict[str, np.ndarray]:
-    """Per screen (rows) and magnitude: the loops' residuals, statuses and noise (residual minus
-    the screen's noiseless residual; NaN where the loop diverged); per magnitude its mean over
-    the screens, the mean's standard error and the number of screens (:func:`summary`)."""
+    """Per screen (rows) and magnitude: the loops' residuals, statuses and noise; per magnitude
+    its mean over the screens, the mean's standard error and the number of screens
+    (:func:`lgswfs.stages.common.screen_noise`, for :func:`summary`)."""
     base = np.array([float(d["noiseless_residual"]) for d in runs])
     base_sem = np.array([float(d["noiseless_residual_sem"]) for d in runs])
     e2e = np.stack([d["e2e_residual"].values for d in runs])
     e2e_sem = np.stack([d["e2e_residual_sem"].values for d in runs])
     status = np.stack([d["e2e_status"].values for d in runs]).astype(str)
-    ok = status != "diverged"
-    noise = np.where(ok, e2e - base[:, None], np.nan)
-    n_ok = ok.sum(axis=0)
-    # each loop's own error (batch means of its frames, and of its noiseless loop's)
-    own = np.where(ok, np.hypot(e2e_sem, base_sem[:, None]), np.nan)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.nanmean(noise, axis=0)
-        scatter = np.nanstd(noise, axis=0, ddof=1) / np.sqrt(n_ok)
-        propagated = np.sqrt(np.nansum(own**2, axis=0)) / n_ok
-    # the screen-to-screen scatter contains the loops' own errors, but from a few screens it
-    # can come out below them by chance: the larger of the two
-    sem = np.fmax(scatter, propagated)
-    mean[n_ok == 0] = np.nan
-    sem[n_ok < 2] = np.nan
     return {
         "base": base,
         "base_sem": base_sem,
         "e2e": e2e,
         "e2e_sem": e2e_sem,
         "status": status,
-        "noise": noise,
-        "mean": mean,
-        "sem": sem,
-        "n_ok": n_ok,
+        **screen_noise(base, base_sem, e2e, e2e_sem, status != "diverged"),
     }
 
 
