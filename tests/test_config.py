@@ -141,9 +141,35 @@ def test_a_sensor_noise_model_slice_overrides_the_closed_loop_settings(paper):
     assert s["system"] == s["pyramid"]["telescope"] == "40m" and "shack_hartmann" not in s
     sh = sensor_noise_model_slice(cfg, "sh_lgs", "40m_cl")
     assert sh["system"] == "40m" and "pyramid" not in sh
+    assert "cross_talk" not in sh["noise_model"]  # the NGS pyramid's switch reruns only it
     first, last, _ = cfg["predictions"]["magnitude_range"]
     assert s["magnitudes"][0] == first and s["magnitudes"][-1] <= last
     assert np.allclose(np.diff(s["magnitudes"]), nm["magnitude_step"])
+
+
+def test_a_change_of_the_sh_reruns_only_the_sh_loops(paper):
+    """The loop slices of the pyramid cases (closed loops, their noise models, the 40 m loops)
+    leave the SH design out: changing it changes the SH loops' slices only."""
+    from lgswfs.pipeline.config import (
+        closed_loop_run_slice,
+        noise_model_slice,
+        prediction_loops_slice,
+    )
+
+    cfg = validate_config(paper)
+    other = copy.deepcopy(cfg)
+    other["shack_hartmann"]["8m"]["valid_subaperture_threshold"] = 0.9
+    other["shack_hartmann"]["40m_cl"]["valid_subaperture_threshold"] = 0.9
+    slices = {
+        "run": lambda c, case: closed_loop_run_slice(c, "8m", case),
+        "noise model": lambda c, case: noise_model_slice(c, "8m", case),
+        "40 m loops": lambda c, case: prediction_loops_slice(c, "40m", case),
+    }
+    for name, of in slices.items():
+        cases = ("pwfs_ngs",) if name == "40 m loops" else ("pwfs_ngs", "pwfs_lgs")
+        for case in cases:
+            assert of(cfg, case) == of(other, case), (name, case)
+        assert of(cfg, "sh_lgs") != of(other, "sh_lgs"), name
 
 
 def test_prediction_systems_that_share_a_sensor_share_its_noise_model(paper):

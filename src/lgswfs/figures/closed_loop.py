@@ -77,7 +77,7 @@ CL_BASELINES = {
     ),
     "own": (
         ("-.", ":"),
-        "model on each loop's own noiseless residual (the screen of its E2E points)",
+        "model on each loop's own noiseless residual (the screens of its E2E points)",
     ),
 }
 """fig_CL columns: line styles (photon + RON, photon only) and title of each model baseline."""
@@ -146,7 +146,9 @@ def plot_closed_loop(
             if baseline == "own" and any(_has_residual(ds) for _, ds in present):
                 ax.plot([], [], "s-", color="k", ms=3, lw=2, alpha=0.45, label=RESIDUAL_LABEL)
             if diverged:
-                ax.plot([], [], "x", color="k", mew=2, label="E2E loop diverged")
+                ax.plot(
+                    [], [], "x", color="k", mew=2, label="E2E loop diverged (on a screen at least)"
+                )
             ax.set_ylim(0, None)
             ax.set_xlabel("guide-star magnitude")
             ax.set_title(title.replace("{runs}", str(first.attrs["fit_alias_runs"])), fontsize=9)
@@ -173,7 +175,8 @@ def plot_noise_validation(
     (``model_noise_residual``): open markers the linear model (δ of the controller on the
     flat-wavefront sensitivities), filled the residual model (optical gains and noise at the
     residual, where the case has it). On the diagonal the model predicts the loop; the dashed
-    line is the linear model with the paper's δ = 0.33. Diverged runs are left out.
+    line is the linear model with the paper's δ = 0.33. Magnitudes where a screen's loop diverged
+    are left out.
     """
     fig, axes = plt.subplots(
         1, len(systems), figsize=(5.4 * len(systems), 4.6), layout="constrained", squeeze=False
@@ -186,9 +189,10 @@ def plot_noise_validation(
             if ds is None:
                 continue
             excess, err = ds["e2e_noise_mean"].values, ds["e2e_noise_sem"].values
+            converged = ds["e2e_status"].values != "diverged"  # on every screen
             for name, face in (("linear", "none"), ("residual", colour)):
                 x = ds["model_noise_residual"].sel(noise_model=name).values
-                ok = np.isfinite(excess) & (excess > 0) & np.isfinite(x) & (x > 0)
+                ok = converged & np.isfinite(excess) & (excess > 0) & np.isfinite(x) & (x > 0)
                 if not ok.any():
                     continue
                 ax.errorbar(

@@ -91,12 +91,13 @@ def _loop_points(ax: Axes, loop: xr.Dataset) -> None:
     ax.errorbar(
         lm,
         sr,
-        yerr=sr * loop["e2e_residual_sem"].values,
+        yerr=sr * loop["e2e_noise_sem"].values,
         fmt="o",
         color=colour,
         ms=5,
         capsize=2,
-        label=f"E2E, matched filter (noiseless E2E SR {noiseless:.3f})",
+        label=f"E2E, matched filter ({loop.attrs.get('n_screens', 1)} screens; noiseless E2E SR "
+        f"{noiseless:.3f})",
     )
     ax.plot(
         lm,

@@ -775,19 +775,30 @@ def prediction_loops_slice(cfg: Mapping, system: str, case: str) -> dict:
     names = cfg["predictions"]["systems"][system]
     runs = cfg["predictions"]["loops"]["cases"][case]
     cl = cfg["closed_loop"]
-    return {
-        "system": system,
-        "science_samples": cl["science_samples"],
-        "convergence": cl["convergence"],
-        "shack_hartmann": shack_hartmann_slice(cfg, names["shack_hartmann"]),
-        "pyramid": pyramid_slice(cfg, names["pyramid"]),
-        **_loop_environment(cfg),
-        "seed": cfg["seed"],
-        "magnitudes": [float(m) for m in runs["magnitudes"]],
-        "screens": runs["screens"],
-        "settle_frames": runs["settle_frames"],
-        "frames": runs["frames"],
-    }
+    return _case_sensors(
+        case,
+        {
+            "system": system,
+            "science_samples": cl["science_samples"],
+            "convergence": cl["convergence"],
+            "shack_hartmann": shack_hartmann_slice(cfg, names["shack_hartmann"]),
+            "pyramid": pyramid_slice(cfg, names["pyramid"]),
+            **_loop_environment(cfg),
+            "seed": cfg["seed"],
+            "magnitudes": [float(m) for m in runs["magnitudes"]],
+            "screens": runs["screens"],
+            "settle_frames": runs["settle_frames"],
+            "frames": runs["frames"],
+        },
+    )
+
+
+def _case_sensors(case: str, loop_slice: dict) -> dict:
+    """A loop slice without the Shack-Hartmann design for a pyramid case (its loops never read
+    it): a change to the SH then reruns only the SH's loops."""
+    if case.startswith("pwfs"):
+        return {k: v for k, v in loop_slice.items() if k != "shack_hartmann"}
+    return loop_slice
 
 
 def _loop_environment(cfg: Mapping) -> dict:
@@ -820,21 +831,26 @@ def case_screens(cfg: Mapping, system: str, case: str) -> int:
 
 
 def closed_loop_run_slice(cfg: Mapping, system: str, case: str) -> dict:
-    """The config slice of a closed-loop case's runs: the system's slice and the case's number
-    of screens (:func:`case_screens`)."""
-    return {**closed_loop_slice(cfg, system), "screens": case_screens(cfg, system, case)}
+    """The config slice of a closed-loop case's runs: the system's slice (without the SH for a
+    pyramid case) and the case's number of screens (:func:`case_screens`)."""
+    return _case_sensors(
+        case, {**closed_loop_slice(cfg, system), "screens": case_screens(cfg, system, case)}
+    )
 
 
 def noise_model_slice(cfg: Mapping, system: str, case: str) -> dict:
     """The config slice of the residual noise model of one case of a closed-loop system: the
     system's slice, the model's settings (``closed_loop.noise_model``) and the case's
     magnitudes (those of its loops)."""
-    return {
-        **closed_loop_slice(cfg, system),
-        "case": case,
-        "magnitudes": case_magnitudes(cfg, system, case),
-        "noise_model": cfg["closed_loop"]["noise_model"],
-    }
+    return _case_sensors(
+        case,
+        {
+            **closed_loop_slice(cfg, system),
+            "case": case,
+            "magnitudes": case_magnitudes(cfg, system, case),
+            "noise_model": cfg["closed_loop"]["noise_model"],
+        },
+    )
 
 
 def loop_noise_slice(cfg: Mapping, system: str, case: str) -> dict:
