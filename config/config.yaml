@@ -247,6 +247,7 @@ closed_loop:                        # fig_CL: end-to-end loops on a static scree
          pwfs_lgs_screens: 1}                  # ASSUMPTION: ~150 s a loop on 2 cores; 5 screens would add ~40 min to the full run
     16m: {shack_hartmann: 16m, pyramid: 16m}   # 32 × 32, 33 × 33 DM, 700 KL
   screens: 5                        # NOT in the paper (issue 21): every loop on screens 0-4, the noise a mean with its error (the paper: one screen)
+  frames: 300                       # NOT in the paper: 300 frames after the transient for every loop (the stopping rule stopped the 8 m NGS m = 13 loops low: 0.87 against 0.94 times the model)
   science_samples: 16               # ASSUMPTION: the SH's pupil sampling; the pyramids see 4 × 4 block means
   fit_alias_runs: 20                # §3.1: 20 noiseless NGS pyramid runs
   noise_model:                      # NOT in the paper (issue 21): the noise model at the residual, solved without loops

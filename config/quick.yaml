@@ -110,6 +110,7 @@ closed_loop:
     4m: {shack_hartmann: 4m, pyramid: 4m, pwfs_lgs_magnitudes: [8, 10, 12],   # exact 3D-LGS frames
          pwfs_lgs_screens: 1}
   screens: 2                        # a first look: the noise's error from two screens
+  frames: 200
   fit_alias_runs: 4
   convergence: {max_frames: 400}
   noise_model: {screens: 2, gain_modes: 6, gain_residuals: 2}   # a first look: the exact 4 m pyramid-LGS frames pushed for 6 modes about 2 residuals

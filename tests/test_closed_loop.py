@@ -535,3 +535,19 @@ def test_ratio_pooled_over_magnitudes_that_share_the_screens():
     # the inverse-variance error 0.1 / √20 describes the spread of the pooled means (±10 %)
     assert np.std(means) == pytest.approx(0.1 / np.sqrt(20), rel=0.1)
     assert (errs >= 0.1 / np.sqrt(20) - 1e-12).all()
+
+
+def test_loops_with_fixed_frames_average_the_same_frames(pwfs_lgs_4m):
+    """``frames`` in the slice: every loop, noiseless or not and on every screen, runs its
+    transient and then exactly that many frames (the stopping rule is not consulted)."""
+    from lgswfs.stages import closed_loop as cl
+    from lgswfs.stages.loops import convergence
+
+    c, modes, sens = pwfs_lgs_4m
+    c2 = {**c, "screens": 2, "frames": 40}
+    clean = cl.run("pwfs_lgs", None, c2, modes, sens, progress=False)
+    faint = cl.run("pwfs_lgs", 12.0, c2, modes, sens, progress=False)
+    want = clean.attrs["settle_frames"] + 40
+    assert clean.attrs["settle_frames"] >= convergence(c).settle
+    for ds in (clean, faint):
+        assert ds["n_frames"].values.tolist() == [want, want]

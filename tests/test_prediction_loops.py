@@ -11,7 +11,7 @@ from conftest import small_config
 from lgswfs.pipeline.config import ConfigError, prediction_loops_slice
 from lgswfs.pipeline.datasets import missing_attributes
 from lgswfs.stages import prediction_loops as pl
-from lgswfs.stages.loops import build_loop
+from lgswfs.stages.loops import build_loop, fixed_frames
 
 
 def loops_config(**loops):
@@ -55,7 +55,7 @@ def test_screen_runs_are_the_systems_loops_on_its_fit_alias_screens():
     sens = pyramid_stage.sensitivity(c["pyramid"], modes, "ngs")
     ds = pl.screen_runs("pwfs_ngs", c, modes, {"sensitivity": sens}, 1, progress=False)
     loop, _ = build_loop("pwfs_ngs", c, modes, {"sensitivity": sens}, screen_index=1)
-    cv = pl.fixed_frames(c)
+    cv = fixed_frames(c, c["frames"], c["settle_frames"])
     res = loop.run(None, 0.0, np.random.default_rng(0), cv, progress=False)
     assert float(ds["noiseless_residual"]) == res.mean
     assert ds.attrs["noiseless_frames"] == loop.bootstrap_frames + 120

@@ -29,7 +29,7 @@ from lgswfs.pipeline.config import closed_loop_slice, validate_config
 from lgswfs.pipeline.datasets import open_dataset
 from lgswfs.stages import loop_noise
 from lgswfs.stages.common import aperture_of
-from lgswfs.stages.loops import build_loop
+from lgswfs.stages.loops import build_loop, fixed_frames
 
 
 def _inputs(root: str, cfg: dict, case: str) -> tuple:
@@ -59,7 +59,7 @@ def main() -> None:
     modes, ds = _inputs(a.results, cfg, a.case)
     loop, _ = build_loop(a.case, cfg, modes, ds, screen_index=a.screen)
     base = loop.sensor
-    cv = loop_noise.study_convergence(cfg, a.frames)
+    cv = fixed_frames(cfg, a.frames)
     every = a.frames // 2
     clean = loop.run(None, 0.0, np.random.default_rng(0), cv, True, "noiseless", every)
     factors = loop_noise.noise_factors(a.case, ds)

@@ -34,7 +34,7 @@ from lgswfs.pipeline.datasets import open_dataset
 from lgswfs.shack_hartmann.design import model_of
 from lgswfs.stages import prediction_loops
 from lgswfs.stages.common import centroider_from_calibration
-from lgswfs.stages.loops import build_loop
+from lgswfs.stages.loops import build_loop, fixed_frames
 
 
 def _datasets(results: str, case: str, design: str) -> dict:
@@ -139,7 +139,11 @@ def main() -> None:
     if a.aliasing:
         aliasing(loop, _sensors(loop, a, c, design))
     res = loop.run(
-        None, 0.0, np.random.default_rng(0), prediction_loops.fixed_frames(c), snapshot_every=20
+        None,
+        0.0,
+        np.random.default_rng(0),
+        fixed_frames(c, c["frames"], c["settle_frames"]),
+        snapshot_every=20,
     )
     print(f"{a.system} {a.case} {design} screen {a.screen}: noiseless {res.mean:.4f} rad²")
     print("every 10 frames:", np.round(res.residual[::10], 3).tolist())

@@ -213,6 +213,11 @@ properties:
         minimum: 1
         default: 5
         description: "screens 0 … n − 1 every loop of fig_CL runs on (the same for a case's noiseless and noisy loops): its noise, the residual minus the same screen's noiseless residual, is their mean with its screen-to-screen error (issue 21: one screen is one realisation)"
+      frames:
+        type: [integer, "null"]
+        minimum: 20
+        default: null
+        description: "frames every loop of fig_CL averages after its transient, the same for its noiseless and noisy loops (null: until the stopping rule of convergence, as the paper; a rule that stops at a quiet moment of the noise biases the noisy loops low)"
       science_samples:
         type: integer
         minimum: 2

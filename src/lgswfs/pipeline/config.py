@@ -832,10 +832,10 @@ def case_screens(cfg: Mapping, system: str, case: str) -> int:
 
 def closed_loop_run_slice(cfg: Mapping, system: str, case: str) -> dict:
     """The config slice of a closed-loop case's runs: the system's slice (without the SH for a
-    pyramid case) and the case's number of screens (:func:`case_screens`)."""
-    return _case_sensors(
-        case, {**closed_loop_slice(cfg, system), "screens": case_screens(cfg, system, case)}
-    )
+    pyramid case), the case's number of screens (:func:`case_screens`) and the frames each loop
+    averages (``closed_loop.frames``)."""
+    run = {"screens": case_screens(cfg, system, case), "frames": cfg["closed_loop"]["frames"]}
+    return _case_sensors(case, {**closed_loop_slice(cfg, system), **run})
 
 
 def noise_model_slice(cfg: Mapping, system: str, case: str) -> dict:

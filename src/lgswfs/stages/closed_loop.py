@@ -51,6 +51,7 @@ from .common import (
 from .loops import (
     build_loop,
     convergence,
+    loop_frames,
     science_grid,
     screen,
     seed_stream,
@@ -170,6 +171,8 @@ def run(
     Screens 0 … n − 1 (n = ``cfg["screens"]``, default 1) with the same sensor, reconstructor
     and mirror: only the screen and the noise draws change, so that the summary's noise (the
     residual minus the same screen's noiseless residual) is a mean over screens with its error.
+    Each loop runs ``cfg["frames"]`` frames after its transient, or by the stopping rule where
+    the slice has none (:func:`lgswfs.stages.loops.loop_frames`).
     """
     loop, _ = build_loop(case, cfg, modes_ds, sensor_ds, threads=threads)
     grid = science_grid(modes_ds, cfg["science_samples"])
@@ -178,7 +181,7 @@ def run(
         None if magnitude is None else float(photons(cfg["photometry"], [magnitude], aperture)[0])
     )
     ron = cfg["ron_electrons"]
-    cv = convergence(cfg)
+    cv = loop_frames(cfg)
     n_screens = int(cfg.get("screens", 1))
     label = "noiseless" if magnitude is None else f"m = {magnitude:g}"
     log.info(

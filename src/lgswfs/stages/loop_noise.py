@@ -56,7 +56,7 @@ from .common import aperture_of
 from .loops import (
     RESIDUAL_MODEL_CASES,
     build_loop,
-    convergence,
+    fixed_frames,
     residual_sensor,
     science_grid,
     seed_stream,
@@ -116,20 +116,6 @@ def sensor_grid_modes(loop: ClosedLoop, selected: np.ndarray) -> np.ndarray:
     return np.asarray(maps)
 
 
-def study_convergence(cfg: Mapping[str, Any], frames: int) -> Convergence:
-    """The loops' transient (as the E2E runs) and then exactly ``frames`` frames: the stopping
-    rule is never consulted (more blocks than the frames fill), only divergence stops a loop."""
-    cv = convergence(cfg)
-    return Convergence(
-        settle=cv.settle,
-        block=cv.block,
-        min_blocks=frames // cv.block + 1,
-        max_frames=cv.settle + frames,
-        relative_tolerance=0.0,
-        strehl_tolerance=0.0,
-    )
-
-
 def _rng(cfg: Mapping[str, Any], *parts: Any) -> np.random.Generator:
     return np.random.default_rng(seed_stream(cfg["seed"], "loop_noise", cfg["system"], *parts))
 
@@ -166,7 +152,7 @@ def one_screen(
     base = loop.sensor
     factors = noise_factors(case, sensor_ds)
     sensors = variants(loop, factors)
-    cv = study_convergence(cfg, study["frames"])
+    cv = fixed_frames(cfg, study["frames"])
     every = max(1, study["frames"] // study["snapshots"])
     label = f"{case} s{index}"
     clean = loop.run(None, 0.0, _rng(cfg, case, index), cv, progress, f"{label} noiseless", every)

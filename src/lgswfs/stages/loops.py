@@ -373,6 +373,31 @@ def residual_sensor(
     raise ValueError(f"no residual noise model for {case!r} (only {sorted(RESIDUAL_MODEL_CASES)})")
 
 
+def fixed_frames(cfg: Mapping[str, Any], frames: int, settle: int | None = None) -> Convergence:
+    """The transient (``settle`` frames; default that of :func:`convergence`), then exactly
+    ``frames`` frames: the stopping rule is never consulted (more blocks than the frames fill),
+    only divergence stops a loop. The noiseless and noisy loops of a screen then average the
+    same frames, and no loop stops at a quiet moment of its noise (a stopping rule's bias
+    towards low residuals)."""
+    cv = convergence(cfg)
+    settle = cv.settle if settle is None else int(settle)
+    return Convergence(
+        settle=settle,
+        block=cv.block,
+        min_blocks=frames // cv.block + 1,
+        max_frames=settle + frames,
+        relative_tolerance=0.0,
+        strehl_tolerance=0.0,
+    )
+
+
+def loop_frames(cfg: Mapping[str, Any]) -> Convergence:
+    """The frames of a closed loop of fig_CL: :func:`fixed_frames` with the slice's ``frames``,
+    or the stopping rule (:func:`convergence`) where it has none."""
+    frames = cfg.get("frames")
+    return convergence(cfg) if frames is None else fixed_frames(cfg, frames)
+
+
 def convergence(cfg: Mapping[str, Any]) -> Convergence:
     """Stopping rule of the config; the transient is the settling time of the loop with its gain
     × ``settle_optical_gain``."""

@@ -8,7 +8,7 @@ They are independent of the models: diffractive frames, photon and read noise dr
 the per-frame estimator, the least-squares reconstructor of the prediction's own interaction
 matrix, the integrator. Each job runs one screen (screens 1 … n of the system, independent of
 the noise model's own), noiseless and at each magnitude, on the same screen and mirror and for
-the same frames (:func:`fixed_frames`). The summary compares the loops' noise (the residual at a
+the same frames (:func:`lgswfs.stages.loops.fixed_frames`). The summary compares the loops' noise (the residual at a
 magnitude minus the same screen's noiseless residual), averaged over the screens with its
 standard error, with the prediction's two noise models (``model_noise_residual`` and the linear
 ``model_strehl``'s).
@@ -27,7 +27,7 @@ from ..loop.end_to_end import Convergence
 from ..optics.photometry import photons
 from ..pipeline.variables import variable
 from .common import E2E_MODEL, NOISE_MODELS, aperture_of, pooled_mean, screen_noise
-from .loops import build_loop, convergence, seed_stream, sensor_attrs
+from .loops import build_loop, fixed_frames, seed_stream, sensor_attrs
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +71,7 @@ def screen_runs(
     aperture = aperture_of(modes_ds)
     mags = np.asarray(cfg["magnitudes"], dtype=float)
     n_ph = photons(cfg["photometry"], mags, aperture)
-    cv = fixed_frames(cfg)
+    cv = fixed_frames(cfg, cfg["frames"], cfg["settle_frames"])
     out: dict[str, list] = {"mean": [], "sem": [], "status": [], "frames": []}
     for m, n in zip([None, *mags], [None, *n_ph], strict=True):
         res, status = _run_one(loop, case, cfg, screen_index, m, n, cv, progress)
@@ -145,21 +145,6 @@ def _run_one(
         status,
     )
     return res, status
-
-
-def fixed_frames(cfg: Mapping[str, Any]) -> Convergence:
-    """``settle_frames`` after the start-up, then exactly ``frames`` frames for every loop: the
-    stopping rule is never consulted (only divergence stops a loop), so that the noiseless and
-    noisy loops of a screen average the same frames."""
-    block = convergence(cfg).block
-    return Convergence(
-        settle=cfg["settle_frames"],
-        block=block,
-        min_blocks=cfg["frames"] // block + 1,
-        max_frames=cfg["settle_frames"] + cfg["frames"],
-        relative_tolerance=0.0,
-        strehl_tolerance=0.0,
-    )
 
 
 def summary(
