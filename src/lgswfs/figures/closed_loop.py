@@ -50,7 +50,7 @@ def _screens(ds: xr.Dataset) -> str:
     return f"{n} screen{'s' if n > 1 else ''}"
 
 
-RESIDUAL_LABEL = "residual model (optical gains at the residual), photon + RON"
+RESIDUAL_LABEL = "residual model (optical gains), photon + RON"
 
 
 def _has_residual(ds: xr.Dataset) -> bool:
