@@ -244,7 +244,7 @@ closed_loop:                        # fig_CL: end-to-end loops on a static scree
   systems:
     8m: {shack_hartmann: 8m, pyramid: 8m,      # 16 × 16, 17 × 17 DM, 200 KL
          pwfs_lgs_magnitudes: [10, 11, 12],    # exact 3D-LGS frames (~1 s each): around the knee of the model (δσ² = 0.2, 0.55, 1.7 rad²)
-         pwfs_lgs_screens: 1}                  # ASSUMPTION: ~150 s a loop on 2 cores; 5 screens would add ~40 min to the full run
+         pwfs_lgs_screens: 1}                  # ASSUMPTION: 180-250 s a loop on 2 cores (full run at 038172c); 5 screens would add ~60 min to the full run
     16m: {shack_hartmann: 16m, pyramid: 16m}   # 32 × 32, 33 × 33 DM, 700 KL
   screens: 5                        # NOT in the paper (issue 21): every loop on screens 0-4, the noise a mean with its error (the paper: one screen)
   frames: 300                       # NOT in the paper: 300 frames after the transient for every loop (the stopping rule stopped the 8 m NGS m = 13 loops low: 0.87 against 0.94 times the model)
