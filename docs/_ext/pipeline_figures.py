@@ -6,6 +6,9 @@ From MyST::
     Caption (Markdown): the first paragraph is the caption, the rest the legend.
     ```
 
+Without a body the caption is the figure's report caption, ``workflow/report/<name>.rst`` of
+its first name (reStructuredText, what ``snakemake --report`` shows): one text for both.
+
 The arguments are figure names, ``results/figures/<name>.png``, the first the paper
 configuration's, the others the same kind of figure under another name (the small profile's);
 the first that exists is shown. The figures are read from ``pipeline_figures_dir`` (default: the
@@ -23,6 +26,7 @@ import shutil
 from pathlib import Path
 
 from docutils import nodes
+from docutils.core import publish_doctree
 from docutils.parsers.rst import directives
 from sphinx.util.docutils import SphinxDirective
 
@@ -60,10 +64,7 @@ class PipelineFigure(SphinxDirective):
             if found is None and path.is_file():
                 found = (name, path)
 
-        body = nodes.container()
-        if self.content:
-            self.state.nested_parse(self.content, self.content_offset, body)
-        children = list(body.children)
+        children = self._caption(names[0])
 
         if found is None:
             note = nodes.paragraph()
@@ -111,6 +112,23 @@ class PipelineFigure(SphinxDirective):
             figure += legend
         self.add_name(figure)
         return [figure]
+
+    def _caption(self, name: str) -> list[nodes.Node]:
+        """The directive's body, else the report caption of ``name`` (none if it has neither)."""
+        if self.content:
+            body = nodes.container()
+            self.state.nested_parse(self.content, self.content_offset, body)
+            return list(body.children)
+        report = Path(self.env.srcdir).parent / "workflow" / "report" / f"{name}.rst"
+        if not report.is_file():
+            return []
+        self.env.note_dependency(str(report))
+        doctree = publish_doctree(
+            report.read_text(encoding="utf-8"),
+            source_path=str(report),
+            settings_overrides={"report_level": 2, "halt_level": 2},
+        )
+        return list(doctree.children)
 
 
 def setup(app):
